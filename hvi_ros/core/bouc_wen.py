@@ -1,0 +1,465 @@
+"""
+Bouc-Wen hysteresis of the piezo stack, eqs. (1), (2) and (6) of the paper.
+
+The output is ``y = k_v v + y0 + z`` and the hysteretic part obeys
+
+    dz/dt = A dv/dt - beta |dv/dt| |z|^(n-1) z - gamma dv/dt |z|^n,
+
+which is rate-independent: ``dz/dv = A - (gamma + beta sgn(dv z)) |z|^n``.
+So ``z`` is integrated in voltage, with classical RK4 over sub-steps of at
+most ``max_dv`` volts, and a sub-step that crosses ``z = 0`` (where the branch
+switches) is split at the crossing. ``sign(z) |z|^n`` replaces
+``|z|^(n-1) z`` so that the model is defined at ``z = 0`` for every ``n > 0``.
+
+Units (SI): ``k_v`` and ``A`` in m/V, ``beta`` and ``gamma`` in
+m^(1-n)/V, ``n`` dimensionless, ``y0`` and ``z`` in metres.
+"""
+
+from dataclasses import asdict, dataclass, replace
+import math
+
+from hvi_ros.core._jit import njit
+import numpy as np
+
+__all__ = [
+    'BoucWenModel', 'BoucWenParams', 'DEFAULT_MAX_DV', 'Monotonicity',
+    'advance_z', 'bouc_wen_step', 'hysteresis_slope', 'monotonicity',
+    'simulate_hysteresis', 'simulate_output',
+]
+
+DEFAULT_MAX_DV = 0.25
+"""Largest voltage sub-step of the integrator [V]; see ``test_bouc_wen``."""
+
+_PARAM_NAMES = ('k_v', 'A', 'beta', 'gamma', 'n', 'y0')
+
+
+@dataclass(frozen=True)
+class BoucWenParams:
+    """
+    Parameters of the Bouc-Wen output model, SI units.
+
+    Parameters
+    ----------
+    k_v : float
+        Linear gain from voltage to displacement [m/V], > 0.
+    A : float
+        Hysteresis slope at ``z = 0`` [m/V]; any sign.
+    beta : float
+        Hysteresis shape coefficient [m^(1-n)/V]; any sign.
+    gamma : float
+        Hysteresis shape coefficient [m^(1-n)/V]; any sign.
+    n : float
+        Hysteresis exponent [-], > 0.
+    y0 : float, optional
+        Displacement at zero voltage and zero hysteresis [m].
+
+    """
+
+    k_v: float
+    A: float
+    beta: float
+    gamma: float
+    n: float
+    y0: float = 0.0
+
+    def __post_init__(self):
+        """Check the values; raise ``ValueError`` with the reason."""
+        for name in _PARAM_NAMES:
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f'{name} must be a finite number, got {value!r}')
+        if self.k_v <= 0.0:
+            raise ValueError(f'k_v must be > 0 m/V, got {self.k_v!r}')
+        if self.n <= 0.0:
+            raise ValueError(f'n must be > 0, got {self.n!r}')
+
+    def coeffs(self):
+        """
+        Return the parameters as the kernels' coefficient array.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``[k_v, A, beta, gamma, n, y0]`` as float64.
+
+        """
+        return np.array([getattr(self, name) for name in _PARAM_NAMES], dtype=float)
+
+    def to_dict(self):
+        """
+        Return the parameters as a plain dict of floats.
+
+        Returns
+        -------
+        dict
+            Keys ``k_v``, ``A``, ``beta``, ``gamma``, ``n``, ``y0``.
+
+        """
+        return {key: float(value) for key, value in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, values):
+        """
+        Build parameters from a mapping, ignoring unrelated keys.
+
+        Parameters
+        ----------
+        values : mapping
+            Must hold ``k_v``, ``A``, ``beta``, ``gamma`` and ``n``; ``y0``
+            is optional.
+
+        Returns
+        -------
+        BoucWenParams
+            The checked parameters.
+
+        Raises
+        ------
+        ValueError
+            If a key is missing or a value is invalid.
+
+        """
+        missing = [name for name in _PARAM_NAMES[:5] if name not in values]
+        if missing:
+            raise ValueError(f'missing Bouc-Wen parameter(s): {", ".join(missing)}')
+        return cls(**{name: float(values[name]) for name in _PARAM_NAMES if name in values})
+
+    @classmethod
+    def from_micrometres(cls, k_v, A, beta, gamma, n, y0=0.0):
+        """
+        Build SI parameters from the paper's micrometre-based units.
+
+        Parameters
+        ----------
+        k_v, A : float
+            Slopes [um/V].
+        beta, gamma : float
+            Shape coefficients [um^(1-n)/V].
+        n : float
+            Exponent [-].
+        y0 : float, optional
+            Offset [um].
+
+        Returns
+        -------
+        BoucWenParams
+            The same model with displacements in metres.
+
+        """
+        shape_scale = 1e-6 ** (1.0 - n)
+        return cls(k_v=k_v * 1e-6, A=A * 1e-6, beta=beta * shape_scale,
+                   gamma=gamma * shape_scale, n=n, y0=y0 * 1e-6)
+
+    def replace(self, **changes):
+        """
+        Return a copy with some parameters changed.
+
+        Parameters
+        ----------
+        **changes : float
+            New values by parameter name.
+
+        Returns
+        -------
+        BoucWenParams
+            The checked copy.
+
+        """
+        return replace(self, **changes)
+
+
+@njit
+def hysteresis_slope(z, direction, a, beta, gamma, n):
+    """
+    Return dz/dv of eq. (6) on the branch of the given direction.
+
+    Parameters
+    ----------
+    z : float
+        Hysteretic displacement [m].
+    direction : float
+        Sign of the voltage change, +1.0 or -1.0.
+    a, beta, gamma, n : float
+        Bouc-Wen parameters (SI).
+
+    Returns
+    -------
+    float
+        The slope dz/dv [m/V].
+
+    """
+    # The paper's sgn(x) is +1 for x >= 0.
+    branch = 1.0 if direction * z >= 0.0 else -1.0
+    return a - (gamma + beta * branch) * abs(z) ** n
+
+
+@njit
+def _rk4(z, h, direction, a, beta, gamma, n):
+    k1 = hysteresis_slope(z, direction, a, beta, gamma, n)
+    k2 = hysteresis_slope(z + 0.5 * h * k1, direction, a, beta, gamma, n)
+    k3 = hysteresis_slope(z + 0.5 * h * k2, direction, a, beta, gamma, n)
+    k4 = hysteresis_slope(z + h * k3, direction, a, beta, gamma, n)
+    return z + h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+
+
+@njit
+def advance_z(z, dv, a, beta, gamma, n, max_dv):
+    """
+    Integrate the hysteretic displacement over one voltage increment.
+
+    Parameters
+    ----------
+    z : float
+        Hysteretic displacement at the start [m].
+    dv : float
+        Voltage increment [V]; its sign selects the branch.
+    a, beta, gamma, n : float
+        Bouc-Wen parameters (SI).
+    max_dv : float
+        Largest sub-step [V], > 0.
+
+    Returns
+    -------
+    float
+        Hysteretic displacement at the end [m].
+
+    """
+    if dv == 0.0:
+        return z
+    direction = 1.0 if dv > 0.0 else -1.0
+    steps = int(math.ceil(abs(dv) / max_dv))
+    h = dv / steps
+    for _ in range(steps):
+        z_next = _rk4(z, h, direction, a, beta, gamma, n)
+        if z != 0.0 and (z_next > 0.0) != (z > 0.0) and z_next != 0.0:
+            # The branch switches at z = 0: split the sub-step there (the
+            # slope is close to A near zero, so a secant step finds it).
+            fraction = z / (z - z_next)
+            z_zero = _rk4(z, fraction * h, direction, a, beta, gamma, n)
+            z_next = _rk4(z_zero, (1.0 - fraction) * h, direction, a, beta, gamma, n)
+        z = z_next
+    return z
+
+
+@njit
+def bouc_wen_step(state, coeffs, v):
+    """
+    Advance a Bouc-Wen model to a new voltage and return its output.
+
+    Parameters
+    ----------
+    state : numpy.ndarray
+        ``[v, z]``: last voltage [V] and hysteretic displacement [m]; updated
+        in place.
+    coeffs : numpy.ndarray
+        ``[k_v, A, beta, gamma, n, y0, max_dv]`` (SI, ``max_dv`` in V).
+    v : float
+        New voltage [V].
+
+    Returns
+    -------
+    float
+        Output displacement ``k_v v + y0 + z`` [m].
+
+    """
+    z = advance_z(state[1], v - state[0], coeffs[1], coeffs[2], coeffs[3], coeffs[4],
+                  coeffs[6])
+    state[0] = v
+    state[1] = z
+    return coeffs[0] * v + coeffs[5] + z
+
+
+@njit
+def _simulate(v, coeffs, v_start, z_start, out_z):
+    state = np.empty(2)
+    state[0] = v_start
+    state[1] = z_start
+    for i in range(v.shape[0]):
+        bouc_wen_step(state, coeffs, v[i])
+        out_z[i] = state[1]
+
+
+def _model_coeffs(params, max_dv):
+    if not max_dv > 0.0:
+        raise ValueError(f'max_dv must be > 0 V, got {max_dv!r}')
+    return np.append(params.coeffs(), float(max_dv))
+
+
+def simulate_hysteresis(v, params, z0=0.0, v0=None, max_dv=DEFAULT_MAX_DV):
+    """
+    Return the hysteretic displacement along a voltage sequence.
+
+    Parameters
+    ----------
+    v : array_like
+        Voltage samples [V].
+    params : BoucWenParams
+        Model parameters.
+    z0 : float, optional
+        Hysteretic displacement before the first sample [m].
+    v0 : float, optional
+        Voltage before the first sample [V]; defaults to ``v[0]``.
+    max_dv : float, optional
+        Largest integration sub-step [V].
+
+    Returns
+    -------
+    numpy.ndarray
+        ``z`` at each sample [m].
+
+    """
+    v = np.ascontiguousarray(v, dtype=float)
+    out = np.empty_like(v)
+    if v.size:
+        start = v[0] if v0 is None else float(v0)
+        _simulate(v, _model_coeffs(params, max_dv), start, float(z0), out)
+    return out
+
+
+def simulate_output(v, params, z0=0.0, v0=None, max_dv=DEFAULT_MAX_DV):
+    """
+    Return the model output ``y = k_v v + y0 + z`` along a voltage sequence.
+
+    Parameters
+    ----------
+    v : array_like
+        Voltage samples [V].
+    params : BoucWenParams
+        Model parameters.
+    z0 : float, optional
+        Hysteretic displacement before the first sample [m].
+    v0 : float, optional
+        Voltage before the first sample [V]; defaults to ``v[0]``.
+    max_dv : float, optional
+        Largest integration sub-step [V].
+
+    Returns
+    -------
+    numpy.ndarray
+        Output displacement at each sample [m].
+
+    """
+    v = np.asarray(v, dtype=float)
+    return params.k_v * v + params.y0 + simulate_hysteresis(v, params, z0, v0, max_dv)
+
+
+class BoucWenModel:
+    """
+    Stateful Bouc-Wen model stepped one voltage sample at a time.
+
+    Parameters
+    ----------
+    params : BoucWenParams
+        Model parameters.
+    max_dv : float, optional
+        Largest integration sub-step [V].
+
+    """
+
+    def __init__(self, params, max_dv=DEFAULT_MAX_DV):
+        self.params = params
+        self.coeffs = _model_coeffs(params, max_dv)
+        self.state = np.zeros(2)
+
+    def reset(self, v=0.0, z=0.0):
+        """
+        Set the voltage and hysteretic state.
+
+        Parameters
+        ----------
+        v : float, optional
+            Voltage [V].
+        z : float, optional
+            Hysteretic displacement [m].
+
+        """
+        self.state[:] = (v, z)
+
+    @property
+    def z(self):
+        """Hysteretic displacement [m]."""
+        return float(self.state[1])
+
+    def step(self, v):
+        """
+        Apply a voltage sample and return the output displacement.
+
+        Parameters
+        ----------
+        v : float
+            Voltage [V].
+
+        Returns
+        -------
+        float
+            Output displacement [m].
+
+        """
+        return bouc_wen_step(self.state, self.coeffs, float(v))
+
+
+@dataclass(frozen=True)
+class Monotonicity:
+    """
+    Whether the voltage-to-output loop is monotone over a voltage span.
+
+    Parameters
+    ----------
+    min_slope : float
+        Smallest ``dy/dv = k_v + dz/dv`` on any branch of any loop in the
+        span [m/V].
+    z_min, z_max : float
+        Range of the hysteretic displacement over the span [m].
+
+    """
+
+    min_slope: float
+    z_min: float
+    z_max: float
+
+    @property
+    def is_monotone(self):
+        """Tell whether the output rises with the voltage on every branch."""
+        return self.min_slope > 0.0
+
+
+def monotonicity(params, v_min, v_max, max_dv=DEFAULT_MAX_DV):
+    """
+    Check whether ``y(v)`` is monotone, hence invertible, over a span.
+
+    Starting from ``z = 0`` at ``v_min``, the major loop over
+    ``[v_min, v_max]`` is run until it closes; every loop inside the span
+    keeps ``z`` within the major loop's range. On a branch of fixed
+    direction and sign of ``z`` the slope is monotone in ``|z|``, so its
+    extremes over that range are at the range's ends or at ``z = 0``.
+
+    Parameters
+    ----------
+    params : BoucWenParams
+        Model parameters.
+    v_min, v_max : float
+        Voltage span [V], ``v_min < v_max``.
+    max_dv : float, optional
+        Largest integration sub-step [V].
+
+    Returns
+    -------
+    Monotonicity
+        Smallest slope and the range of ``z``.
+
+    Raises
+    ------
+    ValueError
+        If the span is empty.
+
+    """
+    if not v_min < v_max:
+        raise ValueError(f'need v_min < v_max, got {v_min!r} and {v_max!r}')
+    sweep = np.linspace(v_min, v_max, 2001)
+    cycle = np.concatenate([sweep, sweep[::-1], sweep, sweep[::-1]] * 2)
+    z = simulate_hysteresis(cycle, params, 0.0, v_min, max_dv)
+    z_min, z_max = min(float(z.min()), 0.0), max(float(z.max()), 0.0)
+    slopes = [params.k_v + hysteresis_slope(z_end, direction, params.A, params.beta,
+                                            params.gamma, params.n)
+              for z_end in (z_min, 0.0, z_max) for direction in (1.0, -1.0)]
+    return Monotonicity(min_slope=min(slopes), z_min=z_min, z_max=z_max)
