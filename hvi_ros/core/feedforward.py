@@ -1,0 +1,261 @@
+"""
+Feedforward hysteresis compensators: the paper's observer and an exact inverse.
+
+Both turn a displacement setpoint ``y_d`` [m] into a drive voltage [V] from an
+identified Bouc-Wen model.
+
+* ``PaperFeedforward`` is eq. (18) with the errata fixed: an observer
+  ``z_hat`` driven by the reference voltage ``v_r = (y_d - y0) / k_v`` and
+  ``v_ff = v_r - z_hat / k_v``. It neglects that the stack is driven by
+  ``v_ff``, not ``v_r``, so its error grows with the size of the hysteresis.
+* ``InverseFeedforward`` solves ``k_v v + y0 + z(v) = y_d`` exactly at every
+  sample. Along a branch of a monotone loop the output ``y`` is a valid
+  independent variable, so instead of a root find it integrates
+  ``dz/dy = s / (k_v + s)``, with ``s = dz/dv`` of eq. (6), from the current
+  output to the setpoint and reads ``v = (y_d - y0 - z) / k_v``. This needs
+  ``k_v + dz/dv > 0`` on every branch, which the constructor checks.
+
+Both clamp the voltage to the amplifier limits; the inverse then follows the
+model to the clamped voltage, so its state always matches what it commanded.
+"""
+
+import math
+
+from hvi_ros.core._jit import njit
+from hvi_ros.core.bouc_wen import advance_z, DEFAULT_MAX_DV, hysteresis_slope, monotonicity
+import numpy as np
+
+__all__ = [
+    'InverseFeedforward', 'PaperFeedforward', 'inverse_feedforward_step',
+    'paper_feedforward_step',
+]
+
+# Coefficient layout shared by both kernels.
+_K_V, _A, _BETA, _GAMMA, _N, _Y0, _MAX_DV, _V_MIN, _V_MAX = range(9)
+
+
+@njit
+def _inverse_slope(z, direction, a, beta, gamma, n, k_v):
+    s = hysteresis_slope(z, direction, a, beta, gamma, n)
+    return s / (k_v + s)
+
+
+@njit
+def _inverse_rk4(z, h, direction, a, beta, gamma, n, k_v):
+    k1 = _inverse_slope(z, direction, a, beta, gamma, n, k_v)
+    k2 = _inverse_slope(z + 0.5 * h * k1, direction, a, beta, gamma, n, k_v)
+    k3 = _inverse_slope(z + 0.5 * h * k2, direction, a, beta, gamma, n, k_v)
+    k4 = _inverse_slope(z + h * k3, direction, a, beta, gamma, n, k_v)
+    return z + h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+
+
+@njit
+def _advance_z_in_output(z, dy, a, beta, gamma, n, k_v, max_dy):
+    # Same scheme as bouc_wen.advance_z, with the output as variable.
+    direction = 1.0 if dy > 0.0 else -1.0
+    steps = int(math.ceil(abs(dy) / max_dy))
+    h = dy / steps
+    for _ in range(steps):
+        z_next = _inverse_rk4(z, h, direction, a, beta, gamma, n, k_v)
+        if z != 0.0 and (z_next > 0.0) != (z > 0.0) and z_next != 0.0:
+            fraction = z / (z - z_next)
+            z_zero = _inverse_rk4(z, fraction * h, direction, a, beta, gamma, n, k_v)
+            z_next = _inverse_rk4(z_zero, (1.0 - fraction) * h, direction, a, beta, gamma,
+                                  n, k_v)
+        z = z_next
+    return z
+
+
+@njit
+def inverse_feedforward_step(state, coeffs, y_d):
+    """
+    Return the voltage that makes the model output equal ``y_d``.
+
+    Parameters
+    ----------
+    state : numpy.ndarray
+        ``[v, z]``: last commanded voltage [V] and the model's hysteretic
+        displacement there [m]; updated in place.
+    coeffs : numpy.ndarray
+        ``[k_v, A, beta, gamma, n, y0, max_dv, v_min, v_max]`` (SI).
+    y_d : float
+        Displacement setpoint [m]; a non-finite value holds the last voltage.
+
+    Returns
+    -------
+    float
+        Feedforward voltage [V], within ``[v_min, v_max]``.
+
+    """
+    v, z = state[0], state[1]
+    if not math.isfinite(y_d):
+        return v
+    k_v, a, beta, gamma, n = coeffs[_K_V], coeffs[_A], coeffs[_BETA], coeffs[_GAMMA], coeffs[_N]
+    dy = y_d - (k_v * v + coeffs[_Y0] + z)
+    if dy != 0.0:
+        z_new = _advance_z_in_output(z, dy, a, beta, gamma, n, k_v, k_v * coeffs[_MAX_DV])
+        v_new = (y_d - coeffs[_Y0] - z_new) / k_v
+        v_limited = min(max(v_new, coeffs[_V_MIN]), coeffs[_V_MAX])
+        if v_limited != v_new:
+            z_new = advance_z(z, v_limited - v, a, beta, gamma, n, coeffs[_MAX_DV])
+        state[0] = v_limited
+        state[1] = z_new
+    return state[0]
+
+
+@njit
+def paper_feedforward_step(state, coeffs, y_d):
+    """
+    Return the paper's feedforward voltage, eq. (18) with the errata fixed.
+
+    Parameters
+    ----------
+    state : numpy.ndarray
+        ``[v_r, z_hat, v_ff]``: last reference voltage [V], observer state
+        [m] and last output [V]; updated in place.
+    coeffs : numpy.ndarray
+        ``[k_v, A, beta, gamma, n, y0, max_dv, v_min, v_max]`` (SI).
+    y_d : float
+        Displacement setpoint [m]; a non-finite value holds the last voltage.
+
+    Returns
+    -------
+    float
+        Feedforward voltage [V], within ``[v_min, v_max]``.
+
+    """
+    if not math.isfinite(y_d):
+        return state[2]
+    k_v = coeffs[_K_V]
+    v_r = (y_d - coeffs[_Y0]) / k_v
+    z_hat = advance_z(state[1], v_r - state[0], coeffs[_A], coeffs[_BETA], coeffs[_GAMMA],
+                      coeffs[_N], coeffs[_MAX_DV])
+    state[0] = v_r
+    state[1] = z_hat
+    state[2] = min(max(v_r - z_hat / k_v, coeffs[_V_MIN]), coeffs[_V_MAX])
+    return state[2]
+
+
+class _Feedforward:
+    """Common set-up of both compensators: coefficients, limits, reset."""
+
+    _state_size = 2
+    _voltage_index = 0
+
+    def __init__(self, params, v_min=0.0, v_max=150.0, max_dv=DEFAULT_MAX_DV):
+        if not (math.isfinite(v_min) and math.isfinite(v_max) and v_min < v_max):
+            raise ValueError(f'need finite v_min < v_max, got {v_min!r} and {v_max!r}')
+        if not max_dv > 0.0:
+            raise ValueError(f'max_dv must be > 0 V, got {max_dv!r}')
+        self.params = params
+        self.v_min = float(v_min)
+        self.v_max = float(v_max)
+        self.coeffs = np.append(params.coeffs(), [max_dv, v_min, v_max])
+        self.state = np.zeros(self._state_size)
+        self.reset()
+
+    def reset(self, v=None, z=0.0):
+        """
+        Start from rest at a voltage with a given hysteretic state.
+
+        Parameters
+        ----------
+        v : float, optional
+            Voltage [V]; defaults to ``v_min``.
+        z : float, optional
+            Hysteretic displacement of the model there [m].
+
+        """
+        v = self.v_min if v is None else float(v)
+        self.state[:] = 0.0
+        self.state[0] = v
+        self.state[1] = z
+        self.state[self._voltage_index] = v
+
+    @property
+    def voltage(self):
+        """Last feedforward voltage [V]."""
+        return float(self.state[self._voltage_index])
+
+
+class InverseFeedforward(_Feedforward):
+    """
+    Exact inverse of a monotone Bouc-Wen model, one setpoint at a time.
+
+    Parameters
+    ----------
+    params : BoucWenParams
+        Identified model.
+    v_min, v_max : float, optional
+        Voltage limits [V].
+    max_dv : float, optional
+        Largest integration sub-step, as a voltage [V].
+
+    Raises
+    ------
+    ValueError
+        If the limits are invalid or the model's loop is not monotone over
+        ``[v_min, v_max]`` (then no inverse exists).
+
+    """
+
+    def __init__(self, params, v_min=0.0, v_max=150.0, max_dv=DEFAULT_MAX_DV):
+        report = monotonicity(params, v_min, v_max, max_dv) if v_min < v_max else None
+        if report is not None and not report.is_monotone:
+            raise ValueError(
+                'the Bouc-Wen loop is not monotone over the voltage range (smallest slope '
+                f'{report.min_slope:.3g} m/V), so it has no inverse')
+        super().__init__(params, v_min, v_max, max_dv)
+
+    def step(self, y_d):
+        """
+        Return the voltage for a displacement setpoint.
+
+        Parameters
+        ----------
+        y_d : float
+            Setpoint [m].
+
+        Returns
+        -------
+        float
+            Feedforward voltage [V].
+
+        """
+        return inverse_feedforward_step(self.state, self.coeffs, float(y_d))
+
+
+class PaperFeedforward(_Feedforward):
+    """
+    The paper's feedforward: observer driven by the reference voltage.
+
+    Parameters
+    ----------
+    params : BoucWenParams
+        Identified model.
+    v_min, v_max : float, optional
+        Voltage limits [V].
+    max_dv : float, optional
+        Largest integration sub-step [V].
+
+    """
+
+    _state_size = 3
+    _voltage_index = 2
+
+    def step(self, y_d):
+        """
+        Return the voltage for a displacement setpoint.
+
+        Parameters
+        ----------
+        y_d : float
+            Setpoint [m].
+
+        Returns
+        -------
+        float
+            Feedforward voltage [V].
+
+        """
+        return paper_feedforward_step(self.state, self.coeffs, float(y_d))
