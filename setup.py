@@ -1,0 +1,45 @@
+"""Install hvi_ros as an ament_python package."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE_NAME = 'hvi_ros'
+
+NODES = (
+    'plant_simulator',
+    'displacement_sensor',
+    'reference_generator',
+    'feedforward_compensator',
+    'hybrid_controller',
+    'identification',
+    'bag_recorder',
+    'bag_player',
+)
+
+setup(
+    name=PACKAGE_NAME,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
+        ('share/' + PACKAGE_NAME, ['package.xml']),
+        ('share/' + PACKAGE_NAME + '/launch', glob('launch/*.launch.py')),
+        ('share/' + PACKAGE_NAME + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='hvi_ros maintainers',
+    maintainer_email='hvi-ros@example.com',
+    description='Hysteresis linearization of a piezoelectric hybrid vibration isolator.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            f'{node} = {PACKAGE_NAME}.nodes.{node}:main' for node in NODES
+        ] + [
+            f'hvi-identify = {PACKAGE_NAME}.cli.identify:main',
+            f'hvi-experiment = {PACKAGE_NAME}.experiment:main',
+        ],
+    },
+)
