@@ -1,0 +1,68 @@
+# Developer and CI entry points of hvi_ros (GNU make).
+#
+#   make demo    run the closed-loop experiment, writing into results/
+#   make test    run the test suite
+#   make bench   run every bench/*.py script in order
+#   make lint    ament_flake8 and ament_pep257, as ROS CI runs them
+#   make clean   remove generated files (keeps .venv); distclean removes it too
+#
+# Every target first makes sure .venv holds the pinned requirements and an
+# editable install of the package. The stamp file is named after a hash of
+# the files that define that environment, so it is reinstalled only when one
+# of them changes.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -euo pipefail -c
+.DEFAULT_GOAL := test
+.DELETE_ON_ERROR:
+
+PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
+VENV := .venv
+VENV_PYTHON := $(VENV)/bin/python
+ENV_FILES := requirements.txt requirements-dev.txt setup.py setup.cfg
+ENV_HASH := $(shell cat $(ENV_FILES) | sha256sum | cut -c1-16)
+STAMP := $(VENV)/.installed-$(ENV_HASH)
+
+PYTEST_ARGS ?= -q
+DEMO_ARGS ?=
+LINT_PATHS := $(wildcard hvi_ros test bench launch setup.py)
+
+# Tests that start ROS processes must not discover other hosts.
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+
+.PHONY: demo test bench lint clean distclean
+
+# The editable install goes through PEP 660, so its console scripts land in
+# .venv/bin (setup.cfg's ROS script_dir applies only to `setup.py develop`).
+$(STAMP): $(ENV_FILES)
+	test -x $(VENV_PYTHON) || $(PYTHON) -m venv $(VENV)
+	$(VENV_PYTHON) -m pip install --quiet --progress-bar off -r requirements-dev.txt
+	$(VENV_PYTHON) -m pip install --quiet --no-deps --no-build-isolation --use-pep517 -e .
+	rm -f $(VENV)/.installed-*
+	touch $@
+
+demo: $(STAMP)
+	$(VENV)/bin/hvi-experiment $(DEMO_ARGS)
+
+# pytest's own exit status goes through unchanged: 5 (no tests collected)
+# fails the target like any other non-zero status.
+test: $(STAMP)
+	$(VENV_PYTHON) -m pytest $(PYTEST_ARGS) test
+
+bench: $(STAMP)
+	shopt -s nullglob; scripts=(bench/*.py); \
+	if (( $${#scripts[@]} == 0 )); then echo 'no bench/*.py scripts'; exit 0; fi; \
+	for script in "$${scripts[@]}"; do \
+	    echo "== $$script"; $(VENV_PYTHON) "$$script"; \
+	done
+
+lint: $(STAMP)
+	$(VENV)/bin/ament_flake8 $(LINT_PATHS)
+	$(VENV)/bin/ament_pep257 $(LINT_PATHS)
+
+clean:
+	rm -rf build install log results .pytest_cache .hypothesis *.egg-info
+	find hvi_ros test $(wildcard bench) -name __pycache__ -type d -prune -exec rm -rf {} +
+
+distclean: clean
+	rm -rf $(VENV)
