@@ -25,7 +25,8 @@ STAMP := $(VENV)/.installed-$(ENV_HASH)
 
 PYTEST_ARGS ?= -q
 DEMO_ARGS ?=
-LINT_PATHS := $(wildcard hvi_ros test bench launch setup.py)
+# Output folders that lint skips and clean removes (results/: demo and bench).
+GENERATED := build install log results
 
 # Tests that start ROS processes must not discover other hosts.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
@@ -50,18 +51,22 @@ test: $(STAMP)
 	$(VENV_PYTHON) -m pytest $(PYTEST_ARGS) test
 
 bench: $(STAMP)
-	shopt -s nullglob; scripts=(bench/*.py); \
+	@shopt -s nullglob; scripts=(bench/*.py); \
 	if (( $${#scripts[@]} == 0 )); then echo 'no bench/*.py scripts'; exit 0; fi; \
 	for script in "$${scripts[@]}"; do \
 	    echo "== $$script"; $(VENV_PYTHON) "$$script"; \
 	done
 
+# Both linters check every Python file of the checkout, as test_flake8 and
+# test_pep257 do; both run even when the first one fails.
 lint: $(STAMP)
-	$(VENV)/bin/ament_flake8 $(LINT_PATHS)
-	$(VENV)/bin/ament_pep257 $(LINT_PATHS)
+	@status=0; \
+	$(VENV)/bin/ament_flake8 --exclude $(GENERATED) || status=1; \
+	$(VENV)/bin/ament_pep257 --exclude $(GENERATED) || status=1; \
+	exit $$status
 
 clean:
-	rm -rf build install log results .pytest_cache .hypothesis *.egg-info
+	rm -rf $(GENERATED) .pytest_cache .hypothesis *.egg-info
 	find hvi_ros test $(wildcard bench) -name __pycache__ -type d -prune -exec rm -rf {} +
 
 distclean: clean
