@@ -1,0 +1,314 @@
+"""
+PI feedback of the hybrid controller, eq. (20), with limits and anti-windup.
+
+The command is ``u = v_ff + p e + I``, clamped to ``[u_clamp_min,
+u_clamp_max]``, where ``e`` is the error in volts (eq. (21) divides the
+displacement error by ``k_v``) and ``I`` is the integral term in volts,
+kept within ``[i_clamp_min, i_clamp_max]``. The names, the order of
+operations and the anti-windup strategies follow control_toolbox's ``Pid``
+(ros-controls), so that ROS users find what they know:
+
+* the command of a sample uses the integral of the errors before it; the
+  integral is then updated by forward Euler, ``I += i e dt``, and clamped;
+* ``'none'``: always integrate;
+* ``'conditional_integration'``: do not integrate while the command is
+  clamped and the error pushes it further into the limit (control_toolbox
+  tests the sign of the unclamped command, which is the same when the limits
+  straddle zero; the sign of the excess over the limit is tested here, which
+  stays right with a feedforward offset);
+* ``'back_calculation'``: integrate ``i e + (u - u_unclamped) / T_t``, which
+  bleeds the integral towards the value that just reaches the limit. A
+  ``tracking_time_constant`` of 0 selects control_toolbox's default for a
+  controller without derivative, ``T_t = p / i``. ``T_t`` is never taken
+  below ``dt``: with ``T_t = dt`` one sample removes the whole excess, and
+  less would over-correct.
+
+Unlike control_toolbox, a non-finite error or feedforward never yields NaN:
+the controller holds its last valid command and does not integrate.
+"""
+
+from dataclasses import dataclass, replace
+import math
+
+import numpy as np
+
+from hvi_ros.core._jit import njit
+
+__all__ = ['ANTIWINDUP_STRATEGIES', 'PIController', 'PIParams', 'pi_step']
+
+ANTIWINDUP_STRATEGIES = ('none', 'back_calculation', 'conditional_integration')
+"""Accepted values of ``antiwindup_strategy``; the index is the kernel's code."""
+
+_NONE, _BACK_CALCULATION, _CONDITIONAL = range(3)
+_P, _I, _I_MIN, _I_MAX, _U_MIN, _U_MAX, _STRATEGY, _TRACKING, _DT = range(9)
+_INTEGRAL, _COMMAND, _SATURATED, _ERROR = range(4)
+
+
+@dataclass(frozen=True)
+class PIParams:
+    """
+    Gains, limits and anti-windup of the PI controller, SI units.
+
+    Parameters
+    ----------
+    p : float
+        Proportional gain [-] on the error in volts, >= 0.
+    i : float
+        Integral gain [1/s], >= 0.
+    i_clamp_min, i_clamp_max : float, optional
+        Limits of the integral term [V]; may be infinite.
+    u_clamp_min, u_clamp_max : float, optional
+        Limits of the total command, feedforward included [V]; may be
+        infinite. The hybrid controller sets them to the amplifier limits.
+    antiwindup_strategy : str, optional
+        One of :data:`ANTIWINDUP_STRATEGIES`.
+    tracking_time_constant : float, optional
+        Back-calculation time constant [s], >= 0; 0 selects ``p / i``.
+    dt : float, optional
+        Sample period [s], > 0.
+
+    """
+
+    p: float
+    i: float
+    i_clamp_min: float = -math.inf
+    i_clamp_max: float = math.inf
+    u_clamp_min: float = -math.inf
+    u_clamp_max: float = math.inf
+    antiwindup_strategy: str = 'back_calculation'
+    tracking_time_constant: float = 0.0
+    dt: float = 1e-4
+
+    def __post_init__(self):
+        """Check the values; raise ``ValueError`` with the reason."""
+        for name in ('p', 'i', 'tracking_time_constant', 'dt'):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f'{name} must be a finite number, got {value!r}')
+            if value < 0.0:
+                raise ValueError(f'{name} must be >= 0, got {value!r}')
+        if self.dt == 0.0:
+            raise ValueError('dt must be > 0 s, got 0')
+        for low, high in (('i_clamp_min', 'i_clamp_max'), ('u_clamp_min', 'u_clamp_max')):
+            for name in (low, high):
+                value = getattr(self, name)
+                if not isinstance(value, (int, float)) or math.isnan(value):
+                    raise ValueError(f'{name} must be a number, got {value!r}')
+            if getattr(self, low) > getattr(self, high):
+                raise ValueError(f'need {low} <= {high}, got {getattr(self, low)!r} and '
+                                 f'{getattr(self, high)!r}')
+        if self.antiwindup_strategy not in ANTIWINDUP_STRATEGIES:
+            raise ValueError(f'antiwindup_strategy must be one of {ANTIWINDUP_STRATEGIES}, '
+                             f'got {self.antiwindup_strategy!r}')
+
+    @property
+    def effective_tracking_time_constant(self):
+        """Back-calculation time constant in use [s], see the module notes."""
+        tracking = self.tracking_time_constant
+        if tracking == 0.0 and self.i > 0.0:
+            tracking = self.p / self.i
+        return max(tracking, self.dt)
+
+    def coeffs(self):
+        """
+        Return the parameters as the kernel's coefficient array.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``[p, i, i_clamp_min, i_clamp_max, u_clamp_min, u_clamp_max,
+            strategy, tracking_time_constant, dt]`` as float64, with the
+            strategy as its index in :data:`ANTIWINDUP_STRATEGIES` and the
+            effective tracking time constant.
+
+        """
+        return np.array([self.p, self.i, self.i_clamp_min, self.i_clamp_max,
+                         self.u_clamp_min, self.u_clamp_max,
+                         ANTIWINDUP_STRATEGIES.index(self.antiwindup_strategy),
+                         self.effective_tracking_time_constant, self.dt], dtype=float)
+
+    def replace(self, **changes):
+        """
+        Return a copy with some parameters changed.
+
+        Parameters
+        ----------
+        **changes
+            New values by parameter name.
+
+        Returns
+        -------
+        PIParams
+            The checked copy.
+
+        """
+        return replace(self, **changes)
+
+
+@njit
+def pi_step(state, coeffs, error, feedforward, integrate):
+    """
+    Compute one PI command and update the integral term.
+
+    Parameters
+    ----------
+    state : numpy.ndarray
+        ``[integral, command, saturated, error]``: integral term [V], last
+        valid command [V], 1.0 if it was clamped else 0.0, and the error it
+        was computed from [V]; updated in place.
+    coeffs : numpy.ndarray
+        See :meth:`PIParams.coeffs`.
+    error : float
+        Error in volts, ``(y_d - y_measured) / k_v`` [V].
+    feedforward : float
+        Feedforward voltage added to the command [V].
+    integrate : float
+        1.0 to update the integral term, 0.0 to hold it (stale sensor).
+
+    Returns
+    -------
+    float
+        Command clamped to ``[u_clamp_min, u_clamp_max]`` [V]; the last
+        valid command if ``error`` or ``feedforward`` is not finite.
+
+    """
+    if not (math.isfinite(error) and math.isfinite(feedforward)):
+        return state[_COMMAND]
+    integral = state[_INTEGRAL]
+    unclamped = feedforward + coeffs[_P] * error + integral
+    command = min(max(unclamped, coeffs[_U_MIN]), coeffs[_U_MAX])
+    excess = unclamped - command
+    if integrate != 0.0:
+        i_gain, dt = coeffs[_I], coeffs[_DT]
+        strategy = coeffs[_STRATEGY]
+        updated = integral
+        if strategy == _BACK_CALCULATION:
+            if i_gain != 0.0:
+                updated = integral + dt * (i_gain * error - excess / coeffs[_TRACKING])
+        elif strategy == _CONDITIONAL:
+            if not (excess != 0.0 and error * excess > 0.0):
+                updated = integral + dt * i_gain * error
+        else:
+            updated = integral + dt * i_gain * error
+        # An overflowing step (huge error) is dropped rather than kept as inf.
+        if math.isfinite(updated):
+            state[_INTEGRAL] = min(max(updated, coeffs[_I_MIN]), coeffs[_I_MAX])
+    state[_COMMAND] = command
+    state[_SATURATED] = 1.0 if excess != 0.0 else 0.0
+    state[_ERROR] = error
+    return command
+
+
+class PIController:
+    """
+    PI controller stepped one sample at a time.
+
+    Parameters
+    ----------
+    params : PIParams
+        Gains, limits and anti-windup.
+
+    """
+
+    def __init__(self, params):
+        self.params = self._checked(params)
+        self.coeffs = params.coeffs()
+        self.state = np.zeros(4)
+        self.reset()
+
+    @staticmethod
+    def _checked(params):
+        if not isinstance(params, PIParams):
+            raise ValueError(f'params must be PIParams, got {type(params).__name__}')
+        return params
+
+    def reset(self, integral=0.0):
+        """
+        Set the integral term and forget the last command and error.
+
+        The held command becomes the integral term, clamped into the
+        command limits.
+
+        Parameters
+        ----------
+        integral : float, optional
+            Integral term [V], clamped into the integral limits.
+
+        Raises
+        ------
+        ValueError
+            If ``integral`` is not finite.
+
+        """
+        integral = float(integral)
+        if not math.isfinite(integral):
+            raise ValueError(f'integral must be finite, got {integral!r}')
+        p = self.params
+        integral = min(max(integral, p.i_clamp_min), p.i_clamp_max)
+        self.state[:] = (integral, min(max(integral, p.u_clamp_min), p.u_clamp_max), 0.0, 0.0)
+
+    @property
+    def integral(self):
+        """Integral term [V]."""
+        return float(self.state[_INTEGRAL])
+
+    @property
+    def command(self):
+        """Last valid command [V]."""
+        return float(self.state[_COMMAND])
+
+    @property
+    def saturated(self):
+        """Whether the last valid command was clamped to its limits."""
+        return bool(self.state[_SATURATED])
+
+    def set_params(self, params):
+        """
+        Change gains and limits at run time without a jump in the command.
+
+        The integral term keeps its value in volts, so a change of ``i``
+        acts only on future errors. A change of ``p`` is absorbed by the
+        integral term at the last error (bumpless transfer): the next
+        command with the same error and feedforward is unchanged. The
+        integral term and the held command are then clamped into the new
+        limits.
+
+        Parameters
+        ----------
+        params : PIParams
+            New gains, limits and anti-windup.
+
+        Raises
+        ------
+        ValueError
+            If ``params`` is not a ``PIParams``.
+
+        """
+        params = self._checked(params)
+        integral = self.integral + (self.params.p - params.p) * float(self.state[_ERROR])
+        self.state[_INTEGRAL] = min(max(integral, params.i_clamp_min), params.i_clamp_max)
+        self.state[_COMMAND] = min(max(self.command, params.u_clamp_min), params.u_clamp_max)
+        self.params = params
+        self.coeffs = params.coeffs()
+
+    def step(self, error, feedforward=0.0, integrate=True):
+        """
+        Compute the command for one sample.
+
+        Parameters
+        ----------
+        error : float
+            Error in volts [V].
+        feedforward : float, optional
+            Feedforward voltage [V].
+        integrate : bool, optional
+            False holds the integral term, e.g. while the sensor is stale.
+
+        Returns
+        -------
+        float
+            Clamped command [V].
+
+        """
+        return pi_step(self.state, self.coeffs, float(error), float(feedforward),
+                       1.0 if integrate else 0.0)
