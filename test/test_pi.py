@@ -2,11 +2,10 @@
 
 import math
 
+from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIController, PIParams
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
-
-from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIController, PIParams
 
 DT = 1e-4
 AMPLIFIER = {'u_clamp_min': 0.0, 'u_clamp_max': 150.0}

@@ -2,11 +2,10 @@
 
 import math
 
-import numpy as np
-import pytest
-
 from hvi_ros.core.bouc_wen import BoucWenParams, simulate_output
 from hvi_ros.core.plant import PiezoPlant, PlantParams
+import numpy as np
+import pytest
 
 STACK_LIKE = BoucWenParams.from_micrometres(0.266, -0.07764, 0.018003, 0.004771, 1.51)
 # Without hysteresis the quasi-static displacement is k_v v + y0 exactly.

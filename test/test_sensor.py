@@ -2,10 +2,9 @@
 
 import math
 
+from hvi_ros.core.sensor import CapacitiveSensor, sensor_step, SensorParams
 import numpy as np
 import pytest
-
-from hvi_ros.core.sensor import CapacitiveSensor, sensor_step, SensorParams
 
 # A sensor that only filters (no noise, no quantization).
 CLEAN = {'noise_rms_m': 0.0, 'resolution_m': 0.0}

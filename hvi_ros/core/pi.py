@@ -30,9 +30,8 @@ the controller holds its last valid command and does not integrate.
 from dataclasses import dataclass, replace
 import math
 
-import numpy as np
-
 from hvi_ros.core._jit import njit
+import numpy as np
 
 __all__ = ['ANTIWINDUP_STRATEGIES', 'PIController', 'PIParams', 'pi_step']
 

@@ -25,11 +25,10 @@ that feeds it back sees it one sample later, as a real sampled loop does.
 from dataclasses import dataclass
 import math
 
-import numpy as np
-import scipy.linalg
-
 from hvi_ros.core._jit import njit
 from hvi_ros.core.bouc_wen import bouc_wen_step, BoucWenParams, DEFAULT_MAX_DV
+import numpy as np
+import scipy.linalg
 
 __all__ = ['PiezoPlant', 'PlantParams', 'linear_discretization', 'plant_step']
 

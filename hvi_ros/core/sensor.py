@@ -20,9 +20,8 @@ is the same sequence.
 from dataclasses import dataclass
 import math
 
-import numpy as np
-
 from hvi_ros.core._jit import njit
+import numpy as np
 
 __all__ = ['CapacitiveSensor', 'SensorParams', 'sensor_step']
 
