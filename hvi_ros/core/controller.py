@@ -1,0 +1,205 @@
+"""
+The hybrid control law of eqs. (20)-(21) and its simpler modes.
+
+Per sample the law takes the displacement setpoint ``y_d`` [m], the
+feedforward voltage ``v_ff`` [V] and the measured displacement ``y_m`` [m],
+and returns the drive voltage [V]:
+
+* ``open_loop``: ``v = (y_d - y0) / k_v``, the uncompensated linear drive;
+* ``feedforward``: ``v = v_ff``;
+* ``pi``: ``v = K_P e + K_I int(e)``, with ``e = (y_d' - y_m) / k_v`` in
+  volts as in eq. (21);
+* ``hybrid``: ``v = v_ff + K_P e + K_I int(e)``, eq. (20).
+
+``y_d'`` is the setpoint delayed by ``setpoint_delay`` samples: a command
+computed at sample ``k`` shows at the sensor at ``k + 1`` at the earliest, so
+comparing the measurement with the current setpoint would make the PI fight
+the loop's own transport delay.
+
+The output is always within ``[v_min, v_max]`` and, when ``max_slew_rate``
+is positive, changes by at most ``max_slew_rate * dt`` per sample. When the
+measurement is marked invalid (stale or rejected sensor data) the PI holds
+its integral and drops its proportional term, so the command is
+``v_ff`` plus the frozen integral: no wind-up and no jump when data resumes.
+"""
+
+import math
+
+from hvi_ros.core._jit import njit
+from hvi_ros.core.pi import PIController, PIParams, pi_step
+import numpy as np
+
+__all__ = ['CONTROL_MODES', 'HybridController', 'hybrid_step']
+
+CONTROL_MODES = ('open_loop', 'feedforward', 'pi', 'hybrid')
+"""Modes of the law, in the order of their codes in the kernel."""
+
+_MAX_DELAY = 8
+# coeffs: [mode, k_v, y0, v_min, v_max, max_step, delay]
+# state: [v_last, head, y_d history (_MAX_DELAY + 1)]
+_MODE, _K_V, _Y0, _V_MIN, _V_MAX, _MAX_STEP, _DELAY = range(7)
+_V_LAST, _HEAD, _HISTORY = 0, 1, 2
+
+
+@njit
+def hybrid_step(state, coeffs, pi_state, pi_coeffs, y_d, v_ff, y_m, measurement_valid):
+    """
+    Return the drive voltage of one sample of the control law.
+
+    Parameters
+    ----------
+    state : numpy.ndarray
+        Last output [V], then the setpoint history; updated in place.
+    coeffs : numpy.ndarray
+        ``[mode, k_v, y0, v_min, v_max, max_step, delay]``: mode code (index
+        in ``CONTROL_MODES``), model gain [m/V] and offset [m], limits [V],
+        largest change per sample [V] (0 = none), setpoint delay [samples].
+    pi_state, pi_coeffs : numpy.ndarray
+        State and coefficients of the PI kernel (:func:`pi_step`).
+    y_d : float
+        Displacement setpoint [m]; non-finite holds the last output.
+    v_ff : float
+        Feedforward voltage [V]; non-finite holds the last output in the
+        modes that use it.
+    y_m : float
+        Measured displacement [m].
+    measurement_valid : float
+        1.0 when ``y_m`` is fresh and good, 0.0 otherwise.
+
+    Returns
+    -------
+    float
+        Drive voltage [V].
+
+    """
+    mode = int(coeffs[_MODE])
+    v_last = state[_V_LAST]
+    if not math.isfinite(y_d) or (mode in (1, 3) and not math.isfinite(v_ff)):
+        return v_last
+    size = _MAX_DELAY + 1
+    head = (int(state[_HEAD]) + 1) % size
+    state[_HEAD] = head
+    state[_HISTORY + head] = y_d
+    delayed = state[_HISTORY + (head - int(coeffs[_DELAY])) % size]
+    k_v = coeffs[_K_V]
+    if mode == 0:
+        v = (y_d - coeffs[_Y0]) / k_v
+    elif mode == 1:
+        v = v_ff
+    else:
+        feedforward = v_ff if mode == 3 else 0.0
+        valid = measurement_valid > 0.5 and math.isfinite(y_m)
+        error = (delayed - y_m) / k_v if valid else 0.0
+        v = pi_step(pi_state, pi_coeffs, error, feedforward, 1.0 if valid else 0.0)
+    v = min(max(v, coeffs[_V_MIN]), coeffs[_V_MAX])
+    max_step = coeffs[_MAX_STEP]
+    if max_step > 0.0:
+        v = min(max(v, v_last - max_step), v_last + max_step)
+    state[_V_LAST] = v
+    return v
+
+
+class HybridController:
+    """
+    The drive-voltage law of the hybrid controller, one sample at a time.
+
+    Parameters
+    ----------
+    mode : str
+        One of ``CONTROL_MODES``.
+    k_v : float
+        Model gain from voltage to displacement [m/V], > 0.
+    pi : PIParams
+        PI gains and limits; its output clamp is narrowed to the voltage
+        limits.
+    v_min, v_max : float, optional
+        Drive voltage limits [V].
+    y0 : float, optional
+        Model offset [m], used by ``open_loop``.
+    max_slew_rate : float, optional
+        Largest rate of change of the drive [V/s]; 0 disables the limit.
+    setpoint_delay : int, optional
+        Samples by which the setpoint is delayed before it is compared with
+        the measurement, 0 to 8.
+
+    Raises
+    ------
+    ValueError
+        If a value is out of range, with the reason.
+
+    """
+
+    def __init__(self, mode, k_v, pi, v_min=0.0, v_max=150.0, y0=0.0, max_slew_rate=0.0,
+                 setpoint_delay=1):
+        if mode not in CONTROL_MODES:
+            raise ValueError(f'mode must be one of {", ".join(CONTROL_MODES)}, got {mode!r}')
+        checks = [
+            (math.isfinite(k_v) and k_v > 0.0, f'k_v must be > 0 m/V, got {k_v!r}'),
+            (math.isfinite(v_min) and math.isfinite(v_max) and v_min < v_max,
+             f'need finite v_min < v_max, got {v_min!r} and {v_max!r}'),
+            (math.isfinite(y0), f'y0 must be finite, got {y0!r}'),
+            (math.isfinite(max_slew_rate) and max_slew_rate >= 0.0,
+             f'max_slew_rate must be >= 0 V/s, got {max_slew_rate!r}'),
+            (isinstance(setpoint_delay, int) and 0 <= setpoint_delay <= _MAX_DELAY,
+             f'setpoint_delay must be an integer from 0 to {_MAX_DELAY}, '
+             f'got {setpoint_delay!r}'),
+        ]
+        for ok, reason in checks:
+            if not ok:
+                raise ValueError(reason)
+        self.mode = mode
+        pi = pi.replace(u_clamp_min=max(pi.u_clamp_min, v_min),
+                        u_clamp_max=min(pi.u_clamp_max, v_max))
+        self.pi = PIController(pi)
+        self.coeffs = np.array([CONTROL_MODES.index(mode), k_v, y0, v_min, v_max,
+                                max_slew_rate * pi.dt, setpoint_delay], dtype=float)
+        self.state = np.zeros(_HISTORY + _MAX_DELAY + 1)
+        self.reset()
+
+    def reset(self, voltage=None, setpoint=0.0):
+        """
+        Start from rest.
+
+        Parameters
+        ----------
+        voltage : float, optional
+            Output the law starts from [V]; defaults to ``v_min``.
+        setpoint : float, optional
+            Value the setpoint history starts with [m].
+
+        """
+        self.pi.reset()
+        self.state[:] = setpoint
+        self.state[_HEAD] = 0.0
+        self.state[_V_LAST] = self.coeffs[_V_MIN] if voltage is None else voltage
+
+    @property
+    def voltage(self):
+        """Last drive voltage [V]."""
+        return float(self.state[_V_LAST])
+
+    def step(self, y_d, v_ff, y_m, measurement_valid=True):
+        """
+        Return the drive voltage for one sample.
+
+        Parameters
+        ----------
+        y_d : float
+            Displacement setpoint [m].
+        v_ff : float
+            Feedforward voltage [V] (ignored by ``open_loop`` and ``pi``).
+        y_m : float
+            Measured displacement [m] (ignored by ``open_loop`` and
+            ``feedforward``).
+        measurement_valid : bool, optional
+            False when the measurement is stale or was rejected.
+
+        Returns
+        -------
+        float
+            Drive voltage [V], within the limits.
+
+        """
+        return hybrid_step(self.state, self.coeffs, self.pi.state, self.pi.coeffs,
+                           float(y_d), float(v_ff), float(y_m),
+                           1.0 if measurement_valid else 0.0)

@@ -1,0 +1,109 @@
+"""
+Named parameter sets: the paper's numbers and the calibrated plant.
+
+* ``PAPER_PRINTED_HYSTERESIS``: the values of the paper's Section 5
+  (k_v = 0.148 um/V, A = -0.774, beta = 0.1583, gamma = 0.042, n = 1.51,
+  read as micrometre units). Kept for reference only: its loop is not
+  monotone (right after a reversal dy/dv is about -2 um/V, the output falls
+  while the voltage rises), so no stack behaves like it and it has no
+  inverse, and a 60 Hz 0-90 V drive gives max |z| of 3.5 um, not Table 1's
+  2.813 um.
+* ``CALIBRATED_HYSTERESIS`` and ``CALIBRATED_PLANT``: the simulated plant
+  that stands for the paper's isolator. The paper's test drive without
+  control reproduces Table 1's first row (2.813 um, 11.2 %) with a
+  stack-like loop; :mod:`hvi_ros.core.calibration` derives it and the tests
+  check it.
+
+The paper's test is "60 Hz and 90 V sinusoidal". It gives no offset; this
+package drives 90 V peak to peak around 60 V (15 V to 105 V), which leaves
+headroom inside the 0-150 V amplifier for the compensators, whose voltage
+swings wider than the uncompensated one by the hysteresis (about 10 V each
+way).
+"""
+
+from hvi_ros.core.bouc_wen import BoucWenParams
+from hvi_ros.core.pi import PIParams
+from hvi_ros.core.plant import PlantParams
+from hvi_ros.core.sensor import SensorParams
+import numpy as np
+
+__all__ = [
+    'CALIBRATED_HYSTERESIS', 'CALIBRATED_PLANT', 'DEFAULT_PI', 'DEFAULT_SENSOR',
+    'PAPER_PRINTED_HYSTERESIS', 'PAPER_TABLE1', 'PAPER_TEST', 'paper_test_setpoint',
+    'paper_test_voltage',
+]
+
+PAPER_PRINTED_HYSTERESIS = BoucWenParams.from_micrometres(
+    k_v=0.148, A=-0.774, beta=0.1583, gamma=0.042, n=1.51)
+
+CALIBRATED_HYSTERESIS = BoucWenParams(
+    k_v=2.6487037639978817e-07, A=-7.68088090418997e-08, beta=21.305804419757646,
+    gamma=5.652835032405693, n=1.51, y0=0.0)
+
+CALIBRATED_PLANT = PlantParams(
+    hysteresis=CALIBRATED_HYSTERESIS, v_min=0.0, v_max=150.0,
+    natural_frequency_hz=3000.0, damping_ratio=0.2,
+    creep_gain=0.01, creep_time_constant_s=0.5, dt=1e-4)
+"""Default plant: calibrated stack, 0-150 V amplifier, 3 kHz mode, 1 % creep."""
+
+DEFAULT_SENSOR = SensorParams(
+    noise_rms_m=5e-9, resolution_m=1e-9, bandwidth_hz=20000.0, offset_m=0.0,
+    range_min_m=-25e-6, range_max_m=75e-6, seed=0, dt=1e-4)
+"""A capacitive micrometer: 5 nm RMS noise, 1 nm steps, 20 kHz bandwidth."""
+
+DEFAULT_PI = PIParams(
+    p=0.3, i=5000.0, i_clamp_min=-150.0, i_clamp_max=150.0, u_clamp_min=0.0,
+    u_clamp_max=150.0, antiwindup_strategy='back_calculation', dt=1e-4)
+"""PI gains of the hybrid controller at 10 kHz (error in volts, eq. 21)."""
+
+PAPER_TEST = {'frequency_hz': 60.0, 'v_mean': 60.0, 'v_amplitude': 45.0, 'cycles': 6}
+"""The paper's test drive: 60 Hz, 90 V peak to peak, here around 60 V."""
+
+PAPER_TABLE1 = {
+    'open_loop': {'max_error_m': 2.813e-6, 'nonlinearity_pct': 11.2},
+    'feedforward': {'max_error_m': 0.8031e-6, 'nonlinearity_pct': 4.015},
+    'hybrid': {'max_error_m': 0.052e-6, 'nonlinearity_pct': 0.26},
+}
+"""Table 1 of the paper, sinusoidal drive."""
+
+
+def paper_test_voltage(t):
+    """
+    Return the paper's test drive voltage, starting at its minimum.
+
+    Parameters
+    ----------
+    t : array_like
+        Time [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        Voltage [V], 15 V to 105 V at 60 Hz.
+
+    """
+    test = PAPER_TEST
+    phase = 2.0 * np.pi * test['frequency_hz'] * np.asarray(t, dtype=float)
+    return test['v_mean'] - test['v_amplitude'] * np.cos(phase)
+
+
+def paper_test_setpoint(t, k_v, y0=0.0):
+    """
+    Return the setpoint of the paper's test: the linear image of the drive.
+
+    Parameters
+    ----------
+    t : array_like
+        Time [s].
+    k_v : float
+        Gain of the desired linear actuator [m/V].
+    y0 : float, optional
+        Offset [m].
+
+    Returns
+    -------
+    numpy.ndarray
+        Setpoint ``y_d = k_v v(t) + y0`` [m].
+
+    """
+    return k_v * paper_test_voltage(t) + y0

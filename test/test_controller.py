@@ -1,0 +1,95 @@
+"""Tests of the hybrid control law: modes, limits, delay, invalid data."""
+
+import math
+
+from hvi_ros.core.controller import CONTROL_MODES, HybridController
+from hvi_ros.core.pi import PIParams
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import pytest
+
+K_V = 2.65e-7
+PI = PIParams(p=0.5, i=2000.0, dt=1e-4)
+
+
+def _law(mode, **kwargs):
+    law = HybridController(mode, K_V, PI, 0.0, 150.0, **kwargs)
+    law.reset(voltage=20.0, setpoint=K_V * 20.0)
+    return law
+
+
+def test_open_loop_is_the_linear_inverse():
+    law = HybridController('open_loop', K_V, PI, 0.0, 150.0, y0=1e-6)
+    assert law.step(K_V * 40.0 + 1e-6, math.nan, math.nan) == pytest.approx(40.0)
+
+
+def test_feedforward_passes_the_compensator_voltage():
+    assert _law('feedforward').step(K_V * 40.0, 42.5, math.nan) == 42.5
+
+
+def test_hybrid_is_feedforward_plus_pi_of_the_delayed_setpoint():
+    law = _law('hybrid', setpoint_delay=1)
+    y_m = K_V * 19.0
+    first = law.step(K_V * 30.0, 31.0, y_m)
+    # The error uses the setpoint of the previous sample (20 V worth).
+    assert first == pytest.approx(31.0 + PI.p * 1.0)
+    second = law.step(K_V * 40.0, 41.0, y_m)
+    integral = PI.i * PI.dt * 1.0
+    assert second == pytest.approx(41.0 + PI.p * 11.0 + integral)
+
+
+def test_pi_mode_has_no_feedforward():
+    law = _law('pi', setpoint_delay=0)
+    assert law.step(K_V * 30.0, 99.0, K_V * 20.0) == pytest.approx(PI.p * 10.0)
+
+
+def test_invalid_measurement_freezes_the_integral_and_drops_p():
+    law = _law('hybrid', setpoint_delay=0)
+    for _ in range(50):
+        law.step(K_V * 30.0, 30.0, K_V * 29.0)
+    frozen = law.pi.integral
+    for _ in range(50):
+        v = law.step(K_V * 30.0, 30.0, math.nan, measurement_valid=False)
+        assert v == pytest.approx(30.0 + frozen)
+    assert law.pi.integral == frozen
+
+
+def test_slew_rate_limits_each_step():
+    law = _law('feedforward', max_slew_rate=1e4)
+    steps = [law.step(K_V * 100.0, 100.0, math.nan) for _ in range(3)]
+    assert steps == pytest.approx([21.0, 22.0, 23.0])
+
+
+@pytest.mark.parametrize('mode', CONTROL_MODES)
+def test_non_finite_setpoint_holds_the_last_voltage(mode):
+    law = _law(mode)
+    assert law.step(math.nan, 50.0, K_V * 20.0) == 20.0
+
+
+@pytest.mark.parametrize('kwargs, reason', [
+    ({'mode': 'fast'}, 'mode'), ({'k_v': 0.0}, 'k_v'), ({'v_min': 150.0}, 'v_min'),
+    ({'max_slew_rate': -1.0}, 'max_slew_rate'), ({'setpoint_delay': 9}, 'setpoint_delay'),
+])
+def test_bad_values_are_refused_with_a_reason(kwargs, reason):
+    arguments = {'mode': 'hybrid', 'k_v': K_V, 'pi': PI, 'v_min': 0.0, 'v_max': 150.0}
+    arguments.update(kwargs)
+    with pytest.raises(ValueError, match=reason):
+        HybridController(**arguments)
+
+
+ANY_FLOAT = st.floats(allow_nan=True, allow_infinity=True)
+
+
+@settings(max_examples=200, deadline=None)
+@given(mode=st.sampled_from(CONTROL_MODES),
+       inputs=st.lists(st.tuples(ANY_FLOAT, ANY_FLOAT, ANY_FLOAT, st.booleans()),
+                       min_size=1, max_size=60))
+def test_drive_never_leaves_its_limits(mode, inputs):
+    law = HybridController(mode, K_V, PI, 5.0, 120.0, max_slew_rate=2e5)
+    law.reset(voltage=50.0)
+    last = 50.0
+    for y_d, v_ff, y_m, valid in inputs:
+        v = law.step(y_d, v_ff, y_m, valid)
+        assert 5.0 <= v <= 120.0
+        assert abs(v - last) <= 2e5 * PI.dt * (1 + 1e-12)
+        last = v
