@@ -26,7 +26,7 @@ its integral and drops its proportional term, so the command is
 import math
 
 from hvi_ros.core._jit import njit
-from hvi_ros.core.pi import PIController, PIParams, pi_step
+from hvi_ros.core.pi import pi_step, PIController
 import numpy as np
 
 __all__ = ['CONTROL_MODES', 'HybridController', 'hybrid_step']
