@@ -182,6 +182,23 @@ class CapacitiveSensor:
         # The noise-free reading of the settled filter.
         sensor_step(self.state, self.coeffs, displacement, 0.0)
 
+    def draw_noise(self, count):
+        """
+        Draw the standard normal values of the next samples in one block.
+
+        Parameters
+        ----------
+        count : int
+            Number of samples.
+
+        Returns
+        -------
+        numpy.ndarray
+            The values ``step`` would have drawn for those samples.
+
+        """
+        return self._rng.standard_normal(count)
+
     @property
     def output(self):
         """Last measured displacement [m]."""
