@@ -102,13 +102,13 @@ def test_multisine_is_the_sum_of_its_components():
     assert isinstance(multisine(0.01, [1.0], [7.0]), float)
 
 
-def test_paper_test_voltage_spans_0_to_90_volts_at_60_hz():
+def test_paper_test_voltage_spans_90_volts_at_60_hz():
     t = np.arange(0.0, 0.1, 1e-5)
     v = paper_test_voltage(t)
-    assert v[0] == pytest.approx(0.0, abs=1e-12)
-    assert v.min() == pytest.approx(0.0, abs=1e-9)
-    assert v.max() == pytest.approx(90.0, abs=1e-6)
-    assert paper_test_voltage(1.0 / 120.0) == pytest.approx(90.0)
+    assert v[0] == pytest.approx(15.0, abs=1e-12)
+    assert v.min() == pytest.approx(15.0, abs=1e-9)
+    assert v.max() == pytest.approx(105.0, abs=1e-6)
+    assert paper_test_voltage(1.0 / 120.0) == pytest.approx(105.0)
     np.testing.assert_allclose(paper_test_voltage(t + 1.0 / 60.0), v, atol=1e-9)
 
 

@@ -24,13 +24,12 @@ way).
 from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.pi import PIParams
 from hvi_ros.core.plant import PlantParams
+from hvi_ros.core.references import paper_test_voltage
 from hvi_ros.core.sensor import SensorParams
-import numpy as np
 
 __all__ = [
     'CALIBRATED_HYSTERESIS', 'CALIBRATED_PLANT', 'DEFAULT_PI', 'DEFAULT_SENSOR',
     'PAPER_PRINTED_HYSTERESIS', 'PAPER_TABLE1', 'PAPER_TEST', 'paper_test_setpoint',
-    'paper_test_voltage',
 ]
 
 PAPER_PRINTED_HYSTERESIS = BoucWenParams.from_micrometres(
@@ -67,26 +66,6 @@ PAPER_TABLE1 = {
 """Table 1 of the paper, sinusoidal drive."""
 
 
-def paper_test_voltage(t):
-    """
-    Return the paper's test drive voltage, starting at its minimum.
-
-    Parameters
-    ----------
-    t : array_like
-        Time [s].
-
-    Returns
-    -------
-    numpy.ndarray
-        Voltage [V], 15 V to 105 V at 60 Hz.
-
-    """
-    test = PAPER_TEST
-    phase = 2.0 * np.pi * test['frequency_hz'] * np.asarray(t, dtype=float)
-    return test['v_mean'] - test['v_amplitude'] * np.cos(phase)
-
-
 def paper_test_setpoint(t, k_v, y0=0.0):
     """
     Return the setpoint of the paper's test: the linear image of the drive.
@@ -103,7 +82,8 @@ def paper_test_setpoint(t, k_v, y0=0.0):
     Returns
     -------
     numpy.ndarray
-        Setpoint ``y_d = k_v v(t) + y0`` [m].
+        Setpoint ``y_d = k_v v(t) + y0`` [m], with ``v(t)`` from
+        :func:`hvi_ros.core.references.paper_test_voltage`.
 
     """
     return k_v * paper_test_voltage(t) + y0

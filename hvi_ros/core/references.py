@@ -232,8 +232,10 @@ def paper_test_voltage(t):
     """
     Return the paper's test drive, "60 Hz and 90 V sinusoidal".
 
-    ``45 - 45 cos(2 pi 60 t)`` volts: from 0 V to 90 V and back at 60 Hz,
-    starting at 0 V.
+    ``60 - 45 cos(2 pi 60 t)`` volts: 90 V peak to peak, from 15 V to 105 V
+    and back at 60 Hz, starting at 15 V. The paper gives no offset; this one
+    leaves the compensators headroom inside a 0-150 V amplifier (see
+    :mod:`hvi_ros.core.presets`).
 
     Parameters
     ----------
@@ -246,7 +248,7 @@ def paper_test_voltage(t):
         Drive voltage [V].
 
     """
-    return sine(t, amplitude=45.0, offset=45.0, frequency_hz=60.0, phase=-0.5 * math.pi)
+    return sine(t, amplitude=45.0, offset=60.0, frequency_hz=60.0, phase=-0.5 * math.pi)
 
 
 def _finite(name, value):
