@@ -1,0 +1,91 @@
+"""
+Figures of the experiment, after the paper's Figs. 4, 7, 8 and 9.
+
+Only the experiment runner imports this module; the numerics never plot.
+"""
+
+import matplotlib
+
+matplotlib.use('Agg')
+
+import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+import numpy as np  # noqa: E402
+
+__all__ = ['plot_identification', 'plot_run']
+
+_UM = 1e6
+
+
+def plot_identification(v, y, y_model, k_v, y0, path):
+    """
+    Save the identification figure: loop, decomposition, model fit.
+
+    Parameters
+    ----------
+    v, y : array_like
+        Drive voltage [V] and measured displacement [m].
+    y_model : array_like
+        Output of the identified model along ``v`` [m].
+    k_v, y0 : float
+        Identified linear part [m/V] and offset [m].
+    path : str
+        PNG file to write.
+
+    """
+    v, y, y_model = (np.asarray(x, dtype=float) for x in (v, y, y_model))
+    figure, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    axes[0].plot(v, y * _UM, lw=0.8, label='measured')
+    axes[0].plot(v, (k_v * v + y0) * _UM, lw=1.0, label='linear part $k_v v + y_0$')
+    axes[0].set(xlabel='drive voltage [V]', ylabel='displacement [um]',
+                title='(a) loop and its linear part (Fig. 4)')
+    axes[1].plot(v, (y - k_v * v - y0) * _UM, lw=0.8)
+    axes[1].set(xlabel='drive voltage [V]', ylabel='z [um]',
+                title='(b) hysteretic part (Fig. 4c)')
+    axes[2].plot(v, y * _UM, lw=0.8, label='measured')
+    axes[2].plot(v, y_model * _UM, lw=0.8, ls='--', label='identified model')
+    axes[2].set(xlabel='drive voltage [V]', ylabel='displacement [um]',
+                title='(c) model against measurement (Fig. 7)')
+    for axis in axes:
+        axis.grid(alpha=0.3)
+    axes[0].legend()
+    axes[2].legend()
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def plot_run(t, y_d, y_a, v, title, path):
+    """
+    Save a run's figure: time response, error and voltage-output loop.
+
+    Parameters
+    ----------
+    t : array_like
+        Time [s].
+    y_d, y_a : array_like
+        Setpoint and true output [m].
+    v : array_like
+        Drive voltage [V].
+    title : str
+        Figure title.
+    path : str
+        PNG file to write.
+
+    """
+    t, y_d, y_a, v = (np.asarray(x, dtype=float) for x in (t, y_d, y_a, v))
+    figure, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    axes[0].plot(t * 1e3, y_d * _UM, lw=1.0, label='desired $y_d$')
+    axes[0].plot(t * 1e3, y_a * _UM, lw=0.8, ls='--', label='actual $y_a$')
+    axes[0].set(xlabel='time [ms]', ylabel='displacement [um]', title='(a) output')
+    axes[0].legend()
+    axes[1].plot(t * 1e3, (y_a - y_d) * _UM, lw=0.8)
+    axes[1].set(xlabel='time [ms]', ylabel='error [um]', title='(b) error $y_a - y_d$')
+    axes[2].plot(v, y_a * _UM, lw=0.8)
+    axes[2].set(xlabel='drive voltage [V]', ylabel='displacement [um]',
+                title='(c) drive voltage against output')
+    for axis in axes:
+        axis.grid(alpha=0.3)
+    figure.suptitle(title)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)

@@ -1,0 +1,149 @@
+"""
+Table 1 of the experiment: rows, JSON and Markdown beside the paper's numbers.
+
+A row is computed from a run's time series (setpoint, true output and drive
+voltage), whichever way the run was made: the offline loop or the ROS graph
+recorded to a bag.
+"""
+
+import json
+import os
+import tempfile
+
+from hvi_ros.core.metrics import summarize
+from hvi_ros.core.presets import PAPER_TABLE1
+
+__all__ = ['PAPER_ROW_OF', 'ROW_LABELS', 'format_table', 'table_row', 'write_json_atomic',
+           'write_table']
+
+ROW_LABELS = {
+    'open_loop': 'without control',
+    'feedforward_paper': 'feedforward, paper observer (eq. 18)',
+    'feedforward_inverse': 'feedforward, exact inverse',
+    'pi_only': 'PI only',
+    'hybrid_paper': 'hybrid, paper observer + PI',
+    'hybrid': 'hybrid, exact inverse + PI',
+}
+"""Human names of the experiment's runs."""
+
+PAPER_ROW_OF = {'open_loop': 'open_loop', 'feedforward_paper': 'feedforward',
+                'hybrid_paper': 'hybrid'}
+"""The paper's Table 1 row each run corresponds to."""
+
+
+def table_row(control, y_d, y_a, v, settle_samples):
+    """
+    Return one row of the table from a run's series.
+
+    Parameters
+    ----------
+    control : str
+        Run name, a key of ``ROW_LABELS``.
+    y_d, y_a : array_like
+        Setpoint and true output, aligned sample by sample [m].
+    v : array_like
+        Drive voltage of the same samples [V].
+    settle_samples : int
+        Leading samples left out as settling.
+
+    Returns
+    -------
+    dict
+        ``control``, ``max_error_m``, ``nonlinearity_pct``, ``rms_error_m``
+        and ``hysteresis_width_m``.
+
+    """
+    keep = slice(settle_samples, None)
+    metrics = summarize(y_d[keep], y_a[keep], v=v[keep])
+    return {'control': control, **{key: float(value) for key, value in metrics.items()}}
+
+
+def format_table(rows):
+    """
+    Return the rows as a Markdown table beside the paper's Table 1.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows from :func:`table_row`.
+
+    Returns
+    -------
+    str
+        Markdown, errors in micrometres.
+
+    """
+    lines = ['| control | max error [um] | non-linearity [%] | RMS error [um] '
+             '| paper: max error [um] | paper: non-linearity [%] |',
+             '| --- | ---: | ---: | ---: | ---: | ---: |']
+    for row in rows:
+        paper = PAPER_TABLE1.get(PAPER_ROW_OF.get(row['control'], ''))
+        paper_cells = (f'{paper["max_error_m"] * 1e6:.4g} | {paper["nonlinearity_pct"]:.4g}'
+                       if paper else '- | -')
+        lines.append(f'| {ROW_LABELS.get(row["control"], row["control"])} '
+                     f'| {row["max_error_m"] * 1e6:.4f} | {row["nonlinearity_pct"]:.3f} '
+                     f'| {row["rms_error_m"] * 1e6:.4f} | {paper_cells} |')
+    return '\n'.join(lines) + '\n'
+
+
+def write_json_atomic(path, document):
+    """
+    Write a JSON document so that a reader never sees a partial file.
+
+    Parameters
+    ----------
+    path : str
+        Destination.
+    document : object
+        JSON-serializable content.
+
+    """
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=folder, prefix='.tmp-')
+    try:
+        with os.fdopen(handle, 'w') as stream:
+            json.dump(document, stream, indent=2)
+            stream.write('\n')
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        os.unlink(temporary)
+        raise
+
+
+def write_table(folder, rows, identified, plant, extra=None):
+    """
+    Write ``table1.json`` and ``table1.md`` into a folder.
+
+    Parameters
+    ----------
+    folder : str
+        Output folder, created if needed.
+    rows : list of dict
+        Rows from :func:`table_row`.
+    identified : dict
+        Identified Bouc-Wen parameters (SI).
+    plant : dict
+        True parameters of the simulated plant (SI).
+    extra : dict, optional
+        More fields for the JSON document (settings of the run).
+
+    Returns
+    -------
+    tuple of str
+        Paths of the JSON and Markdown files.
+
+    """
+    json_path = os.path.join(folder, 'table1.json')
+    md_path = os.path.join(folder, 'table1.md')
+    write_json_atomic(json_path, {'rows': rows, 'identified': identified, 'plant': plant,
+                                  'units': {'max_error_m': 'm', 'rms_error_m': 'm',
+                                            'hysteresis_width_m': 'm',
+                                            'nonlinearity_pct': '%'},
+                                  **(extra or {})})
+    with open(md_path, 'w') as stream:
+        stream.write('# Table 1: hysteresis linearization, sinusoidal drive\n\n')
+        stream.write(format_table(rows))
+    return json_path, md_path
