@@ -531,18 +531,20 @@ class _OutputFit:
         s, zz = self.slope_scale, self.z_scale ** x[4]
         params = BoucWenParams(k_v=1.0, A=x[1] * s, beta=x[2] * s / zz, gamma=x[3] * s / zz,
                                n=x[4])
-        z = np.concatenate([
-            simulate_hysteresis(path, params, z0=z0 * self.y_scale, max_dv=self.max_dv)
-            for path, z0 in zip(self.paths, x[6:])])
-        return z / self.y_scale
+        # Trial parameters may diverge; residuals() bounds what comes out.
+        with np.errstate(over='ignore', invalid='ignore'):
+            z = np.concatenate([
+                simulate_hysteresis(path, params, z0=z0 * self.y_scale, max_dv=self.max_dv)
+                for path, z0 in zip(self.paths, x[6:])])
+            return z / self.y_scale
 
     def residuals(self, x):
         """Return the scaled output errors at the kept samples."""
         model = x[0] * self.slope_scale * self.v / self.y_scale + x[5] + self._z(x)
         r = model - self.data / self.y_scale
         # A diverging trial (a shape coefficient of the wrong sign) gives
-        # inf/nan; a large finite residual makes the solver step back.
-        return np.where(np.isfinite(r), r, 1e3)
+        # huge or non-finite errors; bounded ones make the solver step back.
+        return np.clip(np.nan_to_num(r, nan=1e3), -1e3, 1e3)
 
     def jacobian(self, x):
         """Return d(residuals)/dx: k_v and y0 exactly, the rest by differences."""
@@ -583,25 +585,30 @@ def _scan_k_v(v, y, k_line, fit, window, bins, zero_band):
     path; a grid of +-50 % in 5 % steps is refined by a bounded scalar
     search around its best point.
     """
+    if not k_line > 0.0:
+        raise IdentificationError(
+            f'the line through the loop has slope {k_line:.3g} m/V: the output does not '
+            f'rise with the voltage')
     first = slice(fit.starts[0], fit.starts[1] if fit.starts.size > 1 else v.size)
+    # Worse than any fit, whose errors are clipped, yet finite for the search.
+    failed = 1e7 * fit.v.size
+    failures = []
 
     def cost(k_v):
-        if not k_v > 0.0:
-            return math.inf
         y0 = _offset_for(v, y, k_v)
         try:
             params, _ = _paper_estimate(v[first], y[first], k_v, y0, window, bins, zero_band)
-        except IdentificationError:
-            return math.inf
-        value = fit.cost(fit.to_x(params, y[fit.starts] - k_v * v[fit.starts] - y0))
-        return value if math.isfinite(value) else math.inf
+        except IdentificationError as error:
+            failures.append(str(error))
+            return failed
+        return fit.cost(fit.to_x(params, y[fit.starts] - k_v * v[fit.starts] - y0))
 
     grid = k_line * (1.0 + _K_V_GRID)
     costs = np.array([cost(k_v) for k_v in grid])
     best = int(np.argmin(costs))
-    if not math.isfinite(costs[best]):
+    if costs[best] >= failed:
         raise IdentificationError(
-            'no k_v within 50 % of the line fit gives a usable hysteresis estimate')
+            f'no k_v within 50 % of the line fit gives a usable estimate: {failures[0]}')
     bounds = grid[max(best - 1, 0)], grid[min(best + 1, grid.size - 1)]
     refined = minimize_scalar(cost, bounds=bounds, method='bounded',
                               options={'xatol': 1e-4 * abs(k_line)})
