@@ -1,0 +1,256 @@
+"""
+Command line, timing, tables and JSON output of the benchmark scripts.
+
+Every figure a benchmark prints is measured in the same run as the baseline
+it is compared with, and printed as a ratio to it: the machine may be busy
+with other work, so absolute figures from different runs do not compare.
+"""
+
+import argparse
+import json
+import math
+import os
+import platform
+import time
+
+__all__ = [
+    'best_time', 'format_count', 'format_ratio', 'format_seconds', 'machine',
+    'parse_args', 'print_table', 'ratio', 'write_json',
+]
+
+
+def parse_args(description, add_arguments=None, argv=None):
+    """
+    Parse the options every benchmark script has, plus its own.
+
+    Parameters
+    ----------
+    description : str
+        Text of ``--help``.
+    add_arguments : callable, optional
+        Called with the ``argparse.ArgumentParser`` to add more options.
+    argv : list of str, optional
+        Arguments; defaults to ``sys.argv[1:]``.
+
+    Returns
+    -------
+    argparse.Namespace
+        ``quick`` (bool), ``json`` (path or None) and the script's options.
+
+    """
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument('--quick', action='store_true',
+                        help='short run with smaller sizes and fewer repeats')
+    parser.add_argument('--json', metavar='PATH', default=None,
+                        help='also write the results to this JSON file')
+    if add_arguments is not None:
+        add_arguments(parser)
+    return parser.parse_args(argv)
+
+
+def best_time(function, repeats, setup=None, clock=time.perf_counter, budget=0.0,
+              max_repeats=100):
+    """
+    Return the shortest duration of several calls of a function.
+
+    The minimum is the figure least disturbed by other work on the machine.
+
+    Parameters
+    ----------
+    function : callable
+        Called with the value ``setup`` returns, or with no argument.
+    repeats : int
+        Fewest timed calls, >= 1.
+    setup : callable, optional
+        Called before each timed call, outside the timing.
+    clock : callable, optional
+        Clock in seconds: ``time.perf_counter`` for wall time,
+        ``time.thread_time`` for the CPU time of this thread, which leaves
+        out the time the CPU spent on other processes.
+    budget : float, optional
+        Keep calling until the timed calls add up to this many seconds.
+    max_repeats : int, optional
+        Most timed calls when ``budget`` asks for more.
+
+    Returns
+    -------
+    float
+        Shortest duration [s].
+
+    """
+    best, total, calls = math.inf, 0.0, 0
+    while calls < max(1, int(repeats)) or (total < budget and calls < max_repeats):
+        args = () if setup is None else (setup(),)
+        start = clock()
+        function(*args)
+        elapsed = clock() - start
+        best, total, calls = min(best, elapsed), total + elapsed, calls + 1
+    return best
+
+
+def ratio(value, baseline):
+    """
+    Return ``value / baseline``, NaN when either is missing or zero.
+
+    Parameters
+    ----------
+    value, baseline : float or None
+        The figure and its baseline, in the same unit.
+
+    Returns
+    -------
+    float
+        The ratio.
+
+    """
+    if value is None or baseline is None or baseline == 0.0:
+        return math.nan
+    return float(value) / float(baseline)
+
+
+def format_count(value):
+    """
+    Format a rate or a count with three significant digits.
+
+    Parameters
+    ----------
+    value : float or None
+        The number.
+
+    Returns
+    -------
+    str
+        E.g. ``'1.23e+06'``, or ``'-'`` when missing.
+
+    """
+    if value is None or not math.isfinite(value):
+        return '-'
+    return f'{value:.3g}' if abs(value) < 1e4 else f'{value:.3e}'
+
+
+def format_ratio(value):
+    """
+    Format a ratio to its baseline.
+
+    Parameters
+    ----------
+    value : float or None
+        The ratio.
+
+    Returns
+    -------
+    str
+        E.g. ``'12.3x'``, or ``'-'`` when missing.
+
+    """
+    if value is None or not math.isfinite(value):
+        return '-'
+    return f'{value:.3g}x'
+
+
+def format_seconds(value):
+    """
+    Format a duration in the unit that suits it.
+
+    Parameters
+    ----------
+    value : float or None
+        Duration [s].
+
+    Returns
+    -------
+    str
+        E.g. ``'12.3 us'``, or ``'-'`` when missing.
+
+    """
+    if value is None or not math.isfinite(value):
+        return '-'
+    for scale, unit in ((1.0, 's'), (1e-3, 'ms'), (1e-6, 'us')):
+        if abs(value) >= scale:
+            return f'{value / scale:.3g} {unit}'
+    return f'{value / 1e-9:.3g} ns'
+
+
+def print_table(title, headers, rows):
+    """
+    Print a table as Markdown, so that it can go into the docs as it is.
+
+    Parameters
+    ----------
+    title : str
+        Printed above the table.
+    headers : sequence of str
+        Column names.
+    rows : sequence of sequence
+        Cells, converted with ``str``.
+
+    """
+    cells = [[str(cell) for cell in row] for row in rows]
+    widths = [max([len(header)] + [len(row[i]) for row in cells])
+              for i, header in enumerate(headers)]
+
+    def line(values):
+        return '| ' + ' | '.join(value.ljust(width)
+                                 for value, width in zip(values, widths)) + ' |'
+
+    print(f'\n{title}\n')
+    print(line(headers))
+    print('| ' + ' | '.join('-' * width for width in widths) + ' |')
+    for row in cells:
+        print(line(row))
+    print(flush=True)
+
+
+def machine():
+    """
+    Describe the machine without naming it.
+
+    Returns
+    -------
+    dict
+        ``cpus`` (usable by this process), ``cpu_model``, ``memory_gib``,
+        ``python`` and ``load_average`` (1, 5, 15 min) where known.
+
+    """
+    model = platform.processor() or None
+    try:
+        with open('/proc/cpuinfo', encoding='utf-8') as cpuinfo:
+            for entry in cpuinfo:
+                if entry.startswith('model name'):
+                    model = entry.split(':', 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    memory = None
+    try:
+        memory = os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES') / 2 ** 30
+    except (ValueError, OSError, AttributeError):
+        pass
+    try:
+        load = list(os.getloadavg())
+    except OSError:
+        load = None
+    return {'cpus': len(os.sched_getaffinity(0)), 'cpu_model': model,
+            'memory_gib': None if memory is None else round(memory, 1),
+            'python': platform.python_version(), 'load_average': load}
+
+
+def write_json(path, results):
+    """
+    Write a benchmark's results, with the machine description, as JSON.
+
+    Parameters
+    ----------
+    path : str or None
+        Output file; nothing is written when None.
+    results : dict
+        JSON-ready results.
+
+    """
+    if path is None:
+        return
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    with open(path, 'w', encoding='utf-8') as output:
+        json.dump({'machine': machine(), **results}, output, indent=2, allow_nan=True)
+        output.write('\n')
