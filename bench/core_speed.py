@@ -60,9 +60,9 @@ BUDGET = {False: 0.5, True: 0.1}
 """Least CPU time spent on each timed figure [s], by ``--quick``."""
 
 SIZES = {
-    False: {'growth': (10 ** 4, 10 ** 5, 10 ** 6), 'steps': 10 ** 5, 'pure': 20000,
+    False: {'growth': (10 ** 4, 10 ** 5, 10 ** 6), 'pure': 20000,
             'ivp': 10000, 'window': 2000, 'profile': 10 ** 5, 'repeats': 3},
-    True: {'growth': (10 ** 4, 10 ** 5), 'steps': 20000, 'pure': 5000, 'ivp': 2000,
+    True: {'growth': (10 ** 4, 10 ** 5), 'pure': 5000, 'ivp': 2000,
            'window': 1000, 'profile': 20000, 'repeats': 2},
 }
 
@@ -622,7 +622,7 @@ def main(argv=None):
     warm_up()
     growth = {}
     for size in sizes['growth']:
-        growth[size] = time_paths(size, repeats, min(size, sizes['steps']), budget)
+        growth[size] = time_paths(size, repeats, budget=budget)
     top = growth[max(growth)]
     pure = pure_python(sizes['pure'], repeats)
     report = accuracy(sizes['window'])
