@@ -1,0 +1,287 @@
+"""
+Lockstep closed loop over DDS: simulated steps per second of wall time.
+
+The five nodes of the loop (plant simulator, displacement sensor, reference
+generator, feedforward compensator, hybrid controller) run as separate
+processes in lockstep: the plant advances one sample per drive voltage it
+receives. The figure is the plant's own count of samples per wall second,
+from sample 0 to the last one.
+
+Baseline, measured in the same run before and after the loops: the round
+trip time (RTT) of a bare Float64 ping-pong between two processes with the
+loop's QoS. One step needs at least three one-way hops (plant -> sensor ->
+controller -> plant), 1.5 RTT, so the floor is ``1 / (1.5 RTT)`` steps/s;
+the reference path (plant -> /clock -> reference -> feedforward ->
+controller -> plant) has four hops, so ``1 / (2 RTT)`` is what the graph can
+reach at best. Runs of several lengths, without and with one extra
+subscriber (a recorder of the plant output in this process, which also
+checks the run against the offline loop).
+
+Run ``python bench/ros_loop.py [--quick] [--json PATH]``; the ROS domain is
+``HVI_BENCH_DOMAIN_ID`` (see ``benchlib.ros``).
+"""
+
+import math
+import re
+import sys
+import time
+
+from benchlib.report import format_count, format_ratio, parse_args, print_table, ratio, write_json
+from benchlib.ros import children_cpu_seconds, enter_bench_domain, missing_nodes, round_trip
+from hvi_ros.core.closed_loop import build_loop, run_closed_loop
+from hvi_ros.core.presets import (
+    CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TEST,
+)
+import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+TARGET_OF_FLOOR = 0.6
+"""Target: steps/s at least this fraction of the 1.5-RTT floor."""
+
+V_START = 15.0
+SAMPLE_RATE_HZ = 10000.0
+_STARTED = 'lockstep start'
+_FINISHED = re.compile(r'finished (\d+) samples in ([0-9.]+) s')
+
+SIZES = {
+    False: {'lengths': (2000, 5000, 20000), 'round_trips': 3000},
+    True: {'lengths': (1000, 3000), 'round_trips': 1000},
+}
+
+
+def graph_parameters(steps, extra_subscribers):
+    """
+    Return the node parameters of a lockstep run of the paper's test.
+
+    Parameters
+    ----------
+    steps : int
+        Samples the plant simulates.
+    extra_subscribers : int
+        Subscribers of ``displacement`` besides the sensor, that the plant
+        waits for before sample 0.
+
+    Returns
+    -------
+    dict
+        Parameters by node name.
+
+    """
+    common = {'time_mode': 'lockstep', 'sample_rate_hz': SAMPLE_RATE_HZ}
+    return {
+        'plant_simulator': {**common, 'steps': steps, 'initial_voltage': V_START,
+                            'expected_displacement_subscribers': 1 + extra_subscribers},
+        'displacement_sensor': dict(common),
+        'reference_generator': dict(common),
+        'feedforward_compensator': {'time_mode': 'lockstep', 'initial_voltage': V_START},
+        'hybrid_controller': {**common, 'initial_voltage': V_START},
+    }
+
+
+def offline_output(steps):
+    """
+    Return the plant output of the offline loop for the same run.
+
+    Parameters
+    ----------
+    steps : int
+        Samples.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``y_a``: output at the end of each sample [m].
+
+    """
+    t = np.arange(steps) / SAMPLE_RATE_HZ
+    v = PAPER_TEST['v_mean'] - PAPER_TEST['v_amplitude'] * np.cos(
+        2.0 * math.pi * PAPER_TEST['frequency_hz'] * t)
+    y_d = CALIBRATED_HYSTERESIS.k_v * v + CALIBRATED_HYSTERESIS.y0
+    loop = build_loop(CALIBRATED_PLANT, DEFAULT_SENSOR, CALIBRATED_HYSTERESIS, DEFAULT_PI,
+                      'inverse', 'hybrid', v_start=V_START)
+    return run_closed_loop(loop, y_d, 1.0 / SAMPLE_RATE_HZ).y_a
+
+
+def run_lockstep(env, steps, record, timeout):
+    """
+    Run the lockstep graph once and return the plant's throughput.
+
+    Parameters
+    ----------
+    env : mapping
+        Environment of the node processes.
+    steps : int
+        Samples to simulate.
+    record : bool
+        Whether this process records ``displacement`` as an extra
+        subscriber.
+    timeout : float
+        Longest wait for the run [s].
+
+    Returns
+    -------
+    dict
+        ``steps``, ``seconds`` (plant's wall time), ``steps_per_second``,
+        ``start_seconds`` (from process start to the end of the run, minus
+        the run), ``cpu_per_step`` (CPU seconds per step by process, over
+        the run) and, when recording, ``received`` and
+        ``max_offline_difference`` [m].
+
+    Raises
+    ------
+    RuntimeError
+        If a node exits early or the run does not finish in time.
+
+    """
+    from hvi_ros.nodes.harness import GRAPH_NODES, start_graph, TopicRecorder
+
+    markers = [f'hvi_ros.nodes.{name}' for name in GRAPH_NODES]
+    started = time.monotonic()
+    recorder = executor = None
+    if record:
+        recorder = TopicRecorder('bench_recorder')
+        values = recorder.record('displacement')
+        executor = SingleThreadedExecutor()
+        executor.add_node(recorder)
+    nodes = start_graph(env, parameters=graph_parameters(steps, 1 if record else 0))
+    try:
+        deadline = time.monotonic() + timeout
+        match = cpu_start = None
+        while match is None:
+            # Read the plant's log ten times a second, spinning in between.
+            check = time.monotonic() + 0.1
+            while executor is not None and time.monotonic() < check:
+                executor.spin_once(timeout_sec=0.02)
+            if executor is None:
+                time.sleep(0.1)
+            log = nodes['plant_simulator'].stderr()
+            if cpu_start is None and _STARTED in log:
+                cpu_start = (children_cpu_seconds(markers), time.process_time())
+            match = _FINISHED.search(log)
+            failed = [name for name, node in nodes.items() if node.returncode is not None]
+            if failed or time.monotonic() > deadline:
+                logs = '\n'.join(f'--- {name}\n{nodes[name].stderr()[-2000:]}'
+                                 for name in (failed or nodes))
+                raise RuntimeError(f'lockstep run of {steps} steps failed '
+                                   f'({"exited: " + ", ".join(failed) if failed else "timeout"})'
+                                   f'\n{logs}')
+        cpu_end = (children_cpu_seconds(markers), time.process_time())
+        if executor is not None:
+            end = time.monotonic() + 5.0
+            while len(values) < steps + 1 and time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.02)
+    finally:
+        for node in nodes.values():
+            node.stop()
+            node.close()
+    count, seconds = int(match.group(1)), float(match.group(2))
+    cpu = {name: (cpu_end[0].get(marker, 0.0) - cpu_start[0].get(marker, 0.0)) / count
+           for name, marker in zip(GRAPH_NODES, markers)}
+    if record:
+        cpu['recorder (this process)'] = (cpu_end[1] - cpu_start[1]) / count
+    result = {'steps': count, 'seconds': seconds, 'steps_per_second': count / seconds,
+              'start_seconds': time.monotonic() - started - seconds, 'cpu_per_step': cpu}
+    if recorder is not None:
+        received = np.array(values)
+        offline = offline_output(steps)
+        size = min(received.size - 1, steps)
+        result['received'] = int(received.size)
+        result['max_offline_difference'] = (
+            float(np.max(np.abs(received[1:size + 1] - offline[:size]))) if size > 0
+            else math.nan)
+        executor.remove_node(recorder)
+        recorder.destroy_node()
+    return result
+
+
+def main(argv=None):
+    """
+    Run the benchmark and print its table.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments.
+
+    Returns
+    -------
+    int
+        Exit status.
+
+    """
+    args = parse_args(__doc__.strip().splitlines()[0], argv=argv)
+    missing = missing_nodes()
+    if missing:
+        print('ros_loop: skipped, hvi_ros.nodes lacks: ' + ', '.join(missing))
+        write_json(args.json, {'benchmark': 'ros_loop', 'skipped': missing})
+        return 0
+    sizes = SIZES[args.quick]
+    env = enter_bench_domain()
+    rclpy.init()
+    try:
+        before = round_trip(env, sizes['round_trips'])
+        runs = []
+        for record in (False, True):
+            for steps in sizes['lengths']:
+                runs.append({'record': record, **run_lockstep(env, steps, record,
+                                                              timeout=60.0 + steps / 50.0)})
+        after = round_trip(env, sizes['round_trips'])
+    finally:
+        rclpy.try_shutdown()
+    rtt = 0.5 * (before['mean'] + after['mean'])
+    floor, reachable = 1.0 / (1.5 * rtt), 1.0 / (2.0 * rtt)
+    print_table('Baseline: Float64 ping-pong between two processes, reliable keep-last QoS',
+                ['measured', 'round trips', 'mean RTT', 'median', 'p99', 'max'],
+                [[name, stats['count'], *(f'{stats[key] * 1e3:.3f} ms'
+                                          for key in ('mean', 'median', 'p99', 'max'))]
+                 for name, stats in (('before the loops', before), ('after the loops', after))])
+    rows = []
+    for run in runs:
+        rows.append([
+            run['steps'], '1 (recorder)' if run['record'] else '0',
+            format_count(run['steps_per_second']), f'{run["seconds"]:.2f} s',
+            format_ratio(ratio(run['steps_per_second'], floor)),
+            format_ratio(ratio(run['steps_per_second'], reachable)),
+            f'{run["received"]}' if run['record'] else '-',
+            f'{run["max_offline_difference"]:.1e}' if run['record'] else '-'])
+    print_table(f'Lockstep loop, 5 node processes (floor 1/(1.5 RTT) = {floor:.0f} steps/s, '
+                f'4-hop bound 1/(2 RTT) = {reachable:.0f} steps/s, mean RTT {rtt * 1e3:.3f} ms)',
+                ['steps', 'extra subscribers', 'steps/s', 'wall time', 'vs 1/(1.5 RTT)',
+                 'vs 1/(2 RTT)', 'outputs recorded', 'max |y - offline| [m]'], rows)
+    longest = [max((run for run in runs if run['record'] == record), key=lambda run: run['steps'])
+               for record in (False, True)]
+    names = list(longest[1]['cpu_per_step'])
+    cpu_rows = [[name] + [f'{run["cpu_per_step"][name] * 1e6:.0f} us'
+                          if name in run['cpu_per_step'] else '-' for run in longest]
+                for name in names]
+    totals = [sum(run['cpu_per_step'].values()) for run in longest]
+    cpu_rows.append(['total'] + [f'{total * 1e6:.0f} us' for total in totals])
+    cpu_rows.append(['total / wall time per step (cores busy)']
+                    + [f'{total * run["steps_per_second"]:.2f}'
+                       for total, run in zip(totals, longest)])
+    cpu_rows.append(['ping-pong: pinger CPU per round trip', *[
+        f'{0.5 * (before["cpu_per_round_trip"] + after["cpu_per_round_trip"]) * 1e6:.0f} us']
+        * 2])
+    print_table('CPU time per lockstep step by process (longest runs)',
+                ['process', f'{longest[0]["steps"]} steps, no recorder',
+                 f'{longest[1]["steps"]} steps, with recorder'], cpu_rows)
+    plain = [run for run in runs if not run['record']]
+    best = max(plain, key=lambda run: run['steps'])
+    achieved = ratio(best['steps_per_second'], floor)
+    met = achieved >= TARGET_OF_FLOOR
+    print(f'Target: lockstep steps/s >= {TARGET_OF_FLOOR:.0%} of 1/(1.5 RTT): '
+          f'{"MET" if met else "NOT MET"} ({best["steps_per_second"]:.0f} steps/s over '
+          f'{best["steps"]} steps = {achieved:.0%} of {floor:.0f})')
+    write_json(args.json, {
+        'benchmark': 'ros_loop', 'quick': args.quick, 'round_trip': {
+            'before': before, 'after': after, 'mean': rtt},
+        'floor_steps_per_second': floor, 'four_hop_steps_per_second': reachable,
+        'runs': runs, 'target': {'fraction_of_floor': TARGET_OF_FLOOR, 'met': met,
+                                 'achieved': achieved},
+    })
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
