@@ -1,0 +1,330 @@
+"""
+Read ``std_msgs/msg/Float64`` topics from ROS bags into numpy arrays.
+
+Accepts a rosbag2 directory (mcap or sqlite3 storage, with its
+``metadata.yaml``), a bare ``.mcap`` or ``.db3`` storage file, a rosbag2
+directory whose writer was killed before it wrote ``metadata.yaml`` (its one
+storage file is read directly) and a ROS 1 ``.bag``; all through
+``rosbags.highlevel.AnyReader``.
+
+Messages are not deserialized one by one: a Float64 CDR payload is a
+4-byte encapsulation header (``00 01`` little-endian, ``00 00`` big-endian,
+then two option bytes) and one 8-byte double, and a ROS 1 payload is the
+bare little-endian double, so the raw payloads of a topic are joined and
+decoded in bulk with numpy. Anything else falls back to the rosbags
+deserializer for those messages.
+
+Time stamps are the bag's receive (log) times in nanoseconds; Float64 has no
+header stamp.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.rosbag1 import ReaderError as Ros1ReaderError
+from rosbags.rosbag2 import ReaderError as Ros2ReaderError
+from rosbags.typesys import get_typestore, Stores
+
+__all__ = [
+    'BagError', 'CDR_BE', 'CDR_LE', 'FLOAT64_TYPE', 'TopicSeries', 'bag_topics',
+    'decode_float64', 'read_float64_topics', 'resolve_topic',
+]
+
+FLOAT64_TYPE = 'std_msgs/msg/Float64'
+"""The one message type this reader accepts."""
+
+CDR_LE = b'\x00\x01'
+"""CDR encapsulation identifier of little-endian payloads."""
+
+CDR_BE = b'\x00\x00'
+"""CDR encapsulation identifier of big-endian payloads."""
+
+_CDR_SIZE = 12
+_ROS1_SIZE = 8
+_STORAGE_SUFFIXES = ('.mcap', '.db3')
+_PROGRESS_EVERY = 65536
+_ROSBAGS_ERRORS = (AnyReaderError, Ros1ReaderError, Ros2ReaderError)
+
+
+class BagError(ValueError):
+    """A bag cannot be read as asked; the message says why."""
+
+
+@dataclass(frozen=True)
+class TopicSeries:
+    """
+    The messages of one Float64 topic.
+
+    Iterates as ``(t_ns, values)``, so ``t, v = series`` works.
+
+    Parameters
+    ----------
+    topic : str
+        The topic's name in the bag.
+    t_ns : numpy.ndarray
+        Receive time stamps, int64 [ns].
+    values : numpy.ndarray
+        Message values, float64; NaN and inf are kept.
+
+    """
+
+    topic: str
+    t_ns: np.ndarray
+    values: np.ndarray
+
+    def __iter__(self):
+        """Yield the time stamps, then the values."""
+        yield self.t_ns
+        yield self.values
+
+    def __len__(self):
+        """Return the number of messages."""
+        return int(self.values.size)
+
+    @property
+    def nonfinite_count(self):
+        """Return the number of NaN or infinite values."""
+        return int(np.count_nonzero(~np.isfinite(self.values)))
+
+
+def decode_float64(payloads, ros1=False):
+    """
+    Decode serialized Float64 messages in bulk.
+
+    Parameters
+    ----------
+    payloads : sequence of bytes
+        Raw message payloads as stored in the bag.
+    ros1 : bool, optional
+        True for ROS 1 serialization (a bare little-endian double).
+
+    Returns
+    -------
+    values : numpy.ndarray
+        Decoded values, float64; NaN where ``fallback`` is True.
+    fallback : numpy.ndarray
+        Boolean mask of the payloads that are not in the expected layout and
+        must be deserialized the slow way.
+
+    """
+    count = len(payloads)
+    values = np.full(count, np.nan)
+    size = _ROS1_SIZE if ros1 else _CDR_SIZE
+    lengths = np.fromiter(map(len, payloads), dtype=np.int64, count=count)
+    regular = lengths == size
+    if np.all(regular):
+        rows = np.frombuffer(b''.join(payloads), dtype=np.uint8).reshape(count, size)
+    else:
+        rows = np.frombuffer(b''.join(p for p, ok in zip(payloads, regular) if ok),
+                             dtype=np.uint8).reshape(-1, size)
+    if ros1:
+        values[regular] = rows.copy().view('<f8').ravel()
+        return values, ~regular
+    kinds = rows[:, 0].astype(np.uint16) << 8 | rows[:, 1]
+    data = np.ascontiguousarray(rows[:, 4:])
+    decoded = np.full(rows.shape[0], np.nan)
+    little = kinds == int.from_bytes(CDR_LE, 'big')
+    big = kinds == int.from_bytes(CDR_BE, 'big')
+    decoded[little] = data[little].view('<f8').ravel()
+    decoded[big] = data[big].view('>f8').ravel()
+    values[regular] = decoded
+    fallback = ~regular
+    fallback[np.flatnonzero(regular)[~(little | big)]] = True
+    return values, fallback
+
+
+def resolve_topic(requested, available):
+    """
+    Return the bag topic a requested name refers to.
+
+    An absolute name (``/drive_voltage``) must match exactly. A relative
+    name (``drive_voltage``) matches ``/drive_voltage``, or else the one
+    topic that ends with it under a namespace (``/ns/drive_voltage``).
+
+    Parameters
+    ----------
+    requested : str
+        Topic name, absolute or relative.
+    available : iterable of str
+        The bag's topic names.
+
+    Returns
+    -------
+    str
+        The matching bag topic.
+
+    Raises
+    ------
+    BagError
+        If no topic matches, or several do.
+
+    """
+    available = sorted(available)
+    if requested.startswith('/'):
+        matches = [name for name in available if name == requested]
+    else:
+        exact = '/' + requested
+        matches = [exact] if exact in available else [
+            name for name in available if name.endswith(exact)]
+    if len(matches) > 1:
+        raise BagError(f'topic {requested!r} is ambiguous: it matches {", ".join(matches)}')
+    if not matches:
+        listed = ', '.join(available) if available else 'no topics'
+        raise BagError(f'topic {requested!r} is not in the bag; it has {listed}')
+    return matches[0]
+
+
+def _storage_paths(path):
+    """Return the paths to hand to AnyReader for a bag path, or raise."""
+    if not path.exists():
+        raise BagError(f'{path}: no such file or directory')
+    if path.is_dir():
+        if (path / 'metadata.yaml').exists():
+            return [path]
+        storages = sorted(p for p in path.iterdir() if p.suffix in _STORAGE_SUFFIXES)
+        if len(storages) == 1:
+            # A writer killed before it wrote metadata.yaml: read its storage.
+            return storages
+        if storages:
+            raise BagError(f'{path}: no metadata.yaml and several storage files; '
+                           f'regenerate it with "ros2 bag reindex"')
+        raise BagError(f'{path}: not a rosbag2 directory (no metadata.yaml, no .mcap or '
+                       f'.db3 file)')
+    if path.suffix in _STORAGE_SUFFIXES + ('.bag',):
+        return [path]
+    raise BagError(f'{path}: not a bag (expected a rosbag2 directory, a .mcap, .db3 or '
+                   f'.bag file)')
+
+
+def _unreadable(path, error):
+    """Return the BagError for an exception raised inside rosbags."""
+    text = str(error) or type(error).__name__
+    if 'end magic' in text:
+        text = ('the MCAP file has no footer, so it is truncated (its writer was killed '
+                'or the copy is incomplete); "mcap recover" rewrites its complete chunks')
+    elif not isinstance(error, _ROSBAGS_ERRORS):
+        # Not one of rosbags' own checks: the parser tripped over bad bytes.
+        text = f'it looks corrupt ({type(error).__name__}: {text})'
+    return BagError(f'cannot read bag {path}: {text}')
+
+
+def _open(path):
+    reader = AnyReader(_storage_paths(path), default_typestore=get_typestore(Stores.ROS2_JAZZY))
+    try:
+        reader.open()
+    except Exception as error:  # Any parser failure means an unreadable bag.
+        raise _unreadable(path, error) from None
+    return reader
+
+
+def bag_topics(path):
+    """
+    Return the topics of a bag and their message types.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Bag directory or storage file.
+
+    Returns
+    -------
+    dict
+        Topic name to message type name.
+
+    Raises
+    ------
+    BagError
+        If the path is not a readable bag.
+
+    """
+    path = Path(path)
+    reader = _open(path)
+    try:
+        return {name: info.msgtype for name, info in reader.topics.items()}
+    finally:
+        reader.close()
+
+
+def read_float64_topics(path, topics, progress=None):
+    """
+    Read Float64 topics of a bag.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Bag directory or storage file.
+    topics : iterable of str
+        Topic names, absolute or relative (see ``resolve_topic``).
+    progress : callable, optional
+        Called as ``progress(done, total)`` with message counts while
+        reading, and once at the end.
+
+    Returns
+    -------
+    dict
+        Requested name to ``TopicSeries``, in receive-time order.
+
+    Raises
+    ------
+    BagError
+        If the path is missing or not a bag, the bag is corrupt, truncated
+        or empty, a topic is missing or ambiguous, has no messages, or is
+        not ``std_msgs/msg/Float64``.
+
+    """
+    path = Path(path)
+    reader = _open(path)
+    try:
+        return _read(reader, path, list(topics), progress)
+    finally:
+        reader.close()
+
+
+def _read(reader, path, requested, progress):
+    infos = reader.topics
+    if not reader.message_count:
+        raise BagError(f'bag {path} is empty (no messages)')
+    names = {wanted: resolve_topic(wanted, infos) for wanted in requested}
+    for name in set(names.values()):
+        msgtype = infos[name].msgtype
+        if msgtype != FLOAT64_TYPE:
+            raise BagError(f'topic {name!r} has type {msgtype}, expected {FLOAT64_TYPE}')
+        if not infos[name].msgcount:
+            raise BagError(f'topic {name!r} has no messages')
+    connections = [c for name in set(names.values()) for c in infos[name].connections]
+    total = sum(infos[name].msgcount for name in set(names.values()))
+    stamps = {name: [] for name in names.values()}
+    payloads = {name: [] for name in names.values()}
+    done = 0
+    try:
+        for done, (connection, stamp, data) in enumerate(reader.messages(connections), 1):
+            stamps[connection.topic].append(stamp)
+            payloads[connection.topic].append(data)
+            if progress is not None and done % _PROGRESS_EVERY == 0:
+                progress(done, total)
+    except Exception as error:  # Any parser failure means an unreadable bag.
+        raise _unreadable(path, error) from None
+    if progress is not None:
+        progress(done, total)
+    series = {name: _series(reader, name, stamps[name], payloads[name])
+              for name in stamps}
+    return {wanted: series[name] for wanted, name in names.items()}
+
+
+def _series(reader, topic, stamps, payloads):
+    if not payloads:
+        raise BagError(f'topic {topic!r} has no readable messages')
+    values, fallback = decode_float64(payloads, ros1=not reader.is2)
+    for index in np.flatnonzero(fallback):
+        try:
+            values[index] = reader.deserialize(payloads[index], FLOAT64_TYPE).data
+        except Exception as error:  # The payload is corrupt.
+            raise BagError(f'topic {topic!r}: message {index} cannot be decoded: '
+                           f'{error}') from None
+    t_ns = np.array(stamps, dtype=np.int64)
+    if np.any(np.diff(t_ns) < 0):
+        order = np.argsort(t_ns, kind='stable')
+        t_ns, values = t_ns[order], values[order]
+    return TopicSeries(topic=topic, t_ns=t_ns, values=values)

@@ -1,0 +1,235 @@
+"""
+Write ``std_msgs/msg/Float64`` topics to a rosbag2 bag.
+
+The bag is written by ``rosbags.rosbag2.Writer`` in the form that
+``ros2 bag info`` and ``ros2 bag play`` of ROS 2 Jazzy read: metadata
+version 9 (Jazzy's, with the QoS profiles as a YAML list of named policies),
+``cdr`` serialization, the message definition and its RIHS01 type
+description hash, and offered QoS profiles that ``ros2 bag play`` uses to
+publish (reliable, volatile, keep last 10, which also serves best-effort
+subscribers).
+
+Messages are serialized in bulk with numpy, byte for byte as the rosbags
+serializer and rclpy write them: the little-endian CDR header
+``00 01 00 00`` and the double.
+
+Durability. ``close`` (or leaving the ``with`` block, also on an error)
+writes everything and the metadata. If the writing process is killed:
+
+* sqlite3: everything up to the last ``flush`` (a committed transaction)
+  survives. ``metadata.yaml`` is missing; ``read_float64_topics`` reads the
+  directory's ``.db3`` file directly, and ``ros2 bag reindex DIR``
+  regenerates the metadata for ``ros2 bag``.
+* mcap: the file lacks its summary and footer, which rosbags (and so
+  ``read_float64_topics``) requires, so it cannot be read as is. The chunks
+  written up to the last ``flush`` are complete on disk; ``mcap recover
+  IN.mcap -o OUT.mcap`` (the MCAP command line tool) rewrites them into a
+  valid file, and ``ros2 bag reindex DIR`` then regenerates the metadata.
+"""
+
+from pathlib import Path
+
+from hvi_ros.bags.reader import BagError, CDR_LE, FLOAT64_TYPE
+import numpy as np
+from rosbags.interfaces import (
+    Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime,
+)
+from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.typesys import get_typestore, Stores
+
+__all__ = ['BAG_VERSION', 'Float64BagWriter', 'OFFERED_QOS', 'STORAGES', 'serialize_float64']
+
+BAG_VERSION = 9
+"""rosbag2 metadata version written: the one ROS 2 Jazzy writes."""
+
+_NO_DURATION = QosTime(sec=0, nsec=0)
+
+OFFERED_QOS = Qos(
+    history=QosHistory.KEEP_LAST, depth=10, reliability=QosReliability.RELIABLE,
+    durability=QosDurability.VOLATILE, deadline=_NO_DURATION, lifespan=_NO_DURATION,
+    liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=_NO_DURATION,
+    avoid_ros_namespace_conventions=False)
+"""QoS profile recorded as offered by each topic's publisher."""
+
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+"""Storage formats by their rosbag2 names."""
+
+_RECORD = 12
+_PROGRESS_EVERY = 65536
+
+
+def serialize_float64(values):
+    """
+    Serialize Float64 messages in bulk as little-endian CDR.
+
+    Parameters
+    ----------
+    values : array_like
+        Message values.
+
+    Returns
+    -------
+    bytes
+        The 12-byte payloads of all messages, concatenated.
+
+    """
+    values = np.asarray(values, dtype='<f8').ravel()
+    records = np.zeros((values.size, _RECORD), dtype=np.uint8)
+    records[:, :2] = np.frombuffer(CDR_LE, dtype=np.uint8)
+    records[:, 4:] = values.view(np.uint8).reshape(-1, 8)
+    return records.tobytes()
+
+
+def _absolute(topic):
+    return topic if topic.startswith('/') else '/' + topic
+
+
+class Float64BagWriter:
+    """
+    Writer of Float64 topics to a new rosbag2 bag; also a context manager.
+
+    The bag is created by the constructor and completed by ``close`` (or at
+    the end of a ``with`` block).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Bag directory to create; must not exist.
+    topics : iterable of str
+        Topic names; relative names are made absolute (``/name``).
+    storage : {'mcap', 'sqlite3'}, optional
+        Storage format.
+
+    Raises
+    ------
+    ValueError
+        If the storage format is unknown or no topic is given.
+    BagError
+        If the path exists already.
+
+    """
+
+    def __init__(self, path, topics, storage='mcap'):
+        if storage not in STORAGES:
+            raise ValueError(f'storage must be one of {", ".join(STORAGES)}, got {storage!r}')
+        self.path = Path(path)
+        self.topics = list(dict.fromkeys(_absolute(topic) for topic in topics))
+        if not self.topics:
+            raise ValueError('give at least one topic')
+        self.storage_format = storage
+        try:
+            writer = Writer(self.path, version=BAG_VERSION,
+                            storage_plugin=STORAGES[self.storage_format])
+            writer.open()
+        except WriterError as error:
+            raise BagError(str(error)) from None
+        typestore = get_typestore(Stores.ROS2_JAZZY)
+        self._connections = {
+            topic: writer.add_connection(topic, FLOAT64_TYPE, typestore=typestore,
+                                         offered_qos_profiles=[OFFERED_QOS])
+            for topic in self.topics}
+        self._writer = writer
+
+    def __enter__(self):
+        """Return the open writer."""
+        return self
+
+    def __exit__(self, exc_type, exc, traceback):
+        """Close the bag, keeping what was written even if the block failed."""
+        if exc_type is None:
+            self.close()
+            return
+        try:
+            self.close()
+        except Exception:  # The block's own error is the one to report.
+            pass
+
+    def _connection(self, topic):
+        if self._writer is None:
+            raise BagError(f'bag {self.path} is closed')
+        try:
+            return self._connections[_absolute(topic)]
+        except KeyError:
+            raise BagError(f'topic {topic!r} was not declared; the bag has '
+                           f'{", ".join(self.topics)}') from None
+
+    def write(self, topic, t_ns, value):
+        """
+        Write one message.
+
+        Parameters
+        ----------
+        topic : str
+            A declared topic.
+        t_ns : int
+            Receive time stamp [ns], >= 0.
+        value : float
+            Message value.
+
+        """
+        self.write_many(topic, [t_ns], [value])
+
+    def write_many(self, topic, t_ns, values, progress=None):
+        """
+        Write many messages of one topic.
+
+        Parameters
+        ----------
+        topic : str
+            A declared topic.
+        t_ns : array_like
+            Receive time stamps [ns], integers >= 0.
+        values : array_like
+            Message values, as many as stamps.
+        progress : callable, optional
+            Called as ``progress(done, total)`` while writing.
+
+        Raises
+        ------
+        ValueError
+            If the arrays disagree in length or a stamp is negative or not
+            an integer.
+
+        """
+        connection = self._connection(topic)
+        stamps = np.asarray(t_ns)
+        values = np.asarray(values, dtype=float).ravel()
+        if stamps.ndim != 1 or stamps.size != values.size:
+            raise ValueError('need one time stamp per value')
+        if stamps.size and not np.issubdtype(stamps.dtype, np.integer):
+            raise ValueError(f'time stamps must be integer nanoseconds, got {stamps.dtype}')
+        if np.any(stamps < 0):
+            raise ValueError('time stamps must be >= 0 ns')
+        payload = serialize_float64(values)
+        write = self._writer.write
+        for index, stamp in enumerate(stamps.tolist()):
+            write(connection, stamp, payload[_RECORD * index:_RECORD * (index + 1)])
+            if progress is not None and (index + 1) % _PROGRESS_EVERY == 0:
+                progress(index + 1, stamps.size)
+        if progress is not None:
+            progress(stamps.size, stamps.size)
+
+    def flush(self):
+        """
+        Make everything written so far survive a killed process.
+
+        sqlite3: commits the open transaction. mcap: closes the pending chunk
+        and flushes the file. Both reach into the rosbags 0.11 storage
+        writers, whose own API only commits on close.
+
+        """
+        storage = self._writer.storage if self._writer is not None else None
+        if storage is None:
+            return
+        if self.storage_format == 'sqlite3':
+            storage.conn.commit()
+        else:
+            if storage.chunk.bio.tell():
+                storage.close_chunk()
+            storage.bio.flush()
+
+    def close(self):
+        """Write the remaining messages and the metadata; closing twice is harmless."""
+        writer, self._writer = self._writer, None
+        if writer is not None:
+            writer.close()
