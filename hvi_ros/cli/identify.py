@@ -1,0 +1,219 @@
+"""
+``hvi-identify``: identify the Bouc-Wen parameters from a recorded bag.
+
+::
+
+    hvi-identify BAG [--voltage-topic T] [--displacement-topic T]
+                 [--method paper|nls] [--output PARAMS.yaml]
+                 [--report REPORT.json] [--quiet]
+
+Reads the drive voltage and measured displacement (``std_msgs/msg/Float64``)
+from a rosbag2 directory, ``.mcap``, ``.db3`` or ROS 1 ``.bag``, identifies
+the parameters (``hvi_ros.bags.identify_bag``), prints a summary, and
+writes a ROS 2 parameter file that every node of the package loads with
+``--params-file`` and a JSON report; both atomically, and nothing when the
+identification fails.
+
+Exit status: 0 on success, 2 for a usage error or a bag that cannot be read
+as asked (missing, corrupt, missing topic, wrong type), 1 when the data
+cannot support an identification or the output cannot be written. Errors
+are one line, ``hvi-identify: error: ...``, on stderr.
+"""
+
+import argparse
+import json
+import os
+from pathlib import Path
+import sys
+
+from hvi_ros.bags.identify_bag import (
+    DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, identify_bag, params_yaml,
+    write_files_atomically,
+)
+from hvi_ros.bags.reader import BagError
+from hvi_ros.core.identification import IdentificationError
+
+__all__ = ['PROG', 'build_parser', 'format_summary', 'main']
+
+PROG = 'hvi-identify'
+
+EXIT_DATA_ERROR = 1
+EXIT_USAGE_ERROR = 2
+
+_ROWS = (('k_v', 'um/V'), ('A', 'um/V'), ('beta', 'um^(1-n)/V'), ('gamma', 'um^(1-n)/V'),
+         ('n', '-'), ('y0', 'um'))
+
+
+class _UsageError(Exception):
+    """A command-line mistake, reported in one line with status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """Argument parser whose errors are one line and raise instead of exiting."""
+
+    def error(self, message):
+        raise _UsageError(f'{message} (see --help)')
+
+
+def build_parser():
+    """
+    Return the command-line parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        Parser of ``hvi-identify``'s arguments.
+
+    """
+    parser = _Parser(prog=PROG, description='Identify the Bouc-Wen parameters of a piezo '
+                     'stack from a bag of its drive voltage and measured displacement.')
+    parser.add_argument('bag', metavar='BAG',
+                        help='rosbag2 directory, .mcap, .db3 or ROS 1 .bag file')
+    parser.add_argument('--voltage-topic', default=DEFAULT_VOLTAGE_TOPIC, metavar='T',
+                        help='Float64 topic of the drive voltage [V] (default: %(default)s)')
+    parser.add_argument('--displacement-topic', default=DEFAULT_DISPLACEMENT_TOPIC,
+                        metavar='T', help='Float64 topic of the measured displacement [m] '
+                        '(default: %(default)s)')
+    parser.add_argument('--method', choices=('paper', 'nls'), default='nls',
+                        help='nls: output fit started from the paper method, which it '
+                        'falls back to if the fit fails (default); paper: analytical only')
+    parser.add_argument('--output', metavar='PARAMS.yaml', type=Path,
+                        help='write the chosen parameters as a ROS 2 parameter file')
+    parser.add_argument('--report', metavar='REPORT.json', type=Path,
+                        help='write a JSON report of both methods')
+    parser.add_argument('--quiet', action='store_true',
+                        help='print nothing but errors')
+    return parser
+
+
+def _check_writable(path):
+    """Refuse an output path before the work, rather than after it."""
+    if path is None:
+        return
+    if path.is_dir():
+        raise _UsageError(f'{path} is a directory')
+    folder = path.parent
+    if not folder.is_dir():
+        raise _UsageError(f'{folder} is not a directory')
+    if not os.access(folder, os.W_OK):
+        raise _UsageError(f'{folder} is not writable')
+
+
+def _micrometre_units(params):
+    shape = 1e-6 ** (params.n - 1.0)
+    return {'k_v': params.k_v * 1e6, 'A': params.A * 1e6, 'beta': params.beta * shape,
+            'gamma': params.gamma * shape, 'n': params.n, 'y0': params.y0 * 1e6}
+
+
+def format_summary(identification, written=()):
+    """
+    Return a short human summary of a bag identification.
+
+    Parameters
+    ----------
+    identification : BagIdentification
+        The result of ``identify_bag``.
+    written : sequence of pathlib.Path, optional
+        Files that were written.
+
+    Returns
+    -------
+    str
+        Lines of text: the data used, both methods' parameters in
+        micrometre units with their fit errors, the chosen parameters in SI
+        units, and the files written.
+
+    """
+    report = identification.report
+    results = [('paper', report.paper), ('nls', report.nls)]
+    lines = [
+        f'{identification.source}: {identification.n_samples} samples over '
+        f'{identification.time_span_s:.3f} s, {identification.voltage_topic} -> '
+        f'{identification.displacement_topic}',
+        f'non-finite samples dropped: {identification.dropped_voltage} voltage, '
+        f'{identification.dropped_displacement} displacement',
+        f'{"":20}' + ''.join(f'{name:>16}' for name, _ in results),
+    ]
+    values = {name: _micrometre_units(result.params) for name, result in results if result}
+    for key, unit in _ROWS:
+        cells = ''.join(f'{values[name][key]:16.6g}' if name in values else f'{"-":>16}'
+                        for name, _ in results)
+        lines.append(f'{key + " [" + unit + "]":20}{cells}')
+    for label, field in (('rms error [um]', 'rms_error_m'), ('max error [um]', 'max_error_m')):
+        cells = ''.join(f'{getattr(result, field) * 1e6:16.4g}' if result else f'{"-":>16}'
+                        for _, result in results)
+        lines.append(f'{label:20}{cells}')
+    lines.append(f'{"monotone":20}' + ''.join(
+        f'{("yes" if result.monotone else "NO") if result else "-":>16}'
+        for _, result in results))
+    chosen = report.result.params
+    lines.append(f'chosen: {report.chosen} ({report.reason})')
+    lines.append('SI: ' + ', '.join(f'{name}={value!r}'
+                                    for name, value in chosen.to_dict().items()))
+    lines += [f'wrote {path}' for path in written]
+    return '\n'.join(lines)
+
+
+def _run(args):
+    for path in (args.output, args.report):
+        _check_writable(path)
+    if args.output is not None and args.output == args.report:
+        raise _UsageError('--output and --report must be different files')
+
+    def progress(text):
+        if not args.quiet:
+            print(f'{PROG}: {text}', file=sys.stderr, flush=True)
+
+    identification = identify_bag(args.bag, args.voltage_topic, args.displacement_topic,
+                                  args.method, progress)
+    contents = {}
+    if args.output is not None:
+        contents[args.output] = params_yaml(identification.report.result.params)
+    if args.report is not None:
+        contents[args.report] = json.dumps(identification.to_dict(), indent=2) + '\n'
+    write_files_atomically(contents)
+    if not args.quiet:
+        print(format_summary(identification, list(contents)))
+
+
+def _say_error(error):
+    # Some messages from below span lines; an error is one line.
+    print(f'{PROG}: error: {" ".join(str(error).split())}', file=sys.stderr)
+
+
+def main(argv=None):
+    """
+    Run ``hvi-identify``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments without the program name; defaults to ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit status: 0 success, 1 data or output error, 2 usage or bag error.
+
+    """
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        _run(args)
+    except SystemExit as exit_request:
+        # --help prints and exits with status 0.
+        return exit_request.code
+    except (_UsageError, BagError) as error:
+        _say_error(error)
+        return EXIT_USAGE_ERROR
+    except (IdentificationError, OSError) as error:
+        _say_error(error)
+        return EXIT_DATA_ERROR
+    except KeyboardInterrupt:
+        print(f'{PROG}: error: interrupted', file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
