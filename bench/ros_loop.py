@@ -22,8 +22,13 @@ Run ``python bench/ros_loop.py [--quick] [--json PATH]``; the ROS domain is
 """
 
 import math
+import os
+import pstats
 import re
+import signal
+import subprocess
 import sys
+import tempfile
 import time
 
 from benchlib.report import format_count, format_ratio, parse_args, print_table, ratio, write_json
@@ -103,7 +108,114 @@ def offline_output(steps):
     return run_closed_loop(loop, y_d, 1.0 / SAMPLE_RATE_HZ).y_a
 
 
-def run_lockstep(env, steps, record, timeout):
+class ProfiledNode:
+    """
+    A node of the graph run under cProfile, with the interface of ``NodeProcess``.
+
+    Parameters
+    ----------
+    node : str
+        Module name in :mod:`hvi_ros.nodes`.
+    env : mapping
+        Environment of the process.
+    parameters : mapping
+        Parameter values by name.
+    output : str
+        File that receives the profile when the node ends.
+
+    """
+
+    def __init__(self, node, env, parameters, output):
+        from hvi_ros.nodes.harness import node_command
+
+        command = node_command(node, parameters=parameters)
+        self._stderr = tempfile.TemporaryFile()
+        self._process = subprocess.Popen(
+            [command[0], '-m', 'cProfile', '-o', output, *command[1:]], env=dict(env),
+            stdout=subprocess.DEVNULL, stderr=self._stderr)
+
+    @property
+    def returncode(self):
+        """Exit code, or None while the process runs."""
+        return self._process.poll()
+
+    def stderr(self):
+        """
+        Return what the process wrote to stderr so far (the ROS log).
+
+        Returns
+        -------
+        str
+            The output.
+
+        """
+        self._stderr.seek(0)
+        return self._stderr.read().decode(errors='replace')
+
+    def stop(self):
+        """End the node with SIGINT, so that the profile is written."""
+        if self.returncode is None:
+            self._process.send_signal(signal.SIGINT)
+            try:
+                self._process.wait(30.0)
+            except subprocess.TimeoutExpired:
+                self._process.kill()
+                self._process.wait()
+
+    def close(self):
+        """Release the log file."""
+        self._stderr.close()
+
+
+def profile_split(path, node, steps):
+    """
+    Split one node's time per step into what rclpy and the node do.
+
+    Parameters
+    ----------
+    path : str
+        cProfile output of the node.
+    node : str
+        Module name of the node.
+    steps : int
+        Steps of the run.
+
+    Returns
+    -------
+    dict
+        Seconds per step (wall time under the profiler, which inflates the
+        Python parts) by part: waiting in ``rcl_wait``, executor (Python
+        bookkeeping of rclpy between waits), ``take_message``, ``/clock``
+        time source callbacks, the node's callbacks and ``publish``.
+
+    """
+    stats = pstats.Stats(path).stats
+
+    def total(match, column):
+        return sum(value[column] for key, value in stats.items() if match(*key))
+
+    own, cumulative = 2, 3
+    wait = total(lambda f, line, name: name.endswith('_rclpy_pybind11.wait>'), own)
+    publish = total(lambda f, line, name: name.endswith('_rclpy_pybind11.publish>'), own)
+    take = total(lambda f, line, name: name.endswith('take_message>'), own)
+    spin = total(lambda f, line, name: f.endswith(os.path.join('rclpy', 'executors.py'))
+                 and name == 'spin', cumulative)
+    clock = total(lambda f, line, name: f.endswith('time_source.py')
+                  and name == 'clock_callback', cumulative)
+    callbacks = total(lambda f, line, name: f.endswith(f'{node}.py')
+                      and name.startswith('_on_'), cumulative)
+    parts = {
+        'waiting in rcl_wait (idle)': wait,
+        'executor bookkeeping (rclpy, Python)': spin - wait - take - clock - callbacks,
+        'take_message': take,
+        '/clock time source callbacks': clock,
+        'node callbacks, without publish': callbacks - publish,
+        'publish': publish,
+    }
+    return {name: seconds / steps for name, seconds in parts.items()}
+
+
+def run_lockstep(env, steps, record, timeout, profile=None):
     """
     Run the lockstep graph once and return the plant's throughput.
 
@@ -118,6 +230,8 @@ def run_lockstep(env, steps, record, timeout):
         subscriber.
     timeout : float
         Longest wait for the run [s].
+    profile : str, optional
+        A node to run under cProfile.
 
     Returns
     -------
@@ -126,7 +240,8 @@ def run_lockstep(env, steps, record, timeout):
         ``start_seconds`` (from process start to the end of the run, minus
         the run), ``cpu_per_step`` (CPU seconds per step by process, over
         the run) and, when recording, ``received`` and
-        ``max_offline_difference`` [m].
+        ``max_offline_difference`` [m]; with ``profile``, ``profile``: the
+        split of :func:`profile_split`.
 
     Raises
     ------
@@ -144,7 +259,13 @@ def run_lockstep(env, steps, record, timeout):
         values = recorder.record('displacement')
         executor = SingleThreadedExecutor()
         executor.add_node(recorder)
-    nodes = start_graph(env, parameters=graph_parameters(steps, 1 if record else 0))
+    parameters = graph_parameters(steps, 1 if record else 0)
+    folder = tempfile.TemporaryDirectory()
+    profile_path = os.path.join(folder.name, 'node.prof')
+    nodes = start_graph(env, parameters=parameters,
+                        nodes=[name for name in GRAPH_NODES if name != profile])
+    if profile is not None:
+        nodes[profile] = ProfiledNode(profile, env, parameters[profile], profile_path)
     try:
         deadline = time.monotonic() + timeout
         match = cpu_start = None
@@ -182,6 +303,9 @@ def run_lockstep(env, steps, record, timeout):
         cpu['recorder (this process)'] = (cpu_end[1] - cpu_start[1]) / count
     result = {'steps': count, 'seconds': seconds, 'steps_per_second': count / seconds,
               'start_seconds': time.monotonic() - started - seconds, 'cpu_per_step': cpu}
+    if profile is not None:
+        result['profile'] = profile_split(profile_path, profile, count)
+    folder.cleanup()
     if recorder is not None:
         received = np.array(values)
         offline = offline_output(steps)
@@ -210,7 +334,13 @@ def main(argv=None):
         Exit status.
 
     """
-    args = parse_args(__doc__.strip().splitlines()[0], argv=argv)
+    def extra(parser):
+        parser.add_argument(
+            '--profile-node', default=None, metavar='NODE',
+            help='node to run once more under cProfile (default: hybrid_controller, or none '
+                 'with --quick); "none" to skip')
+
+    args = parse_args(__doc__.strip().splitlines()[0], extra, argv)
     missing = missing_nodes()
     if missing:
         print('ros_loop: skipped, hvi_ros.nodes lacks: ' + ', '.join(missing))
@@ -226,6 +356,12 @@ def main(argv=None):
             for steps in sizes['lengths']:
                 runs.append({'record': record, **run_lockstep(env, steps, record,
                                                               timeout=60.0 + steps / 50.0)})
+        profiled = args.profile_node or (None if args.quick else 'hybrid_controller')
+        if profiled == 'none':
+            profiled = None
+        if profiled is not None:
+            steps = sizes['lengths'][len(sizes['lengths']) // 2]
+            profile_run = run_lockstep(env, steps, False, 60.0 + steps / 50.0, profiled)
         after = round_trip(env, sizes['round_trips'])
     finally:
         rclpy.try_shutdown()
@@ -266,6 +402,18 @@ def main(argv=None):
     print_table('CPU time per lockstep step by process (longest runs)',
                 ['process', f'{longest[0]["steps"]} steps, no recorder',
                  f'{longest[1]["steps"]} steps, with recorder'], cpu_rows)
+    results = {}
+    if profiled is not None:
+        parts = dict(profile_run['profile'])
+        idle = parts.pop('waiting in rcl_wait (idle)')
+        busy = sum(parts.values())
+        print_table(f'Profile of {profiled} under cProfile, {profile_run["steps"]} steps '
+                    f'({profile_run["steps_per_second"]:.0f} steps/s with the profiler; '
+                    f'idle in rcl_wait {idle * 1e6:.0f} us per step)',
+                    ['part', 'wall time per step', 'share of the busy time'],
+                    [[name, f'{seconds * 1e6:.0f} us', format_ratio(ratio(seconds, busy))]
+                     for name, seconds in parts.items()])
+        results['profile'] = {'node': profiled, **profile_run}
     plain = [run for run in runs if not run['record']]
     best = max(plain, key=lambda run: run['steps'])
     achieved = ratio(best['steps_per_second'], floor)
@@ -278,7 +426,7 @@ def main(argv=None):
             'before': before, 'after': after, 'mean': rtt},
         'floor_steps_per_second': floor, 'four_hop_steps_per_second': reachable,
         'runs': runs, 'target': {'fraction_of_floor': TARGET_OF_FLOOR, 'met': met,
-                                 'achieved': achieved},
+                                 'achieved': achieved}, **results,
     })
     return 0
 
