@@ -245,13 +245,18 @@ def _ramp(size=100):
     return np.linspace(0.0, 90.0, size)
 
 
+def _up_down():
+    return np.concatenate([_ramp(), _ramp()[::-1]])
+
+
 @pytest.mark.parametrize('v, y, reason', [
     (np.zeros(10), np.zeros(10), 'too few samples'),
     (np.full(100, 5.0), np.zeros(100), 'constant'),
     (_ramp(), STACK.k_v * _ramp(), 'never reverses'),
-    (np.concatenate([_ramp(), _ramp()[::-1]]), np.zeros(200), 'does not rise'),
+    (_up_down(), np.zeros(200), 'displacement is constant'),
+    (_up_down(), -STACK.k_v * _up_down(), 'does not rise'),
     (paper_drive(2)[:-1], np.zeros(paper_drive(2).size), '1-D of equal length'),
-], ids=['short', 'constant', 'no-reversal', 'flat', 'lengths'])
+], ids=['short', 'constant', 'no-reversal', 'flat', 'falling', 'lengths'])
 def test_unusable_records_raise_with_reason(v, y, reason):
     """Each unusable record raises IdentificationError naming the problem."""
     with pytest.raises(IdentificationError, match=reason):
@@ -260,7 +265,7 @@ def test_unusable_records_raise_with_reason(v, y, reason):
 
 def test_hysteresis_without_sign_change_raises():
     """With k_v known, a loop-free (linear) record has no hysteresis to analyse."""
-    v = np.concatenate([_ramp(), _ramp()[::-1]])
+    v = _up_down()
     with pytest.raises(IdentificationError, match='does not change sign'):
         identify_paper(v, STACK.k_v * v, k_v=STACK.k_v)
 

@@ -290,6 +290,8 @@ def _check_record(v, y):
         raise IdentificationError(f'{bad} non-finite sample(s); drop them first')
     if not np.ptp(v) > 0.0:
         raise IdentificationError('the voltage is constant')
+    if not np.ptp(y) > 0.0:
+        raise IdentificationError('the displacement is constant')
     if turning_points(v).size == 0:
         raise IdentificationError('the voltage never reverses, so there is no loop')
     return v, y
@@ -511,6 +513,7 @@ class _OutputFit:
         self.slope_scale = self.y_scale / float(np.ptp(v))
         self.z_scale = 0.1 * self.y_scale
         self.max_dv = max_dv
+        self._last = None
 
     def to_x(self, params, z0s):
         """Return the scaled unknowns for parameters and window initial states."""
@@ -528,6 +531,9 @@ class _OutputFit:
 
     def _z(self, x):
         """Scaled hysteresis at the kept samples of every window."""
+        # The solver asks for the Jacobian at the point it just evaluated.
+        if self._last is not None and np.array_equal(self._last[0], x):
+            return self._last[1]
         s, zz = self.slope_scale, self.z_scale ** x[4]
         params = BoucWenParams(k_v=1.0, A=x[1] * s, beta=x[2] * s / zz, gamma=x[3] * s / zz,
                                n=x[4])
@@ -535,8 +541,9 @@ class _OutputFit:
         with np.errstate(over='ignore', invalid='ignore'):
             z = np.concatenate([
                 simulate_hysteresis(path, params, z0=z0 * self.y_scale, max_dv=self.max_dv)
-                for path, z0 in zip(self.paths, x[6:])])
-            return z / self.y_scale
+                for path, z0 in zip(self.paths, x[6:])]) / self.y_scale
+        self._last = (x.copy(), z)
+        return z
 
     def residuals(self, x):
         """Return the scaled output errors at the kept samples."""
