@@ -845,6 +845,7 @@ def identify(v, y, method='nls', *, offset_run=None, max_dv=DEFAULT_MAX_DV, **nl
     if not nls.rms_error_m <= paper.rms_error_m:
         return IdentificationReport(
             paper=paper, nls=nls, chosen='paper',
-            reason='the nonlinear fit did not improve on the paper estimate')
+            reason=f'the nonlinear fit does not fit the whole record better than the paper '
+                   f'estimate (RMS {nls.rms_error_m:.4g} m against {paper.rms_error_m:.4g} m)')
     return IdentificationReport(paper=paper, nls=nls, chosen='nls',
                                 reason='the nonlinear fit has the smaller output error')
