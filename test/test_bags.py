@@ -201,6 +201,19 @@ def test_writer_refuses_bad_use(tmp_path):
             writer.write_many('x', [1, 2], [1.0])
 
 
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_flushing_keeps_the_bag_whole(tmp_path, storage):
+    """Flushes between writes leave a complete, ordered bag after closing."""
+    with Float64BagWriter(tmp_path / 'bag', ['x'], storage=storage) as writer:
+        for block in range(3):
+            stamps = np.arange(block * 100, (block + 1) * 100)
+            writer.write_many('x', stamps, stamps * 0.5)
+            writer.flush()
+    t, v = read_float64_topics(tmp_path / 'bag', ['x'])['x']
+    np.testing.assert_array_equal(t, np.arange(300))
+    np.testing.assert_array_equal(v, np.arange(300) * 0.5)
+
+
 _KILLED_WRITER = textwrap.dedent("""
     import os, sys
     from hvi_ros.bags import Float64BagWriter
