@@ -385,12 +385,11 @@ def _settled_loops(v):
     return slice(int(reversals[0]), int(last) + 1)
 
 
-def _linear_part(v, y, offset_run):
-    """Return ``(k_v, y0)``: eqs. (3)-(5) with an offset run, else the LS line."""
-    loops = _settled_loops(v)
+def _first_k_v(v, y, offset_run):
+    """Return ``k_v`` by eqs. (3)-(5) with an offset run, else the LS line's slope."""
     if offset_run is None:
-        k_v, y0 = np.polyfit(v[loops], y[loops], 1)
-        return float(k_v), float(y0)
+        loops = _settled_loops(v)
+        return float(np.polyfit(v[loops], y[loops], 1)[0])
     v2, y2 = (np.asarray(a, dtype=float) for a in offset_run)
     if v2.shape != v.shape or y2.shape != y.shape:
         raise IdentificationError('the offset run must have as many samples as the record')
@@ -401,8 +400,7 @@ def _linear_part(v, y, offset_run):
     if not abs(q) > 1e-9 * np.ptp(v) or np.ptp(shift) > 1e-6 * abs(q):
         raise IdentificationError(
             'the offset run must be the same voltage shifted by a constant q != 0')
-    k_v = float(np.mean(y2 - y) / q)
-    return k_v, _offset_for(v, y, k_v)
+    return float(np.mean(y2 - y) / q)
 
 
 def _offset_for(v, y, k_v):
@@ -652,8 +650,11 @@ def identify_paper(v, y, *, offset_run=None, k_v=None, scan_k_v=True, window=Non
       times, which removes the bias of reading ``A`` off a finite band;
     * ``beta`` and ``gamma`` follow from eqs. (13)-(14).
 
-    On clean data this recovers the parameters to a fraction of a percent;
-    it differentiates the measurement, so it degrades with sensor noise.
+    On clean data this recovers the parameters to a fraction of a percent.
+    It differentiates the measurement, so it degrades with sensor noise:
+    averaging the secants in bins keeps it within a few percent at 20 nm
+    RMS on a 28 um stroke (the printed point-by-point formulas collapse
+    there), but at 100 nm some of its errors reach tens of percent.
 
     Parameters
     ----------
@@ -697,7 +698,7 @@ def identify_paper(v, y, *, offset_run=None, k_v=None, scan_k_v=True, window=Non
     if k_v is not None and offset_run is not None:
         raise ValueError('give either offset_run or k_v, not both')
     if k_v is None:
-        k_v = _linear_part(v, y, offset_run)[0]
+        k_v = _first_k_v(v, y, offset_run)
         if offset_run is None and scan_k_v:
             fit = _OutputFit(v, y, _fit_windows(v, DEFAULT_MAX_SWEEPS), DEFAULT_MAX_POINTS,
                              max_dv)
