@@ -13,9 +13,12 @@ loop's QoS. One step needs at least three one-way hops (plant -> sensor ->
 controller -> plant), 1.5 RTT, so the floor is ``1 / (1.5 RTT)`` steps/s;
 the reference path (plant -> /clock -> reference -> feedforward ->
 controller -> plant) has four hops, so ``1 / (2 RTT)`` is what the graph can
-reach at best. Runs of several lengths, without and with one extra
-subscriber (a recorder of the plant output in this process, which also
-checks the run against the offline loop).
+reach at best when messages cost no CPU. The CPU time each node process
+uses per step is measured too; the cores of the machine divided by their
+sum is a second bound, the one that binds on a small machine. Runs of
+several lengths, without and with one extra subscriber (a recorder of the
+plant output in this process, which also checks the run against the
+offline loop).
 
 Run ``python bench/ros_loop.py [--quick] [--json PATH]``; the ROS domain is
 ``HVI_BENCH_DOMAIN_ID`` (see ``benchlib.ros``).
@@ -372,19 +375,25 @@ def main(argv=None):
                 [[name, stats['count'], *(f'{stats[key] * 1e3:.3f} ms'
                                           for key in ('mean', 'median', 'p99', 'max'))]
                  for name, stats in (('before the loops', before), ('after the loops', after))])
+    cores = len(os.sched_getaffinity(0))
     rows = []
     for run in runs:
+        cpu_bound = cores / sum(run['cpu_per_step'].values())
+        run['cpu_bound_steps_per_second'] = cpu_bound
         rows.append([
             run['steps'], '1 (recorder)' if run['record'] else '0',
             format_count(run['steps_per_second']), f'{run["seconds"]:.2f} s',
             format_ratio(ratio(run['steps_per_second'], floor)),
             format_ratio(ratio(run['steps_per_second'], reachable)),
+            f'{cpu_bound:.0f}', format_ratio(ratio(run['steps_per_second'], cpu_bound)),
             f'{run["received"]}' if run['record'] else '-',
             f'{run["max_offline_difference"]:.1e}' if run['record'] else '-'])
     print_table(f'Lockstep loop, 5 node processes (floor 1/(1.5 RTT) = {floor:.0f} steps/s, '
-                f'4-hop bound 1/(2 RTT) = {reachable:.0f} steps/s, mean RTT {rtt * 1e3:.3f} ms)',
+                f'4-hop bound 1/(2 RTT) = {reachable:.0f} steps/s, mean RTT {rtt * 1e3:.3f} ms; '
+                f'CPU bound = {cores} cores / CPU time per step)',
                 ['steps', 'extra subscribers', 'steps/s', 'wall time', 'vs 1/(1.5 RTT)',
-                 'vs 1/(2 RTT)', 'outputs recorded', 'max |y - offline| [m]'], rows)
+                 'vs 1/(2 RTT)', 'CPU bound', 'vs CPU bound', 'outputs recorded',
+                 'max |y - offline| [m]'], rows)
     longest = [max((run for run in runs if run['record'] == record), key=lambda run: run['steps'])
                for record in (False, True)]
     names = list(longest[1]['cpu_per_step'])
