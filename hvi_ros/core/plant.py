@@ -253,6 +253,11 @@ class PiezoPlant:
         """Voltage the amplifier applies over the current interval [V]."""
         return float(self.state[0])
 
+    @property
+    def displacement(self):
+        """Output at the end of the last interval, without the disturbance [m]."""
+        return float(self.state[3])
+
     def step(self, v_command, disturbance=0.0):
         """
         Apply a drive command over one interval and return the output.
