@@ -1,0 +1,142 @@
+"""
+Capacitive displacement sensor node.
+
+Subscribes ``displacement`` [m], the true plant output, and publishes
+``measured_displacement`` [m] through
+:class:`hvi_ros.core.sensor.CapacitiveSensor` (low-pass, offset, noise,
+range, resolution; std_msgs/Float64).
+
+Lockstep: one measurement per displacement message. The first message
+settles the filter at its value before it is measured, as
+:func:`hvi_ros.core.closed_loop.build_loop` does. Real time: a timer at
+``sample_rate_hz`` measures the latest displacement (nothing is published
+before the first one arrives).
+
+The noise generator is seeded with ``seed`` and draws one value per
+measurement, so a lockstep run repeats the offline loop's noise sequence.
+"""
+
+import math
+import sys
+
+from hvi_ros.core.presets import DEFAULT_SENSOR
+from hvi_ros.core.sensor import CapacitiveSensor, SensorParams
+from hvi_ros.nodes.parameters import (
+    NodeParameters, ParamSpec, sample_rate_spec, take_parameters, time_mode_spec,
+)
+from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.nodes.spin import run_node
+from hvi_ros.nodes.timing import follow_sim_time
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+__all__ = ['DisplacementSensor', 'NODE_NAME', 'PARAMETERS', 'main']
+
+NODE_NAME = 'displacement_sensor'
+
+PARAMETERS = (
+    ParamSpec('noise_rms_m', DEFAULT_SENSOR.noise_rms_m,
+              'RMS of the white measurement noise [m]', low=0.0),
+    ParamSpec('resolution_m', DEFAULT_SENSOR.resolution_m,
+              'Quantization step; 0 = none [m]', low=0.0),
+    ParamSpec('bandwidth_hz', DEFAULT_SENSOR.bandwidth_hz,
+              'Cut-off frequency of the first-order low-pass, > 0; .inf = no filter [Hz]',
+              low=0.0, finite=False),
+    ParamSpec('offset_m', DEFAULT_SENSOR.offset_m, 'Constant offset of the reading [m]'),
+    ParamSpec('range_min_m', DEFAULT_SENSOR.range_min_m,
+              'Lower end of the measuring range, < range_max_m [m]'),
+    ParamSpec('range_max_m', DEFAULT_SENSOR.range_max_m,
+              'Upper end of the measuring range, > range_min_m [m]'),
+    ParamSpec('seed', DEFAULT_SENSOR.seed, 'Seed of the noise generator [-]', low=0,
+              read_only=True),
+    sample_rate_spec(),
+    time_mode_spec(),
+)
+"""Parameters of the node, SI units."""
+
+_SENSOR_FIELDS = ('noise_rms_m', 'resolution_m', 'bandwidth_hz', 'offset_m', 'range_min_m',
+                  'range_max_m', 'seed')
+
+
+def _build(values):
+    return CapacitiveSensor(SensorParams(
+        **{name: values[name] for name in _SENSOR_FIELDS}, dt=1.0 / values['sample_rate_hz']))
+
+
+class DisplacementSensor(Node):
+    """
+    The simulated displacement sensor.
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
+        ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    hvi_ros.nodes.spin.ParameterError
+        If the start-up parameters are refused.
+
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply)
+        values = self._node_parameters.values
+        self._sensor = self._node_parameters.candidate
+        self._settled = False
+        self._latest = math.nan
+        self._output = Float64()
+        time_mode = values['time_mode']
+        follow_sim_time(self, time_mode)
+        self._publisher = self.create_publisher(Float64, 'measured_displacement',
+                                                LOOP_PUBLISHER_QOS)
+        lockstep = time_mode == 'lockstep'
+        self.create_subscription(
+            Float64, 'displacement', self._on_displacement_lockstep if lockstep
+            else self._on_displacement, subscription_qos(time_mode))
+        if not lockstep:
+            self.create_timer(1.0 / values['sample_rate_hz'], self._on_timer)
+
+    def _apply(self, candidate, changed):
+        take_parameters(self._sensor, candidate)
+
+    def _measure(self, y_true):
+        if not self._settled and math.isfinite(y_true):
+            self._sensor.reset(y_true)
+            self._settled = True
+        self._output.data = self._sensor.step(y_true)
+        self._publisher.publish(self._output)
+
+    def _on_displacement_lockstep(self, msg):
+        self._measure(msg.data)
+
+    def _on_displacement(self, msg):
+        self._latest = msg.data
+
+    def _on_timer(self):
+        if self._settled or math.isfinite(self._latest):
+            self._measure(self._latest)
+
+
+def main(args=None):
+    """
+    Run the displacement sensor node.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command-line arguments for ``rclpy.init``.
+
+    Returns
+    -------
+    int
+        Process exit code.
+
+    """
+    return run_node(DisplacementSensor, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

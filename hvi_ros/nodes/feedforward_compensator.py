@@ -1,0 +1,123 @@
+"""
+Feedforward hysteresis compensator node.
+
+Subscribes ``displacement_setpoint`` [m] and publishes
+``feedforward_voltage`` [V] (std_msgs/Float64), one output per input in
+either time mode. ``method`` selects the compensator of
+:mod:`hvi_ros.core.feedforward`:
+
+* ``inverse`` (default): the exact inverse of the identified Bouc-Wen model.
+  It exists only if the model's loop is monotone over ``[v_min, v_max]``;
+  a set that is not (the paper's printed one, for instance) is refused with
+  the reason, at start-up and at run time;
+* ``paper``: the paper's observer, eq. (18) with the errata fixed.
+
+A change of the model, the limits or the method while running rebuilds the
+compensator from the last voltage and hysteretic state, so the output does
+not restart from rest.
+"""
+
+import sys
+
+from hvi_ros.core.bouc_wen import BoucWenParams
+from hvi_ros.core.feedforward import InverseFeedforward, PaperFeedforward
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
+from hvi_ros.nodes.parameters import (
+    bouc_wen_specs, check_voltages, initial_voltage_spec, NodeParameters, ParamSpec,
+    time_mode_spec, voltage_limit_specs,
+)
+from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.nodes.spin import run_node
+from hvi_ros.nodes.timing import follow_sim_time
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+__all__ = ['FEEDFORWARD_CLASSES', 'FeedforwardCompensator', 'NODE_NAME', 'PARAMETERS', 'main']
+
+NODE_NAME = 'feedforward_compensator'
+
+FEEDFORWARD_CLASSES = {'inverse': InverseFeedforward, 'paper': PaperFeedforward}
+"""Compensator class by ``method``."""
+
+PARAMETERS = (
+    ParamSpec('method', 'inverse', "Compensator: exact model inverse or the paper's "
+              'observer (eq. 18) [-]', choices=tuple(FEEDFORWARD_CLASSES)),
+    *bouc_wen_specs(CALIBRATED_HYSTERESIS, 'identified model'),
+    *voltage_limit_specs(CALIBRATED_PLANT.v_min, CALIBRATED_PLANT.v_max, 'feedforward'),
+    initial_voltage_spec(),
+    time_mode_spec(),
+)
+"""Parameters of the node, SI units."""
+
+
+def _build(values):
+    check_voltages(values)
+    return FEEDFORWARD_CLASSES[values['method']](
+        BoucWenParams.from_dict(values), values['v_min'], values['v_max'])
+
+
+class FeedforwardCompensator(Node):
+    """
+    The feedforward compensator of the loop.
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
+        ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    hvi_ros.nodes.spin.ParameterError
+        If the start-up parameters are refused.
+
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply)
+        values = self._node_parameters.values
+        self._compensator = self._node_parameters.candidate
+        self._compensator.reset(v=values['initial_voltage'])
+        # Load the compiled kernel now, not during the first sample.
+        _build(values).step(values['k_v'] * values['initial_voltage'] + values['y0'])
+        self._output = Float64()
+        follow_sim_time(self, values['time_mode'])
+        self._publisher = self.create_publisher(Float64, 'feedforward_voltage',
+                                                LOOP_PUBLISHER_QOS)
+        self.create_subscription(Float64, 'displacement_setpoint', self._on_setpoint,
+                                 subscription_qos(values['time_mode']))
+
+    def _apply(self, candidate, changed):
+        old = self._compensator
+        if type(candidate) is type(old):
+            candidate.state[:] = old.state
+        else:
+            candidate.reset(v=old.voltage, z=float(old.state[1]))
+        self._compensator = candidate
+
+    def _on_setpoint(self, msg):
+        self._output.data = self._compensator.step(msg.data)
+        self._publisher.publish(self._output)
+
+
+def main(args=None):
+    """
+    Run the feedforward compensator node.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command-line arguments for ``rclpy.init``.
+
+    Returns
+    -------
+    int
+        Process exit code.
+
+    """
+    return run_node(FeedforwardCompensator, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,361 @@
+"""
+Run the simulation graph as separate processes and record its topics.
+
+For integration tests, benchmarks and machines without ``ros2 launch``:
+:class:`NodeProcess` starts one node as ``python -m hvi_ros.nodes.<name>``
+with ``--ros-args`` (namespace, remappings, parameters, parameter files) in
+a given environment and stops it with a signal; :func:`start_graph` starts
+the five nodes of the loop; :class:`TopicRecorder` is a node that stores
+every value of some std_msgs/Float64 topics, subscribed with the lockstep
+QoS so that it misses nothing.
+
+:func:`ros_environment` confines the processes to one ROS domain on this
+host (``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``).
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+from hvi_ros.nodes.qos import subscription_qos
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+__all__ = [
+    'GRAPH_NODES', 'NodeProcess', 'TopicRecorder', 'format_value', 'node_command',
+    'ros_environment', 'spin_until', 'start_graph',
+]
+
+GRAPH_NODES = ('plant_simulator', 'displacement_sensor', 'reference_generator',
+               'feedforward_compensator', 'hybrid_controller')
+"""The nodes of the simulated loop, in start order."""
+
+_PACKAGE_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def ros_environment(domain_id, base=None):
+    """
+    Return an environment that keeps ROS traffic in one domain on this host.
+
+    Parameters
+    ----------
+    domain_id : int
+        ROS domain.
+    base : mapping, optional
+        Environment to start from; defaults to ``os.environ``.
+
+    Returns
+    -------
+    dict
+        The environment, with unbuffered Python output and this copy of
+        hvi_ros first on the import path.
+
+    """
+    env = dict(os.environ if base is None else base)
+    env.update(ROS_DOMAIN_ID=str(int(domain_id)), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1')
+    env['PYTHONPATH'] = os.pathsep.join(
+        [_PACKAGE_ROOT] + [path for path in env.get('PYTHONPATH', '').split(os.pathsep) if path])
+    return env
+
+
+def format_value(value):
+    """
+    Format a parameter value for ``-p name:=value``.
+
+    Parameters
+    ----------
+    value : bool or int or float or str or sequence
+        The value.
+
+    Returns
+    -------
+    str
+        Its YAML text; floats always carry a decimal point, so that they
+        stay doubles.
+
+    """
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        text = repr(value)
+        if text in ('inf', '-inf', 'nan'):
+            return {'inf': '.inf', '-inf': '-.inf', 'nan': '.nan'}[text]
+        mantissa, _, exponent = text.partition('e')
+        if '.' not in mantissa:
+            mantissa += '.0'
+        return mantissa + ('e' + exponent if exponent else '')
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(format_value(item) for item in value) + ']'
+    return str(value)
+
+
+def node_command(node, namespace='', parameters=None, params_files=(), remaps=()):
+    """
+    Return the command line that runs one node.
+
+    Parameters
+    ----------
+    node : str
+        Module name in :mod:`hvi_ros.nodes`, e.g. ``'plant_simulator'``.
+    namespace : str, optional
+        Node namespace, e.g. ``'/a'``.
+    parameters : mapping, optional
+        Parameter values by name.
+    params_files : sequence of str, optional
+        Parameter files, applied in order before ``parameters``.
+    remaps : sequence of (str, str), optional
+        Remapping rules ``(from, to)``.
+
+    Returns
+    -------
+    list of str
+        The command.
+
+    """
+    command = [sys.executable, '-m', f'hvi_ros.nodes.{node}', '--ros-args']
+    if namespace:
+        command += ['-r', f'__ns:={namespace}']
+    for source, target in remaps:
+        command += ['-r', f'{source}:={target}']
+    for path in params_files:
+        command += ['--params-file', str(path)]
+    for name, value in (parameters or {}).items():
+        command += ['-p', f'{name}:={format_value(value)}']
+    return command
+
+
+class NodeProcess:
+    """
+    One node running as a child process, its output kept in temporary files.
+
+    Parameters
+    ----------
+    node : str
+        Module name in :mod:`hvi_ros.nodes`.
+    env : mapping
+        Environment of the process, see :func:`ros_environment`.
+    **options
+        ``namespace``, ``parameters``, ``params_files`` and ``remaps`` of
+        :func:`node_command`.
+
+    """
+
+    def __init__(self, node, env, **options):
+        self.node = node
+        self.command = node_command(node, **options)
+        self._stdout = tempfile.TemporaryFile()
+        self._stderr = tempfile.TemporaryFile()
+        self._process = subprocess.Popen(self.command, env=dict(env), stdout=self._stdout,
+                                         stderr=self._stderr)
+
+    @property
+    def returncode(self):
+        """Exit code, or None while the process runs."""
+        return self._process.poll()
+
+    def wait(self, timeout):
+        """
+        Wait for the process to end.
+
+        Parameters
+        ----------
+        timeout : float
+            Longest wait [s].
+
+        Returns
+        -------
+        int or None
+            Exit code, None if it still runs.
+
+        """
+        try:
+            return self._process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            return None
+
+    def stop(self, sig=signal.SIGINT, timeout=10.0):
+        """
+        Send a signal and wait; kill the process if it does not end in time.
+
+        Parameters
+        ----------
+        sig : int, optional
+            Signal to send.
+        timeout : float, optional
+            Longest wait after the signal [s].
+
+        Returns
+        -------
+        int or None
+            Exit code, None if the process had to be killed.
+
+        """
+        if self.returncode is None:
+            self._process.send_signal(sig)
+        code = self.wait(timeout)
+        if code is None:
+            self._process.kill()
+            self._process.wait()
+        return code
+
+    def _read(self, stream):
+        stream.flush()
+        stream.seek(0)
+        return stream.read().decode(errors='replace')
+
+    def stdout(self):
+        """
+        Return what the process wrote to stdout so far.
+
+        Returns
+        -------
+        str
+            The output.
+
+        """
+        return self._read(self._stdout)
+
+    def stderr(self):
+        """
+        Return what the process wrote to stderr so far (the ROS log).
+
+        Returns
+        -------
+        str
+            The output.
+
+        """
+        return self._read(self._stderr)
+
+    def close(self):
+        """Kill the process if it still runs and release its files."""
+        if self.returncode is None:
+            self._process.kill()
+            self._process.wait()
+        self._stdout.close()
+        self._stderr.close()
+
+
+def start_graph(env, namespace='', parameters=None, params_files=(), remaps=(),
+                nodes=GRAPH_NODES):
+    """
+    Start the nodes of the loop, one process each.
+
+    Parameters
+    ----------
+    env : mapping
+        Environment of the processes, see :func:`ros_environment`.
+    namespace : str, optional
+        Namespace of every node.
+    parameters : mapping, optional
+        Parameter values by node name, each a mapping by parameter name.
+    params_files : sequence of str, optional
+        Parameter files given to every node.
+    remaps : sequence of (str, str), optional
+        Remapping rules given to every node, e.g. ``[('/clock', 'clock')]``.
+    nodes : sequence of str, optional
+        Which nodes.
+
+    Returns
+    -------
+    dict
+        :class:`NodeProcess` by node name.
+
+    """
+    parameters = parameters or {}
+    return {node: NodeProcess(node, env, namespace=namespace,
+                              parameters=parameters.get(node), params_files=params_files,
+                              remaps=remaps)
+            for node in nodes}
+
+
+def spin_until(executor, condition, timeout):
+    """
+    Spin an executor until a condition holds or time runs out.
+
+    Parameters
+    ----------
+    executor : rclpy.executors.Executor
+        Executor of the nodes to spin.
+    condition : callable
+        Returns True when done.
+    timeout : float
+        Longest wait [s].
+
+    Returns
+    -------
+    bool
+        Whether the condition holds.
+
+    """
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        executor.spin_once(timeout_sec=0.02)
+    return True
+
+
+class TopicRecorder(Node):
+    """
+    A node that keeps every value received on some Float64 topics.
+
+    Parameters
+    ----------
+    name : str, optional
+        Node name.
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``, ...).
+
+    Attributes
+    ----------
+    values : dict
+        List of received values by topic name as given to :meth:`record`.
+
+    """
+
+    def __init__(self, name='hvi_topic_recorder', **kwargs):
+        super().__init__(name, **kwargs)
+        self.values = {}
+        self._subscriptions_by_topic = {}
+
+    def record(self, topic):
+        """
+        Start recording a topic.
+
+        Parameters
+        ----------
+        topic : str
+            Topic name, relative to the recorder's namespace or absolute.
+
+        Returns
+        -------
+        list
+            The list that receives the values.
+
+        """
+        values = self.values.setdefault(topic, [])
+        self._subscriptions_by_topic[topic] = self.create_subscription(
+            Float64, topic, lambda msg: values.append(msg.data), subscription_qos('lockstep'))
+        return values
+
+    def publisher_count(self, topic):
+        """
+        Return how many publishers a recorded topic's subscription has matched.
+
+        Parameters
+        ----------
+        topic : str
+            A topic given to :meth:`record`.
+
+        Returns
+        -------
+        int
+            Matched publishers.
+
+        """
+        return self._subscriptions_by_topic[topic].get_publisher_count()

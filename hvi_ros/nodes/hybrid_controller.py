@@ -1,0 +1,286 @@
+"""
+Hybrid controller node: feedforward plus PI, eqs. (20)-(21).
+
+Subscribes ``displacement_setpoint`` [m], ``feedforward_voltage`` [V] and
+``measured_displacement`` [m]; publishes ``drive_voltage`` [V]
+(std_msgs/Float64) from :class:`hvi_ros.core.controller.HybridController`.
+``mode`` is one of ``open_loop``, ``feedforward``, ``pi`` and ``hybrid``
+and may change at run time; the PI parameters use control_toolbox's names.
+
+Lockstep: every input is queued in order, and one output is computed as
+soon as one message of each input the mode REQUIRES is queued (the setpoint
+always, the feedforward in ``feedforward`` and ``hybrid``, the measurement
+in ``pi`` and ``hybrid``). An input the mode does not need is taken if it
+is there; if it comes later it is dropped, so the queues stay aligned
+sample for sample when the mode changes.
+
+Real time: a timer at ``sample_rate_hz`` uses the latest inputs, and the
+output is always within ``[v_min, v_max]``:
+
+* no setpoint yet: the last drive voltage is held (``initial_voltage`` at
+  first);
+* a measurement older than ``sensor_timeout_s`` (or none): the law runs
+  with the measurement marked invalid, so the PI holds its integral and
+  drops its proportional term (feedforward plus frozen integral);
+* in ``feedforward`` and ``hybrid``, a feedforward voltage older than
+  ``sensor_timeout_s`` (or none): the linear voltage ``(y_d - y0) / k_v``
+  stands in for it.
+
+Each change of these conditions is logged once. Parameter changes are
+bumpless: new gains keep the integral (the proportional change is absorbed
+by it), and a switch into ``pi`` or ``hybrid`` sets the integral so that the
+drive continues from its last value.
+"""
+
+from collections import deque
+from functools import partial
+import math
+import sys
+
+from hvi_ros.core.controller import CONTROL_MODES, HybridController
+from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIParams
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI
+from hvi_ros.nodes.parameters import (
+    bouc_wen_specs, check_voltages, initial_voltage_spec, NodeParameters, ParamSpec,
+    sample_rate_spec, time_mode_spec, voltage_limit_specs,
+)
+from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, RELIABILITY_CHOICES, subscription_qos
+from hvi_ros.nodes.spin import run_node
+from hvi_ros.nodes.timing import follow_sim_time
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+__all__ = ['HybridControllerNode', 'NODE_NAME', 'PARAMETERS', 'main']
+
+NODE_NAME = 'hybrid_controller'
+
+PARAMETERS = (
+    ParamSpec('mode', 'hybrid', 'Control law [-]', choices=CONTROL_MODES),
+    ParamSpec('p', DEFAULT_PI.p, 'Proportional gain on the error in volts, eq. (21) [-]',
+              low=0.0),
+    ParamSpec('i', DEFAULT_PI.i, 'Integral gain [1/s]', low=0.0),
+    ParamSpec('i_clamp_min', DEFAULT_PI.i_clamp_min,
+              'Lower limit of the integral term; -.inf = none [V]', finite=False),
+    ParamSpec('i_clamp_max', DEFAULT_PI.i_clamp_max,
+              'Upper limit of the integral term; .inf = none [V]', finite=False),
+    ParamSpec('antiwindup_strategy', DEFAULT_PI.antiwindup_strategy,
+              'Anti-windup of the integral at the voltage limits [-]',
+              choices=ANTIWINDUP_STRATEGIES),
+    ParamSpec('tracking_time_constant', DEFAULT_PI.tracking_time_constant,
+              'Back-calculation time constant; 0 = p / i [s]', low=0.0),
+    *bouc_wen_specs(CALIBRATED_HYSTERESIS, 'identified model', names=('k_v', 'y0')),
+    *voltage_limit_specs(CALIBRATED_PLANT.v_min, CALIBRATED_PLANT.v_max, 'drive'),
+    ParamSpec('max_slew_rate', 0.0, 'Largest rate of change of the drive; 0 = no limit [V/s]',
+              low=0.0),
+    ParamSpec('setpoint_delay', 1,
+              'Samples the setpoint is delayed before it is compared with the measurement [-]',
+              low=0, high=8),
+    sample_rate_spec(),
+    initial_voltage_spec(),
+    ParamSpec('sensor_timeout_s', 0.01,
+              'Real time: age beyond which a measurement or feedforward voltage is stale [s]',
+              low=0.0),
+    time_mode_spec(),
+    ParamSpec('measurement_qos', 'reliable',
+              'Reliability of the measured_displacement subscription; best_effort connects '
+              'to sensor-data publishers (real time only) [-]',
+              read_only=True, choices=RELIABILITY_CHOICES),
+)
+"""Parameters of the node, SI units."""
+
+_SETPOINT, _FEEDFORWARD, _MEASUREMENT = range(3)
+_PI_MODES = ('pi', 'hybrid')
+_FEEDFORWARD_MODES = ('feedforward', 'hybrid')
+# Conditions of the real-time inputs, as bits of one status value.
+_NO_SETPOINT, _STALE_FEEDFORWARD, _STALE_MEASUREMENT = 1, 2, 4
+_CONDITIONS = (
+    (_NO_SETPOINT, 'no setpoint: holding the drive voltage'),
+    (_STALE_FEEDFORWARD, 'feedforward stale: using the linear voltage (y_d - y0) / k_v'),
+    (_STALE_MEASUREMENT, 'measurement stale: integral frozen, no proportional term'),
+)
+
+
+def _build(values):
+    check_voltages(values)
+    subscription_qos(values['time_mode'], values['measurement_qos'])
+    if values['sensor_timeout_s'] <= 0.0:
+        raise ValueError(f'sensor_timeout_s must be > 0 s, got {values["sensor_timeout_s"]!r}')
+    pi = PIParams(p=values['p'], i=values['i'], i_clamp_min=values['i_clamp_min'],
+                  i_clamp_max=values['i_clamp_max'], u_clamp_min=values['v_min'],
+                  u_clamp_max=values['v_max'],
+                  antiwindup_strategy=values['antiwindup_strategy'],
+                  tracking_time_constant=values['tracking_time_constant'],
+                  dt=1.0 / values['sample_rate_hz'])
+    return HybridController(values['mode'], values['k_v'], pi, values['v_min'], values['v_max'],
+                            values['y0'], max_slew_rate=values['max_slew_rate'],
+                            setpoint_delay=values['setpoint_delay'])
+
+
+class HybridControllerNode(Node):
+    """
+    The drive-voltage controller of the loop.
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
+        ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    hvi_ros.nodes.spin.ParameterError
+        If the start-up parameters are refused.
+
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply)
+        values = self._node_parameters.values
+        self._law = self._node_parameters.candidate
+        # The rest state of build_loop: drive, setpoint history and, in pure
+        # PI, an integral that carries the whole drive.
+        voltage = values['initial_voltage']
+        self._law.reset(voltage=voltage, setpoint=values['k_v'] * voltage + values['y0'])
+        if self._law.mode == 'pi':
+            self._law.pi.reset(integral=voltage)
+        # Load the compiled kernel now, not during the first sample.
+        _build(values).step(0.0, 0.0, 0.0)
+        self._last_feedforward = math.nan
+        self._configure(values)
+        self._output = Float64()
+        time_mode = values['time_mode']
+        follow_sim_time(self, time_mode)
+        self._publisher = self.create_publisher(Float64, 'drive_voltage', LOOP_PUBLISHER_QOS)
+        loop_qos = subscription_qos(time_mode)
+        topics = (('displacement_setpoint', loop_qos), ('feedforward_voltage', loop_qos),
+                  ('measured_displacement',
+                   subscription_qos(time_mode, values['measurement_qos'])))
+        self._lockstep = time_mode == 'lockstep'
+        if self._lockstep:
+            self._queues = (deque(), deque(), deque())
+            self._owed = [0, 0, 0]
+            for index, (topic, qos) in enumerate(topics):
+                self.create_subscription(Float64, topic, partial(self._on_lockstep, index),
+                                         qos)
+        else:
+            self._latest = [math.nan, math.nan, math.nan]
+            self._received_ns = [None, None, None]
+            self._status = 0
+            for index, (topic, qos) in enumerate(topics):
+                self.create_subscription(Float64, topic, partial(self._on_realtime, index),
+                                         qos)
+            self.create_timer(1.0 / values['sample_rate_hz'], self._on_timer)
+
+    def _configure(self, values):
+        mode = values['mode']
+        self._needs_feedforward = mode in _FEEDFORWARD_MODES
+        self._needs_measurement = mode in _PI_MODES
+        self._timeout_ns = round(values['sensor_timeout_s'] * 1e9)
+        self._linear = (values['k_v'], values['y0'])
+
+    def _apply(self, candidate, changed):
+        law = self._law
+        previous_mode = law.mode
+        law.pi.set_params(candidate.pi.params)
+        law.coeffs = candidate.coeffs
+        law.mode = candidate.mode
+        if law.mode != previous_mode and law.mode in _PI_MODES:
+            feedforward = self._last_feedforward if law.mode == 'hybrid' else 0.0
+            law.pi.reset(integral=law.voltage - (feedforward if math.isfinite(feedforward)
+                                                 else 0.0))
+        self._configure(self._node_parameters.values)
+        if self._lockstep:
+            # A mode that needs fewer inputs may complete queued samples.
+            self._lockstep_step()
+
+    def _publish(self, voltage):
+        self._output.data = voltage
+        self._publisher.publish(self._output)
+
+    def _on_lockstep(self, index, msg):
+        if self._owed[index]:
+            self._owed[index] -= 1
+            return
+        self._queues[index].append(msg.data)
+        self._lockstep_step()
+
+    def _take(self, index):
+        queue = self._queues[index]
+        if queue:
+            return queue.popleft()
+        # Not needed now: its message for this sample is dropped on arrival.
+        self._owed[index] += 1
+        return math.nan
+
+    def _lockstep_step(self):
+        setpoints, feedforwards, measurements = self._queues
+        while (setpoints and (feedforwards or not self._needs_feedforward)
+               and (measurements or not self._needs_measurement)):
+            y_d = setpoints.popleft()
+            v_ff = self._take(_FEEDFORWARD)
+            y_m = self._take(_MEASUREMENT)
+            self._last_feedforward = v_ff
+            self._publish(self._law.step(y_d, v_ff, y_m, True))
+
+    def _on_realtime(self, index, msg):
+        self._latest[index] = msg.data
+        self._received_ns[index] = self.get_clock().now().nanoseconds
+
+    def _fresh(self, index, now_ns):
+        received = self._received_ns[index]
+        return received is not None and now_ns - received <= self._timeout_ns
+
+    def _on_timer(self):
+        self._realtime_step(self.get_clock().now().nanoseconds)
+
+    def _realtime_step(self, now_ns):
+        law = self._law
+        if self._received_ns[_SETPOINT] is None:
+            status = _NO_SETPOINT
+            voltage = law.voltage
+        else:
+            status = 0
+            y_d, v_ff, y_m = self._latest
+            if not self._fresh(_FEEDFORWARD, now_ns):
+                k_v, y0 = self._linear
+                v_ff = (y_d - y0) / k_v
+                status |= _STALE_FEEDFORWARD if self._needs_feedforward else 0
+            valid = self._fresh(_MEASUREMENT, now_ns)
+            if not valid:
+                status |= _STALE_MEASUREMENT if self._needs_measurement else 0
+            self._last_feedforward = v_ff
+            voltage = law.step(y_d, v_ff, y_m, valid)
+        if status != self._status:
+            self._report(status)
+        self._publish(voltage)
+
+    def _report(self, status):
+        self._status = status
+        if status:
+            self.get_logger().warning('; '.join(
+                text for bit, text in _CONDITIONS if status & bit))
+        else:
+            self.get_logger().info('all inputs fresh')
+
+
+def main(args=None):
+    """
+    Run the hybrid controller node.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command-line arguments for ``rclpy.init``.
+
+    Returns
+    -------
+    int
+        Process exit code.
+
+    """
+    return run_node(HybridControllerNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

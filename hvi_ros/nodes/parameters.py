@@ -1,0 +1,437 @@
+"""
+Parameters of the nodes: one table of specs, declared, checked and applied.
+
+A node lists its parameters as :class:`ParamSpec` entries and hands them to
+:class:`NodeParameters` with two functions of its own:
+
+* ``build(values)`` builds the candidate core objects from a full dict of
+  checked values and raises ``ValueError`` with the reason when they do not
+  fit together (``v_min >= v_max``, a non-monotone model for the inverse,
+  ...). It has no side effects;
+* ``apply(candidate, changed)`` hands a successful change to the running
+  node, keeping the state of its step objects.
+
+:class:`NodeParameters` declares every parameter with a
+``ParameterDescriptor`` (description with the unit, ``FloatingPointRange``
+or ``IntegerRange``, ``read_only``, the accepted choices), checks the values
+given at start-up (raising :class:`~hvi_ros.nodes.spin.ParameterError`),
+and registers the callbacks: a pre-set callback turns integer values of
+double parameters into doubles, the on-set callback checks ranges and
+choices and then calls ``build`` on the candidate values (a ``ValueError``
+refuses the whole change with its reason), and the post-set callback calls
+``apply``, so a change takes effect without a restart.
+
+Types follow the default: ``float`` is a ROS double, ``int`` an integer,
+``bool`` a bool, ``str`` a string and a tuple of floats a double array.
+Double parameters are declared with ``dynamic_typing`` so that a parameter
+file may write ``p: 1`` (YAML reads that as an integer): the value is
+accepted and used as 1.0, and any later change through the parameter
+services is stored as a double. Other types are rejected with a reason.
+"""
+
+from dataclasses import dataclass
+import math
+import numbers
+
+from hvi_ros.core.presets import PAPER_TEST
+from hvi_ros.nodes.spin import ParameterError
+from hvi_ros.nodes.timing import TIME_MODES
+from rcl_interfaces.msg import (
+    FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult,
+)
+from rclpy.exceptions import ParameterException
+from rclpy.parameter import Parameter
+
+__all__ = [
+    'INITIAL_VOLTAGE', 'NodeParameters', 'ParamSpec', 'SAMPLE_RATE_HZ', 'bouc_wen_specs',
+    'check_voltages', 'initial_voltage_spec', 'sample_rate_spec', 'take_parameters',
+    'time_mode_spec', 'voltage_limit_specs',
+]
+
+SAMPLE_RATE_HZ = 10000.0
+"""Default sample rate of the loop [Hz], that of the core presets."""
+
+INITIAL_VOLTAGE = PAPER_TEST['v_mean'] - PAPER_TEST['v_amplitude']
+"""Default rest voltage [V]: where the paper's test drive starts, 15 V."""
+
+
+def _kind(default):
+    if isinstance(default, bool):
+        return 'bool'
+    if isinstance(default, int):
+        return 'integer'
+    if isinstance(default, float):
+        return 'double'
+    if isinstance(default, str):
+        return 'string'
+    if isinstance(default, tuple) and all(isinstance(value, float) for value in default):
+        return 'double_array'
+    raise TypeError(f'unsupported parameter default {default!r}')
+
+
+def _is_number(value):
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """
+    One parameter of a node.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name.
+    default : float or int or bool or str or tuple of float
+        Default value; its Python type sets the ROS type.
+    description : str
+        What it is, with the unit in brackets, e.g. ``'[V]'``.
+    low, high : float or int, optional
+        Inclusive range; None leaves that side open.
+    read_only : bool, optional
+        True if it cannot change while the node runs.
+    choices : tuple of str, optional
+        Accepted values of a string parameter.
+    finite : bool, optional
+        False if a double may be infinite.
+
+    """
+
+    name: str
+    default: object
+    description: str
+    low: object = None
+    high: object = None
+    read_only: bool = False
+    choices: tuple = ()
+    finite: bool = True
+
+    @property
+    def kind(self):
+        """ROS type: ``'double'``, ``'integer'``, ``'bool'``, ``'string'``, ``'double_array'``."""
+        return _kind(self.default)
+
+    @property
+    def declared_default(self):
+        """Return the default in the form ``declare_parameter`` takes."""
+        return list(self.default) if self.kind == 'double_array' else self.default
+
+    def descriptor(self):
+        """
+        Return the parameter's ROS descriptor.
+
+        Returns
+        -------
+        rcl_interfaces.msg.ParameterDescriptor
+            Description, range, read-only flag and constraints.
+
+        """
+        descriptor = ParameterDescriptor(name=self.name, description=self.description,
+                                         read_only=self.read_only)
+        kind = self.kind
+        if kind in ('double', 'double_array'):
+            descriptor.dynamic_typing = True
+        if kind == 'double' and (self.low is not None or self.high is not None):
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=-math.inf if self.low is None else float(self.low),
+                to_value=math.inf if self.high is None else float(self.high), step=0.0)]
+        if kind == 'integer' and (self.low is not None or self.high is not None):
+            # IntegerRange needs finite bounds: the int64 limits stand for none.
+            descriptor.integer_range = [IntegerRange(
+                from_value=-2 ** 63 if self.low is None else int(self.low),
+                to_value=2 ** 63 - 1 if self.high is None else int(self.high), step=1)]
+        if self.choices:
+            descriptor.additional_constraints = 'one of: ' + ', '.join(self.choices)
+        return descriptor
+
+    def check(self, value):
+        """
+        Check a value and return it in its Python type.
+
+        Parameters
+        ----------
+        value : object
+            A parameter value as rclpy holds it.
+
+        Returns
+        -------
+        object
+            The value: float for doubles (integers accepted), tuple of
+            floats for double arrays.
+
+        Raises
+        ------
+        ValueError
+            If the type, range or choice is wrong, with the reason.
+
+        """
+        kind = self.kind
+        if kind == 'double':
+            return self._in_range(self._double(self.name, value))
+        if kind == 'double_array':
+            if not isinstance(value, (list, tuple)) and not hasattr(value, 'tolist'):
+                raise ValueError(f'{self.name} must be an array of numbers, got {value!r}')
+            return tuple(self._double(f'{self.name}[{k}]', item)
+                         for k, item in enumerate(list(value)))
+        if kind == 'integer':
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise ValueError(f'{self.name} must be an integer, got {value!r}')
+            return self._in_range(value)
+        if kind == 'bool':
+            if not isinstance(value, bool):
+                raise ValueError(f'{self.name} must be true or false, got {value!r}')
+            return value
+        if not isinstance(value, str):
+            raise ValueError(f'{self.name} must be a string, got {value!r}')
+        if self.choices and value not in self.choices:
+            raise ValueError(f'{self.name} must be one of {", ".join(self.choices)}, '
+                             f'got {value!r}')
+        return value
+
+    def _double(self, name, value):
+        if not _is_number(value):
+            raise ValueError(f'{name} must be a number, got {value!r}')
+        value = float(value)
+        if math.isnan(value) or (self.finite and math.isinf(value)):
+            raise ValueError(f'{name} must be a finite number, got {value!r}')
+        return value
+
+    def _in_range(self, value):
+        if self.low is not None and value < self.low:
+            raise ValueError(f'{self.name} must be >= {self.low}, got {value!r}')
+        if self.high is not None and value > self.high:
+            raise ValueError(f'{self.name} must be <= {self.high}, got {value!r}')
+        return value
+
+
+class NodeParameters:
+    """
+    Declare a node's parameters and keep its core objects in step with them.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node.
+    specs : sequence of ParamSpec
+        Its parameters.
+    build : callable
+        ``build(values) -> candidate``; raises ``ValueError`` with the
+        reason if the values do not fit together.
+    apply : callable
+        ``apply(candidate, changed)`` with the names that changed; called
+        after a change has been accepted and stored.
+
+    Attributes
+    ----------
+    values : dict
+        Checked current values by name.
+    candidate : object
+        What ``build`` returned for the start-up values.
+
+    Raises
+    ------
+    ParameterError
+        If a start-up value is refused.
+
+    """
+
+    def __init__(self, node, specs, build, apply):
+        self._node = node
+        self._specs = {spec.name: spec for spec in specs}
+        self._build = build
+        self._apply = apply
+        logger_name = node.get_logger().name
+        try:
+            declared = node.declare_parameters(
+                '', [(spec.name, spec.declared_default, spec.descriptor()) for spec in specs])
+            self.values = {parameter.name: self._specs[parameter.name].check(parameter.value)
+                           for parameter in declared}
+            self.candidate = build(dict(self.values))
+        except (ParameterException, ValueError) as error:
+            raise ParameterError(error, logger_name) from None
+        node.add_pre_set_parameters_callback(self._as_declared_types)
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._update)
+
+    def _as_declared_types(self, parameters):
+        converted = []
+        for parameter in parameters:
+            spec = self._specs.get(parameter.name)
+            kind = None if spec is None else spec.kind
+            if kind == 'double' and parameter.type_ == Parameter.Type.INTEGER:
+                parameter = Parameter(parameter.name, Parameter.Type.DOUBLE,
+                                      float(parameter.value))
+            elif kind == 'double_array' and parameter.type_ == Parameter.Type.INTEGER_ARRAY:
+                parameter = Parameter(parameter.name, Parameter.Type.DOUBLE_ARRAY,
+                                      [float(value) for value in parameter.value])
+            converted.append(parameter)
+        return converted
+
+    def _candidate_values(self, parameters):
+        values = dict(self.values)
+        for parameter in parameters:
+            spec = self._specs.get(parameter.name)
+            if spec is not None:
+                values[parameter.name] = spec.check(parameter.value)
+        return values
+
+    def _validate(self, parameters):
+        if not any(parameter.name in self._specs for parameter in parameters):
+            return SetParametersResult(successful=True)
+        try:
+            self._build(self._candidate_values(parameters))
+        except ValueError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _update(self, parameters):
+        changed = frozenset(parameter.name for parameter in parameters
+                            if parameter.name in self._specs)
+        if not changed:
+            return
+        self.values = self._candidate_values(parameters)
+        self._apply(self._build(dict(self.values)), changed)
+        self._node.get_logger().info('parameters changed: ' + ', '.join(
+            f'{name}={self.values[name]!r}' for name in sorted(changed)))
+
+
+def take_parameters(step_object, candidate):
+    """
+    Give a running step object the parameters of a candidate, keeping its state.
+
+    Parameters
+    ----------
+    step_object : object
+        A core step object with ``params`` and ``coeffs`` (plant, sensor).
+    candidate : object
+        A step object of the same class built from the new parameters.
+
+    """
+    step_object.params = candidate.params
+    step_object.coeffs = candidate.coeffs
+
+
+def time_mode_spec():
+    """
+    Return the spec of ``time_mode``.
+
+    Returns
+    -------
+    ParamSpec
+        Read-only choice of :data:`~hvi_ros.nodes.timing.TIME_MODES`.
+
+    """
+    return ParamSpec('time_mode', 'lockstep',
+                     'lockstep: one sample per message, /clock from plant_simulator; '
+                     'realtime: timers on the node clock [-]',
+                     read_only=True, choices=TIME_MODES)
+
+
+def sample_rate_spec():
+    """
+    Return the spec of ``sample_rate_hz``.
+
+    Returns
+    -------
+    ParamSpec
+        Read-only sample rate, default :data:`SAMPLE_RATE_HZ`.
+
+    """
+    return ParamSpec('sample_rate_hz', SAMPLE_RATE_HZ,
+                     'Sample rate of the loop; the same on every node [Hz]',
+                     low=1.0, high=1e6, read_only=True)
+
+
+def bouc_wen_specs(params, role, names=('k_v', 'A', 'beta', 'gamma', 'n', 'y0')):
+    """
+    Return the specs of Bouc-Wen parameters.
+
+    Parameters
+    ----------
+    params : hvi_ros.core.bouc_wen.BoucWenParams
+        Defaults.
+    role : str
+        Whose parameters, for the descriptions, e.g. ``'simulated stack'``.
+    names : tuple of str, optional
+        Which of them.
+
+    Returns
+    -------
+    tuple of ParamSpec
+        The specs, SI units.
+
+    """
+    texts = {
+        'k_v': ('Linear gain from voltage to displacement of the {} [m/V], > 0', 0.0),
+        'A': ('Bouc-Wen hysteresis slope at z = 0 of the {} [m/V]', None),
+        'beta': ('Bouc-Wen shape coefficient beta of the {} [m^(1-n)/V]', None),
+        'gamma': ('Bouc-Wen shape coefficient gamma of the {} [m^(1-n)/V]', None),
+        'n': ('Bouc-Wen exponent of the {} [-], > 0', 0.0),
+        'y0': ('Displacement at zero voltage and zero hysteresis of the {} [m]', None),
+    }
+    return tuple(ParamSpec(name, float(getattr(params, name)), texts[name][0].format(role),
+                           low=texts[name][1]) for name in names)
+
+
+def voltage_limit_specs(v_min, v_max, what):
+    """
+    Return the specs of ``v_min`` and ``v_max``.
+
+    Parameters
+    ----------
+    v_min, v_max : float
+        Defaults [V].
+    what : str
+        Whose limits, for the descriptions.
+
+    Returns
+    -------
+    tuple of ParamSpec
+        The two specs.
+
+    """
+    return (ParamSpec('v_min', float(v_min), f'Lowest {what} voltage [V], < v_max'),
+            ParamSpec('v_max', float(v_max), f'Highest {what} voltage [V], > v_min'))
+
+
+def initial_voltage_spec(default=INITIAL_VOLTAGE):
+    """
+    Return the spec of ``initial_voltage``.
+
+    Parameters
+    ----------
+    default : float, optional
+        Default [V].
+
+    Returns
+    -------
+    ParamSpec
+        Read-only start voltage.
+
+    """
+    return ParamSpec('initial_voltage', float(default),
+                     'Voltage the loop rests at before the first sample, within '
+                     '[v_min, v_max] [V]', read_only=True)
+
+
+def check_voltages(values):
+    """
+    Check ``v_min < v_max`` and that ``initial_voltage`` lies between them.
+
+    Parameters
+    ----------
+    values : dict
+        Checked parameter values.
+
+    Raises
+    ------
+    ValueError
+        If not, with the reason.
+
+    """
+    v_min, v_max, initial = values['v_min'], values['v_max'], values['initial_voltage']
+    if not v_min < v_max:
+        raise ValueError(f'need v_min < v_max, got {v_min!r} and {v_max!r} V')
+    if not v_min <= initial <= v_max:
+        raise ValueError(f'initial_voltage {initial!r} V is outside [v_min, v_max] = '
+                         f'[{v_min!r}, {v_max!r}] V')

@@ -1,0 +1,225 @@
+"""
+Simulated piezo plant node, and the time master of a lockstep graph.
+
+Subscribes ``drive_voltage`` [V] (std_msgs/Float64) and, optionally,
+``disturbance`` [m] (the latest value is added to the output, 0 until one
+arrives); publishes ``displacement`` [m], the true output of
+:class:`hvi_ros.core.plant.PiezoPlant`.
+
+Lockstep (default): the node publishes ``/clock`` (rosgraph_msgs/Clock) and
+the output of sample 0, then advances exactly one sample per drive voltage
+it receives and publishes the next clock and output. Sample ``k`` has the
+time ``k / sample_rate_hz``. After ``steps`` samples (0 = no limit) it
+publishes the last output, logs the throughput and ignores further drive
+voltages. Start handshake: the first sample waits (if
+``wait_for_subscribers``) until ``displacement`` has
+``expected_displacement_subscribers`` matched subscriptions, ``/clock`` has
+``expected_clock_subscribers`` and ``drive_voltage`` has a matched
+publisher. The loop links between the other nodes need no wait: they are
+transient local (see :mod:`hvi_ros.nodes.qos`), so a sample published
+before a link matched is delivered when it does. The counts are there for
+observers outside the loop (a recorder, a test) that must see sample 0.
+
+Real time: a timer at ``sample_rate_hz`` of the node clock applies the
+latest drive voltage (``initial_voltage`` before the first).
+"""
+
+import sys
+import time
+
+from hvi_ros.core.bouc_wen import BoucWenParams
+from hvi_ros.core.plant import PiezoPlant, PlantParams
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
+from hvi_ros.nodes.parameters import (
+    bouc_wen_specs, check_voltages, initial_voltage_spec, NodeParameters, ParamSpec,
+    sample_rate_spec, take_parameters, time_mode_spec, voltage_limit_specs,
+)
+from hvi_ros.nodes.qos import INPUT_QOS, LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.nodes.spin import run_node
+from hvi_ros.nodes.timing import CLOCK_TOPIC, steady_clock, step_time_ns
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+__all__ = ['NODE_NAME', 'PARAMETERS', 'PlantSimulator', 'main']
+
+NODE_NAME = 'plant_simulator'
+
+_START_POLL_S = 0.01
+
+PARAMETERS = (
+    *bouc_wen_specs(CALIBRATED_HYSTERESIS, 'simulated stack (the truth)'),
+    *voltage_limit_specs(CALIBRATED_PLANT.v_min, CALIBRATED_PLANT.v_max, 'amplifier output'),
+    ParamSpec('natural_frequency_hz', CALIBRATED_PLANT.natural_frequency_hz,
+              'Natural frequency of the output mode [Hz], > 0', low=0.0),
+    ParamSpec('damping_ratio', CALIBRATED_PLANT.damping_ratio,
+              'Damping ratio of the output mode [-]', low=0.0),
+    ParamSpec('creep_gain', CALIBRATED_PLANT.creep_gain,
+              'Creep as a fraction of the quasi-static displacement; 0 = none [-]', low=0.0),
+    ParamSpec('creep_time_constant_s', CALIBRATED_PLANT.creep_time_constant_s,
+              'Time constant of the creep [s], > 0', low=0.0),
+    sample_rate_spec(),
+    initial_voltage_spec(),
+    time_mode_spec(),
+    ParamSpec('steps', 0, 'Samples to simulate before stopping; 0 = no limit [-]',
+              low=0, read_only=True),
+    ParamSpec('wait_for_subscribers', True,
+              'Lockstep: hold sample 0 until the expected subscribers have matched [-]',
+              read_only=True),
+    ParamSpec('expected_displacement_subscribers', 1,
+              'Lockstep start: matched subscriptions of displacement to wait for [-]',
+              low=0, read_only=True),
+    ParamSpec('expected_clock_subscribers', 1,
+              'Lockstep start: matched subscriptions of /clock to wait for [-]',
+              low=0, read_only=True),
+)
+"""Parameters of the node, SI units."""
+
+
+def _build(values):
+    check_voltages(values)
+    return PiezoPlant(PlantParams(
+        hysteresis=BoucWenParams.from_dict(values), v_min=values['v_min'],
+        v_max=values['v_max'], natural_frequency_hz=values['natural_frequency_hz'],
+        damping_ratio=values['damping_ratio'], creep_gain=values['creep_gain'],
+        creep_time_constant_s=values['creep_time_constant_s'],
+        dt=1.0 / values['sample_rate_hz']))
+
+
+class PlantSimulator(Node):
+    """
+    The simulated plant; in lockstep also the time master.
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
+        ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    hvi_ros.nodes.spin.ParameterError
+        If the start-up parameters are refused.
+
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply)
+        values = self._node_parameters.values
+        self._plant = self._node_parameters.candidate
+        self._plant.reset(values['initial_voltage'])
+        # Load the compiled kernel now, not during the first sample.
+        _build(values).step(values['initial_voltage'])
+        self._rate = values['sample_rate_hz']
+        self._steps = values['steps']
+        self._step = 0
+        self._drive = self._plant.applied_voltage
+        self._disturbance = 0.0
+        self._running = False
+        self._started_at = 0.0
+        self._output = Float64()
+        self._clock = Clock()
+        lockstep = values['time_mode'] == 'lockstep'
+        self._displacement_pub = self.create_publisher(Float64, 'displacement',
+                                                       LOOP_PUBLISHER_QOS)
+        self._drive_sub = self.create_subscription(
+            Float64, 'drive_voltage', self._on_drive_lockstep if lockstep else self._on_drive,
+            subscription_qos(values['time_mode']))
+        self.create_subscription(Float64, 'disturbance', self._on_disturbance, INPUT_QOS)
+        if not lockstep:
+            self._started_at = time.perf_counter()
+            self._timer = self.create_timer(1.0 / self._rate, self._on_timer)
+            return
+        self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, LOOP_PUBLISHER_QOS)
+        self._expected = (values['expected_displacement_subscribers'],
+                          values['expected_clock_subscribers'])
+        if values['wait_for_subscribers']:
+            self.get_logger().info(
+                'waiting for %d displacement and %d clock subscriber(s) and a drive_voltage '
+                'publisher' % self._expected)
+            self._start_timer = self.create_timer(_START_POLL_S, self._try_start,
+                                                  clock=steady_clock())
+        else:
+            self._start()
+
+    def _apply(self, candidate, changed):
+        take_parameters(self._plant, candidate)
+
+    def _on_disturbance(self, msg):
+        self._disturbance = msg.data
+
+    def _try_start(self):
+        displacement, clock = self._expected
+        if (self._displacement_pub.get_subscription_count() >= displacement
+                and self._clock_pub.get_subscription_count() >= clock
+                and self._drive_sub.get_publisher_count() >= 1):
+            self.destroy_timer(self._start_timer)
+            self._start()
+
+    def _start(self):
+        self.get_logger().info('lockstep start: %s samples at %g Hz' % (
+            self._steps or 'unlimited', self._rate))
+        self._running = True
+        self._started_at = time.perf_counter()
+        self._publish_clock()
+        self._output.data = self._plant.displacement
+        self._displacement_pub.publish(self._output)
+
+    def _publish_clock(self):
+        seconds, nanoseconds = divmod(step_time_ns(self._step, self._rate), 1_000_000_000)
+        self._clock.clock.sec = seconds
+        self._clock.clock.nanosec = nanoseconds
+        self._clock_pub.publish(self._clock)
+
+    def _on_drive_lockstep(self, msg):
+        if not self._running:
+            return
+        self._output.data = self._plant.step(msg.data, self._disturbance)
+        self._step += 1
+        if self._step == self._steps:
+            self._finish()
+        else:
+            # The clock goes first: its path to the controller (reference,
+            # feedforward) is the longer one.
+            self._publish_clock()
+        self._displacement_pub.publish(self._output)
+
+    def _on_drive(self, msg):
+        self._drive = msg.data
+
+    def _on_timer(self):
+        self._output.data = self._plant.step(self._drive, self._disturbance)
+        self._displacement_pub.publish(self._output)
+        self._step += 1
+        if self._step == self._steps:
+            self.destroy_timer(self._timer)
+            self._finish()
+
+    def _finish(self):
+        self._running = False
+        elapsed = time.perf_counter() - self._started_at
+        self.get_logger().info('finished %d samples in %.3f s of wall time (%.0f samples/s)' % (
+            self._step, elapsed, self._step / elapsed if elapsed > 0.0 else float('inf')))
+
+
+def main(args=None):
+    """
+    Run the plant simulator node.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command-line arguments for ``rclpy.init``.
+
+    Returns
+    -------
+    int
+        Process exit code.
+
+    """
+    return run_node(PlantSimulator, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,184 @@
+"""
+Reference generator node: the displacement setpoint of the loop.
+
+Publishes ``displacement_setpoint`` [m] (std_msgs/Float64) from a signal of
+:mod:`hvi_ros.core.references`, chosen by ``kind``:
+
+* ``sine``: ``offset_m + amplitude_m sin(2 pi frequency_hz t + phase_rad)``;
+* ``triangle``: ``amplitude_m``, ``offset_m``, ``frequency_hz``;
+* ``steps``: ``step_levels_m`` held ``step_duration_s`` each, cyclically;
+* ``chirp``: ``amplitude_m``, ``offset_m``, from ``chirp_f0_hz`` to
+  ``chirp_f1_hz`` over ``chirp_duration_s`` (``chirp_method``);
+* ``multisine``: ``offset_m`` plus components ``multisine_amplitudes_m`` at
+  ``multisine_frequencies_hz``, with Schroeder phases.
+
+The default is the paper's test, the linear image of its 60 Hz, 90 V drive
+through the calibrated plant:
+``k_v (60 V - 45 V cos(2 pi 60 t)) + y0``
+(:func:`hvi_ros.core.presets.paper_test_setpoint`), written as a sine with
+``phase_rad = -pi/2``.
+
+Lockstep: one setpoint per ``/clock`` message, at that message's time.
+Real time: a timer at ``sample_rate_hz``, with ``t`` the node-clock time
+since the first tick. Every parameter except the time settings can change
+while the node runs; the new signal applies from the next sample.
+"""
+
+import math
+import sys
+
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, PAPER_TEST
+from hvi_ros.core.references import CHIRP_METHODS, make_reference
+from hvi_ros.nodes.parameters import NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec
+from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.nodes.spin import run_node
+from hvi_ros.nodes.timing import clock_seconds, CLOCK_TOPIC, follow_sim_time
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+__all__ = ['NODE_NAME', 'PARAMETERS', 'ReferenceGenerator', 'main']
+
+NODE_NAME = 'reference_generator'
+
+# make_reference keyword -> parameter name, per kind.
+_ARGUMENTS = {
+    'sine': {'amplitude': 'amplitude_m', 'offset': 'offset_m', 'frequency_hz': 'frequency_hz',
+             'phase': 'phase_rad'},
+    'triangle': {'amplitude': 'amplitude_m', 'offset': 'offset_m',
+                 'frequency_hz': 'frequency_hz'},
+    'steps': {'levels': 'step_levels_m', 'step_duration': 'step_duration_s'},
+    'chirp': {'amplitude': 'amplitude_m', 'offset': 'offset_m', 'f0_hz': 'chirp_f0_hz',
+              'f1_hz': 'chirp_f1_hz', 'duration': 'chirp_duration_s', 'method': 'chirp_method'},
+    'multisine': {'amplitudes': 'multisine_amplitudes_m',
+                  'frequencies_hz': 'multisine_frequencies_hz', 'offset': 'offset_m'},
+}
+
+_AMPLITUDE = CALIBRATED_HYSTERESIS.k_v * PAPER_TEST['v_amplitude']
+_OFFSET = CALIBRATED_HYSTERESIS.k_v * PAPER_TEST['v_mean'] + CALIBRATED_HYSTERESIS.y0
+
+PARAMETERS = (
+    ParamSpec('kind', 'sine', 'Signal kind [-]', choices=tuple(_ARGUMENTS)),
+    ParamSpec('amplitude_m', _AMPLITUDE, 'Peak amplitude: sine, triangle, chirp [m]', low=0.0),
+    ParamSpec('offset_m', _OFFSET, 'Mean value: sine, triangle, chirp, multisine [m]'),
+    ParamSpec('frequency_hz', PAPER_TEST['frequency_hz'], 'Frequency: sine, triangle [Hz]',
+              low=0.0),
+    ParamSpec('phase_rad', -0.5 * math.pi, 'Phase at t = 0: sine [rad]'),
+    ParamSpec('step_levels_m', (_OFFSET - _AMPLITUDE, _OFFSET, _OFFSET + _AMPLITUDE),
+              'Levels held one after the other: steps [m]'),
+    ParamSpec('step_duration_s', 0.01, 'Time each level is held: steps [s], > 0', low=0.0),
+    ParamSpec('chirp_f0_hz', 1.0, 'Start frequency: chirp [Hz]', low=0.0),
+    ParamSpec('chirp_f1_hz', 200.0, 'End frequency: chirp [Hz]', low=0.0),
+    ParamSpec('chirp_duration_s', 1.0, 'Sweep time: chirp [s], > 0', low=0.0),
+    ParamSpec('chirp_method', 'linear', 'Sweep law: chirp [-]', choices=CHIRP_METHODS),
+    ParamSpec('multisine_amplitudes_m', (_AMPLITUDE / 3.0,) * 3,
+              'Amplitude of each component: multisine [m]'),
+    ParamSpec('multisine_frequencies_hz', (10.0, 60.0, 200.0),
+              'Frequency of each component: multisine [Hz]'),
+    sample_rate_spec(),
+    time_mode_spec(),
+)
+"""Parameters of the node, SI units."""
+
+
+def reference_from_values(values):
+    """
+    Build the reference signal that a set of parameter values describes.
+
+    The parameters of every kind are checked, not only those of the kind in
+    use, so that switching ``kind`` later cannot fail.
+
+    Parameters
+    ----------
+    values : dict
+        Checked parameter values of the node (see :data:`PARAMETERS`).
+
+    Returns
+    -------
+    hvi_ros.core.references.Reference
+        Callable ``r(t)`` [m] of the kind ``values['kind']``.
+
+    Raises
+    ------
+    ValueError
+        If the values do not make a valid signal of some kind.
+
+    """
+    signals = {kind: make_reference(kind, **{keyword: values[name]
+                                             for keyword, name in arguments.items()})
+               for kind, arguments in _ARGUMENTS.items()}
+    return signals[values['kind']]
+
+
+class ReferenceGenerator(Node):
+    """
+    The setpoint source of the loop.
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
+        ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    hvi_ros.nodes.spin.ParameterError
+        If the start-up parameters are refused.
+
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._node_parameters = NodeParameters(self, PARAMETERS, reference_from_values,
+                                               self._apply)
+        values = self._node_parameters.values
+        self._reference = self._node_parameters.candidate
+        self._start_ns = None
+        self._output = Float64()
+        time_mode = values['time_mode']
+        follow_sim_time(self, time_mode)
+        self._publisher = self.create_publisher(Float64, 'displacement_setpoint',
+                                                LOOP_PUBLISHER_QOS)
+        if time_mode == 'lockstep':
+            self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock,
+                                     subscription_qos(time_mode))
+        else:
+            self.create_timer(1.0 / values['sample_rate_hz'], self._on_timer)
+
+    def _apply(self, candidate, changed):
+        self._reference = candidate
+
+    def _publish(self, t):
+        self._output.data = self._reference(t)
+        self._publisher.publish(self._output)
+
+    def _on_clock(self, msg):
+        self._publish(clock_seconds(msg.clock))
+
+    def _on_timer(self):
+        now_ns = self.get_clock().now().nanoseconds
+        if self._start_ns is None:
+            self._start_ns = now_ns
+        self._publish((now_ns - self._start_ns) * 1e-9)
+
+
+def main(args=None):
+    """
+    Run the reference generator node.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command-line arguments for ``rclpy.init``.
+
+    Returns
+    -------
+    int
+        Process exit code.
+
+    """
+    return run_node(ReferenceGenerator, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

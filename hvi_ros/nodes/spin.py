@@ -1,0 +1,73 @@
+"""
+Entry-point plumbing shared by the nodes: initialise, spin, shut down.
+
+A node's ``main`` returns an exit code: 0 after Ctrl-C (SIGINT), SIGTERM or
+an external shutdown, with no traceback; 1 with one error line when the
+parameters given at start-up are refused.
+"""
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.logging import get_logger
+
+__all__ = ['ParameterError', 'run_node']
+
+
+class ParameterError(Exception):
+    """
+    Start-up parameters that a node refuses.
+
+    Parameters
+    ----------
+    reason : str
+        Why, in one line.
+    logger_name : str, optional
+        Logger of the refusing node.
+
+    """
+
+    def __init__(self, reason, logger_name='hvi_ros'):
+        super().__init__(' '.join(str(reason).split()))
+        self.logger_name = logger_name
+
+
+def run_node(factory, args=None):
+    """
+    Run one node until shutdown and return the process exit code.
+
+    Parameters
+    ----------
+    factory : callable
+        Builds the node, with no arguments; may raise
+        :class:`ParameterError`.
+    args : list of str, optional
+        Command-line arguments for ``rclpy.init``.
+
+    Returns
+    -------
+    int
+        0 on a clean shutdown, 1 if the start-up parameters were refused.
+
+    """
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except ParameterError as error:
+        get_logger(error.logger_name).error(f'invalid parameters: {error}')
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        # A signal during start-up shuts the context down under the
+        # constructor, whose next ROS call then fails: that is a clean exit.
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
