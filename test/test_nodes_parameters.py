@@ -1,0 +1,295 @@
+"""
+Tests of the node parameters: specs, descriptors, defaults and live changes.
+
+The nodes are built in this process, in a ROS context of their own (domain
+``ROS_DOMAIN_ID``, else a fixed one for this module, on this host only).
+"""
+
+import math
+import os
+
+from hvi_ros.core.bouc_wen import BoucWenParams
+from hvi_ros.core.feedforward import InverseFeedforward, PaperFeedforward
+from hvi_ros.core.presets import (
+    CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR,
+    PAPER_PRINTED_HYSTERESIS, paper_test_setpoint,
+)
+from hvi_ros.core.references import REFERENCE_KINDS
+from hvi_ros.nodes import (
+    displacement_sensor, feedforward_compensator, hybrid_controller, plant_simulator,
+    reference_generator,
+)
+from hvi_ros.nodes.parameters import ParamSpec
+from hvi_ros.nodes.spin import ParameterError
+import numpy as np
+import pytest
+from rcl_interfaces.msg import ParameterType
+import rclpy
+from rclpy.parameter import Parameter
+
+DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '74'))
+
+NODE_MODULES = (plant_simulator, displacement_sensor, reference_generator,
+                feedforward_compensator, hybrid_controller)
+NODE_CLASSES = {
+    plant_simulator: plant_simulator.PlantSimulator,
+    displacement_sensor: displacement_sensor.DisplacementSensor,
+    reference_generator: reference_generator.ReferenceGenerator,
+    feedforward_compensator: feedforward_compensator.FeedforwardCompensator,
+    hybrid_controller: hybrid_controller.HybridControllerNode,
+}
+MODEL_NAMES = ('k_v', 'A', 'beta', 'gamma', 'n', 'y0')
+
+
+@pytest.fixture(scope='module')
+def context():
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        ros_context = rclpy.Context()
+        rclpy.init(context=ros_context, domain_id=DOMAIN_ID)
+        yield ros_context
+        rclpy.shutdown(context=ros_context)
+
+
+@pytest.fixture
+def make_node(context):
+    """Build nodes with parameter overrides; destroy them after the test."""
+    nodes = []
+
+    def make(module, **overrides):
+        node = NODE_CLASSES[module](context=context, parameter_overrides=[
+            Parameter(name, value=value) for name, value in overrides.items()])
+        nodes.append(node)
+        return node
+
+    yield make
+    for node in nodes:
+        node.destroy_node()
+
+
+def _defaults(module):
+    return {spec.name: spec.default for spec in module.PARAMETERS}
+
+
+def test_spec_types_follow_the_default():
+    assert [ParamSpec(name, default, '[-]').kind for name, default in (
+        ('a', 1.0), ('b', 1), ('c', True), ('d', 'x'), ('e', (1.0, 2.0)))] == [
+        'double', 'integer', 'bool', 'string', 'double_array']
+
+
+@pytest.mark.parametrize('value, expected', [(1, 1.0), (2.5, 2.5), (0, 0.0)])
+def test_double_specs_accept_integers_as_doubles(value, expected):
+    checked = ParamSpec('p', 0.3, '[-]', low=0.0).check(value)
+    assert checked == expected and isinstance(checked, float)
+
+
+@pytest.mark.parametrize('spec, value, words', [
+    (ParamSpec('p', 0.3, '[-]', low=0.0), -1.0, 'p must be >= 0.0'),
+    (ParamSpec('p', 0.3, '[-]', high=2.0), 3, 'p must be <= 2.0'),
+    (ParamSpec('p', 0.3, '[-]'), True, 'must be a number'),
+    (ParamSpec('p', 0.3, '[-]'), 'x', 'must be a number'),
+    (ParamSpec('p', 0.3, '[-]'), math.nan, 'finite'),
+    (ParamSpec('p', 0.3, '[-]'), math.inf, 'finite'),
+    (ParamSpec('k', 1, '[-]', low=0, high=8), 9, 'k must be <= 8'),
+    (ParamSpec('k', 1, '[-]'), 1.0, 'must be an integer'),
+    (ParamSpec('m', 'a', '[-]', choices=('a', 'b')), 'c', 'one of a, b'),
+    (ParamSpec('b', True, '[-]'), 1, 'true or false'),
+    (ParamSpec('levels', (1.0,), '[m]'), [1.0, 'x'], 'levels[1] must be a number'),
+])
+def test_specs_refuse_bad_values_with_a_reason(spec, value, words):
+    with pytest.raises(ValueError, match=words.replace('[', r'\[').replace(']', r'\]')):
+        spec.check(value)
+
+
+def test_infinite_doubles_where_allowed():
+    assert ParamSpec('i_clamp_max', 1.0, '[V]', finite=False).check(math.inf) == math.inf
+
+
+def test_descriptors_carry_unit_range_and_read_only():
+    descriptor = ParamSpec('p', 0.3, 'Gain [-]', low=0.0, read_only=True).descriptor()
+    assert descriptor.description == 'Gain [-]' and descriptor.read_only
+    assert descriptor.dynamic_typing
+    (bounds,) = descriptor.floating_point_range
+    assert (bounds.from_value, bounds.to_value) == (0.0, math.inf)
+    (steps,) = ParamSpec('d', 1, '[-]', low=0, high=8).descriptor().integer_range
+    assert (steps.from_value, steps.to_value, steps.step) == (0, 8, 1)
+    choice = ParamSpec('m', 'a', '[-]', choices=('a', 'b')).descriptor()
+    assert choice.additional_constraints == 'one of: a, b'
+
+
+@pytest.mark.parametrize('module', NODE_MODULES, ids=lambda module: module.NODE_NAME)
+def test_every_parameter_is_described_with_a_unit(module):
+    names = [spec.name for spec in module.PARAMETERS]
+    assert len(names) == len(set(names))
+    for spec in module.PARAMETERS:
+        assert '[' in spec.description and spec.description.rstrip().count(']'), spec.name
+        assert spec.check(spec.default) == spec.default
+    read_only = {spec.name for spec in module.PARAMETERS if spec.read_only}
+    assert {'time_mode'} <= read_only
+    assert read_only & {'sample_rate_hz', 'initial_voltage', 'seed'} == (
+        {'sample_rate_hz', 'initial_voltage', 'seed'} & set(names))
+
+
+def test_defaults_are_the_core_presets():
+    plant = plant_simulator._build(_defaults(plant_simulator))
+    assert plant.params == CALIBRATED_PLANT
+    sensor = displacement_sensor._build(_defaults(displacement_sensor))
+    assert sensor.params == DEFAULT_SENSOR
+    compensator = feedforward_compensator._build(_defaults(feedforward_compensator))
+    assert isinstance(compensator, InverseFeedforward)
+    assert compensator.params == CALIBRATED_HYSTERESIS
+    assert (compensator.v_min, compensator.v_max) == (CALIBRATED_PLANT.v_min,
+                                                      CALIBRATED_PLANT.v_max)
+    law = hybrid_controller._build(_defaults(hybrid_controller))
+    assert law.mode == 'hybrid'
+    assert law.pi.params == DEFAULT_PI
+
+
+def test_default_reference_is_the_papers_test():
+    reference = reference_generator.reference_from_values(_defaults(reference_generator))
+    t = np.arange(2000) * 1e-4
+    expected = paper_test_setpoint(t, CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0)
+    np.testing.assert_allclose(reference(t), expected, rtol=1e-14, atol=0.0)
+
+
+def test_the_node_offers_every_reference_kind():
+    (spec,) = [spec for spec in reference_generator.PARAMETERS if spec.name == 'kind']
+    assert set(spec.choices) == set(REFERENCE_KINDS)
+
+
+@pytest.mark.parametrize('kind', REFERENCE_KINDS)
+def test_every_reference_kind_builds_from_the_defaults(kind):
+    values = dict(_defaults(reference_generator), kind=kind)
+    reference = reference_generator.reference_from_values(values)
+    assert reference.kind == kind
+    assert np.all(np.isfinite(reference(np.linspace(0.0, 1.0, 101))))
+
+
+def test_setpoint_delay_range_is_the_cores():
+    values = _defaults(hybrid_controller)
+    (spec,) = [spec for spec in hybrid_controller.PARAMETERS if spec.name == 'setpoint_delay']
+    hybrid_controller._build(dict(values, setpoint_delay=spec.high))
+    with pytest.raises(ValueError):
+        hybrid_controller._build(dict(values, setpoint_delay=spec.high + 1))
+
+
+def test_printed_set_is_refused_by_the_inverse_only():
+    values = dict(_defaults(feedforward_compensator), **PAPER_PRINTED_HYSTERESIS.to_dict())
+    with pytest.raises(ValueError, match='not monotone'):
+        feedforward_compensator._build(values)
+    paper = feedforward_compensator._build(dict(values, method='paper'))
+    assert isinstance(paper, PaperFeedforward)
+
+
+def test_lockstep_refuses_a_best_effort_measurement():
+    values = _defaults(hybrid_controller)
+    with pytest.raises(ValueError, match='lockstep'):
+        hybrid_controller._build(dict(values, measurement_qos='best_effort'))
+    hybrid_controller._build(dict(values, measurement_qos='best_effort', time_mode='realtime'))
+
+
+def test_integer_overrides_of_doubles_are_accepted(make_node):
+    node = make_node(hybrid_controller, p=1, i=2000, v_max=120)
+    law = node._law
+    assert law.pi.params.p == 1.0 and law.pi.params.i == 2000.0
+    assert law.pi.params.u_clamp_max == 120.0
+
+
+@pytest.mark.parametrize('overrides, words', [
+    ({'v_min': 10.0, 'v_max': 5.0}, 'v_min'),
+    ({'initial_voltage': 200.0}, 'initial_voltage'),
+    ({'p': -1.0}, 'out of range'),
+    ({'mode': 'fast'}, 'mode must be one of'),
+    ({'setpoint_delay': 2.0}, 'INTEGER'),
+])
+def test_bad_start_up_values_raise_one_line_errors(make_node, overrides, words):
+    with pytest.raises(ParameterError, match=words) as error:
+        make_node(hybrid_controller, **overrides)
+    assert '\n' not in str(error.value)
+    assert error.value.logger_name == 'hybrid_controller'
+
+
+def test_start_up_refuses_a_non_monotone_inverse(make_node):
+    with pytest.raises(ParameterError, match='not monotone'):
+        make_node(feedforward_compensator, **PAPER_PRINTED_HYSTERESIS.to_dict())
+
+
+def test_live_change_is_checked_stored_and_applied(make_node):
+    node = make_node(hybrid_controller)
+    law = node._law
+    (result,) = node.set_parameters([Parameter('p', value=1)])
+    assert result.successful
+    stored = node.get_parameter('p')
+    assert stored.type_ == Parameter.Type.DOUBLE and stored.value == 1.0
+    assert law.pi.params.p == 1.0 and node._law is law
+
+    (result,) = node.set_parameters([Parameter('v_min', value=200.0)])
+    assert not result.successful and 'v_min' in result.reason
+    assert node.get_parameter('v_min').value == CALIBRATED_PLANT.v_min
+    assert law.pi.params.u_clamp_min == CALIBRATED_PLANT.v_min
+
+    (result,) = node.set_parameters([Parameter('sample_rate_hz', value=1000.0)])
+    assert not result.successful and 'read-only' in result.reason
+
+    (result,) = node.set_parameters([Parameter('antiwindup_strategy', value='clamp')])
+    assert not result.successful and 'antiwindup_strategy' in result.reason
+
+
+def test_atomic_change_of_a_consistent_set(make_node):
+    node = make_node(feedforward_compensator)
+    printed = PAPER_PRINTED_HYSTERESIS.to_dict()
+    result = node.set_parameters_atomically(
+        [Parameter(name, value=value) for name, value in printed.items()])
+    assert not result.successful and 'monotone' in result.reason
+    assert node.get_parameter('k_v').value == CALIBRATED_HYSTERESIS.k_v
+    result = node.set_parameters_atomically(
+        [Parameter('method', value='paper')]
+        + [Parameter(name, value=value) for name, value in printed.items()])
+    assert result.successful
+    compensator = node._compensator
+    assert isinstance(compensator, PaperFeedforward)
+    assert compensator.params == BoucWenParams.from_dict(printed)
+
+
+def test_model_change_keeps_the_compensator_state(make_node):
+    node = make_node(feedforward_compensator)
+    before = node._compensator
+    for y_d in np.linspace(5e-6, 20e-6, 50):
+        before.step(y_d)
+    state = before.state.copy()
+    (result,) = node.set_parameters([Parameter('k_v', value=CALIBRATED_HYSTERESIS.k_v * 1.01)])
+    assert result.successful
+    after = node._compensator
+    assert after is not before
+    np.testing.assert_array_equal(after.state, state)
+
+
+def test_double_arrays_accept_integer_lists(make_node):
+    node = make_node(reference_generator)
+    (result,) = node.set_parameters([Parameter('multisine_frequencies_hz', value=[5, 50])])
+    assert not result.successful and 'same length' in result.reason
+    result = node.set_parameters_atomically([
+        Parameter('kind', value='multisine'),
+        Parameter('multisine_frequencies_hz', value=[5, 50]),
+        Parameter('multisine_amplitudes_m', value=[1e-6, 2e-6])])
+    assert result.successful
+    stored = node.get_parameter('multisine_frequencies_hz')
+    assert stored.type_ == Parameter.Type.DOUBLE_ARRAY
+    assert list(stored.value) == [5.0, 50.0]
+    assert node._reference.params['frequencies_hz'] == (5.0, 50.0)
+
+
+def test_descriptors_reach_the_node(make_node):
+    node = make_node(displacement_sensor)
+    (seed,) = node.describe_parameters(['seed'])
+    assert seed.read_only and seed.type == ParameterType.PARAMETER_INTEGER
+    (noise,) = node.describe_parameters(['noise_rms_m'])
+    assert '[m]' in noise.description and noise.floating_point_range[0].from_value == 0.0
+
+
+def test_lockstep_nodes_follow_sim_time(make_node):
+    assert make_node(displacement_sensor).get_parameter('use_sim_time').value
+    assert not make_node(displacement_sensor, time_mode='realtime').get_parameter(
+        'use_sim_time').value
+    assert not make_node(plant_simulator, wait_for_subscribers=False).get_parameter(
+        'use_sim_time').value
