@@ -6,15 +6,13 @@ voltage), whichever way the run was made: the offline loop or the ROS graph
 recorded to a bag.
 """
 
-import json
 import os
-import tempfile
 
 from hvi_ros.core.metrics import summarize
 from hvi_ros.core.presets import PAPER_TABLE1
+from hvi_ros.files import write_json_atomically
 
-__all__ = ['PAPER_ROW_OF', 'ROW_LABELS', 'format_table', 'table_row', 'write_json_atomic',
-           'write_table']
+__all__ = ['PAPER_ROW_OF', 'ROW_LABELS', 'format_table', 'table_row', 'write_table']
 
 ROW_LABELS = {
     'open_loop': 'without control',
@@ -86,33 +84,6 @@ def format_table(rows):
     return '\n'.join(lines) + '\n'
 
 
-def write_json_atomic(path, document):
-    """
-    Write a JSON document so that a reader never sees a partial file.
-
-    Parameters
-    ----------
-    path : str
-        Destination.
-    document : object
-        JSON-serializable content.
-
-    """
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=folder, prefix='.tmp-')
-    try:
-        with os.fdopen(handle, 'w') as stream:
-            json.dump(document, stream, indent=2)
-            stream.write('\n')
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        os.unlink(temporary)
-        raise
-
-
 def write_table(folder, rows, identified, plant, extra=None):
     """
     Write ``table1.json`` and ``table1.md`` into a folder.
@@ -138,11 +109,10 @@ def write_table(folder, rows, identified, plant, extra=None):
     """
     json_path = os.path.join(folder, 'table1.json')
     md_path = os.path.join(folder, 'table1.md')
-    write_json_atomic(json_path, {'rows': rows, 'identified': identified, 'plant': plant,
-                                  'units': {'max_error_m': 'm', 'rms_error_m': 'm',
-                                            'hysteresis_width_m': 'm',
-                                            'nonlinearity_pct': '%'},
-                                  **(extra or {})})
+    units = {'max_error_m': 'm', 'rms_error_m': 'm', 'hysteresis_width_m': 'm',
+             'nonlinearity_pct': '%'}
+    write_json_atomically(json_path, {'rows': rows, 'identified': identified, 'plant': plant,
+                                      'units': units, **(extra or {})})
     with open(md_path, 'w') as stream:
         stream.write('# Table 1: hysteresis linearization, sinusoidal drive\n\n')
         stream.write(format_table(rows))

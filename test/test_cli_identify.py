@@ -7,9 +7,10 @@ import subprocess
 import sys
 
 from hvi_ros.bags import Float64BagWriter
-from hvi_ros.bags.identify_bag import params_yaml, write_files_atomically
+from hvi_ros.bags.identify_bag import params_yaml
 from hvi_ros.cli.identify import main
 from hvi_ros.core.bouc_wen import BoucWenParams, simulate_output
+from hvi_ros.files import write_files_atomically
 import numpy as np
 import pytest
 import yaml

@@ -5,14 +5,12 @@ This is the one place that turns a recording into an identification, shared
 by the ``hvi-identify`` command and the identification node: read the two
 Float64 topics, drop non-finite samples, pair each displacement sample with
 the voltage held when it was measured (``align_zero_order_hold``), identify,
-and format the results (a ROS 2 parameter file and a JSON report), which
-are written atomically.
+and format the results (a ROS 2 parameter file and a JSON report); the
+callers write them with :func:`hvi_ros.files.write_files_atomically`.
 """
 
 from dataclasses import dataclass
 import os
-from pathlib import Path
-import tempfile
 
 from hvi_ros.bags.reader import read_float64_topics
 from hvi_ros.core.identification import align_zero_order_hold, identify
@@ -20,7 +18,7 @@ import numpy as np
 
 __all__ = [
     'BagIdentification', 'DEFAULT_DISPLACEMENT_TOPIC', 'DEFAULT_VOLTAGE_TOPIC', 'PARAM_UNITS',
-    'identify_bag', 'params_yaml', 'write_files_atomically',
+    'identify_bag', 'params_yaml',
 ]
 
 DEFAULT_VOLTAGE_TOPIC = 'drive_voltage'
@@ -181,43 +179,3 @@ def params_yaml(params, node='/**'):
     lines = [f'{node}:', '  ros__parameters:']
     lines += [f'    {name}: {_yaml_float(value)}' for name, value in params.to_dict().items()]
     return '\n'.join(lines) + '\n'
-
-
-def write_files_atomically(contents):
-    """
-    Write several text files so that each is either complete or untouched.
-
-    Every file is first written to a temporary file in its own directory and
-    synced to disk; only when all are written are they renamed into place.
-    A failure before that leaves no file changed and no temporary behind.
-
-    Parameters
-    ----------
-    contents : mapping
-        Path to text.
-
-    Raises
-    ------
-    OSError
-        If a file cannot be written; nothing was replaced.
-
-    """
-    pending = []
-    try:
-        for path, text in contents.items():
-            path = Path(path)
-            handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.',
-                                                 suffix='.tmp')
-            pending.append((temporary, path))
-            # mkstemp makes the file private; give it an ordinary file's mode.
-            os.fchmod(handle, 0o644)
-            with os.fdopen(handle, 'w', encoding='utf-8') as stream:
-                stream.write(text)
-                stream.flush()
-                os.fsync(stream.fileno())
-    except BaseException:
-        for temporary, _ in pending:
-            os.unlink(temporary)
-        raise
-    for temporary, path in pending:
-        os.replace(temporary, path)

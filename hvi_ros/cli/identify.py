@@ -28,10 +28,10 @@ import sys
 
 from hvi_ros.bags.identify_bag import (
     DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, identify_bag, params_yaml,
-    write_files_atomically,
 )
 from hvi_ros.bags.reader import BagError
 from hvi_ros.core.identification import IdentificationError
+from hvi_ros.files import write_files_atomically
 
 __all__ = ['PROG', 'build_parser', 'format_summary', 'main']
 

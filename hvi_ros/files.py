@@ -1,0 +1,64 @@
+"""Atomic file output: a reader sees a complete file or the old one, never a part."""
+
+import json
+import os
+from pathlib import Path
+import tempfile
+
+__all__ = ['write_files_atomically', 'write_json_atomically']
+
+
+def write_files_atomically(contents):
+    """
+    Write several text files so that each is either complete or untouched.
+
+    Every file is first written to a temporary file in its own directory and
+    synced to disk; only when all are written are they renamed into place.
+    A failure before that leaves no file changed and no temporary behind.
+
+    Parameters
+    ----------
+    contents : mapping
+        Path to text.
+
+    Raises
+    ------
+    OSError
+        If a file cannot be written; nothing was replaced.
+
+    """
+    pending = []
+    try:
+        for path, text in contents.items():
+            path = Path(path)
+            handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.',
+                                                 suffix='.tmp')
+            pending.append((temporary, path))
+            # mkstemp makes the file private; give it an ordinary file's mode.
+            os.fchmod(handle, 0o644)
+            with os.fdopen(handle, 'w', encoding='utf-8') as stream:
+                stream.write(text)
+                stream.flush()
+                os.fsync(stream.fileno())
+    except BaseException:
+        for temporary, _ in pending:
+            os.unlink(temporary)
+        raise
+    for temporary, path in pending:
+        os.replace(temporary, path)
+
+
+def write_json_atomically(path, document):
+    """
+    Write one JSON document atomically.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Destination; its folder is created if needed.
+    document : object
+        JSON-serializable content.
+
+    """
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    write_files_atomically({path: json.dumps(document, indent=2) + '\n'})
