@@ -1,0 +1,457 @@
+"""
+Bag recorder node: record std_msgs/Float64 topics to a rosbag2 bag.
+
+Records ``topics`` (relative names, so the node's namespace applies; by
+default the five topics of the loop) into a new bag at ``output``, in
+``storage`` format ``mcap`` or ``sqlite3``, written by
+:class:`hvi_ros.bags.Float64BagWriter` in the form ``ros2 bag info`` and
+``ros2 bag play`` of Jazzy read.
+
+Speed. The subscriptions are raw (``raw=True``): the callback gets the CDR
+bytes, and no message object is built. The first callback of a wake-up
+drains every subscription's queue (taking messages until none is left), so
+the executor's per-callback cost is paid once per batch rather than once
+per message. Every ``flush_period_s`` the batch is decoded in bulk with
+numpy and written, and the bag is flushed to disk, so a killed recorder
+loses at most that period.
+
+Time stamps are receive times of the node clock:
+
+* ROS time: the time the message reached this process (the middleware's
+  reception time stamp), which does not depend on how late the executor
+  takes it;
+* simulated time (``use_sim_time:=true``, as in a lockstep graph): the
+  node subscribes ``/clock`` as well and stamps each message with the
+  latest clock published before the message was (both compared by their
+  publication time stamps, one host clock). That is the simulated time the
+  node clock showed when the message came out, however late the
+  recorder's queues are taken, so every message of lockstep sample ``k``
+  is stamped with the sample's time exactly. Messages are written once
+  the clock has passed them, and messages published before the first
+  clock are stamped 0.
+
+Stopping. Ctrl-C (SIGINT) and SIGTERM stop the node cleanly: its own
+handlers (rclpy's are not installed) end the spin loop, then the messages
+still queued are taken, everything is written and the bag is closed with
+its metadata, before the context shuts down. With ``stop_after_messages`` > 0
+the node stops by itself once it has recorded that many messages of
+``stop_topic``; it records exactly that many of that topic and everything
+else received until then.
+
+Exit status: 0 after a clean stop, 1 when the parameters are refused or
+the bag cannot be created or written, with one error line.
+"""
+
+import bisect
+import signal
+import sys
+import threading
+import time
+
+from hvi_ros.bags import BagError, Float64BagWriter
+from hvi_ros.bags.reader import decode_float64
+from hvi_ros.bags.writer import STORAGES
+from hvi_ros.nodes.parameters import NodeParameters, ParamSpec
+from hvi_ros.nodes.spin import ParameterError
+from hvi_ros.nodes.timing import CLOCK_TOPIC, steady_clock
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.logging import get_logger
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy,
+)
+from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+__all__ = [
+    'DEFAULT_TOPICS', 'NODE_NAME', 'PARAMETERS', 'QOS_CHOICES', 'RECORD_DEPTH', 'BagRecorder',
+    'default_output', 'main', 'record_qos',
+]
+
+NODE_NAME = 'bag_recorder'
+
+DEFAULT_TOPICS = ('displacement_setpoint', 'feedforward_voltage', 'drive_voltage',
+                  'displacement', 'measured_displacement')
+"""The topics of the loop, recorded by default."""
+
+RECORD_DEPTH = 10000
+"""History depth of the recorder's subscriptions [messages].
+
+Far deeper than the loop's: the queues are taken in batches, and a queue
+must hold what arrives while the recorder writes.
+"""
+
+QOS_CHOICES = ('loop', 'reliable', 'best_effort')
+"""Accepted values of the ``qos`` parameter, see :func:`record_qos`."""
+
+PARAMETERS = (
+    ParamSpec('output', '', 'Bag directory to create, must not exist; empty = '
+              'hvi_bag_<date>-<time> in the working directory [-]', read_only=True),
+    ParamSpec('storage', 'mcap', 'Storage format of the bag [-]', read_only=True,
+              choices=tuple(STORAGES)),
+    ParamSpec('qos', 'loop', 'Subscriptions: loop = reliable, transient local (matches '
+              'the loop nodes, receives what they published before it matched); reliable = '
+              'reliable, volatile (any reliable publisher); best_effort = matches any '
+              'publisher, may drop messages [-]', read_only=True, choices=QOS_CHOICES),
+    ParamSpec('stop_after_messages', 0, 'Stop by itself after recording this many messages '
+              'of stop_topic; 0 = never [-]', low=0, read_only=True),
+    ParamSpec('stop_topic', '', 'Topic counted by stop_after_messages, one of topics; '
+              'empty = the first of topics [-]', read_only=True),
+    ParamSpec('flush_period_s', 0.5, 'Period of writing received messages to the bag and '
+              'flushing it to disk; what a killed recorder can lose [s]', low=0.001,
+              read_only=True),
+)
+"""Scalar parameters of the node; ``topics`` (string array) is declared beside them."""
+
+_NS_PER_S = 1_000_000_000
+_STOP_POLL_S = 0.1
+# Clock history kept behind the oldest message still waiting to be stamped.
+_CLOCK_MARGIN_NS = 2 * _NS_PER_S
+
+
+def record_qos(choice):
+    """
+    Return the subscription profile of a ``qos`` choice.
+
+    Parameters
+    ----------
+    choice : str
+        One of :data:`QOS_CHOICES`.
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        The profile, with a history of :data:`RECORD_DEPTH` messages.
+
+    Raises
+    ------
+    ValueError
+        If the choice is unknown.
+
+    """
+    if choice not in QOS_CHOICES:
+        raise ValueError(f'qos must be one of {", ".join(QOS_CHOICES)}, got {choice!r}')
+    if choice == 'best_effort':
+        reliability = qos_profile_sensor_data.reliability
+        durability = qos_profile_sensor_data.durability
+    else:
+        reliability = ReliabilityPolicy.RELIABLE
+        durability = (DurabilityPolicy.TRANSIENT_LOCAL if choice == 'loop'
+                      else DurabilityPolicy.VOLATILE)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RECORD_DEPTH,
+                      reliability=reliability, durability=durability)
+
+
+def default_output(now=None):
+    """
+    Return the default bag name, after the time of day.
+
+    Parameters
+    ----------
+    now : float, optional
+        Seconds since the epoch; defaults to the current time.
+
+    Returns
+    -------
+    str
+        ``hvi_bag_YYYY_MM_DD-HH_MM_SS`` (local time), as ``ros2 bag record``
+        names its bags.
+
+    """
+    return time.strftime('hvi_bag_%Y_%m_%d-%H_%M_%S', time.localtime(now))
+
+
+class _Stream:
+    """The messages of one recorded topic that wait to be written."""
+
+    def __init__(self, topic, limit):
+        self.topic = topic
+        self.limit = limit
+        self.subscription = None
+        self.times = []
+        self.payloads = []
+        self.received = 0
+        self.written = 0
+
+    @property
+    def full(self):
+        return self.limit > 0 and self.received >= self.limit
+
+    def add(self, payload, time_ns):
+        self.payloads.append(payload)
+        self.times.append(time_ns)
+        self.received += 1
+
+    def take(self, limit=None):
+        """Remove and return the pending messages with times at or before ``limit``."""
+        times = np.asarray(self.times, dtype=np.int64)
+        if limit is None or times.size == 0 or times.max() <= limit:
+            payloads = self.payloads
+            self.times, self.payloads = [], []
+            return times, payloads
+        ready = times <= limit
+        payloads = [self.payloads[k] for k in np.flatnonzero(ready)]
+        self.payloads = [self.payloads[k] for k in np.flatnonzero(~ready)]
+        self.times = times[~ready].tolist()
+        return times[ready], payloads
+
+
+def _values(payloads):
+    """Decode Float64 payloads in bulk; odd layouts go through rclpy."""
+    values, fallback = decode_float64(payloads)
+    for index in np.flatnonzero(fallback):
+        values[index] = deserialize_message(payloads[index], Float64).data
+    return values
+
+
+def _rcl_reason(error):
+    """Return an rcl error message without its source location."""
+    return str(error).split(', at ')[0]
+
+
+class BagRecorder(Node):
+    """
+    The bag recorder.
+
+    Attributes
+    ----------
+    finished : bool
+        True once ``stop_after_messages`` is reached or writing failed.
+    exit_code : int
+        0, or 1 if the bag could not be written completely.
+
+    Raises
+    ------
+    hvi_ros.nodes.spin.ParameterError
+        If the parameters are refused or the bag cannot be created.
+
+    """
+
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        self.exit_code = 0
+        self.finished = False
+        self._bag = None
+        values = NodeParameters(self, PARAMETERS, dict, _no_change).values
+        topics = self._topics()
+        self._sim_time = bool(self.get_parameter('use_sim_time').value)
+        self._stamp_key = 'source_timestamp' if self._sim_time else 'received_timestamp'
+        try:
+            names = list(dict.fromkeys(self.resolve_topic_name(topic) for topic in topics))
+            stop_topic = self.resolve_topic_name(values['stop_topic'] or topics[0])
+        except RuntimeError as error:
+            raise ParameterError(f'invalid topic name: {_rcl_reason(error)}',
+                                 self.get_logger().name) from None
+        if values['stop_after_messages'] and stop_topic not in names:
+            raise ParameterError(f'stop_topic {stop_topic} is not one of the recorded topics '
+                                 f'{", ".join(names)}', self.get_logger().name)
+        self._streams = [
+            _Stream(name, values['stop_after_messages'] if name == stop_topic else 0)
+            for name in names]
+        output = values['output'] or default_output()
+        try:
+            self._bag = Float64BagWriter(output, names, values['storage'])
+        except (BagError, OSError, ValueError) as error:
+            raise ParameterError(f'cannot create bag {output}: {error}',
+                                 self.get_logger().name) from None
+        qos = record_qos(values['qos'])
+        for stream in self._streams:
+            stream.subscription = self.create_subscription(
+                Float64, stream.topic, self._receiver(stream), qos, raw=True)
+        self._clock_times = []
+        self._clock_values = []
+        self._clock_subscription = None
+        if self._sim_time:
+            self._clock_subscription = self.create_subscription(
+                Clock, CLOCK_TOPIC, self._on_clock, qos)
+        self._started = time.monotonic()
+        self.create_timer(values['flush_period_s'], self._flush, clock=steady_clock())
+        self.get_logger().info(
+            f'recording {", ".join(names)} to {output} ({values["storage"]}, '
+            f'{"simulated time" if self._sim_time else "ROS time"} stamps)')
+
+    def _topics(self):
+        descriptor = ParameterDescriptor(
+            description='Float64 topics to record; relative names resolve in the node '
+            'namespace [-]', read_only=True)
+        try:
+            topics = self.declare_parameter('topics', list(DEFAULT_TOPICS), descriptor).value
+        except ParameterException as error:
+            raise ParameterError(error, self.get_logger().name) from None
+        if not topics:
+            raise ParameterError('topics is empty: give at least one topic to record',
+                                 self.get_logger().name)
+        return topics
+
+    def _receiver(self, stream):
+        def receive(payload, info):
+            if not stream.full:
+                stream.add(payload, info[self._stamp_key] or self._now_ns())
+            self._drain()
+        return receive
+
+    def _on_clock(self, msg, info):
+        self._add_clock(msg, info)
+        self._drain()
+
+    def _add_clock(self, msg, info):
+        self._clock_times.append(info['source_timestamp'])
+        self._clock_values.append(msg.clock.sec * _NS_PER_S + msg.clock.nanosec)
+
+    def _now_ns(self):
+        return self.get_clock().now().nanoseconds
+
+    def _drain(self):
+        """Take every queued message; the clock last, so that it covers the messages."""
+        key = self._stamp_key
+        for stream in self._streams:
+            handle = stream.subscription.handle
+            with handle:
+                while not stream.full:
+                    taken = handle.take_message(Float64, True)
+                    if taken is None:
+                        break
+                    payload, info = taken
+                    stream.add(payload, info[key] or self._now_ns())
+        if self._clock_subscription is not None:
+            handle = self._clock_subscription.handle
+            with handle:
+                while True:
+                    taken = handle.take_message(Clock, False)
+                    if taken is None:
+                        break
+                    self._add_clock(*taken)
+        if not self.finished and any(stream.full for stream in self._streams):
+            stream = next(stream for stream in self._streams if stream.full)
+            self.get_logger().info(f'{stream.received} messages of {stream.topic}: stopping')
+            self.finished = True
+
+    def _flush(self):
+        self._drain()
+        try:
+            self._write_pending(final=False)
+            self._bag.flush()
+        except (BagError, OSError, ValueError) as error:
+            self._fail(error)
+
+    def _fail(self, error):
+        self.get_logger().error(f'cannot write bag {self._bag.path}: {error}')
+        self.exit_code = 1
+        self.finished = True
+
+    def _write_pending(self, final):
+        """Write the messages that can be stamped now, all of them if ``final``."""
+        limit = None
+        if self._sim_time and not final:
+            if not self._clock_times:
+                return
+            # A message published after the last clock received may belong to
+            # a clock still on its way: it waits for the next flush.
+            limit = self._clock_times[-1]
+        for stream in self._streams:
+            times, payloads = stream.take(limit)
+            if payloads:
+                self._bag.write_many(stream.topic, self._stamps(times), _values(payloads))
+                stream.written += len(payloads)
+        self._trim_clock()
+
+    def _stamps(self, times):
+        if not self._sim_time:
+            return times
+        index = np.searchsorted(np.asarray(self._clock_times, dtype=np.int64), times,
+                                side='right') - 1
+        values = np.asarray(self._clock_values, dtype=np.int64)
+        if values.size == 0:
+            return np.zeros_like(times)
+        return np.where(index >= 0, values[np.maximum(index, 0)], 0)
+
+    def _trim_clock(self):
+        if len(self._clock_times) < 2:
+            return
+        waiting = [stream.times[0] for stream in self._streams if stream.times]
+        horizon = min(waiting + [self._clock_times[-1]]) - _CLOCK_MARGIN_NS
+        # Keep the last clock before the horizon: it stamps what follows it.
+        cut = bisect.bisect_right(self._clock_times, horizon) - 1
+        if cut > 0:
+            del self._clock_times[:cut], self._clock_values[:cut]
+
+    def close(self):
+        """Take what is still queued, write it and close the bag; closing twice is harmless."""
+        if self._bag is None:
+            return
+        try:
+            self._drain()
+            self._write_pending(final=True)
+            self._bag.close()
+        except (BagError, OSError, ValueError) as error:
+            self._fail(error)
+        else:
+            self._log_summary()
+        self._bag = None
+
+    def destroy_node(self):
+        """Close the bag, then destroy the node."""
+        self.close()
+        super().destroy_node()
+
+    def _log_summary(self):
+        elapsed = time.monotonic() - self._started
+        total = sum(stream.written for stream in self._streams)
+        counts = ', '.join(f'{stream.topic}: {stream.written}' for stream in self._streams)
+        self.get_logger().info(
+            f'wrote {total} messages in {elapsed:.1f} s ({counts}) and closed the bag')
+
+
+def _no_change(candidate, changed):
+    """Every parameter is read-only: nothing changes while recording."""
+
+
+def main(args=None):
+    """
+    Run the bag recorder node until SIGINT, SIGTERM or ``stop_after_messages``.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command-line arguments for ``rclpy.init``.
+
+    Returns
+    -------
+    int
+        Process exit code: 0 after a clean stop, 1 if the parameters were
+        refused or the bag could not be created or written.
+
+    """
+    # The signals only set a flag: the bag is closed while the context is
+    # still valid, so the last messages can be taken and logged.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(number, lambda *_: stop.set())
+    try:
+        recorder = BagRecorder()
+    except ParameterError as error:
+        get_logger(error.logger_name).error(f'invalid parameters: {error}')
+        rclpy.try_shutdown()
+        return 1
+    executor = SingleThreadedExecutor()
+    executor.add_node(recorder)
+    try:
+        while not (stop.is_set() or recorder.finished):
+            executor.spin_once(timeout_sec=_STOP_POLL_S)
+    except ExternalShutdownException:
+        pass
+    finally:
+        recorder.destroy_node()
+        rclpy.try_shutdown()
+    return recorder.exit_code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
