@@ -1,0 +1,379 @@
+"""
+Bag player node: replay the std_msgs/Float64 topics of a bag.
+
+Reads ``bag_path`` (a rosbag2 directory, ``.mcap``, ``.db3`` or ROS 1
+``.bag``, through :func:`hvi_ros.bags.read_float64_topics`) and publishes
+its messages with their original timing relative to the first one, scaled
+by ``rate`` (2.0 plays twice as fast). ``topics`` selects topics (names as
+:func:`hvi_ros.bags.resolve_topic` matches them; empty = every Float64
+topic of the bag).
+
+Names. Each topic is published under its recorded name made relative
+(``/displacement`` as ``displacement``), so in the root namespace the names
+are the recorded ones, a namespace applies (``-r __ns:=/b`` plays
+``/b/displacement``) and ROS remapping renames a topic
+(``-r displacement:=displacement_replayed``). QoS: the loop's publisher
+profile (:data:`hvi_ros.nodes.qos.LOOP_PUBLISHER_QOS`).
+
+Clock. With ``publish_clock`` the node publishes the bag's time on
+``/clock`` (rosgraph_msgs/Clock), so that nodes with ``use_sim_time:=true``
+run on the recorded time: with ``clock_rate_hz`` = 0, one clock message
+with each new message time stamp, just before the message (the compensator
+and controller then see every sample at its recorded time); with
+``clock_rate_hz`` > 0, at that rate of wall time, each tick showing the bag
+time of its scheduled instant (so successive ticks differ by exactly
+``rate / clock_rate_hz`` seconds of bag time).
+
+Timing. A playback thread sleeps until the next message (or clock tick) is
+due and then publishes everything due, so a late wake-up is caught up
+in order rather than dropped. ``rate`` and ``loop`` may change while
+playing; ``loop`` replays from the start (the bag time jumps back). With
+``wait_for_subscribers`` > 0 playback starts once every played topic (and
+``/clock`` if published) has that many matched subscriptions.
+
+At the end (without ``loop``) the node waits until reliable subscribers
+have acknowledged every message and exits with status 0; it exits with 1
+and one error line when the bag cannot be read or the parameters are
+refused. Ctrl-C (SIGINT) or SIGTERM stop it at any time (status 0).
+"""
+
+import sys
+import threading
+import time
+
+from hvi_ros.bags import bag_topics, BagError, FLOAT64_TYPE, read_float64_topics
+from hvi_ros.bags.writer import serialize_float64
+from hvi_ros.nodes.parameters import NodeParameters, ParamSpec
+from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS
+from hvi_ros.nodes.spin import ParameterError, run_node
+from hvi_ros.nodes.timing import CLOCK_TOPIC
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+__all__ = ['BagPlayer', 'NODE_NAME', 'PARAMETERS', 'Playlist', 'load_playlist', 'main']
+
+NODE_NAME = 'bag_player'
+
+PARAMETERS = (
+    ParamSpec('bag_path', '', 'Bag to play: rosbag2 directory, .mcap, .db3 or ROS 1 .bag [-]',
+              read_only=True),
+    ParamSpec('rate', 1.0, 'Playback speed as a multiple of the recorded one, > 0 [-]',
+              low=0.0),
+    ParamSpec('loop', False, 'Play again from the start after the end [-]'),
+    ParamSpec('publish_clock', False, 'Publish the bag time on /clock [-]', read_only=True),
+    ParamSpec('clock_rate_hz', 0.0, 'Rate of /clock in wall time; 0 = one clock per new '
+              'message time stamp, just before the message [Hz]', low=0.0, read_only=True),
+    ParamSpec('wait_for_subscribers', 0, 'Start once every played topic has this many '
+              'matched subscriptions; 0 = start at once [-]', low=0, read_only=True),
+)
+"""Scalar parameters of the node; ``topics`` (string array) is declared beside them."""
+
+_NS_PER_S = 1_000_000_000
+_PAYLOAD_SIZE = 12
+_WAIT_POLL_S = 0.01
+_ACK_TIMEOUT = Duration(seconds=5)
+
+
+class Playlist:
+    """
+    The messages of a bag in the order of their time stamps.
+
+    Parameters
+    ----------
+    topics : list of str
+        Bag topic names, by index.
+    t_ns : numpy.ndarray
+        Time stamps [ns], sorted.
+    topic_index : numpy.ndarray
+        Index into ``topics`` of each message.
+    payloads : bytes
+        The messages' CDR payloads, 12 bytes each, in the same order.
+
+    """
+
+    def __init__(self, topics, t_ns, topic_index, payloads):
+        self.topics = topics
+        self.t_ns = t_ns
+        self.topic_index = topic_index
+        self.payloads = payloads
+
+    def __len__(self):
+        """Return the number of messages."""
+        return int(self.t_ns.size)
+
+    def payload(self, index):
+        """
+        Return the serialized message at a position.
+
+        Parameters
+        ----------
+        index : int
+            Position in time order.
+
+        Returns
+        -------
+        bytes
+            The CDR payload.
+
+        """
+        return self.payloads[_PAYLOAD_SIZE * index:_PAYLOAD_SIZE * (index + 1)]
+
+    @property
+    def duration_ns(self):
+        """Time from the first to the last message [ns]."""
+        return int(self.t_ns[-1] - self.t_ns[0])
+
+
+def load_playlist(path, topics=()):
+    """
+    Read the Float64 topics of a bag into one time-ordered playlist.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Bag directory or storage file.
+    topics : sequence of str, optional
+        Topics to play (see :func:`hvi_ros.bags.resolve_topic`); empty =
+        every Float64 topic of the bag.
+
+    Returns
+    -------
+    Playlist
+        The messages; equal time stamps keep the order of ``topics``.
+
+    Raises
+    ------
+    hvi_ros.bags.BagError
+        If the bag cannot be read, a topic is missing or not Float64, or
+        there is nothing to play.
+
+    """
+    if not topics:
+        topics = sorted(name for name, kind in bag_topics(path).items()
+                        if kind == FLOAT64_TYPE)
+        if not topics:
+            raise BagError(f'bag {path} has no {FLOAT64_TYPE} topic')
+    series = read_float64_topics(path, topics)
+    names = list(dict.fromkeys(item.topic for item in series.values()))
+    chosen = {item.topic: item for item in series.values()}
+    t_ns = np.concatenate([chosen[name].t_ns for name in names])
+    index = np.concatenate([np.full(len(chosen[name]), k) for k, name in enumerate(names)])
+    values = np.concatenate([chosen[name].values for name in names])
+    order = np.argsort(t_ns, kind='stable')
+    return Playlist(names, t_ns[order], index[order], serialize_float64(values[order]))
+
+
+class BagPlayer(Node):
+    """
+    The bag player.
+
+    Attributes
+    ----------
+    exit_code : int
+        0, or 1 if playback failed.
+
+    Raises
+    ------
+    hvi_ros.nodes.spin.ParameterError
+        If the parameters are refused or the bag cannot be read.
+
+    """
+
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        self._node_parameters = NodeParameters(self, PARAMETERS, _check, self._apply)
+        values = self._node_parameters.values
+        if not values['bag_path']:
+            raise ParameterError('bag_path is empty: give the bag to play',
+                                 self.get_logger().name)
+        try:
+            self._playlist = load_playlist(values['bag_path'], self._topics())
+        except BagError as error:
+            raise ParameterError(error, self.get_logger().name) from None
+        self._topic_publishers = [
+            self.create_publisher(Float64, name.lstrip('/'), LOOP_PUBLISHER_QOS)
+            for name in self._playlist.topics]
+        self._clock_publisher = None
+        if values['publish_clock']:
+            self._clock_publisher = self.create_publisher(Clock, CLOCK_TOPIC,
+                                                          LOOP_PUBLISHER_QOS)
+        rate_hz = values['clock_rate_hz']
+        self._tick_ns = round(_NS_PER_S / rate_hz) if values['publish_clock'] and rate_hz else 0
+        self._clock_per_message = values['publish_clock'] and not rate_hz
+        self._clock_message = Clock()
+        self._lock = threading.Lock()
+        self._rate = values['rate']
+        self._anchor = (0, 0)
+        self.exit_code = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name='playback', daemon=True)
+        self._thread.start()
+
+    def _topics(self):
+        descriptor = ParameterDescriptor(
+            description='Topics of the bag to play; empty = every Float64 topic [-]',
+            read_only=True)
+        try:
+            value = self.declare_parameter('topics', Parameter.Type.STRING_ARRAY,
+                                           descriptor).value
+        except ParameterException as error:
+            raise ParameterError(error, self.get_logger().name) from None
+        # An unset or empty string array reads as None.
+        return value or []
+
+    def _apply(self, values, changed):
+        if 'rate' in changed:
+            with self._lock:
+                now = time.monotonic_ns()
+                self._anchor = (self._bag_time(now), now)
+                self._rate = values['rate']
+
+    def _bag_time(self, wall_ns):
+        """Return the bag time at a wall time (monotonic) [ns]; hold the lock."""
+        bag_ns, anchor_ns = self._anchor
+        return bag_ns + round((wall_ns - anchor_ns) * self._rate)
+
+    def _wall_time(self, bag_ns):
+        """Return the wall time (monotonic) at which a bag time is due [ns]; hold the lock."""
+        anchor_bag, anchor_ns = self._anchor
+        return anchor_ns + round((bag_ns - anchor_bag) / self._rate)
+
+    def _run(self):
+        try:
+            if self._wait_for_subscribers():
+                self._play()
+        except Exception as error:  # The thread's last word; a signal ends it this way too.
+            if self.context.ok():
+                self.get_logger().error(f'playback failed: {error}')
+                self.exit_code = 1
+        self.context.try_shutdown()
+
+    def _wait_for_subscribers(self):
+        count = self._node_parameters.values['wait_for_subscribers']
+        publishers = self._topic_publishers + [self._clock_publisher] * (self._clock_publisher
+                                                                   is not None)
+        if count:
+            self.get_logger().info(f'waiting for {count} subscriber(s) on ' + ', '.join(
+                publisher.topic_name for publisher in publishers))
+        while count and any(publisher.get_subscription_count() < count
+                            for publisher in publishers):
+            if self._stop.wait(_WAIT_POLL_S):
+                return False
+        return True
+
+    def _play(self):
+        playlist = self._playlist
+        self.get_logger().info(
+            f'playing {len(playlist)} messages of {", ".join(playlist.topics)} over '
+            f'{playlist.duration_ns / _NS_PER_S:.3f} s at rate {self._rate:g}')
+        started = time.monotonic()
+        passes = 0
+        while not self._stop.is_set():
+            self._play_once()
+            passes += 1
+            if self._stop.is_set() or not self._node_parameters.values['loop']:
+                break
+        if self._stop.is_set():
+            return
+        for publisher in self._topic_publishers:
+            publisher.wait_for_all_acked(_ACK_TIMEOUT)
+        self.get_logger().info(f'played {passes} pass(es) of {len(playlist)} messages in '
+                               f'{time.monotonic() - started:.3f} s')
+
+    def _play_once(self):
+        t_ns = self._playlist.t_ns
+        count = t_ns.size
+        with self._lock:
+            self._anchor = (int(t_ns[0]), time.monotonic_ns())
+            next_tick = self._anchor[1]
+        last_clock = None
+        position = 0
+        while position < count and not self._stop.is_set():
+            now = time.monotonic_ns()
+            ticks = []
+            with self._lock:
+                due = int(np.searchsorted(t_ns, self._bag_time(now), side='right'))
+                while self._tick_ns and next_tick <= now:
+                    ticks.append(self._bag_time(next_tick))
+                    next_tick += self._tick_ns
+                wake = self._wall_time(int(t_ns[due])) if due < count else now
+                if self._tick_ns:
+                    wake = min(wake, next_tick)
+            last_clock = self._publish(position, due, ticks, last_clock)
+            position = due
+            delay = wake - time.monotonic_ns()
+            if delay > 0:
+                self._stop.wait(delay / _NS_PER_S)
+
+    def _publish(self, start, stop, ticks, last_clock):
+        """Publish messages ``start:stop`` and clock ticks in bag-time order."""
+        playlist = self._playlist
+        pending = iter(ticks)
+        tick = next(pending, None)
+        for index in range(start, stop):
+            stamp = int(playlist.t_ns[index])
+            while tick is not None and tick <= stamp:
+                self._publish_clock(tick)
+                tick = next(pending, None)
+            if self._clock_per_message and stamp != last_clock:
+                self._publish_clock(stamp)
+                last_clock = stamp
+            self._topic_publishers[playlist.topic_index[index]].publish(playlist.payload(index))
+        while tick is not None:
+            self._publish_clock(tick)
+            tick = next(pending, None)
+        return last_clock
+
+    def _publish_clock(self, bag_ns):
+        stamp = self._clock_message.clock
+        stamp.sec, stamp.nanosec = divmod(max(bag_ns, 0), _NS_PER_S)
+        self._clock_publisher.publish(self._clock_message)
+
+    def destroy_node(self):
+        """Stop the playback thread, then destroy the node."""
+        self._stop.set()
+        self._thread.join()
+        super().destroy_node()
+
+
+def _check(values):
+    if not values['rate'] > 0.0:
+        raise ValueError(f'rate must be > 0, got {values["rate"]!r}')
+    return values
+
+
+def main(args=None):
+    """
+    Run the bag player node.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command-line arguments for ``rclpy.init``.
+
+    Returns
+    -------
+    int
+        Process exit code: 0 after the end or a signal, 1 if the
+        parameters were refused, the bag could not be read or playback
+        failed.
+
+    """
+    players = []
+
+    def build():
+        players.append(BagPlayer())
+        return players[-1]
+
+    code = run_node(build, args)
+    return code or (players[0].exit_code if players else 0)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
