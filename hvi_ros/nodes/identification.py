@@ -1,0 +1,361 @@
+"""
+Identification node: identify the Bouc-Wen parameters from a bag and hand them out.
+
+At start (``identify_on_start``) and on each call of its ``~/identify``
+service (std_srvs/srv/Trigger), the node reads the Float64 topics
+``voltage_topic`` [V] and ``displacement_topic`` [m] of ``bag_path`` and
+identifies the parameters with :func:`hvi_ros.bags.identify_bag`, the same
+function ``hvi-identify`` runs, with the same ``method``. Then it:
+
+1. writes, if asked, the ROS 2 parameter file ``output_params`` and the
+   JSON report ``output_report`` (both atomically, as ``hvi-identify``
+   writes them);
+2. serves the identified ``k_v``, ``A``, ``beta``, ``gamma``, ``n`` and
+   ``y0`` (SI) as its own parameters, declared after the first success.
+   They are results, not settings: a change from outside is refused with
+   the reason. (They cannot carry ``read_only`` in their descriptor,
+   because rclpy then refuses the node itself the update after a new
+   identification.);
+3. sets them on every node of ``target_nodes`` (names such as
+   ``/feedforward_compensator``) through its
+   ``set_parameters_atomically`` service, so that a model is replaced as a
+   whole and never checked half-changed, and only the names that node
+   declares (the hybrid controller has ``k_v`` and ``y0`` only). Each
+   node's answer is logged, with the reason of a refusal.
+
+The Trigger response says whether the identification and every target
+succeeded, and why not.
+
+Failures. If the identification at start fails (no bag, corrupt bag,
+missing topic, data that cannot support an identification), the node logs
+one error line and exits with status 1. Otherwise it stays up, serving the
+parameters and the service, until Ctrl-C or SIGTERM (status 0); with
+``exit_when_done`` it exits after the start identification instead,
+with status 0 if it and every target succeeded and 1 if not.
+"""
+
+import json
+import sys
+import threading
+import time
+
+from hvi_ros.bags import BagError, identify_bag
+from hvi_ros.bags.identify_bag import (
+    DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, PARAM_UNITS, params_yaml,
+)
+from hvi_ros.cli.identify import format_summary
+from hvi_ros.core.identification import IdentificationError
+from hvi_ros.files import write_files_atomically
+from hvi_ros.nodes.parameters import NodeParameters, ParamSpec
+from hvi_ros.nodes.spin import ParameterError
+from hvi_ros.nodes.timing import steady_clock
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.srv import ListParameters, SetParametersAtomically
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.logging import get_logger
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_srvs.srv import Trigger
+
+__all__ = ['IDENTIFIED_PARAMETERS', 'IdentificationNode', 'NODE_NAME', 'PARAMETERS', 'main']
+
+NODE_NAME = 'identification'
+
+IDENTIFIED_PARAMETERS = ('k_v', 'A', 'beta', 'gamma', 'n', 'y0')
+"""The parameters the node identifies, serves and sets on its targets."""
+
+PARAMETERS = (
+    ParamSpec('bag_path', '', 'Bag of the identification run: rosbag2 directory, .mcap, '
+              '.db3 or ROS 1 .bag [-]'),
+    ParamSpec('voltage_topic', DEFAULT_VOLTAGE_TOPIC,
+              'Float64 topic of the voltage applied to the stack [V]'),
+    ParamSpec('displacement_topic', DEFAULT_DISPLACEMENT_TOPIC,
+              'Float64 topic of the measured displacement [m]'),
+    ParamSpec('method', 'nls', 'nls: output fit started from the paper method, which it '
+              'falls back to if the fit fails; paper: the analytical method only [-]',
+              choices=('nls', 'paper')),
+    ParamSpec('output_params', '', 'ROS 2 parameter file to write with the identified '
+              'values; empty = none [-]'),
+    ParamSpec('output_report', '', 'JSON report to write with both methods\' results; '
+              'empty = none [-]'),
+    ParamSpec('identify_on_start', True, 'Identify from bag_path when the node starts [-]',
+              read_only=True),
+    ParamSpec('exit_when_done', False, 'Exit after the start identification instead of '
+              'serving its results [-]', read_only=True),
+    ParamSpec('target_timeout_s', 5.0, 'Longest wait for each target node\'s parameter '
+              'services and answers [s], > 0', low=0.0),
+)
+"""Scalar parameters of the node; ``target_nodes`` (string array) is declared beside them."""
+
+_POLL_S = 0.01
+_SPIN_S = 0.1
+
+
+def _check(values):
+    if not values['target_timeout_s'] > 0.0:
+        raise ValueError(f'target_timeout_s must be > 0 s, got {values["target_timeout_s"]!r}')
+    return values
+
+
+def _one_line(error):
+    return ' '.join(str(error).split())
+
+
+class IdentificationNode(Node):
+    """
+    The identification node.
+
+    Attributes
+    ----------
+    finished : bool
+        True when the node has done what it was started for and should exit.
+    exit_code : int
+        Process exit code once finished.
+
+    Raises
+    ------
+    hvi_ros.nodes.spin.ParameterError
+        If the start-up parameters are refused.
+
+    """
+
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        self.finished = False
+        self.exit_code = 0
+        self._node_parameters = NodeParameters(self, PARAMETERS, _check, _take_values)
+        values = self._node_parameters.values
+        if values['identify_on_start'] and not values['bag_path']:
+            raise ParameterError('bag_path is empty: give the bag to identify from, or set '
+                                 'identify_on_start to false', self.get_logger().name)
+        try:
+            targets = self.declare_parameter(
+                'target_nodes', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+                    description='Nodes to set the identified values on, e.g. '
+                    '/feedforward_compensator [-]'))
+        except ParameterException as error:
+            raise ParameterError(error, self.get_logger().name) from None
+        if targets.value is None:
+            # Declared by type and given no value: make it an empty list.
+            self.set_parameters([Parameter('target_nodes', Parameter.Type.STRING_ARRAY, [])])
+        self._serving = False
+        self._updating = False
+        self.add_on_set_parameters_callback(self._guard_results)
+        self._busy = threading.Lock()
+        self._calls = ReentrantCallbackGroup()
+        self.create_service(Trigger, '~/identify', self._on_identify, callback_group=self._calls)
+        if values['identify_on_start']:
+            self._start_timer = self.create_timer(
+                0.0, self._on_start, callback_group=MutuallyExclusiveCallbackGroup(),
+                clock=steady_clock())
+
+    def _guard_results(self, parameters):
+        if self._updating:
+            return SetParametersResult(successful=True)
+        for parameter in parameters:
+            if parameter.name in IDENTIFIED_PARAMETERS:
+                return SetParametersResult(
+                    successful=False, reason=f'{parameter.name} is an identification result; '
+                    'call ~/identify to identify it again')
+        return SetParametersResult(successful=True)
+
+    def _on_start(self):
+        self._start_timer.cancel()
+        identified = succeeded = False
+        try:
+            identified, succeeded, _ = self.identify()
+        finally:
+            # Also on an unexpected error, which the executor would swallow.
+            if not identified:
+                self.exit_code, self.finished = 1, True
+            elif self._node_parameters.values['exit_when_done']:
+                self.exit_code, self.finished = (0 if succeeded else 1), True
+
+    def _on_identify(self, request, response):
+        _, response.success, response.message = self.identify()
+        return response
+
+    def identify(self):
+        """
+        Identify from the bag, write the files, serve the values and set the targets.
+
+        Returns
+        -------
+        identified : bool
+            Whether the identification succeeded (and the files were written).
+        succeeded : bool
+            Whether, in addition, every target node took the values.
+        message : str
+            What happened, in one line.
+
+        """
+        if not self._busy.acquire(blocking=False):
+            return False, False, 'an identification is running already'
+        try:
+            values = dict(self._node_parameters.values)
+            try:
+                identification = self._identify(values)
+            except (BagError, IdentificationError, ValueError) as error:
+                return self._failure(f'identification failed: {_one_line(error)}')
+            try:
+                written = self._write(identification, values)
+            except OSError as error:
+                return self._failure(f'cannot write the results: {_one_line(error)}')
+            for line in format_summary(identification, written).splitlines():
+                self.get_logger().info(line)
+            params = identification.report.result.params
+            self._serve(params)
+            targets = self.get_parameter('target_nodes').value or []
+            failures = [f'{target}: {reason}' for target, reason in
+                        ((target, self._set_on(target, params, values['target_timeout_s']))
+                         for target in targets) if reason]
+            if failures:
+                return True, False, 'identified; not set on ' + '; '.join(failures)
+            return True, True, 'identified' + (f'; set on {", ".join(targets)}' if targets
+                                               else '')
+        finally:
+            self._busy.release()
+
+    def _failure(self, message):
+        self.get_logger().error(message)
+        return False, False, message
+
+    def _identify(self, values):
+        if not values['bag_path']:
+            raise ValueError('bag_path is empty')
+        self.get_logger().info(f'identifying from {values["bag_path"]} ({values["method"]})')
+        return identify_bag(values['bag_path'], values['voltage_topic'],
+                            values['displacement_topic'], values['method'],
+                            progress=self.get_logger().debug)
+
+    def _write(self, identification, values):
+        """Write the parameter file and the report that are asked for; return their paths."""
+        contents = {}
+        if values['output_params']:
+            contents[values['output_params']] = params_yaml(identification.report.result.params)
+        if values['output_report']:
+            contents[values['output_report']] = json.dumps(identification.to_dict(),
+                                                           indent=2) + '\n'
+        write_files_atomically(contents)
+        return list(contents)
+
+    def _serve(self, params):
+        values = params.to_dict()
+        self._updating = True
+        try:
+            if self._serving:
+                self.set_parameters([Parameter(name, Parameter.Type.DOUBLE, float(values[name]))
+                                     for name in IDENTIFIED_PARAMETERS])
+            else:
+                self.declare_parameters('', [
+                    (name, float(values[name]), ParameterDescriptor(
+                        description=f'Identified {name} [{PARAM_UNITS[name]}]; a result, '
+                        'set only by the identification'))
+                    for name in IDENTIFIED_PARAMETERS])
+                self._serving = True
+        finally:
+            self._updating = False
+
+    def _set_on(self, target, params, timeout):
+        """Set the values on one node; return None, or why they were not set."""
+        lister = self.create_client(ListParameters, f'{target}/list_parameters',
+                                    callback_group=self._calls)
+        setter = self.create_client(SetParametersAtomically,
+                                    f'{target}/set_parameters_atomically',
+                                    callback_group=self._calls)
+        try:
+            reason = self._request_set(target, lister, setter, params, timeout)
+        finally:
+            self.destroy_client(lister)
+            self.destroy_client(setter)
+        if reason:
+            self.get_logger().error(f'{target} did not take the identified values: {reason}')
+        return reason
+
+    def _request_set(self, target, lister, setter, params, timeout):
+        if not (lister.wait_for_service(timeout) and setter.wait_for_service(timeout)):
+            return f'no parameter services within {timeout:g} s'
+        listed = self._answer(lister.call_async(ListParameters.Request()), timeout)
+        if listed is None:
+            return f'no answer to list_parameters within {timeout:g} s'
+        names = [name for name in IDENTIFIED_PARAMETERS if name in listed.result.names]
+        if not names:
+            return f'it has none of {", ".join(IDENTIFIED_PARAMETERS)}'
+        values = params.to_dict()
+        request = SetParametersAtomically.Request(parameters=[
+            Parameter(name, Parameter.Type.DOUBLE, float(values[name])).to_parameter_msg()
+            for name in names])
+        answer = self._answer(setter.call_async(request), timeout)
+        if answer is None:
+            return f'no answer to set_parameters_atomically within {timeout:g} s'
+        if not answer.result.successful:
+            return f'refused: {answer.result.reason}'
+        self.get_logger().info(f'set {", ".join(names)} on {target}')
+        return None
+
+    def _answer(self, future, timeout):
+        """Wait for a service answer that another executor thread receives."""
+        deadline = time.monotonic() + timeout
+        while not future.done():
+            if time.monotonic() > deadline or not self.context.ok():
+                future.cancel()
+                return None
+            time.sleep(_POLL_S)
+        return future.result()
+
+
+def _take_values(values, changed):
+    """Nothing to rebuild: each identification reads the current values."""
+
+
+def main(args=None):
+    """
+    Run the identification node.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command-line arguments for ``rclpy.init``.
+
+    Returns
+    -------
+    int
+        Process exit code: 0 after a signal or a successful
+        ``exit_when_done`` run, 1 if the parameters were refused, the start
+        identification failed, or (with ``exit_when_done``) a target did not
+        take the values.
+
+    """
+    rclpy.init(args=args)
+    try:
+        node = IdentificationNode()
+    except ParameterError as error:
+        get_logger(error.logger_name).error(f'invalid parameters: {error}')
+        rclpy.try_shutdown()
+        return 1
+    # Several threads: an identification waits for the answers of its
+    # targets, which another thread receives.
+    executor = MultiThreadedExecutor(num_threads=3)
+    executor.add_node(node)
+    try:
+        while not node.finished:
+            executor.spin_once(timeout_sec=_SPIN_S)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RuntimeError:
+        # A signal between two waits shuts the context down under the
+        # executor, whose next call then fails: that is a clean exit.
+        if rclpy.ok():
+            raise
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return node.exit_code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
