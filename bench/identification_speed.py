@@ -209,6 +209,38 @@ def read_plain(path):
             for topic in stamps}
 
 
+def split_identify_bag(path, method):
+    """
+    Run ``identify_bag`` and note when its reading ends.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        Bag directory.
+    method : str
+        Identification method.
+
+    Returns
+    -------
+    result : BagIdentification
+        What ``identify_bag`` returned.
+    read_seconds : float
+        Wall time from the call to the start of the identification (its
+        progress line ``identifying ...``): reading and alignment [s]; NaN
+        if no such line came.
+
+    """
+    start = time.perf_counter()
+    marks = []
+
+    def progress(text):
+        if text.startswith('identifying') and not marks:
+            marks.append(time.perf_counter())
+
+    result = identify_bag(path, method=method, progress=progress)
+    return result, (marks[0] - start) if marks else math.nan
+
+
 def bag_size(path):
     """
     Return the size of a bag directory.
@@ -274,8 +306,9 @@ def measure(duration, storage, repeats, folder):
     for method in METHODS:
         seconds[f'identify_{method}'] = timed(lambda: identify(v, y, method=method),
                                               repeats)[:2]
-        wall, cpu, done = timed(lambda: identify_bag(path, method=method), repeats)
+        wall, cpu, (done, split) = timed(lambda: split_identify_bag(path, method), repeats)
         seconds[f'bag_{method}'] = (wall, cpu)
+        seconds[f'bag_{method}_read'] = (split, math.nan)
         result = done.report.result
         results[method] = {
             'chosen': done.report.chosen, 'reason': done.report.reason,
@@ -284,6 +317,14 @@ def measure(duration, storage, repeats, folder):
             'n': result.params.n}
     return {'duration_s': duration, 'messages': 2 * record['v'].size,
             'bytes': bag_size(path), 'seconds': seconds, 'results': results}
+
+
+def warm_up():
+    """Compile (or load from the cache) every kernel before timing."""
+    record = recording(1.0)
+    _, v, y = align_zero_order_hold(record['t_v'], record['v'], record['t_y'], record['y'])
+    for method in METHODS:
+        identify(v, y, method=method)
 
 
 def print_tables(runs, storage):
@@ -320,14 +361,15 @@ def print_tables(runs, storage):
             result = run['results'][method]
             wall, cpu = s[f'bag_{method}']
             rows.append([f'{run["duration_s"]:g} s', method, f'{wall:.2f} s', f'{cpu:.2f} s',
-                         f'{s["read"][0]:.2f} s', f'{s[f"identify_{method}"][0]:.2f} s',
+                         f'{s[f"bag_{method}_read"][0]:.2f} s',
+                         f'{s[f"identify_{method}"][0]:.2f} s',
                          format_ratio(ratio(wall, s['read_plain'][0])),
                          f'{result["chosen"]}', f'{result["rms_error_m"] * 1e9:.2f} nm',
                          f'{result["k_v_error"]:+.2%}'])
     print_table('Identification from the bag with identify_bag (read included; ratio to the '
                 'plain rosbags read of the same bag)',
-                ['recording', 'method', 'identify_bag wall', 'CPU', 'of which read',
-                 'identify alone', 'vs plain read', 'chosen', 'output RMS error',
+                ['recording', 'method', 'identify_bag wall', 'CPU', 'of which read + align',
+                 'identify alone (separate call)', 'vs plain read', 'chosen', 'output RMS error',
                  'k_v vs plant'], rows)
     first = runs[0]
     rows = []
@@ -365,6 +407,7 @@ def main(argv=None):
 
     args = parse_args(__doc__.strip().splitlines()[0], extra, argv)
     sizes = SIZES[args.quick]
+    warm_up()
     with tempfile.TemporaryDirectory() as folder:
         runs = [measure(duration, args.storage, sizes['repeats'], folder)
                 for duration in sizes['durations']]
