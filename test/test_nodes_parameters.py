@@ -235,6 +235,13 @@ def test_live_change_is_checked_stored_and_applied(make_node):
     assert not result.successful and 'antiwindup_strategy' in result.reason
 
 
+def test_initial_voltage_binds_only_at_start(make_node):
+    node = make_node(hybrid_controller)
+    (result,) = node.set_parameters([Parameter('v_max', value=10.0)])
+    assert result.successful
+    assert node._law.pi.params.u_clamp_max == 10.0
+
+
 def test_atomic_change_of_a_consistent_set(make_node):
     node = make_node(feedforward_compensator)
     printed = PAPER_PRINTED_HYSTERESIS.to_dict()

@@ -23,8 +23,8 @@ from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.feedforward import InverseFeedforward, PaperFeedforward
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
 from hvi_ros.nodes.parameters import (
-    bouc_wen_specs, check_voltages, initial_voltage_spec, NodeParameters, ParamSpec,
-    time_mode_spec, voltage_limit_specs,
+    bouc_wen_specs, check_initial_voltage, check_voltage_limits, initial_voltage_spec,
+    NodeParameters, ParamSpec, time_mode_spec, voltage_limit_specs,
 )
 from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.nodes.spin import run_node
@@ -51,7 +51,7 @@ PARAMETERS = (
 
 
 def _build(values):
-    check_voltages(values)
+    check_voltage_limits(values)
     return FEEDFORWARD_CLASSES[values['method']](
         BoucWenParams.from_dict(values), values['v_min'], values['v_max'])
 
@@ -75,7 +75,8 @@ class FeedforwardCompensator(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply)
+        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply,
+                                               check_start=check_initial_voltage)
         values = self._node_parameters.values
         self._compensator = self._node_parameters.candidate
         self._compensator.reset(v=values['initial_voltage'])

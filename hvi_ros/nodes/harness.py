@@ -104,9 +104,12 @@ def node_command(node, namespace='', parameters=None, params_files=(), remaps=()
     namespace : str, optional
         Node namespace, e.g. ``'/a'``.
     parameters : mapping, optional
-        Parameter values by name.
+        Parameter values by name, given with ``-p``. rcl applies those like a
+        ``/**`` entry, before the node-specific entries of parameter files,
+        so they do not override a ``/**/<node>`` entry of ``params_files``
+        (:class:`NodeProcess` writes them into a file of their own then).
     params_files : sequence of str, optional
-        Parameter files, applied in order before ``parameters``.
+        Parameter files, applied in order.
     remaps : sequence of (str, str), optional
         Remapping rules ``(from, to)``.
 
@@ -138,15 +141,25 @@ class NodeProcess:
         Module name in :mod:`hvi_ros.nodes`.
     env : mapping
         Environment of the process, see :func:`ros_environment`.
-    **options
-        ``namespace``, ``parameters``, ``params_files`` and ``remaps`` of
-        :func:`node_command`.
+    namespace, params_files, remaps : optional
+        As for :func:`node_command`.
+    parameters : mapping, optional
+        Parameter values by name; they override the files.
 
     """
 
-    def __init__(self, node, env, **options):
+    def __init__(self, node, env, namespace='', parameters=None, params_files=(), remaps=()):
         self.node = node
-        self.command = node_command(node, **options)
+        self._folder = tempfile.TemporaryDirectory()
+        params_files = list(params_files)
+        if params_files and parameters:
+            path = os.path.join(self._folder.name, 'parameters.yaml')
+            with open(path, 'w') as stream:
+                stream.write(f'/**/{node}:\n  ros__parameters:\n' + ''.join(
+                    f'    {name}: {format_value(value)}\n' for name, value in parameters.items()))
+            params_files.append(path)
+            parameters = None
+        self.command = node_command(node, namespace, parameters, params_files, remaps)
         self._stdout = tempfile.TemporaryFile()
         self._stderr = tempfile.TemporaryFile()
         self._process = subprocess.Popen(self.command, env=dict(env), stdout=self._stdout,
@@ -238,6 +251,7 @@ class NodeProcess:
             self._process.wait()
         self._stdout.close()
         self._stderr.close()
+        self._folder.cleanup()
 
 
 def start_graph(env, namespace='', parameters=None, params_files=(), remaps=(),

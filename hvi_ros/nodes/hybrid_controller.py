@@ -41,8 +41,8 @@ from hvi_ros.core.controller import CONTROL_MODES, HybridController
 from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI
 from hvi_ros.nodes.parameters import (
-    bouc_wen_specs, check_voltages, initial_voltage_spec, NodeParameters, ParamSpec,
-    sample_rate_spec, time_mode_spec, voltage_limit_specs,
+    bouc_wen_specs, check_initial_voltage, check_voltage_limits, initial_voltage_spec,
+    NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec, voltage_limit_specs,
 )
 from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, RELIABILITY_CHOICES, subscription_qos
 from hvi_ros.nodes.spin import run_node
@@ -101,7 +101,7 @@ _CONDITIONS = (
 
 
 def _build(values):
-    check_voltages(values)
+    check_voltage_limits(values)
     subscription_qos(values['time_mode'], values['measurement_qos'])
     if values['sensor_timeout_s'] <= 0.0:
         raise ValueError(f'sensor_timeout_s must be > 0 s, got {values["sensor_timeout_s"]!r}')
@@ -135,7 +135,8 @@ class HybridControllerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply)
+        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply,
+                                               check_start=check_initial_voltage)
         values = self._node_parameters.values
         self._law = self._node_parameters.candidate
         # The rest state of build_loop: drive, setpoint history and, in pure
@@ -199,6 +200,10 @@ class HybridControllerNode(Node):
         self._publisher.publish(self._output)
 
     def _on_lockstep(self, index, msg):
+        if index == _FEEDFORWARD:
+            # Also when dropped: the best guess of the coming one, for a
+            # bumpless switch into hybrid.
+            self._last_feedforward = msg.data
         if self._owed[index]:
             self._owed[index] -= 1
             return
@@ -220,7 +225,6 @@ class HybridControllerNode(Node):
             y_d = setpoints.popleft()
             v_ff = self._take(_FEEDFORWARD)
             y_m = self._take(_MEASUREMENT)
-            self._last_feedforward = v_ff
             self._publish(self._law.step(y_d, v_ff, y_m, True))
 
     def _on_realtime(self, index, msg):

@@ -44,8 +44,8 @@ from rclpy.parameter import Parameter
 
 __all__ = [
     'INITIAL_VOLTAGE', 'NodeParameters', 'ParamSpec', 'SAMPLE_RATE_HZ', 'bouc_wen_specs',
-    'check_voltages', 'initial_voltage_spec', 'sample_rate_spec', 'take_parameters',
-    'time_mode_spec', 'voltage_limit_specs',
+    'check_initial_voltage', 'check_voltage_limits', 'initial_voltage_spec', 'sample_rate_spec',
+    'take_parameters', 'time_mode_spec', 'voltage_limit_specs',
 ]
 
 SAMPLE_RATE_HZ = 10000.0
@@ -220,6 +220,9 @@ class NodeParameters:
     apply : callable
         ``apply(candidate, changed)`` with the names that changed; called
         after a change has been accepted and stored.
+    check_start : callable, optional
+        ``check_start(values)``, run on the start-up values only (for
+        read-only values that matter only then); raises ``ValueError``.
 
     Attributes
     ----------
@@ -235,7 +238,7 @@ class NodeParameters:
 
     """
 
-    def __init__(self, node, specs, build, apply):
+    def __init__(self, node, specs, build, apply, check_start=None):
         self._node = node
         self._specs = {spec.name: spec for spec in specs}
         self._build = build
@@ -247,6 +250,8 @@ class NodeParameters:
             self.values = {parameter.name: self._specs[parameter.name].check(parameter.value)
                            for parameter in declared}
             self.candidate = build(dict(self.values))
+            if check_start is not None:
+                check_start(self.values)
         except (ParameterException, ValueError) as error:
             raise ParameterError(error, logger_name) from None
         node.add_pre_set_parameters_callback(self._as_declared_types)
@@ -414,9 +419,29 @@ def initial_voltage_spec(default=INITIAL_VOLTAGE):
                      '[v_min, v_max] [V]', read_only=True)
 
 
-def check_voltages(values):
+def check_voltage_limits(values):
     """
-    Check ``v_min < v_max`` and that ``initial_voltage`` lies between them.
+    Check ``v_min < v_max``.
+
+    Parameters
+    ----------
+    values : dict
+        Checked parameter values.
+
+    Raises
+    ------
+    ValueError
+        If not, with the reason.
+
+    """
+    if not values['v_min'] < values['v_max']:
+        raise ValueError(f'need v_min < v_max, got {values["v_min"]!r} and '
+                         f'{values["v_max"]!r} V')
+
+
+def check_initial_voltage(values):
+    """
+    Check that ``initial_voltage`` lies within ``[v_min, v_max]``.
 
     Parameters
     ----------
@@ -430,8 +455,6 @@ def check_voltages(values):
 
     """
     v_min, v_max, initial = values['v_min'], values['v_max'], values['initial_voltage']
-    if not v_min < v_max:
-        raise ValueError(f'need v_min < v_max, got {v_min!r} and {v_max!r} V')
     if not v_min <= initial <= v_max:
         raise ValueError(f'initial_voltage {initial!r} V is outside [v_min, v_max] = '
                          f'[{v_min!r}, {v_max!r}] V')

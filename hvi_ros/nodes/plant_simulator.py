@@ -31,8 +31,9 @@ from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.plant import PiezoPlant, PlantParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
 from hvi_ros.nodes.parameters import (
-    bouc_wen_specs, check_voltages, initial_voltage_spec, NodeParameters, ParamSpec,
-    sample_rate_spec, take_parameters, time_mode_spec, voltage_limit_specs,
+    bouc_wen_specs, check_initial_voltage, check_voltage_limits, initial_voltage_spec,
+    NodeParameters, ParamSpec, sample_rate_spec, take_parameters, time_mode_spec,
+    voltage_limit_specs,
 )
 from hvi_ros.nodes.qos import INPUT_QOS, LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.nodes.spin import run_node
@@ -77,7 +78,7 @@ PARAMETERS = (
 
 
 def _build(values):
-    check_voltages(values)
+    check_voltage_limits(values)
     return PiezoPlant(PlantParams(
         hysteresis=BoucWenParams.from_dict(values), v_min=values['v_min'],
         v_max=values['v_max'], natural_frequency_hz=values['natural_frequency_hz'],
@@ -105,7 +106,8 @@ class PlantSimulator(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply)
+        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply,
+                                               check_start=check_initial_voltage)
         values = self._node_parameters.values
         self._plant = self._node_parameters.candidate
         self._plant.reset(values['initial_voltage'])
@@ -119,7 +121,7 @@ class PlantSimulator(Node):
         self._running = False
         self._started_at = 0.0
         self._output = Float64()
-        self._clock = Clock()
+        self._clock_msg = Clock()
         lockstep = values['time_mode'] == 'lockstep'
         self._displacement_pub = self.create_publisher(Float64, 'displacement',
                                                        LOOP_PUBLISHER_QOS)
@@ -168,9 +170,9 @@ class PlantSimulator(Node):
 
     def _publish_clock(self):
         seconds, nanoseconds = divmod(step_time_ns(self._step, self._rate), 1_000_000_000)
-        self._clock.clock.sec = seconds
-        self._clock.clock.nanosec = nanoseconds
-        self._clock_pub.publish(self._clock)
+        self._clock_msg.clock.sec = seconds
+        self._clock_msg.clock.nanosec = nanoseconds
+        self._clock_pub.publish(self._clock_msg)
 
     def _on_drive_lockstep(self, msg):
         if not self._running:
