@@ -123,7 +123,7 @@ def rig(context):
 
 
 def _core_law(mode='hybrid', **pi_changes):
-    """The control law as build_loop builds it, at rest at the start voltage."""
+    """Return the control law as build_loop builds it, at rest at the start voltage."""
     law = HybridController(mode, K_V, DEFAULT_PI.replace(**pi_changes), CALIBRATED_PLANT.v_min,
                            CALIBRATED_PLANT.v_max, Y0)
     law.reset(voltage=INITIAL_VOLTAGE, setpoint=REST)
