@@ -1,0 +1,129 @@
+"""
+The lockstep graph, five node processes over DDS, against the offline loop.
+
+The nodes run with their defaults (the paper's test on the calibrated plant,
+inverse feedforward, hybrid control) for a short run; a recorder in this
+process collects the loop's topics. The start handshake guarantees that no
+sample is missed: the recorder subscribes to ``displacement`` last, after
+its other subscriptions have matched their publishers, and the plant waits
+for that subscription (``expected_displacement_subscribers: 2``) before
+sample 0. The processes are then stopped with SIGINT.
+
+ROS domain: ``ROS_DOMAIN_ID``, else a fixed one for this module; discovery
+stays on this host.
+"""
+
+import os
+import signal
+
+from hvi_ros.core.closed_loop import build_loop, run_closed_loop
+from hvi_ros.core.presets import (
+    CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TABLE1,
+    paper_test_setpoint,
+)
+from hvi_ros.nodes.harness import ros_environment, spin_until, start_graph, TopicRecorder
+from hvi_ros.nodes.parameters import INITIAL_VOLTAGE
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '71'))
+STEPS = 300
+DT = CALIBRATED_PLANT.dt
+TOPICS = ('drive_voltage', 'displacement_setpoint', 'feedforward_voltage',
+          'measured_displacement')
+START_TIMEOUT = 60.0
+RUN_TIMEOUT = 60.0
+
+
+def _logs(processes):
+    return '\n'.join(f'--- {name} (exit {process.returncode})\n{process.stderr()[-1500:]}'
+                     for name, process in processes.items())
+
+
+@pytest.fixture(scope='module')
+def run():
+    """Run the graph once; return what was recorded and how the nodes ended."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=DOMAIN_ID)
+        recorder = TopicRecorder(context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(recorder)
+        values = {topic: recorder.record(topic) for topic in TOPICS}
+        processes = start_graph(ros_environment(DOMAIN_ID), parameters={
+            'plant_simulator': {'steps': STEPS, 'expected_displacement_subscribers': 2}})
+        try:
+            def alive():
+                return all(process.returncode is None for process in processes.values())
+
+            connected = spin_until(executor, lambda: not alive() or all(
+                recorder.publisher_count(topic) >= 1 for topic in TOPICS), START_TIMEOUT)
+            assert connected and alive(), 'graph did not come up\n' + _logs(processes)
+            values['displacement'] = recorder.record('displacement')
+            done = spin_until(executor, lambda: not alive() or (
+                len(values['displacement']) >= STEPS + 1
+                and len(values['drive_voltage']) >= STEPS), RUN_TIMEOUT)
+            assert done and alive(), (
+                f'run incomplete: {len(values["drive_voltage"])} of {STEPS} drive voltages\n'
+                + _logs(processes))
+            # Nothing may follow the last sample.
+            spin_until(executor, lambda: False, 0.5)
+        finally:
+            codes = {name: process.stop(signal.SIGINT) for name, process in processes.items()}
+            logs = {name: process.stderr() for name, process in processes.items()}
+            for process in processes.values():
+                process.close()
+            executor.remove_node(recorder)
+            recorder.destroy_node()
+            rclpy.shutdown(context=context)
+    yield {'values': {topic: np.array(data) for topic, data in values.items()},
+           'codes': codes, 'logs': logs}
+
+
+@pytest.fixture(scope='module')
+def offline():
+    loop = build_loop(CALIBRATED_PLANT, DEFAULT_SENSOR, CALIBRATED_HYSTERESIS, DEFAULT_PI,
+                      'inverse', 'hybrid', v_start=INITIAL_VOLTAGE)
+    rest = loop.plant.displacement
+    y_d = paper_test_setpoint(np.arange(STEPS) * DT, CALIBRATED_HYSTERESIS.k_v,
+                              CALIBRATED_HYSTERESIS.y0)
+    return rest, run_closed_loop(loop, y_d, DT)
+
+
+def test_every_sample_arrives_once(run):
+    values = run['values']
+    assert len(values['displacement']) == STEPS + 1
+    for topic in TOPICS:
+        # The sensor also measures the output of the last sample.
+        expected = STEPS + 1 if topic == 'measured_displacement' else STEPS
+        assert len(values[topic]) == expected, topic
+
+
+def test_graph_reproduces_the_offline_loop(run, offline):
+    rest, result = offline
+    values = run['values']
+    assert values['displacement'][0] == rest
+    np.testing.assert_allclose(values['displacement'][1:], result.y_a, rtol=1e-9, atol=0.0)
+    np.testing.assert_allclose(values['drive_voltage'], result.v, rtol=1e-9, atol=0.0)
+    np.testing.assert_allclose(values['displacement_setpoint'], result.y_d, rtol=1e-9, atol=0.0)
+    np.testing.assert_allclose(values['feedforward_voltage'], result.v_ff, rtol=1e-9, atol=0.0)
+    np.testing.assert_allclose(values['measured_displacement'][:STEPS], result.y_m,
+                               rtol=1e-9, atol=0.0)
+
+
+def test_the_run_tracks_the_setpoint(run, offline):
+    # Independent of the offline loop: the hybrid loop follows the paper's
+    # test within twice the error of Table 1's hybrid row (0.052 um).
+    _, result = offline
+    error = run['values']['displacement'][1:] - result.y_d
+    assert np.max(np.abs(error)) < 2.0 * PAPER_TABLE1['hybrid']['max_error_m']
+
+
+def test_sigint_ends_every_node_cleanly(run):
+    assert run['codes'] == {name: 0 for name in run['codes']}, run['logs']
+    for name, log in run['logs'].items():
+        assert 'Traceback' not in log, f'{name}:\n{log}'
+    assert 'finished 300 samples' in run['logs']['plant_simulator']
