@@ -123,7 +123,7 @@ def test_the_run_tracks_the_setpoint(run, offline):
 
 
 def test_sigint_ends_every_node_cleanly(run):
-    assert run['codes'] == {name: 0 for name in run['codes']}, run['logs']
+    assert run['codes'] == dict.fromkeys(run['codes'], 0), run['logs']
     for name, log in run['logs'].items():
         assert 'Traceback' not in log, f'{name}:\n{log}'
     assert 'finished 300 samples' in run['logs']['plant_simulator']
