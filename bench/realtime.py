@@ -4,13 +4,15 @@ Real-time loop: timer rate, period jitter and latency of the hybrid controller.
 For each rate (1 kHz and 5 kHz) the nodes run as separate processes in
 ``time_mode: realtime`` at ``sample_rate_hz``:
 
-* **period**: plant simulator, displacement sensor, reference generator,
-  feedforward compensator and hybrid controller, each on its own timer; a
-  monitor in this process receives ``drive_voltage`` and keeps the arrival
-  times. Figures: achieved rate, median interval, jitter (the deviation of
-  an interval from the period: p99 and max), late intervals (longer than
-  1.5 periods: a deadline missed) and the deficit of messages against the
-  elapsed periods; the CPU each node uses.
+* **period**: the hybrid controller with the plant simulator and the
+  displacement sensor (a constant setpoint from this process), and then the
+  full graph (reference generator and feedforward compensator as well),
+  each node on its own timer; a monitor in this process receives
+  ``drive_voltage`` and keeps the arrival times. Figures: achieved rate,
+  median interval, jitter (the deviation of an interval from the period:
+  p99 and max), late intervals (longer than 1.5 periods: a deadline missed)
+  and the deficit of messages against the elapsed periods; the CPU each
+  node uses.
 * **latency**: plant simulator, displacement sensor (its output moved to
   another topic) and the controller in ``pi`` mode with ``p = 1``, ``i = 0``;
   a probe in this process publishes the setpoint once and then steps
@@ -29,6 +31,7 @@ the ROS domain is ``HVI_BENCH_DOMAIN_ID`` (see ``benchlib.ros``).
 """
 
 import json
+import math
 import random
 import sys
 import time
@@ -156,21 +159,28 @@ def bare_timer(env, node, executor, rate, sizes):
     -------
     dict
         ``received``: :func:`interval_stats` of the arrivals; ``inside``:
-        the same of the callback stamps inside the timer process.
+        the same of the callback stamps inside the timer process; ``cpu``:
+        CPU cores it used over the window.
 
     """
     monitor = Monitor(node, TIMER_TOPIC)
     total = sizes['warmup'] + sizes['duration'] + 0.5
     process = start_role(env, 'timer', '--rate', str(rate), '--duration', str(total))
+    marker = ['--role timer']
     try:
         _wait_for(executor, lambda: monitor.publishers >= 1, 30.0, 'the bare timer')
-        times = monitor.record(executor, sizes['warmup'], sizes['duration'])
+        _spin_for(executor, sizes['warmup'])
+        cpu_start, wall_start = children_cpu_seconds(marker), time.monotonic()
+        times = monitor.record(executor, 0.0, sizes['duration'])
+        cpu = children_cpu_seconds(marker).get(marker[0], math.nan) - cpu_start.get(
+            marker[0], math.nan)
+        cpu /= time.monotonic() - wall_start
         output, _ = process.communicate(timeout=30.0)
     finally:
         stop_process(process)
         monitor.close()
     inside = json.loads([line for line in output.splitlines() if line.startswith('{')][-1])
-    return {'received': interval_stats(times, 1.0 / rate), 'inside': inside}
+    return {'received': interval_stats(times, 1.0 / rate), 'inside': inside, 'cpu': cpu}
 
 
 def _check_running(processes):
@@ -186,9 +196,13 @@ def _common(rate):
     return {'time_mode': 'realtime', 'sample_rate_hz': float(rate)}
 
 
-def period_run(env, node, executor, rate, sizes):
+MINIMAL_GRAPH = ('plant_simulator', 'displacement_sensor', 'hybrid_controller')
+"""Nodes of the minimal period run; this process gives the setpoint."""
+
+
+def period_run(env, node, executor, rate, sizes, full):
     """
-    Run the full real-time graph and time the drive voltage as received.
+    Run the real-time graph and time the drive voltage as received.
 
     Parameters
     ----------
@@ -202,6 +216,10 @@ def period_run(env, node, executor, rate, sizes):
         Sample rate of every node [Hz].
     sizes : dict
         ``duration`` and ``warmup`` [s].
+    full : bool
+        All five nodes; otherwise :data:`MINIMAL_GRAPH`, with a constant
+        setpoint published once by this process (the controller then uses
+        the linear voltage in place of the missing feedforward).
 
     Returns
     -------
@@ -211,16 +229,24 @@ def period_run(env, node, executor, rate, sizes):
 
     """
     from hvi_ros.nodes.harness import GRAPH_NODES, start_graph
+    from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS
 
+    names = GRAPH_NODES if full else MINIMAL_GRAPH
     common = _common(rate)
-    parameters = {name: dict(common) for name in GRAPH_NODES}
+    parameters = {name: dict(common) for name in names}
     parameters['feedforward_compensator'] = {'time_mode': 'realtime',
                                              'initial_voltage': V_START}
     for name in ('plant_simulator', 'hybrid_controller'):
         parameters[name]['initial_voltage'] = V_START
     monitor = Monitor(node, 'drive_voltage')
-    nodes = start_graph(env, parameters=parameters)
-    markers = [f'hvi_ros.nodes.{name}' for name in GRAPH_NODES]
+    setpoint = None
+    if not full:
+        # Transient local: the controller receives it whenever it matches.
+        setpoint = node.create_publisher(Float64, 'displacement_setpoint', LOOP_PUBLISHER_QOS)
+        setpoint.publish(Float64(data=CALIBRATED_HYSTERESIS.k_v * PROBE_SETPOINT_V
+                                 + CALIBRATED_HYSTERESIS.y0))
+    nodes = start_graph(env, parameters=parameters, nodes=names)
+    markers = [f'hvi_ros.nodes.{name}' for name in names]
     try:
         _wait_for(executor, lambda: monitor.publishers >= 1, 60.0, 'the hybrid controller')
         _spin_for(executor, sizes['warmup'])
@@ -233,8 +259,10 @@ def period_run(env, node, executor, rate, sizes):
             process.stop()
             process.close()
         monitor.close()
+        if setpoint is not None:
+            node.destroy_publisher(setpoint)
     cpu = {name: (cpu_end.get(marker, 0.0) - cpu_start.get(marker, 0.0)) / wall
-           for name, marker in zip(GRAPH_NODES, markers)}
+           for name, marker in zip(names, markers)}
     return {'received': interval_stats(times, 1.0 / rate), 'cpu': cpu}
 
 
@@ -388,17 +416,21 @@ def print_tables(results, rtt):
         period = 1.0 / rate
         sources = (('bare timer, received', result['timer']['received']),
                    ('bare timer, inside its callback', result['timer']['inside']),
-                   ('hybrid controller, received', result['graph']['received']))
+                   ('controller with plant and sensor, received',
+                    result['minimal']['received']),
+                   ('controller in the full graph, received', result['graph']['received']))
+        baseline = result['timer']['received']['jitter_p99']
         for name, stats in sources:
             rows.append([f'{rate:g} Hz', name, f'{stats["rate"]:.0f} Hz',
                          format_ratio(ratio(stats['rate'], rate)), _ms(stats['median']),
                          _ms(stats['jitter_p99']),
-                         f'{ratio(stats["jitter_p99"], period):.0%}', _ms(stats['jitter_max']),
-                         stats['late'], stats['deficit']])
+                         f'{ratio(stats["jitter_p99"], period):.0%}',
+                         format_ratio(ratio(stats['jitter_p99'], baseline)),
+                         _ms(stats['jitter_max']), stats['late'], stats['deficit']])
     print_table('Period of the timer-driven output (jitter = |interval - period|)',
                 ['rate', 'source', 'achieved', 'vs nominal', 'median interval', 'p99 jitter',
-                 'p99 jitter / period', 'max jitter', 'late (> 1.5 periods)', 'deficit'],
-                rows)
+                 'p99 jitter / period', 'vs bare timer received', 'max jitter',
+                 'late (> 1.5 periods)', 'deficit'], rows)
     rows = []
     for rate, result in results.items():
         latency = result['latency']
@@ -410,13 +442,19 @@ def print_tables(results, rtt):
                 f'(baseline: median RTT {rtt["median"] * 1e3:.3f} ms + half a period)',
                 ['rate', 'steps', 'median', 'p99', 'max', 'baseline', 'median vs baseline',
                  'no response before the next step'], rows)
+    columns = [(rate, run) for rate, result in results.items()
+               for run in ('minimal', 'graph')]
     names = list(next(iter(results.values()))['graph']['cpu'])
-    rows = [[name] + [f'{result["graph"]["cpu"][name]:.2f}' for result in results.values()]
+    rows = [[name] + [f'{results[rate][run]["cpu"][name]:.2f}'
+                      if name in results[rate][run]['cpu'] else '-' for rate, run in columns]
             for name in names]
-    rows.append(['total'] + [f'{sum(result["graph"]["cpu"].values()):.2f}'
-                             for result in results.values()])
+    rows.append(['total'] + [f'{sum(results[rate][run]["cpu"].values()):.2f}'
+                             for rate, run in columns])
+    rows.append(['baseline: bare timer process'] + [f'{results[rate]["timer"]["cpu"]:.2f}'
+                                                    for rate, run in columns])
     print_table('CPU used by each node during the period runs [cores]',
-                ['node'] + [f'{rate:g} Hz' for rate in results], rows)
+                ['node'] + [f'{rate:g} Hz, {"full graph" if run == "graph" else "minimal"}'
+                            for rate, run in columns], rows)
 
 
 def main(argv=None):
@@ -457,7 +495,8 @@ def main(argv=None):
         for rate in rates:
             results[rate] = {
                 'timer': bare_timer(env, node, executor, rate, sizes),
-                'graph': period_run(env, node, executor, rate, sizes),
+                'minimal': period_run(env, node, executor, rate, sizes, full=False),
+                'graph': period_run(env, node, executor, rate, sizes, full=True),
                 'latency': latency_run(env, node, executor, rate, sizes),
             }
     finally:
@@ -467,12 +506,14 @@ def main(argv=None):
     print_tables(results, rtt)
     target = {'rate_hz': TARGET_RATE_HZ, 'jitter_fraction': TARGET_JITTER}
     if TARGET_RATE_HZ in results:
-        stats = results[TARGET_RATE_HZ]['graph']['received']
-        achieved = stats['jitter_p99'] * TARGET_RATE_HZ
-        target.update(met=achieved < TARGET_JITTER, achieved=achieved)
-        print(f'Target: {TARGET_RATE_HZ:g} Hz with p99 jitter < {TARGET_JITTER:.0%} of the '
-              f'period: {"MET" if target["met"] else "NOT MET"} (p99 jitter {achieved:.0%} '
-              f'of the period, achieved rate {stats["rate"]:.0f} Hz)')
+        for run, name in (('minimal', 'with plant and sensor'), ('graph', 'in the full graph')):
+            stats = results[TARGET_RATE_HZ][run]['received']
+            achieved = stats['jitter_p99'] * TARGET_RATE_HZ
+            target[run] = {'met': achieved < TARGET_JITTER, 'achieved': achieved}
+            print(f'Target: controller {name} at {TARGET_RATE_HZ:g} Hz with p99 jitter < '
+                  f'{TARGET_JITTER:.0%} of the period: '
+                  f'{"MET" if target[run]["met"] else "NOT MET"} (p99 jitter {achieved:.0%} '
+                  f'of the period, achieved rate {stats["rate"]:.0f} Hz)')
     write_json(args.json, {'benchmark': 'realtime', 'quick': args.quick, 'round_trip': rtt,
                            'rates': {str(rate): value for rate, value in results.items()},
                            'target': target})
