@@ -1,0 +1,199 @@
+"""
+Parameters of running node processes, changed through the ROS services.
+
+The hybrid controller (namespace ``/p``) and the feedforward compensator
+(namespace ``/q``) run as processes in lockstep; this process feeds their
+inputs, records their outputs and calls their ``set_parameters`` services:
+a change takes effect on the next sample, a bad value is refused with a
+reason and the running value stays. Bad start-up parameters end a node with
+exit code 1 and one error line.
+
+ROS domain: ``ROS_DOMAIN_ID``, else a fixed one for this module; discovery
+stays on this host.
+"""
+
+import os
+from pathlib import Path
+import signal
+
+from hvi_ros.core.feedforward import PaperFeedforward
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, PAPER_PRINTED_HYSTERESIS
+from hvi_ros.nodes.harness import NodeProcess, ros_environment, spin_until, TopicRecorder
+from hvi_ros.nodes.parameters import INITIAL_VOLTAGE
+from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS
+import pytest
+from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter, parameter_value_to_python
+from std_msgs.msg import Float64
+
+DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '72'))
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+TIMEOUT = 60.0
+K_V, Y0 = CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0
+REST = K_V * INITIAL_VOLTAGE + Y0
+
+
+class Client:
+    """Inputs, outputs and parameter services of one running node."""
+
+    def __init__(self, context, executor, namespace, node_name, outputs):
+        self.node = TopicRecorder(f'client_{node_name}', context=context, namespace=namespace)
+        self.executor = executor
+        executor.add_node(self.node)
+        self.service = f'{namespace}/{node_name}'
+        self.outputs = {topic: self.node.record(topic) for topic in outputs}
+        self._publishers = {}
+
+    def publish(self, topic, value):
+        if topic not in self._publishers:
+            self._publishers[topic] = self.node.create_publisher(Float64, topic,
+                                                                 LOOP_PUBLISHER_QOS)
+        self._publishers[topic].publish(Float64(data=float(value)))
+
+    def step(self, inputs, output):
+        """Publish one sample's inputs and return the output it gives."""
+        values = self.outputs[output]
+        count = len(values)
+        for topic, value in inputs:
+            self.publish(topic, value)
+        assert spin_until(self.executor, lambda: len(values) > count, TIMEOUT)
+        return values[count]
+
+    def _call(self, kind, suffix, request):
+        client = self.node.create_client(kind, f'{self.service}/{suffix}')
+        try:
+            assert spin_until(self.executor, client.service_is_ready, TIMEOUT)
+            future = client.call_async(request)
+            assert spin_until(self.executor, future.done, TIMEOUT)
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def set(self, **values):
+        request = SetParameters.Request(parameters=[
+            Parameter(name, value=value).to_parameter_msg() for name, value in values.items()])
+        return self._call(SetParameters, 'set_parameters', request).results
+
+    def set_atomically(self, **values):
+        request = SetParametersAtomically.Request(parameters=[
+            Parameter(name, value=value).to_parameter_msg() for name, value in values.items()])
+        return self._call(SetParametersAtomically, 'set_parameters_atomically', request).result
+
+    def get(self, name):
+        response = self._call(GetParameters, 'get_parameters', GetParameters.Request(names=[name]))
+        return parameter_value_to_python(response.values[0])
+
+
+@pytest.fixture(scope='module')
+def ros():
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=DOMAIN_ID)
+        executor = SingleThreadedExecutor(context=context)
+        env = ros_environment(DOMAIN_ID)
+        processes = {
+            'hybrid_controller': NodeProcess('hybrid_controller', env, namespace='/p'),
+            'feedforward_compensator': NodeProcess('feedforward_compensator', env,
+                                                   namespace='/q'),
+        }
+        clients = {
+            'hybrid_controller': Client(context, executor, '/p', 'hybrid_controller',
+                                        ['drive_voltage']),
+            'feedforward_compensator': Client(context, executor, '/q',
+                                              'feedforward_compensator',
+                                              ['feedforward_voltage']),
+        }
+        try:
+            yield clients, processes
+        finally:
+            for process in processes.values():
+                process.close()
+            for client in clients.values():
+                executor.remove_node(client.node)
+                client.node.destroy_node()
+            rclpy.shutdown(context=context)
+
+
+def _sample(setpoint, feedforward, measurement=None):
+    inputs = [('displacement_setpoint', setpoint), ('feedforward_voltage', feedforward)]
+    if measurement is not None:
+        inputs.append(('measured_displacement', measurement))
+    return inputs
+
+
+def test_mode_change_takes_effect_and_bad_values_are_refused(ros):
+    controller = ros[0]['hybrid_controller']
+    assert controller.step(_sample(REST, 20.0, REST), 'drive_voltage') == 20.0
+    (result,) = controller.set(mode='feedforward')
+    assert result.successful
+    # Feedforward mode needs no measurement and outputs the feedforward voltage.
+    assert controller.step(_sample(REST, 25.0), 'drive_voltage') == 25.0
+
+    refused = {
+        'mode': ('fast', 'mode must be one of'),
+        'p': (-1.0, 'out of range'),
+        'v_min': (200.0, 'v_min < v_max'),
+        'time_mode': ('realtime', 'read-only'),
+    }
+    for name, (value, reason) in refused.items():
+        (result,) = controller.set(**{name: value})
+        assert not result.successful and reason in result.reason, (name, result.reason)
+    assert controller.get('mode') == 'feedforward'
+    assert controller.get('v_min') == 0.0
+    assert controller.step(_sample(REST, 26.0), 'drive_voltage') == 26.0
+
+
+def test_integer_values_of_doubles_are_stored_as_doubles(ros):
+    controller = ros[0]['hybrid_controller']
+    (result,) = controller.set(p=1)
+    assert result.successful
+    value = controller.get('p')
+    assert value == 1.0 and isinstance(value, float)
+
+
+def test_inverse_refuses_the_printed_set_and_the_observer_takes_it(ros):
+    compensator = ros[0]['feedforward_compensator']
+    # The inverse of the model at rest is the rest voltage.
+    assert compensator.step([('displacement_setpoint', REST)],
+                            'feedforward_voltage') == pytest.approx(INITIAL_VOLTAGE, rel=1e-12)
+    printed = PAPER_PRINTED_HYSTERESIS.to_dict()
+    result = compensator.set_atomically(**printed)
+    assert not result.successful and 'not monotone' in result.reason
+    assert compensator.get('k_v') == K_V
+    result = compensator.set_atomically(method='paper', **printed)
+    assert result.successful
+    # The observer starts from the inverse's last state: rest at the start voltage.
+    expected = PaperFeedforward(PAPER_PRINTED_HYSTERESIS)
+    expected.reset(v=INITIAL_VOLTAGE)
+    setpoint = REST + 1e-6
+    assert compensator.step([('displacement_setpoint', setpoint)], 'feedforward_voltage') == (
+        pytest.approx(expected.step(setpoint), rel=1e-12))
+
+
+def test_sigint_ends_the_nodes_cleanly(ros):
+    processes = ros[1]
+    codes = {name: process.stop(signal.SIGINT) for name, process in processes.items()}
+    logs = {name: process.stderr() for name, process in processes.items()}
+    assert codes == dict.fromkeys(processes, 0), logs
+    assert not any('Traceback' in log for log in logs.values()), logs
+
+
+@pytest.mark.parametrize('node, options, reason', [
+    ('hybrid_controller', {'parameters': {'v_min': 200.0}}, 'need v_min < v_max'),
+    ('feedforward_compensator', {'params_files': [CONFIG / 'paper_printed.yaml'],
+                                 'parameters': {'method': 'inverse'}}, 'not monotone'),
+    ('plant_simulator', {'parameters': {'initial_voltage': 160.0}}, 'initial_voltage'),
+])
+def test_bad_start_up_parameters_exit_with_one_error_line(node, options, reason):
+    process = NodeProcess(node, ros_environment(DOMAIN_ID), namespace='/startup', **options)
+    try:
+        code = process.wait(TIMEOUT)
+        log = process.stderr()
+    finally:
+        process.close()
+    assert code == 1, log
+    lines = [line for line in log.splitlines() if line.strip()]
+    assert len(lines) == 1 and 'invalid parameters' in lines[0] and reason in lines[0], log
