@@ -71,17 +71,17 @@ class Client:
         finally:
             self.node.destroy_client(client)
 
-    def set(self, **values):
+    def set_parameters(self, **values):
         request = SetParameters.Request(parameters=[
             Parameter(name, value=value).to_parameter_msg() for name, value in values.items()])
         return self._call(SetParameters, 'set_parameters', request).results
 
-    def set_atomically(self, **values):
+    def set_parameters_atomically(self, **values):
         request = SetParametersAtomically.Request(parameters=[
             Parameter(name, value=value).to_parameter_msg() for name, value in values.items()])
         return self._call(SetParametersAtomically, 'set_parameters_atomically', request).result
 
-    def get(self, name):
+    def get_parameter(self, name):
         response = self._call(GetParameters, 'get_parameters', GetParameters.Request(names=[name]))
         return parameter_value_to_python(response.values[0])
 
@@ -127,7 +127,7 @@ def _sample(setpoint, feedforward, measurement=None):
 def test_mode_change_takes_effect_and_bad_values_are_refused(ros):
     controller = ros[0]['hybrid_controller']
     assert controller.step(_sample(REST, 20.0, REST), 'drive_voltage') == 20.0
-    (result,) = controller.set(mode='feedforward')
+    (result,) = controller.set_parameters(mode='feedforward')
     assert result.successful
     # Feedforward mode needs no measurement and outputs the feedforward voltage.
     assert controller.step(_sample(REST, 25.0), 'drive_voltage') == 25.0
@@ -139,18 +139,18 @@ def test_mode_change_takes_effect_and_bad_values_are_refused(ros):
         'time_mode': ('realtime', 'read-only'),
     }
     for name, (value, reason) in refused.items():
-        (result,) = controller.set(**{name: value})
+        (result,) = controller.set_parameters(**{name: value})
         assert not result.successful and reason in result.reason, (name, result.reason)
-    assert controller.get('mode') == 'feedforward'
-    assert controller.get('v_min') == 0.0
+    assert controller.get_parameter('mode') == 'feedforward'
+    assert controller.get_parameter('v_min') == 0.0
     assert controller.step(_sample(REST, 26.0), 'drive_voltage') == 26.0
 
 
 def test_integer_values_of_doubles_are_stored_as_doubles(ros):
     controller = ros[0]['hybrid_controller']
-    (result,) = controller.set(p=1)
+    (result,) = controller.set_parameters(p=1)
     assert result.successful
-    value = controller.get('p')
+    value = controller.get_parameter('p')
     assert value == 1.0 and isinstance(value, float)
 
 
@@ -160,10 +160,10 @@ def test_inverse_refuses_the_printed_set_and_the_observer_takes_it(ros):
     assert compensator.step([('displacement_setpoint', REST)],
                             'feedforward_voltage') == pytest.approx(INITIAL_VOLTAGE, rel=1e-12)
     printed = PAPER_PRINTED_HYSTERESIS.to_dict()
-    result = compensator.set_atomically(**printed)
+    result = compensator.set_parameters_atomically(**printed)
     assert not result.successful and 'not monotone' in result.reason
-    assert compensator.get('k_v') == K_V
-    result = compensator.set_atomically(method='paper', **printed)
+    assert compensator.get_parameter('k_v') == K_V
+    result = compensator.set_parameters_atomically(method='paper', **printed)
     assert result.successful
     # The observer starts from the inverse's last state: rest at the start voltage.
     expected = PaperFeedforward(PAPER_PRINTED_HYSTERESIS)
