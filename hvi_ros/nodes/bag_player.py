@@ -254,10 +254,13 @@ class BagPlayer(Node):
                 self.exit_code = 1
         self.context.try_shutdown()
 
+    def _all_publishers(self):
+        clock = [] if self._clock_publisher is None else [self._clock_publisher]
+        return self._topic_publishers + clock
+
     def _wait_for_subscribers(self):
         count = self._node_parameters.values['wait_for_subscribers']
-        publishers = self._topic_publishers + [self._clock_publisher] * (self._clock_publisher
-                                                                   is not None)
+        publishers = self._all_publishers()
         if count:
             self.get_logger().info(f'waiting for {count} subscriber(s) on ' + ', '.join(
                 publisher.topic_name for publisher in publishers))
@@ -281,7 +284,7 @@ class BagPlayer(Node):
                 break
         if self._stop.is_set():
             return
-        for publisher in self._topic_publishers:
+        for publisher in self._all_publishers():
             publisher.wait_for_all_acked(_ACK_TIMEOUT)
         self.get_logger().info(f'played {passes} pass(es) of {len(playlist)} messages in '
                                f'{time.monotonic() - started:.3f} s')

@@ -1,0 +1,310 @@
+"""
+Tests of the bag recorder and bag player nodes, run as processes over DDS.
+
+Each node runs as its own process (``python -m hvi_ros.nodes.<name>``); a
+probe node in this process publishes what the recorder records and
+receives what the player plays. Everything runs in a ROS domain of its own
+(``ROS_DOMAIN_ID``, else a fixed one for this module, on this host only),
+and the bags are real rosbag2 bags in a temporary folder, read back with
+:func:`hvi_ros.bags.read_float64_topics` or written with
+:class:`hvi_ros.bags.Float64BagWriter`.
+"""
+
+import os
+import signal
+
+from hvi_ros.bags import Float64BagWriter, read_float64_topics
+from hvi_ros.nodes.harness import NodeProcess, ros_environment, spin_until
+import numpy as np
+import pytest
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+pytestmark = pytest.mark.integration
+
+DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '76'))
+TIMEOUT = 30.0
+COUNT = 500
+# The probe's publishers keep every message, so that nothing is lost for
+# a recorder that lags on a busy machine; its subscriptions hold a whole bag.
+PROBE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4 * COUNT,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LISTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20 * COUNT,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
+
+@pytest.fixture(scope='module')
+def context():
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        ros_context = rclpy.Context()
+        rclpy.init(context=ros_context, domain_id=DOMAIN_ID)
+        yield ros_context
+        rclpy.shutdown(context=ros_context)
+
+
+@pytest.fixture
+def env():
+    return ros_environment(DOMAIN_ID)
+
+
+class Probe:
+    """A node in this process that publishes and receives, and its executor."""
+
+    def __init__(self, context, namespace=''):
+        self.node = rclpy.create_node('bag_probe', namespace=namespace, context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.received = {}
+
+    def publisher(self, topic, kind=Float64):
+        return self.node.create_publisher(kind, topic, PROBE_QOS)
+
+    def listen(self, topic, kind=Float64):
+        values = self.received.setdefault(topic, [])
+        if kind is Clock:
+            def keep(msg):
+                values.append(msg.clock.sec * 1_000_000_000 + msg.clock.nanosec)
+        else:
+            def keep(msg):
+                values.append(msg.data)
+        self.node.create_subscription(kind, topic, keep, LISTEN_QOS)
+        return values
+
+    def spin_until(self, condition, timeout=TIMEOUT):
+        return spin_until(self.executor, condition, timeout)
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def probe(context):
+    probe = Probe(context)
+    yield probe
+    probe.close()
+
+
+@pytest.fixture
+def processes():
+    started = []
+    yield started
+    for process in started:
+        process.close()
+
+
+def start(processes, node, env, **options):
+    process = NodeProcess(node, env, **options)
+    processes.append(process)
+    return process
+
+
+def wait_matched(probe, publishers, process):
+    assert probe.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in publishers)
+                            or process.returncode is not None), process.stderr()
+    assert process.returncode is None, process.stderr()
+
+
+def publish_pairs(publishers, count, clock=None, dt_ns=1_000_000):
+    """Publish sample k as ``k`` on the first topic and ``-k - 1`` on the second."""
+    first, second = publishers
+    message = Clock()
+    for k in range(count):
+        if clock is not None:
+            message.clock.sec, message.clock.nanosec = divmod(k * dt_ns, 1_000_000_000)
+            clock.publish(message)
+        first.publish(Float64(data=float(k)))
+        second.publish(Float64(data=float(-k - 1)))
+    for publisher in publishers:
+        assert publisher.wait_for_all_acked(Duration(seconds=TIMEOUT))
+
+
+def assert_clean_exit(process, code, sig):
+    assert process.stop(sig, timeout=TIMEOUT) == code, process.stderr()
+    assert 'Traceback' not in process.stderr()
+
+
+def test_recorder_keeps_every_message_until_stopped(tmp_path, env, probe, processes):
+    cases = [('mcap', signal.SIGINT), ('sqlite3', signal.SIGINT), ('sqlite3', signal.SIGTERM)]
+    bags = [tmp_path / f'{storage}_{sig.name}' for storage, sig in cases]
+    # The recorders record the same messages at once.
+    recorders = [start(processes, 'bag_recorder', env, parameters={
+        'output': str(bag), 'storage': storage, 'topics': ['a', 'b']})
+        for bag, (storage, _) in zip(bags, cases)]
+    publishers = [probe.publisher('a'), probe.publisher('b')]
+    assert probe.spin_until(lambda: all(p.get_subscription_count() >= len(cases)
+                                        for p in publishers))
+    publish_pairs(publishers, COUNT)
+
+    for recorder, bag, (storage, sig) in zip(recorders, bags, cases):
+        assert_clean_exit(recorder, 0, sig)
+        assert (bag / 'metadata.yaml').is_file()
+        assert (bag / f'{bag.name}.{"mcap" if storage == "mcap" else "db3"}').is_file()
+        series = read_float64_topics(bag, ['/a', '/b'])
+        np.testing.assert_array_equal(series['/a'].values, np.arange(COUNT))
+        np.testing.assert_array_equal(series['/b'].values, -np.arange(COUNT) - 1.0)
+        for item in series.values():
+            assert np.all(np.diff(item.t_ns) >= 0)
+
+
+def test_namespaced_recorder_records_its_namespace(tmp_path, env, context, processes):
+    bag = tmp_path / 'bag'
+    recorder = start(processes, 'bag_recorder', env, namespace='/ns', parameters={
+        'output': str(bag), 'topics': ['a', 'b']})
+    inside = Probe(context, namespace='/ns')
+    outside = Probe(context)
+    try:
+        publishers = [inside.publisher('a'), inside.publisher('b')]
+        stray = outside.publisher('a')
+        wait_matched(inside, publishers, recorder)
+        stray.publish(Float64(data=1e9))
+        publish_pairs(publishers, COUNT)
+        assert_clean_exit(recorder, 0, signal.SIGINT)
+    finally:
+        inside.close()
+        outside.close()
+    series = read_float64_topics(bag, ['/ns/a', '/ns/b'])
+    assert {item.topic for item in series.values()} == {'/ns/a', '/ns/b'}
+    np.testing.assert_array_equal(series['/ns/a'].values, np.arange(COUNT))
+
+
+def test_recorder_stamps_simulated_time_of_each_sample(tmp_path, env, probe, processes):
+    dt_ns = 100_000
+    bag = tmp_path / 'bag'
+    recorder = start(processes, 'bag_recorder', env, parameters={
+        'output': str(bag), 'storage': 'mcap', 'topics': ['a', 'b'], 'use_sim_time': True})
+    publishers = [probe.publisher('a'), probe.publisher('b')]
+    clock = probe.publisher('/clock', Clock)
+    wait_matched(probe, publishers + [clock], recorder)
+    publish_pairs(publishers, COUNT, clock=clock, dt_ns=dt_ns)
+
+    assert_clean_exit(recorder, 0, signal.SIGTERM)
+    series = read_float64_topics(bag, ['a', 'b'])
+    # Sample k was published after clock k and before clock k + 1.
+    for item in series.values():
+        np.testing.assert_array_equal(item.t_ns, np.arange(COUNT) * dt_ns)
+
+
+def test_recorder_stops_after_messages(tmp_path, env, probe, processes):
+    bag = tmp_path / 'bag'
+    recorder = start(processes, 'bag_recorder', env, parameters={
+        'output': str(bag), 'storage': 'sqlite3', 'topics': ['a', 'b'],
+        'stop_after_messages': 100, 'stop_topic': 'b'})
+    a, b = probe.publisher('a'), probe.publisher('b')
+    wait_matched(probe, [a, b], recorder)
+    # Everything on a has reached the recorder before b starts.
+    for k in range(300):
+        a.publish(Float64(data=float(k)))
+    assert a.wait_for_all_acked(Duration(seconds=TIMEOUT))
+    for k in range(300):
+        b.publish(Float64(data=float(-k - 1)))
+
+    assert recorder.wait(TIMEOUT) == 0, recorder.stderr()
+    series = read_float64_topics(bag, ['a', 'b'])
+    np.testing.assert_array_equal(series['b'].values, -np.arange(100) - 1.0)
+    np.testing.assert_array_equal(series['a'].values, np.arange(300))
+
+
+def test_recorder_refuses_an_unusable_output(tmp_path, env, processes):
+    existing = tmp_path / 'existing'
+    existing.mkdir()
+    blocker = tmp_path / 'file'
+    blocker.write_text('not a folder')
+    cases = {'exists already': existing, 'Not a directory': blocker / 'bag'}
+    recorders = {text: start(processes, 'bag_recorder', env, parameters={'output': str(path)})
+                 for text, path in cases.items()}
+    for text, recorder in recorders.items():
+        assert recorder.wait(TIMEOUT) == 1
+        log = recorder.stderr()
+        assert 'cannot create bag' in log and text in log
+        assert 'Traceback' not in log
+    assert not any(existing.iterdir())
+
+
+@pytest.fixture
+def bag(tmp_path):
+    """Write a bag of two topics over 1 s: a_k = k at 2k ms, b_k = -k - 1 at (2k + 1) ms."""
+    path = tmp_path / 'played'
+    stamps = np.arange(COUNT, dtype=np.int64) * 2_000_000 + 5_000_000_000
+    with Float64BagWriter(path, ['a', 'b']) as writer:
+        writer.write_many('a', stamps, np.arange(COUNT))
+        writer.write_many('b', stamps + 1_000_000, -np.arange(COUNT) - 1.0)
+    return {'path': path, 'a': stamps, 'b': stamps + 1_000_000}
+
+
+def test_player_plays_every_message_in_order_with_its_clock(bag, env, probe, processes):
+    a, b = probe.listen('a'), probe.listen('b')
+    clock = probe.listen('/clock', Clock)
+    player = start(processes, 'bag_player', env, parameters={
+        'bag_path': str(bag['path']), 'rate': 4.0, 'publish_clock': True,
+        'wait_for_subscribers': 1})
+    assert probe.spin_until(lambda: player.returncode is not None), player.stderr()
+    probe.spin_until(lambda: len(a) == len(b) == COUNT, 5.0)
+    assert player.returncode == 0, player.stderr()
+
+    np.testing.assert_array_equal(a, np.arange(COUNT))
+    np.testing.assert_array_equal(b, -np.arange(COUNT) - 1.0)
+    # One clock per message time stamp, in time order.
+    np.testing.assert_array_equal(clock, np.sort(np.concatenate([bag['a'], bag['b']])))
+
+
+def test_player_rate_scales_bag_time_per_clock_tick(bag, env, probe, processes):
+    rate, clock_rate_hz = 2.5, 40.0
+    probe.listen('a')
+    clock = probe.listen('/clock', Clock)
+    player = start(processes, 'bag_player', env, parameters={
+        'bag_path': str(bag['path']), 'rate': rate, 'publish_clock': True,
+        'clock_rate_hz': clock_rate_hz, 'topics': ['a'], 'wait_for_subscribers': 1})
+    assert probe.spin_until(lambda: player.returncode is not None), player.stderr()
+    probe.spin_until(lambda: False, 0.2)
+    assert player.returncode == 0, player.stderr()
+
+    # Ticks every 1/40 s of wall time advance the bag time by rate/40 s.
+    np.testing.assert_allclose(np.diff(clock) * 1e-9, rate / clock_rate_hz, atol=1e-8)
+    assert clock[0] == bag['a'][0]
+    duration, step = (bag['a'][-1] - bag['a'][0]) * 1e-9, rate / clock_rate_hz
+    assert duration - step <= (clock[-1] - clock[0]) * 1e-9 <= duration + step
+
+
+def test_player_loops_until_stopped(bag, env, probe, processes):
+    a = probe.listen('a')
+    player = start(processes, 'bag_player', env, parameters={
+        'bag_path': str(bag['path']), 'rate': 8.0, 'loop': True, 'topics': ['/a'],
+        'wait_for_subscribers': 1})
+    assert probe.spin_until(lambda: len(a) > 2 * COUNT or player.returncode is not None)
+    assert_clean_exit(player, 0, signal.SIGINT)
+    np.testing.assert_array_equal(a[:2 * COUNT], np.tile(np.arange(COUNT), 2))
+
+
+def test_player_filters_topics_and_applies_its_namespace(bag, env, context, processes):
+    probe = Probe(context, namespace='/p')
+    try:
+        a, b = probe.listen('a'), probe.listen('b')
+        player = start(processes, 'bag_player', env, namespace='/p', parameters={
+            'bag_path': str(bag['path']), 'rate': 4.0, 'topics': ['a'],
+            'wait_for_subscribers': 1})
+        assert probe.spin_until(lambda: player.returncode is not None), player.stderr()
+        probe.spin_until(lambda: len(a) == COUNT, 5.0)
+    finally:
+        probe.close()
+    assert player.returncode == 0, player.stderr()
+    np.testing.assert_array_equal(a, np.arange(COUNT))
+    assert b == []
+
+
+def test_player_refuses_a_bag_it_cannot_read(tmp_path, env, processes):
+    corrupt = tmp_path / 'corrupt.mcap'
+    corrupt.write_bytes(b'\x89MCAP0\r\n' + bytes(100))
+    players = [start(processes, 'bag_player', env, parameters={'bag_path': str(path)})
+               for path in (corrupt, tmp_path / 'missing')]
+    for player in players:
+        assert player.wait(TIMEOUT) == 1
+        log = player.stderr()
+        assert 'invalid parameters' in log and 'Traceback' not in log

@@ -1,0 +1,197 @@
+"""
+Tests of the identification node, run as a process over DDS.
+
+The bag is simulated with a known parameter set (not the nodes' defaults,
+so that a value set on a target shows): a three-cycle sine drive through
+:func:`hvi_ros.core.bouc_wen.simulate_output`, with 2 nm of sensor noise,
+written with :class:`hvi_ros.bags.Float64BagWriter`. Targets are the real
+feedforward compensator (a process) and small parameter nodes in this
+process, one that declares only ``k_v`` and ``y0`` (as the hybrid
+controller does) and one that refuses every change with a reason.
+Everything runs in a ROS domain of its own (``ROS_DOMAIN_ID``, else a fixed
+one for this module, on this host only).
+"""
+
+from dataclasses import replace
+import os
+
+from hvi_ros.bags import Float64BagWriter
+from hvi_ros.core.bouc_wen import monotonicity, simulate_output
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
+from hvi_ros.nodes.harness import NodeProcess, ros_environment, spin_until
+import numpy as np
+import pytest
+from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.srv import GetParameters, SetParameters
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from std_srvs.srv import Trigger
+import yaml
+
+pytestmark = pytest.mark.integration
+
+DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '77'))
+TIMEOUT = 30.0
+NAMES = ('k_v', 'A', 'beta', 'gamma', 'n', 'y0')
+TRUTH = replace(CALIBRATED_HYSTERESIS, k_v=0.8 * CALIBRATED_HYSTERESIS.k_v,
+                A=0.7 * CALIBRATED_HYSTERESIS.A, beta=1.2 * CALIBRATED_HYSTERESIS.beta,
+                gamma=0.8 * CALIBRATED_HYSTERESIS.gamma, y0=2e-7)
+NOISE_M = 2e-9
+
+
+def assert_close_to_truth(values):
+    for name in NAMES:
+        truth = getattr(TRUTH, name)
+        # The noise limits the fit; y0 is compared with the loop's size.
+        tolerance = 0.03 * (abs(truth) if name != 'y0' else 1e-6)
+        assert abs(values[name] - truth) <= tolerance, (name, values[name], truth)
+
+
+@pytest.fixture(scope='module')
+def context():
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        ros_context = rclpy.Context()
+        rclpy.init(context=ros_context, domain_id=DOMAIN_ID)
+        yield ros_context
+        rclpy.shutdown(context=ros_context)
+
+
+@pytest.fixture
+def env():
+    return ros_environment(DOMAIN_ID)
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    """Write the identification run: voltage at k ms, displacement half a sample later."""
+    assert monotonicity(TRUTH, 0.0, 150.0).is_monotone
+    count = 1500
+    v = 75.0 - 70.0 * np.cos(2.0 * np.pi * 3.0 * np.arange(count) / count)
+    y = simulate_output(v, TRUTH) + np.random.default_rng(1).normal(0.0, NOISE_M, count)
+    stamps = np.arange(count, dtype=np.int64) * 1_000_000 + 1_000_000_000
+    path = tmp_path_factory.mktemp('identification') / 'run'
+    with Float64BagWriter(path, ['drive_voltage', 'measured_displacement']) as writer:
+        writer.write_many('drive_voltage', stamps, v)
+        writer.write_many('measured_displacement', stamps + 500_000, y)
+    return path
+
+
+class Rig:
+    """Parameter nodes and service clients in this process, with their executor."""
+
+    def __init__(self, context):
+        self.context = context
+        self.executor = SingleThreadedExecutor(context=context)
+        self.client_node = rclpy.create_node('identification_probe', context=context)
+        self.executor.add_node(self.client_node)
+        self.nodes = [self.client_node]
+
+    def target(self, name, names, reason=None):
+        node = rclpy.create_node(name, context=self.context)
+        for parameter in names:
+            node.declare_parameter(parameter, -1.0)
+        if reason is not None:
+            node.add_on_set_parameters_callback(
+                lambda parameters: SetParametersResult(successful=False, reason=reason))
+        self.executor.add_node(node)
+        self.nodes.append(node)
+        return node
+
+    def call(self, kind, service, request):
+        client = self.client_node.create_client(kind, service)
+        try:
+            assert spin_until(self.executor, client.service_is_ready, TIMEOUT), service
+            future = client.call_async(request)
+            assert spin_until(self.executor, future.done, TIMEOUT), service
+            return future.result()
+        finally:
+            self.client_node.destroy_client(client)
+
+    def parameters(self, node, names=NAMES):
+        answer = self.call(GetParameters, f'{node}/get_parameters',
+                           GetParameters.Request(names=list(names)))
+        return {name: value.double_value for name, value in zip(names, answer.values)}
+
+    def close(self):
+        self.executor.shutdown()
+        for node in self.nodes:
+            node.destroy_node()
+
+
+@pytest.fixture
+def rig(context):
+    rig = Rig(context)
+    yield rig
+    rig.close()
+
+
+@pytest.fixture
+def processes():
+    started = []
+    yield started
+    for process in started:
+        process.close()
+
+
+def start(processes, node, env, **options):
+    process = NodeProcess(node, env, **options)
+    processes.append(process)
+    return process
+
+
+def test_identify_service_serves_and_sets_the_values_on_targets(bag, env, rig, processes):
+    controller_like = rig.target('hvi_test_controller', ('k_v', 'y0'))
+    compensator = start(processes, 'feedforward_compensator', env)
+    identification = start(processes, 'identification', env, parameters={
+        'bag_path': str(bag), 'identify_on_start': False, 'target_timeout_s': 20.0,
+        'target_nodes': ['/feedforward_compensator', '/hvi_test_controller']})
+
+    answer = rig.call(Trigger, '/identification/identify', Trigger.Request())
+    assert answer.success, (answer.message, identification.stderr(), compensator.stderr())
+
+    served = rig.parameters('/identification')
+    assert_close_to_truth(served)
+    assert rig.parameters('/feedforward_compensator') == served
+    assert {name: controller_like.get_parameter(name).value for name in ('k_v', 'y0')} == {
+        name: served[name] for name in ('k_v', 'y0')}
+    # A result is not a setting: a change from outside is refused.
+    refused = rig.call(SetParameters, '/identification/set_parameters', SetParameters.Request(
+        parameters=[Parameter('k_v', Parameter.Type.DOUBLE, 1.0).to_parameter_msg()]))
+    assert not refused.results[0].successful
+    assert 'identification result' in refused.results[0].reason
+    assert rig.parameters('/identification')['k_v'] == served['k_v']
+
+
+def test_start_identification_writes_files_and_reports_a_refusal(tmp_path, bag, env, rig,
+                                                                 processes):
+    rig.target('hvi_test_refuser', NAMES, reason='frozen for the test')
+    output_params, output_report = tmp_path / 'params.yaml', tmp_path / 'report.json'
+    identification = start(processes, 'identification', env, parameters={
+        'bag_path': str(bag), 'exit_when_done': True, 'output_params': str(output_params),
+        'output_report': str(output_report), 'target_nodes': ['/hvi_test_refuser'],
+        'target_timeout_s': 10.0})
+    assert spin_until(rig.executor, lambda: identification.returncode is not None, TIMEOUT)
+
+    assert identification.returncode == 1, identification.stderr()
+    log = identification.stderr()
+    assert 'hvi_test_refuser did not take the identified values: refused: frozen for the test' \
+        in log
+    written = yaml.safe_load(output_params.read_text())['/**']['ros__parameters']
+    assert_close_to_truth(written)
+    assert output_report.is_file()
+
+
+def test_bad_bag_is_a_clear_error(tmp_path, env, processes):
+    corrupt = tmp_path / 'corrupt'
+    corrupt.mkdir()
+    (corrupt / 'corrupt.mcap').write_bytes(b'\x89MCAP0\r\n' + bytes(100))
+    cases = {'no such file or directory': tmp_path / 'missing', 'cannot read bag': corrupt}
+    nodes = {text: start(processes, 'identification', env, parameters={'bag_path': str(path)})
+             for text, path in cases.items()}
+    for text, node in nodes.items():
+        assert node.wait(TIMEOUT) == 1, node.stderr()
+        log = node.stderr()
+        assert 'identification failed: ' in log and text in log
+        assert 'Traceback' not in log
