@@ -13,13 +13,17 @@ from dataclasses import dataclass
 import os
 
 from hvi_ros.bags.reader import read_float64_topics
-from hvi_ros.core.identification import align_zero_order_hold, identify
+from hvi_ros.core.identification import align_sequence, align_zero_order_hold, identify
 import numpy as np
 
 __all__ = [
-    'BagIdentification', 'DEFAULT_DISPLACEMENT_TOPIC', 'DEFAULT_VOLTAGE_TOPIC', 'PARAM_UNITS',
+    'ALIGNMENTS', 'BagIdentification', 'DEFAULT_DISPLACEMENT_TOPIC', 'DEFAULT_VOLTAGE_TOPIC',
+    'PARAM_UNITS',
     'identify_bag', 'params_yaml',
 ]
+
+ALIGNMENTS = ('stamps', 'sequence')
+"""Ways of pairing voltage and displacement samples, see :func:`identify_bag`."""
 
 DEFAULT_VOLTAGE_TOPIC = 'drive_voltage'
 """Topic of the voltage applied to the stack [V]."""
@@ -95,7 +99,8 @@ class BagIdentification:
 
 
 def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
-                 displacement_topic=DEFAULT_DISPLACEMENT_TOPIC, method='nls', progress=None):
+                 displacement_topic=DEFAULT_DISPLACEMENT_TOPIC, method='nls', progress=None,
+                 align='stamps'):
     """
     Read a bag and identify the Bouc-Wen parameters of its drive.
 
@@ -109,6 +114,12 @@ def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
         Preferred identification method (see ``identify``).
     progress : callable, optional
         Called with a line of text at each stage and while reading.
+    align : {'stamps', 'sequence'}, optional
+        How samples are paired. ``'stamps'``: each displacement with the
+        latest voltage recorded at or before it (recordings of hardware).
+        ``'sequence'``: the k-th voltage with the (k+1)-th displacement, for
+        bags of a lockstep simulation, where every sample has one message on
+        each topic but receipt stamps across topics are not reliable.
 
     Returns
     -------
@@ -122,9 +133,12 @@ def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
     IdentificationError
         If the data cannot support an identification.
     ValueError
-        If the method is unknown.
+        If the method or the alignment is unknown.
 
     """
+    if align not in ALIGNMENTS:
+        raise ValueError(f'align must be one of {", ".join(ALIGNMENTS)}, got {align!r}')
+
     def say(text):
         if progress is not None:
             progress(text)
@@ -136,8 +150,12 @@ def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
     voltage, displacement = series[voltage_topic], series[displacement_topic]
     keep_v = np.isfinite(voltage.values)
     keep_y = np.isfinite(displacement.values)
-    t, v, y = align_zero_order_hold(voltage.t_ns[keep_v], voltage.values[keep_v],
-                                    displacement.t_ns[keep_y], displacement.values[keep_y])
+    if align == 'stamps':
+        t, v, y = align_zero_order_hold(voltage.t_ns[keep_v], voltage.values[keep_v],
+                                        displacement.t_ns[keep_y],
+                                        displacement.values[keep_y])
+    else:
+        t, v, y = align_sequence(displacement.t_ns, voltage.values, displacement.values)
     say(f'identifying from {t.size} samples ({method})')
     report = identify(v, y, method=method)
     return BagIdentification(

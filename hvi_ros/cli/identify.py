@@ -27,7 +27,7 @@ from pathlib import Path
 import sys
 
 from hvi_ros.bags.identify_bag import (
-    DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, identify_bag, params_yaml,
+    ALIGNMENTS, DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, identify_bag, params_yaml,
 )
 from hvi_ros.bags.reader import BagError
 from hvi_ros.core.identification import IdentificationError
@@ -77,6 +77,9 @@ def build_parser():
     parser.add_argument('--method', choices=('paper', 'nls'), default='nls',
                         help='nls: output fit started from the paper method, which it '
                         'falls back to if the fit fails (default); paper: analytical only')
+    parser.add_argument('--align', choices=ALIGNMENTS, default='stamps',
+                        help='pair samples by recorded time (default; hardware) or by '
+                        'sequence (bags of a lockstep simulation)')
     parser.add_argument('--output', metavar='PARAMS.yaml', type=Path,
                         help='write the chosen parameters as a ROS 2 parameter file')
     parser.add_argument('--report', metavar='REPORT.json', type=Path,
@@ -165,7 +168,7 @@ def _run(args):
             print(f'{PROG}: {text}', file=sys.stderr, flush=True)
 
     identification = identify_bag(args.bag, args.voltage_topic, args.displacement_topic,
-                                  args.method, progress)
+                                  args.method, progress, args.align)
     contents = {}
     if args.output is not None:
         contents[args.output] = params_yaml(identification.report.result.params)

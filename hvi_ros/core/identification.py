@@ -26,8 +26,9 @@ from scipy.optimize import least_squares, minimize_scalar
 
 __all__ = [
     'DEFAULT_MAX_POINTS', 'DEFAULT_MAX_SWEEPS', 'IdentificationError',
-    'IdentificationReport', 'IdentificationResult', 'MIN_SAMPLES', 'align_zero_order_hold',
-    'identify', 'identify_nls', 'identify_paper', 'reduce_path', 'turning_points',
+    'IdentificationReport', 'IdentificationResult', 'MIN_SAMPLES', 'align_sequence',
+    'align_zero_order_hold', 'identify', 'identify_nls', 'identify_paper', 'reduce_path',
+    'turning_points',
 ]
 
 MIN_SAMPLES = 20
@@ -124,6 +125,54 @@ class IdentificationReport:
     def result(self):
         """Return the result of the chosen method."""
         return self.nls if self.chosen == 'nls' else self.paper
+
+
+def align_sequence(t_displacement, voltage, displacement, lag=1):
+    """
+    Pair samples by their order: voltage ``k`` with displacement ``k + lag``.
+
+    For records of a lockstep simulation, in which every sample has exactly
+    one message on each topic and the displacement measured after the
+    voltage of sample ``k`` is the ``k + lag``-th. Pairs with a non-finite
+    member are dropped.
+
+    Parameters
+    ----------
+    t_displacement : array_like
+        Displacement time stamps (any unit).
+    voltage : array_like
+        Voltage samples in order [V].
+    displacement : array_like
+        Displacement samples in order [m].
+    lag : int, optional
+        Samples by which the displacement follows its voltage, >= 0.
+
+    Returns
+    -------
+    t : numpy.ndarray
+        Time stamps of the kept displacement samples.
+    v : numpy.ndarray
+        Voltage of each pair [V].
+    y : numpy.ndarray
+        Displacement of each pair [m].
+
+    Raises
+    ------
+    IdentificationError
+        If no pair can be formed or the lengths of stamps and samples differ.
+
+    """
+    t_displacement = np.asarray(t_displacement)
+    voltage = np.asarray(voltage, dtype=float)
+    displacement = np.asarray(displacement, dtype=float)
+    if t_displacement.shape != displacement.shape:
+        raise IdentificationError('time stamps and samples must have the same length')
+    count = min(voltage.size, displacement.size - lag)
+    if lag < 0 or count <= 0:
+        raise IdentificationError(f'no voltage sample has a displacement {lag} samples later')
+    t, v, y = t_displacement[lag:lag + count], voltage[:count], displacement[lag:lag + count]
+    keep = np.isfinite(v) & np.isfinite(y)
+    return t[keep], v[keep], y[keep]
 
 
 def align_zero_order_hold(t_voltage, voltage, t_displacement, displacement):
