@@ -243,7 +243,8 @@ def run_lockstep(env, steps, record, timeout, profile=None):
         ``start_seconds`` (from process start to the end of the run, minus
         the run), ``cpu_per_step`` (CPU seconds per step by process, over
         the run) and, when recording, ``received`` and
-        ``max_offline_difference`` [m]; with ``profile``, ``profile``: the
+        ``max_offline_difference`` [m] (NaN unless all ``steps + 1`` outputs
+        were received); with ``profile``, ``profile``: the
         split of :func:`profile_split`.
 
     Raises
@@ -311,15 +312,23 @@ def run_lockstep(env, steps, record, timeout, profile=None):
     folder.cleanup()
     if recorder is not None:
         received = np.array(values)
-        offline = offline_output(steps)
-        size = min(received.size - 1, steps)
         result['received'] = int(received.size)
+        # Only a complete record lines up with the offline loop sample by
+        # sample: the recorder is no part of the lockstep, so it loses
+        # samples when it lags more than the history depth behind.
         result['max_offline_difference'] = (
-            float(np.max(np.abs(received[1:size + 1] - offline[:size]))) if size > 0
-            else math.nan)
+            float(np.max(np.abs(received[1:] - offline_output(steps))))
+            if received.size == steps + 1 else math.nan)
         executor.remove_node(recorder)
         recorder.destroy_node()
     return result
+
+
+def _recorded(run):
+    if not run['record']:
+        return '-'
+    lost = run['steps'] + 1 - run['received']
+    return f'{run["received"]}' + (f' ({lost} lost)' if lost else '')
 
 
 def main(argv=None):
@@ -386,8 +395,8 @@ def main(argv=None):
             format_ratio(ratio(run['steps_per_second'], floor)),
             format_ratio(ratio(run['steps_per_second'], reachable)),
             f'{cpu_bound:.0f}', format_ratio(ratio(run['steps_per_second'], cpu_bound)),
-            f'{run["received"]}' if run['record'] else '-',
-            f'{run["max_offline_difference"]:.1e}' if run['record'] else '-'])
+            _recorded(run), f'{run["max_offline_difference"]:.1e}'
+            if run['record'] and math.isfinite(run['max_offline_difference']) else '-'])
     print_table(f'Lockstep loop, 5 node processes (floor 1/(1.5 RTT) = {floor:.0f} steps/s, '
                 f'4-hop bound 1/(2 RTT) = {reachable:.0f} steps/s, mean RTT {rtt * 1e3:.3f} ms; '
                 f'CPU bound = {cores} cores / CPU time per step)',
