@@ -31,6 +31,8 @@ TIMEOUT = 30.0
 COUNT = 500
 # The probe's publishers keep every message, so that nothing is lost for
 # a recorder that lags on a busy machine; its subscriptions hold a whole bag.
+# The player publishes with the loop's profile, whose 100-message history
+# bounds what a lagging reader can recover: it plays at about 2000 messages/s.
 PROBE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4 * COUNT,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -243,7 +245,7 @@ def test_player_plays_every_message_in_order_with_its_clock(bag, env, probe, pro
     a, b = probe.listen('a'), probe.listen('b')
     clock = probe.listen('/clock', Clock)
     player = start(processes, 'bag_player', env, parameters={
-        'bag_path': str(bag['path']), 'rate': 4.0, 'publish_clock': True,
+        'bag_path': str(bag['path']), 'rate': 1.0, 'publish_clock': True,
         'wait_for_subscribers': 1})
     assert probe.spin_until(lambda: player.returncode is not None), player.stderr()
     probe.spin_until(lambda: len(a) == len(b) == COUNT, 5.0)
@@ -276,7 +278,7 @@ def test_player_rate_scales_bag_time_per_clock_tick(bag, env, probe, processes):
 def test_player_loops_until_stopped(bag, env, probe, processes):
     a = probe.listen('a')
     player = start(processes, 'bag_player', env, parameters={
-        'bag_path': str(bag['path']), 'rate': 8.0, 'loop': True, 'topics': ['/a'],
+        'bag_path': str(bag['path']), 'rate': 4.0, 'loop': True, 'topics': ['/a'],
         'wait_for_subscribers': 1})
     assert probe.spin_until(lambda: len(a) > 2 * COUNT or player.returncode is not None)
     assert_clean_exit(player, 0, signal.SIGINT)

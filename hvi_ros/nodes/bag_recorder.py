@@ -7,13 +7,15 @@ default the five topics of the loop) into a new bag at ``output``, in
 :class:`hvi_ros.bags.Float64BagWriter` in the form ``ros2 bag info`` and
 ``ros2 bag play`` of Jazzy read.
 
-Speed. The subscriptions are raw (``raw=True``): the callback gets the CDR
-bytes, and no message object is built. The first callback of a wake-up
-drains every subscription's queue (taking messages until none is left), so
-the executor's per-callback cost is paid once per batch rather than once
-per message. Every ``flush_period_s`` the batch is decoded in bulk with
-numpy and written, and the bag is flushed to disk, so a killed recorder
-loses at most that period.
+Speed. The subscriptions are raw (``raw=True``): a message is taken as its
+CDR bytes, and no message object is built. They are not served by the
+executor (their callback group never runs anything): a timer takes every
+queued message of every subscription each ``_DRAIN_PERIOD_S``, so the cost
+is about a microsecond per message and not one executor wake-up per
+message, and the queues (:data:`RECORD_DEPTH` deep) fill in between. Every
+``flush_period_s`` the taken messages are decoded in bulk with numpy and
+written, and the bag is flushed to disk, so a killed recorder loses at most
+that period.
 
 Time stamps are receive times of the node clock:
 
@@ -57,6 +59,7 @@ from hvi_ros.nodes.timing import CLOCK_TOPIC, steady_clock
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
+from rclpy.callback_groups import CallbackGroup
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.logging import get_logger
@@ -111,6 +114,7 @@ PARAMETERS = (
 
 _NS_PER_S = 1_000_000_000
 _STOP_POLL_S = 0.1
+_DRAIN_PERIOD_S = 0.01
 # Clock history kept behind the oldest message still waiting to be stamped.
 _CLOCK_MARGIN_NS = 2 * _NS_PER_S
 
@@ -202,6 +206,23 @@ class _Stream:
         return times[ready], payloads
 
 
+class _TakenByTheNode(CallbackGroup):
+    """A callback group whose entities the executor never waits on nor runs."""
+
+    def can_execute(self, entity):
+        return False
+
+    def beginning_execution(self, entity):
+        return False
+
+    def ending_execution(self, entity):
+        pass
+
+
+def _never_called(message):
+    """Stand for the callback of a subscription that the node drains itself."""
+
+
 def _values(payloads):
     """Decode Float64 payloads in bulk; odd layouts go through rclpy."""
     values, fallback = decode_float64(payloads)
@@ -261,16 +282,18 @@ class BagRecorder(Node):
             raise ParameterError(f'cannot create bag {output}: {error}',
                                  self.get_logger().name) from None
         qos = record_qos(values['qos'])
+        drained = _TakenByTheNode()
         for stream in self._streams:
             stream.subscription = self.create_subscription(
-                Float64, stream.topic, self._receiver(stream), qos, raw=True)
+                Float64, stream.topic, _never_called, qos, callback_group=drained, raw=True)
         self._clock_times = []
         self._clock_values = []
         self._clock_subscription = None
         if self._sim_time:
             self._clock_subscription = self.create_subscription(
-                Clock, CLOCK_TOPIC, self._on_clock, qos)
+                Clock, CLOCK_TOPIC, _never_called, qos, callback_group=drained)
         self._started = time.monotonic()
+        self.create_timer(_DRAIN_PERIOD_S, self._drain, clock=steady_clock())
         self.create_timer(values['flush_period_s'], self._flush, clock=steady_clock())
         self.get_logger().info(
             f'recording {", ".join(names)} to {output} ({values["storage"]}, '
@@ -288,17 +311,6 @@ class BagRecorder(Node):
             raise ParameterError('topics is empty: give at least one topic to record',
                                  self.get_logger().name)
         return topics
-
-    def _receiver(self, stream):
-        def receive(payload, info):
-            if not stream.full:
-                stream.add(payload, info[self._stamp_key] or self._now_ns())
-            self._drain()
-        return receive
-
-    def _on_clock(self, msg, info):
-        self._add_clock(msg, info)
-        self._drain()
 
     def _add_clock(self, msg, info):
         self._clock_times.append(info['source_timestamp'])
