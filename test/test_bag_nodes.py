@@ -214,6 +214,24 @@ def test_recorder_stops_after_messages(tmp_path, env, probe, processes):
     np.testing.assert_array_equal(series['a'].values, np.arange(300))
 
 
+def test_recorder_subscribes_last_topic_once_the_others_have_publishers(tmp_path, env, probe,
+                                                                        processes):
+    bag = tmp_path / 'bag'
+    recorder = start(processes, 'bag_recorder', env, parameters={
+        'output': str(bag), 'topics': ['a', 'b'], 'subscribe_last': 'b'})
+    b = probe.publisher('b')
+    assert probe.spin_until(lambda: 'recording' in recorder.stderr()), recorder.stderr()
+    probe.spin_until(lambda: False, 1.0)
+    assert b.get_subscription_count() == 0, recorder.stderr()
+    a = probe.publisher('a')
+    wait_matched(probe, [a, b], recorder)
+    publish_pairs([a, b], COUNT)
+
+    assert_clean_exit(recorder, 0, signal.SIGINT)
+    series = read_float64_topics(bag, ['a', 'b'])
+    np.testing.assert_array_equal(series['b'].values, -np.arange(COUNT) - 1.0)
+
+
 def test_recorder_refuses_an_unusable_output(tmp_path, env, processes):
     existing = tmp_path / 'existing'
     existing.mkdir()

@@ -32,6 +32,14 @@ Time stamps are receive times of the node clock:
   the clock has passed them, and messages published before the first
   clock are stamped 0.
 
+Start of a lockstep run. The loop's topics are transient local, so a
+sample published before the recorder matched its publisher is still
+delivered, but only the last 100. A lockstep plant waits for its own
+``displacement`` subscribers only; with ``subscribe_last:=displacement``
+the recorder subscribes that topic only once every other recorded topic
+has a publisher, so the plant starts when the recorder hears the whole
+loop and every sample from 0 on is recorded.
+
 Stopping. Ctrl-C (SIGINT) and SIGTERM stop the node cleanly: its own
 handlers (rclpy's are not installed) end the spin loop, then the messages
 still queued are taken, everything is written and the bag is closed with
@@ -106,6 +114,11 @@ PARAMETERS = (
               'of stop_topic; 0 = never [-]', low=0, read_only=True),
     ParamSpec('stop_topic', '', 'Topic counted by stop_after_messages, one of topics; '
               'empty = the first of topics [-]', read_only=True),
+    ParamSpec('subscribe_last', '', 'One of topics to subscribe only once every other '
+              'recorded topic (and /clock with use_sim_time) has a publisher, e.g. '
+              'displacement: a lockstep plant that waits for its displacement subscribers '
+              'then starts when the recorder hears the whole loop; empty = all at once [-]',
+              read_only=True),
     ParamSpec('flush_period_s', 0.5, 'Period of writing received messages to the bag and '
               'flushing it to disk; what a killed recorder can lose [s]', low=0.001,
               read_only=True),
@@ -266,12 +279,16 @@ class BagRecorder(Node):
         try:
             names = list(dict.fromkeys(self.resolve_topic_name(topic) for topic in topics))
             stop_topic = self.resolve_topic_name(values['stop_topic'] or topics[0])
+            last_topic = (self.resolve_topic_name(values['subscribe_last'])
+                          if values['subscribe_last'] else None)
         except RuntimeError as error:
             raise ParameterError(f'invalid topic name: {_rcl_reason(error)}',
                                  self.get_logger().name) from None
-        if values['stop_after_messages'] and stop_topic not in names:
-            raise ParameterError(f'stop_topic {stop_topic} is not one of the recorded topics '
-                                 f'{", ".join(names)}', self.get_logger().name)
+        for name, used in (('stop_topic', stop_topic if values['stop_after_messages'] else None),
+                           ('subscribe_last', last_topic)):
+            if used is not None and used not in names:
+                raise ParameterError(f'{name} {used} is not one of the recorded topics '
+                                     f'{", ".join(names)}', self.get_logger().name)
         self._streams = [
             _Stream(name, values['stop_after_messages'] if name == stop_topic else 0)
             for name in names]
@@ -281,17 +298,20 @@ class BagRecorder(Node):
         except (BagError, OSError, ValueError) as error:
             raise ParameterError(f'cannot create bag {output}: {error}',
                                  self.get_logger().name) from None
-        qos = record_qos(values['qos'])
-        drained = _TakenByTheNode()
+        self._qos = record_qos(values['qos'])
+        self._drained = _TakenByTheNode()
+        self._held = None
         for stream in self._streams:
-            stream.subscription = self.create_subscription(
-                Float64, stream.topic, _never_called, qos, callback_group=drained, raw=True)
+            if stream.topic == last_topic:
+                self._held = stream
+            else:
+                self._subscribe(stream)
         self._clock_times = []
         self._clock_values = []
         self._clock_subscription = None
         if self._sim_time:
             self._clock_subscription = self.create_subscription(
-                Clock, CLOCK_TOPIC, _never_called, qos, callback_group=drained)
+                Clock, CLOCK_TOPIC, _never_called, self._qos, callback_group=self._drained)
         self._started = time.monotonic()
         self.create_timer(_DRAIN_PERIOD_S, self._drain, clock=steady_clock())
         self.create_timer(values['flush_period_s'], self._flush, clock=steady_clock())
@@ -319,10 +339,29 @@ class BagRecorder(Node):
     def _now_ns(self):
         return self.get_clock().now().nanoseconds
 
+    def _subscribe(self, stream):
+        stream.subscription = self.create_subscription(
+            Float64, stream.topic, _never_called, self._qos, callback_group=self._drained,
+            raw=True)
+
+    def _subscribe_held(self):
+        subscriptions = [stream.subscription for stream in self._streams
+                         if stream.subscription is not None] + (
+            [self._clock_subscription] if self._clock_subscription is not None else [])
+        if all(subscription.get_publisher_count() for subscription in subscriptions):
+            self.get_logger().info(f'every other topic has a publisher: subscribing '
+                                   f'{self._held.topic}')
+            self._subscribe(self._held)
+            self._held = None
+
     def _drain(self):
         """Take every queued message; the clock last, so that it covers the messages."""
+        if self._held is not None:
+            self._subscribe_held()
         key = self._stamp_key
         for stream in self._streams:
+            if stream.subscription is None:
+                continue
             handle = stream.subscription.handle
             with handle:
                 while not stream.full:
