@@ -17,9 +17,11 @@ from hvi_ros.bags import Float64BagWriter, read_float64_topics
 from hvi_ros.nodes.harness import NodeProcess, ros_environment, spin_until
 import numpy as np
 import pytest
+from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
@@ -276,21 +278,34 @@ def test_player_plays_every_message_in_order_with_its_clock(bag, env, probe, pro
 
 
 def test_player_rate_scales_bag_time_per_clock_tick(bag, env, probe, processes):
-    rate, clock_rate_hz = 2.5, 40.0
+    fast, slow, clock_rate_hz = 2.5, 0.5, 40.0
     probe.listen('a')
     clock = probe.listen('/clock', Clock)
     player = start(processes, 'bag_player', env, parameters={
-        'bag_path': str(bag['path']), 'rate': rate, 'publish_clock': True,
+        'bag_path': str(bag['path']), 'rate': fast, 'publish_clock': True,
         'clock_rate_hz': clock_rate_hz, 'topics': ['a'], 'wait_for_subscribers': 1})
+    assert probe.spin_until(lambda: len(clock) >= 4 or player.returncode is not None)
+    client = probe.node.create_client(SetParameters, '/bag_player/set_parameters')
+    future = client.call_async(SetParameters.Request(
+        parameters=[Parameter('rate', Parameter.Type.DOUBLE, slow).to_parameter_msg()]))
+    assert probe.spin_until(future.done) and future.result().results[0].successful
     assert probe.spin_until(lambda: player.returncode is not None), player.stderr()
     probe.spin_until(lambda: False, 0.2)
     assert player.returncode == 0, player.stderr()
 
-    # Ticks every 1/40 s of wall time advance the bag time by rate/40 s.
-    np.testing.assert_allclose(np.diff(clock) * 1e-9, rate / clock_rate_hz, atol=1e-8)
+    # Each tick, 1/40 s of wall time apart, advances the bag time by rate/40 s;
+    # one step spans the change of rate.
+    steps = np.diff(clock) * 1e-9
+    np.testing.assert_allclose(steps[:3], fast / clock_rate_hz, atol=1e-8)
+    np.testing.assert_allclose(steps[-3:], slow / clock_rate_hz, atol=1e-8)
+    between = ~(np.isclose(steps, fast / clock_rate_hz, rtol=0.0, atol=1e-8)
+                | np.isclose(steps, slow / clock_rate_hz, rtol=0.0, atol=1e-8))
+    assert np.count_nonzero(between) <= 1
+    assert np.all(steps <= fast / clock_rate_hz + 1e-8)
+    # The ticks span the bag (the last one may come a little after the end).
     assert clock[0] == bag['a'][0]
-    duration, step = (bag['a'][-1] - bag['a'][0]) * 1e-9, rate / clock_rate_hz
-    assert duration - step <= (clock[-1] - clock[0]) * 1e-9 <= duration + step
+    duration = (bag['a'][-1] - bag['a'][0]) * 1e-9
+    assert duration - fast / clock_rate_hz <= (clock[-1] - clock[0]) * 1e-9 <= duration + 0.1
 
 
 def test_player_loops_until_stopped(bag, env, probe, processes):
