@@ -9,7 +9,7 @@
 # second file with the same `/**/<node>` keys after this one: rcl applies a
 # node's own entries after the `/**` ones, so a `-p name:=value` does not
 # override them. In lockstep every node but plant_simulator sets use_sim_time
-# itself.
+# itself unless follow_clock is false.
 
 /**:
   ros__parameters:
@@ -18,6 +18,9 @@
     time_mode: lockstep
     # Sample rate of the loop; the same on every node [Hz]; read-only
     sample_rate_hz: 10000.0
+    # Lockstep: set use_sim_time, so that the node clock follows /clock; false saves a /clock
+    #   callback per sample [-]; read-only
+    follow_clock: true
 
 /**/plant_simulator:
   ros__parameters:

@@ -300,3 +300,5 @@ def test_lockstep_nodes_follow_sim_time(make_node):
         'use_sim_time').value
     assert not make_node(plant_simulator, wait_for_subscribers=False).get_parameter(
         'use_sim_time').value
+    assert not make_node(displacement_sensor, follow_clock=False).get_parameter(
+        'use_sim_time').value

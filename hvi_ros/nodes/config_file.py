@@ -3,10 +3,10 @@ The graph's default parameter file, written from the nodes' parameter tables.
 
 ``config/hvi_sim.yaml`` is the output of ``python -m
 hvi_ros.nodes.config_file``: every parameter of the five nodes with its
-default and, as a comment, its description. ``time_mode`` and
-``sample_rate_hz``, which must agree across the graph, go under ``/**``
-(every node); the rest under ``/**/<node>``, which matches the node in any
-namespace. Regenerate the file when a default changes; a test checks that
+default and, as a comment, its description. ``time_mode``,
+``sample_rate_hz`` and ``follow_clock``, which should agree across the
+graph, go under ``/**`` (every node); the rest under ``/**/<node>``, which
+matches the node in any namespace. Regenerate the file when a default changes; a test checks that
 the two agree.
 """
 
@@ -18,7 +18,7 @@ from hvi_ros.nodes.harness import format_value, GRAPH_NODES
 
 __all__ = ['SHARED_PARAMETERS', 'format_parameter_file', 'graph_specs', 'main']
 
-SHARED_PARAMETERS = ('time_mode', 'sample_rate_hz')
+SHARED_PARAMETERS = ('time_mode', 'sample_rate_hz', 'follow_clock')
 """Parameters that go under ``/**`` because the whole graph shares them."""
 
 _HEADER = """\
@@ -33,7 +33,7 @@ or the launch file's params_file argument. To change some values, pass a
 second file with the same `/**/<node>` keys after this one: rcl applies a
 node's own entries after the `/**` ones, so a `-p name:=value` does not
 override them. In lockstep every node but plant_simulator sets use_sim_time
-itself.
+itself unless follow_clock is false.
 """
 
 

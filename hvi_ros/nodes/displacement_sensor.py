@@ -22,7 +22,8 @@ import sys
 from hvi_ros.core.presets import DEFAULT_SENSOR
 from hvi_ros.core.sensor import CapacitiveSensor, SensorParams
 from hvi_ros.nodes.parameters import (
-    NodeParameters, ParamSpec, sample_rate_spec, take_parameters, time_mode_spec,
+    follow_clock_spec, NodeParameters, ParamSpec, sample_rate_spec, take_parameters,
+    time_mode_spec,
 )
 from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.nodes.spin import run_node
@@ -51,6 +52,7 @@ PARAMETERS = (
               read_only=True),
     sample_rate_spec(),
     time_mode_spec(),
+    follow_clock_spec(),
 )
 """Parameters of the node, SI units."""
 
@@ -89,7 +91,7 @@ class DisplacementSensor(Node):
         self._latest = math.nan
         self._output = Float64()
         time_mode = values['time_mode']
-        follow_sim_time(self, time_mode)
+        follow_sim_time(self, time_mode, values['follow_clock'])
         self._publisher = self.create_publisher(Float64, 'measured_displacement',
                                                 LOOP_PUBLISHER_QOS)
         lockstep = time_mode == 'lockstep'

@@ -23,8 +23,8 @@ from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.feedforward import InverseFeedforward, PaperFeedforward
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
 from hvi_ros.nodes.parameters import (
-    bouc_wen_specs, check_initial_voltage, check_voltage_limits, initial_voltage_spec,
-    NodeParameters, ParamSpec, time_mode_spec, voltage_limit_specs,
+    bouc_wen_specs, check_initial_voltage, check_voltage_limits, follow_clock_spec,
+    initial_voltage_spec, NodeParameters, ParamSpec, time_mode_spec, voltage_limit_specs,
 )
 from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.nodes.spin import run_node
@@ -46,6 +46,7 @@ PARAMETERS = (
     *voltage_limit_specs(CALIBRATED_PLANT.v_min, CALIBRATED_PLANT.v_max, 'feedforward'),
     initial_voltage_spec(),
     time_mode_spec(),
+    follow_clock_spec(),
 )
 """Parameters of the node, SI units."""
 
@@ -83,7 +84,7 @@ class FeedforwardCompensator(Node):
         # Load the compiled kernel now, not during the first sample.
         _build(values).step(values['k_v'] * values['initial_voltage'] + values['y0'])
         self._output = Float64()
-        follow_sim_time(self, values['time_mode'])
+        follow_sim_time(self, values['time_mode'], values['follow_clock'])
         self._publisher = self.create_publisher(Float64, 'feedforward_voltage',
                                                 LOOP_PUBLISHER_QOS)
         self.create_subscription(Float64, 'displacement_setpoint', self._on_setpoint,

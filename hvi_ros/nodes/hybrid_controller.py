@@ -41,8 +41,9 @@ from hvi_ros.core.controller import CONTROL_MODES, HybridController
 from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI
 from hvi_ros.nodes.parameters import (
-    bouc_wen_specs, check_initial_voltage, check_voltage_limits, initial_voltage_spec,
-    NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec, voltage_limit_specs,
+    bouc_wen_specs, check_initial_voltage, check_voltage_limits, follow_clock_spec,
+    initial_voltage_spec, NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec,
+    voltage_limit_specs,
 )
 from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, RELIABILITY_CHOICES, subscription_qos
 from hvi_ros.nodes.spin import run_node
@@ -81,6 +82,7 @@ PARAMETERS = (
               'Real time: age beyond which a measurement or feedforward voltage is stale [s]',
               low=0.0),
     time_mode_spec(),
+    follow_clock_spec(),
     ParamSpec('measurement_qos', 'reliable',
               'Reliability of the measured_displacement subscription; best_effort connects '
               'to sensor-data publishers (real time only) [-]',
@@ -151,7 +153,7 @@ class HybridControllerNode(Node):
         self._configure(values)
         self._output = Float64()
         time_mode = values['time_mode']
-        follow_sim_time(self, time_mode)
+        follow_sim_time(self, time_mode, values['follow_clock'])
         self._publisher = self.create_publisher(Float64, 'drive_voltage', LOOP_PUBLISHER_QOS)
         loop_qos = subscription_qos(time_mode)
         topics = (('displacement_setpoint', loop_qos), ('feedforward_voltage', loop_qos),

@@ -44,8 +44,8 @@ from rclpy.parameter import Parameter
 
 __all__ = [
     'INITIAL_VOLTAGE', 'NodeParameters', 'ParamSpec', 'SAMPLE_RATE_HZ', 'bouc_wen_specs',
-    'check_initial_voltage', 'check_voltage_limits', 'initial_voltage_spec', 'sample_rate_spec',
-    'take_parameters', 'time_mode_spec', 'voltage_limit_specs',
+    'check_initial_voltage', 'check_voltage_limits', 'follow_clock_spec', 'initial_voltage_spec',
+    'sample_rate_spec', 'take_parameters', 'time_mode_spec', 'voltage_limit_specs',
 ]
 
 SAMPLE_RATE_HZ = 10000.0
@@ -330,6 +330,21 @@ def time_mode_spec():
                      'lockstep: one sample per message, /clock from plant_simulator; '
                      'realtime: timers on the node clock [-]',
                      read_only=True, choices=TIME_MODES)
+
+
+def follow_clock_spec():
+    """
+    Return the spec of ``follow_clock``.
+
+    Returns
+    -------
+    ParamSpec
+        Read-only switch of ``use_sim_time`` in lockstep, default true.
+
+    """
+    return ParamSpec('follow_clock', True,
+                     'Lockstep: set use_sim_time, so that the node clock follows /clock; false '
+                     'saves a /clock callback per sample [-]', read_only=True)
 
 
 def sample_rate_spec():

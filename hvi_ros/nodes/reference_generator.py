@@ -29,7 +29,9 @@ import sys
 
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, PAPER_TEST
 from hvi_ros.core.references import CHIRP_METHODS, make_reference
-from hvi_ros.nodes.parameters import NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec
+from hvi_ros.nodes.parameters import (
+    follow_clock_spec, NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec,
+)
 from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.nodes.spin import run_node
 from hvi_ros.nodes.timing import clock_seconds, CLOCK_TOPIC, follow_sim_time
@@ -77,6 +79,7 @@ PARAMETERS = (
               'Frequency of each component: multisine [Hz]'),
     sample_rate_spec(),
     time_mode_spec(),
+    follow_clock_spec(),
 )
 """Parameters of the node, SI units."""
 
@@ -136,7 +139,7 @@ class ReferenceGenerator(Node):
         self._start_ns = None
         self._output = Float64()
         time_mode = values['time_mode']
-        follow_sim_time(self, time_mode)
+        follow_sim_time(self, time_mode, values['follow_clock'])
         self._publisher = self.create_publisher(Float64, 'displacement_setpoint',
                                                 LOOP_PUBLISHER_QOS)
         if time_mode == 'lockstep':

@@ -36,7 +36,7 @@ CLOCK_TOPIC = '/clock'
 _NS_PER_S = 1_000_000_000
 
 
-def follow_sim_time(node, time_mode):
+def follow_sim_time(node, time_mode, follow_clock=True):
     """
     Make a node's clock follow ``/clock`` in lockstep.
 
@@ -46,9 +46,13 @@ def follow_sim_time(node, time_mode):
         A node that is not the time master.
     time_mode : str
         One of :data:`TIME_MODES`; in ``'realtime'`` the node is left as it is.
+    follow_clock : bool, optional
+        False leaves the node as it is in lockstep too. Lockstep does not
+        need the node clock (every node acts on messages), and following
+        ``/clock`` costs a callback per sample in each node.
 
     """
-    if time_mode == 'lockstep':
+    if time_mode == 'lockstep' and follow_clock:
         node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
 
 
