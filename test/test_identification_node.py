@@ -1,10 +1,11 @@
 """
 Tests of the identification node, run as a process over DDS.
 
-The bag is simulated with a known parameter set (not the nodes' defaults,
+The bags are simulated with a known parameter set (not the nodes' defaults,
 so that a value set on a target shows): a three-cycle sine drive through
 :func:`hvi_ros.core.bouc_wen.simulate_output`, with 2 nm of sensor noise,
-written with :class:`hvi_ros.bags.Float64BagWriter`. Targets are the real
+written with :class:`hvi_ros.bags.Float64BagWriter`, once stamped as a
+recording of hardware and once as a lockstep simulation stamps it. Targets are the real
 feedforward compensator (a process) and small parameter nodes in this
 process, one that declares only ``k_v`` and ``y0`` (as the hybrid
 controller does) and one that refuses every change with a reason.
@@ -63,19 +64,41 @@ def env():
     return ros_environment(DOMAIN_ID)
 
 
+COUNT = 1500
+STAMPS = np.arange(COUNT + 1, dtype=np.int64) * 1_000_000 + 1_000_000_000
+
+
 @pytest.fixture(scope='module')
-def bag(tmp_path_factory):
-    """Write the identification run: voltage at k ms, displacement half a sample later."""
+def run():
+    """Return the drive voltage and the noisy displacement it causes, sample by sample."""
     assert monotonicity(TRUTH, 0.0, 150.0).is_monotone
-    count = 1500
-    v = 75.0 - 70.0 * np.cos(2.0 * np.pi * 3.0 * np.arange(count) / count)
-    y = simulate_output(v, TRUTH) + np.random.default_rng(1).normal(0.0, NOISE_M, count)
-    stamps = np.arange(count, dtype=np.int64) * 1_000_000 + 1_000_000_000
-    path = tmp_path_factory.mktemp('identification') / 'run'
+    v = 75.0 - 70.0 * np.cos(2.0 * np.pi * 3.0 * np.arange(COUNT) / COUNT)
+    y = simulate_output(v, TRUTH) + np.random.default_rng(1).normal(0.0, NOISE_M, COUNT)
+    return v, y
+
+
+def write_bag(path, voltage, displacement):
     with Float64BagWriter(path, ['drive_voltage', 'measured_displacement']) as writer:
-        writer.write_many('drive_voltage', stamps, v)
-        writer.write_many('measured_displacement', stamps + 500_000, y)
+        writer.write_many('drive_voltage', *voltage)
+        writer.write_many('measured_displacement', *displacement)
     return path
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory, run):
+    """Write a recording: voltage at k ms, its displacement half a sample later."""
+    v, y = run
+    return write_bag(tmp_path_factory.mktemp('identification') / 'run',
+                     (STAMPS[:-1], v), (STAMPS[:-1] + 500_000, y))
+
+
+@pytest.fixture(scope='module')
+def lockstep_bag(tmp_path_factory, run):
+    """Write a lockstep record: sample k's voltage and the displacement before it share a stamp."""
+    v, y = run
+    # The displacement of sample k + 1 is the response to the voltage of sample k.
+    return write_bag(tmp_path_factory.mktemp('identification') / 'lockstep',
+                     (STAMPS[:-1], v), (STAMPS, np.concatenate([[y[0]], y])))
 
 
 class Rig:
@@ -164,12 +187,13 @@ def test_identify_service_serves_and_sets_the_values_on_targets(bag, env, rig, p
     assert rig.parameters('/identification')['k_v'] == served['k_v']
 
 
-def test_start_identification_writes_files_and_reports_a_refusal(tmp_path, bag, env, rig,
-                                                                 processes):
+def test_start_identification_writes_files_and_reports_a_refusal(tmp_path, lockstep_bag, env,
+                                                                 rig, processes):
     rig.target('hvi_test_refuser', NAMES, reason='frozen for the test')
     output_params, output_report = tmp_path / 'params.yaml', tmp_path / 'report.json'
     identification = start(processes, 'identification', env, parameters={
-        'bag_path': str(bag), 'exit_when_done': True, 'output_params': str(output_params),
+        'bag_path': str(lockstep_bag), 'align': 'sequence', 'exit_when_done': True,
+        'output_params': str(output_params),
         'output_report': str(output_report), 'target_nodes': ['/hvi_test_refuser'],
         'target_timeout_s': 10.0})
     assert spin_until(rig.executor, lambda: identification.returncode is not None, TIMEOUT)

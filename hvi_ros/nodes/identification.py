@@ -5,7 +5,8 @@ At start (``identify_on_start``) and on each call of its ``~/identify``
 service (std_srvs/srv/Trigger), the node reads the Float64 topics
 ``voltage_topic`` [V] and ``displacement_topic`` [m] of ``bag_path`` and
 identifies the parameters with :func:`hvi_ros.bags.identify_bag`, the same
-function ``hvi-identify`` runs, with the same ``method``. Then it:
+function ``hvi-identify`` runs, with the same ``method`` and ``align``
+(``sequence`` for bags of a lockstep simulation). Then it:
 
 1. writes, if asked, the ROS 2 parameter file ``output_params`` and the
    JSON report ``output_report`` (both atomically, as ``hvi-identify``
@@ -41,7 +42,7 @@ import time
 
 from hvi_ros.bags import BagError, identify_bag
 from hvi_ros.bags.identify_bag import (
-    DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, PARAM_UNITS, params_yaml,
+    ALIGNMENTS, DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, PARAM_UNITS, params_yaml,
 )
 from hvi_ros.cli.identify import format_summary
 from hvi_ros.core.identification import IdentificationError
@@ -77,6 +78,10 @@ PARAMETERS = (
     ParamSpec('method', 'nls', 'nls: output fit started from the paper method, which it '
               'falls back to if the fit fails; paper: the analytical method only [-]',
               choices=('nls', 'paper')),
+    ParamSpec('align', 'stamps', 'Pairing of the samples: stamps = each displacement with '
+              'the latest voltage recorded at or before it (hardware); sequence = voltage k '
+              'with displacement k + 1 (bags of a lockstep simulation) [-]',
+              choices=ALIGNMENTS),
     ParamSpec('output_params', '', 'ROS 2 parameter file to write with the identified '
               'values; empty = none [-]'),
     ParamSpec('output_report', '', 'JSON report to write with both methods\' results; '
@@ -226,10 +231,11 @@ class IdentificationNode(Node):
     def _identify(self, values):
         if not values['bag_path']:
             raise ValueError('bag_path is empty')
-        self.get_logger().info(f'identifying from {values["bag_path"]} ({values["method"]})')
+        self.get_logger().info(f'identifying from {values["bag_path"]} ({values["method"]}, '
+                               f'samples paired by {values["align"]})')
         return identify_bag(values['bag_path'], values['voltage_topic'],
                             values['displacement_topic'], values['method'],
-                            progress=self.get_logger().debug)
+                            progress=self.get_logger().debug, align=values['align'])
 
     def _write(self, identification, values):
         """Write the parameter file and the report that are asked for; return their paths."""
