@@ -502,7 +502,7 @@ def print_throughput(top, pure, accuracy_report, ivp_rate, ivp_rtol, ivp_error):
     print_table('Throughput, 60 Hz 15-105 V drive at 10 kHz (compiled kernels: '
                 + ('numba' if JIT_ENABLED else 'NONE, numba unavailable') + ')',
                 ['path', 'samples/s', 'vs solve_ivp (Bouc-Wen)', 'pure Python samples/s',
-                 'vs pure Python', 'max |z error| [m]'], rows)
+                 'vs pure Python', 'max abs z error [m]'], rows)
 
 
 def print_accuracy(report, ivp_rtol):
@@ -527,9 +527,9 @@ def print_accuracy(report, ivp_rtol):
         rows.append([f'solve_ivp RK45, rtol={rtol:g}{mark}', f'{error:.2e}',
                      format_ratio(ratio(error, report['max_z'])), format_count(rate)])
     print_table(
-        f'Accuracy against the fine-step reference (max |z| = {report["max_z"]:.3e} m; '
+        f'Accuracy against the fine-step reference (max abs z = {report["max_z"]:.3e} m; '
         f'reference vs DOP853 rtol=1e-13: {report["reference_check"]:.1e} m)',
-        ['integration', 'max |z error| [m]', 'relative to max |z|', 'samples/s'], rows)
+        ['integration', 'max abs z error [m]', 'relative to max abs z', 'samples/s'], rows)
 
 
 def print_growth(growth):
@@ -586,8 +586,8 @@ def print_profile(report):
             for step, (seconds, z_error, v_error) in sorted(report['max_dv'].items())]
     print_table('Loop with larger integration sub-steps (max_dv of plant and feedforward; '
                 'errors against 1 mV sub-steps along the same inputs)',
-                ['max_dv', 'loop samples/s', 'vs 0.25 V', 'plant max |z error| [m]',
-                 'feedforward max |v error| [V]'], rows)
+                ['max_dv', 'loop samples/s', 'vs 0.25 V', 'plant max abs z error [m]',
+                 'feedforward max abs v error [V]'], rows)
 
 
 def main(argv=None):

@@ -427,7 +427,7 @@ def print_tables(results, rtt):
                          f'{ratio(stats["jitter_p99"], period):.0%}',
                          format_ratio(ratio(stats['jitter_p99'], baseline)),
                          _ms(stats['jitter_max']), stats['late'], stats['deficit']])
-    print_table('Period of the timer-driven output (jitter = |interval - period|)',
+    print_table('Period of the timer-driven output (jitter = abs(interval - period))',
                 ['rate', 'source', 'achieved', 'vs nominal', 'median interval', 'p99 jitter',
                  'p99 jitter / period', 'vs bare timer received', 'max jitter',
                  'late (> 1.5 periods)', 'deficit'], rows)

@@ -402,7 +402,7 @@ def main(argv=None):
                 f'CPU bound = {cores} cores / CPU time per step)',
                 ['steps', 'extra subscribers', 'steps/s', 'wall time', 'vs 1/(1.5 RTT)',
                  'vs 1/(2 RTT)', 'CPU bound', 'vs CPU bound', 'outputs recorded',
-                 'max |y - offline| [m]'], rows)
+                 'max abs(y - offline) [m]'], rows)
     longest = [max((run for run in runs if run['record'] == record), key=lambda run: run['steps'])
                for record in (False, True)]
     names = list(longest[1]['cpu_per_step'])
