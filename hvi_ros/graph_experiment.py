@@ -1,0 +1,219 @@
+"""
+The paper's experiment through the ROS graph, each node its own process.
+
+Every run starts the lockstep graph (plant simulator, displacement sensor,
+reference generator, feedforward compensator, hybrid controller) and a
+``bag_recorder`` as separate processes talking over DDS, waits until the
+recorder has the run's samples and has closed its rosbag2 bag, stops the
+nodes with SIGINT, and reads the bag back:
+
+1. identification run (open loop, 10 Hz sine, nominal gain): bag
+   ``bags/identification``;
+2. identification from that bag with :func:`hvi_ros.bags.identify_bag`,
+   the same code as ``hvi-identify``: ``identified_params.yaml`` and
+   ``identification_report.json``;
+3. one run per entry of ``EXPERIMENT_ROWS`` with the identified model given
+   to the compensator and the controller (the plant keeps its own truth):
+   bags ``bags/<run>``.
+
+The same runs are also made with the offline loop; the report gives the
+largest difference between the two (lockstep determinism).
+"""
+
+import os
+import shutil
+import time
+
+from hvi_ros.bags import read_float64_topics
+from hvi_ros.bags.identify_bag import identify_bag, params_yaml
+from hvi_ros.core.closed_loop import build_loop, EXPERIMENT_ROWS, run_closed_loop
+from hvi_ros.core.presets import (
+    CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TEST, paper_test_setpoint,
+)
+from hvi_ros.files import write_files_atomically, write_json_atomically
+from hvi_ros.nodes.harness import (
+    GRAPH_NODES, NodeProcess, ros_environment, spin_until, start_graph,
+)
+from hvi_ros.report import ROW_LABELS, table_row
+import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64
+
+__all__ = ['RECORDED_TOPICS', 'run_graph']
+
+RECORDED_TOPICS = ('displacement_setpoint', 'feedforward_voltage', 'drive_voltage',
+                   'displacement', 'measured_displacement')
+"""Topics every run records."""
+
+_STALL_TIMEOUT_S = 60.0
+_DRAIN_S = 0.5
+# Keeps every output, however far the observer falls behind the loop.
+_OBSERVER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100000,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def _sine_setpoint(k_v, y0, v_mean, v_amplitude, frequency_hz):
+    """Reference-generator parameters of ``k_v (v_mean - v_amplitude cos) + y0``."""
+    return {'kind': 'sine', 'amplitude_m': k_v * v_amplitude,
+            'offset_m': k_v * v_mean + y0, 'frequency_hz': frequency_hz,
+            'phase_rad': -0.5 * np.pi}
+
+
+def _run_graph_once(env, bag, steps, parameters, nodes, say, label):
+    """Run the lockstep graph for some samples, recorded to a bag; raise on failure."""
+    if os.path.exists(bag):
+        shutil.rmtree(bag)
+    topics = [topic for topic in RECORDED_TOPICS
+              if topic != 'feedforward_voltage' or 'feedforward_compensator' in nodes]
+    recorder = NodeProcess('bag_recorder', env, parameters={
+        'output': bag, 'topics': topics, 'use_sim_time': True})
+    parameters = {node: dict(values) for node, values in parameters.items()}
+    # The plant starts once the sensor, the recorder and the observer below
+    # see its output, so that both records begin at sample 0.
+    parameters.setdefault('plant_simulator', {}).update(
+        steps=steps, expected_displacement_subscribers=3)
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
+    observer = Node('hvi_experiment_observer', context=context)
+    outputs = []
+    observer.create_subscription(Float64, 'displacement', outputs.append, _OBSERVER_QOS)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(observer)
+    started = time.monotonic()
+    graph = start_graph(env, parameters=parameters, nodes=nodes)
+    try:
+        seen = 0
+        while len(outputs) <= steps:
+            # A run that makes no progress for a while has failed.
+            if not spin_until(executor, lambda: len(outputs) > seen, _STALL_TIMEOUT_S):
+                raise RuntimeError(f'{label}: no progress for {_STALL_TIMEOUT_S:.0f} s after '
+                                   f'{len(outputs)} of {steps + 1} outputs')
+            seen = len(outputs)
+        elapsed = time.monotonic() - started
+        # Let the recorder take what is still in flight before it closes.
+        spin_until(executor, lambda: False, _DRAIN_S)
+        code = recorder.stop()
+        if code != 0:
+            raise RuntimeError(f'{label}: the bag recorder ended with {code}:\n'
+                               f'{recorder.stderr()[-2000:]}')
+        say(f'      {steps} samples in {elapsed:.1f} s '
+            f'({steps / elapsed:.0f} samples/s with start-up)')
+    finally:
+        codes = {node: process.stop() for node, process in graph.items()}
+        logs = {node: process.stderr() for node, process in graph.items()}
+        for process in [*graph.values(), recorder]:
+            process.close()
+        executor.shutdown()
+        observer.destroy_node()
+        rclpy.try_shutdown(context=context)
+    failed = {node: code for node, code in codes.items() if code != 0}
+    if failed:
+        details = '\n'.join(f'{node}: {logs[node][-1500:]}' for node in failed)
+        raise RuntimeError(f'{label}: nodes ended with {failed}:\n{details}')
+
+
+def _read_run(bag, steps):
+    """Read a run's bag; every sample must be there."""
+    recorded = read_float64_topics(bag, ['displacement_setpoint', 'displacement',
+                                         'drive_voltage'])
+    short = {topic: series.values.size for topic, series in recorded.items()
+             if series.values.size < steps + (topic == 'displacement')}
+    if short:
+        raise RuntimeError(f'{bag}: the bag misses samples of a {steps}-sample run: {short}')
+    return recorded
+
+
+def _offline_run(model, feedforward, mode, y_d, v_start):
+    loop = build_loop(CALIBRATED_PLANT, DEFAULT_SENSOR, model, DEFAULT_PI, feedforward, mode,
+                      v_start=v_start)
+    return run_closed_loop(loop, y_d, CALIBRATED_PLANT.dt)
+
+
+def run_graph(output, identification, say, domain_id):
+    """
+    Run the experiment through the ROS graph and return its results.
+
+    Parameters
+    ----------
+    output : str
+        Output folder; bags go to ``output/bags``.
+    identification : dict
+        The identification run: ``nominal_k_v`` [m/V], ``v_low``, ``v_high``
+        [V], ``frequency_hz``, ``cycles``.
+    say : callable
+        Takes a progress line.
+    domain_id : int
+        ROS domain of the processes.
+
+    Returns
+    -------
+    dict
+        ``rows`` (Table 1), ``model`` (identified BoucWenParams),
+        ``identification`` (its report as a dict), ``series`` (per run:
+        ``t``, ``y_d``, ``y_a``, ``v``), ``id_record`` (``v``, ``y``) and
+        ``lockstep_vs_offline`` (largest relative difference of the drive).
+
+    """
+    env = ros_environment(domain_id)
+    bags = os.path.join(output, 'bags')
+    os.makedirs(bags, exist_ok=True)
+    dt = CALIBRATED_PLANT.dt
+    drive = identification
+    id_steps = int(round(drive['cycles'] / drive['frequency_hz'] / dt))
+    nominal = drive['nominal_k_v']
+    say(f'[1/3] identification run through the ROS graph: {id_steps} samples, open loop')
+    id_bag = os.path.join(bags, 'identification')
+    _run_graph_once(env, id_bag, id_steps, {
+        'plant_simulator': {'initial_voltage': drive['v_low']},
+        'reference_generator': _sine_setpoint(
+            nominal, 0.0, 0.5 * (drive['v_low'] + drive['v_high']),
+            0.5 * (drive['v_high'] - drive['v_low']), drive['frequency_hz']),
+        'hybrid_controller': {'mode': 'open_loop', 'k_v': nominal, 'y0': 0.0,
+                              'initial_voltage': drive['v_low']},
+    }, [node for node in GRAPH_NODES if node != 'feedforward_compensator'], say,
+        'identification run')
+    say(f'[2/3] identifying from {id_bag} (drive_voltage, measured_displacement, '
+        'paired by sequence)')
+    found = identify_bag(id_bag, method='nls', align='sequence')
+    model = found.report.result.params
+    write_files_atomically({os.path.join(output, 'identified_params.yaml'): params_yaml(model)})
+    write_json_atomically(os.path.join(output, 'identification_report.json'), found.to_dict())
+    say(f'      {found.report.chosen}: fit RMS {found.report.result.rms_error_m * 1e6:.4f} um '
+        f'over {found.n_samples} samples')
+    v_start = PAPER_TEST['v_mean'] - PAPER_TEST['v_amplitude']
+    steps = int(round(PAPER_TEST['cycles'] / PAPER_TEST['frequency_hz'] / dt))
+    reference = _sine_setpoint(model.k_v, model.y0, PAPER_TEST['v_mean'],
+                               PAPER_TEST['v_amplitude'], PAPER_TEST['frequency_hz'])
+    t = np.arange(steps) * dt
+    y_d_offline = paper_test_setpoint(t, model.k_v, model.y0)
+    rows, series, worst = [], {}, 0.0
+    for index, (name, (feedforward, mode)) in enumerate(EXPERIMENT_ROWS.items(), 1):
+        say(f'[3/3] run {index}/{len(EXPERIMENT_ROWS)} through the ROS graph: '
+            f'{ROW_LABELS[name]}')
+        model_values = {**model.to_dict(), 'initial_voltage': v_start}
+        bag = os.path.join(bags, name)
+        _run_graph_once(env, bag, steps, {
+            'plant_simulator': {'initial_voltage': v_start},
+            'reference_generator': reference,
+            'feedforward_compensator': {
+                **model_values, 'method': 'inverse' if feedforward == 'none' else feedforward},
+            'hybrid_controller': {**model_values, 'mode': mode},
+        }, GRAPH_NODES, say, name)
+        recorded = _read_run(bag, steps)
+        y_d = recorded['displacement_setpoint'].values[:steps]
+        # displacement[k + 1] is the output at the end of sample k's interval.
+        y_a = recorded['displacement'].values[1:steps + 1]
+        v = recorded['drive_voltage'].values[:steps]
+        rows.append(table_row(name, y_d, y_a, v, steps // 2))
+        series[name] = {'t': t, 'y_d': y_d, 'y_a': y_a, 'v': v}
+        offline = _offline_run(model, feedforward, mode, y_d_offline, v_start)
+        worst = max(worst, float(np.max(np.abs(offline.v - v)) / np.max(np.abs(offline.v))))
+    id_series = read_float64_topics(id_bag, ['drive_voltage', 'measured_displacement'])
+    return {'rows': rows, 'model': model, 'identification': found.to_dict(),
+            'series': series, 'lockstep_vs_offline': worst,
+            'id_record': {'v': id_series['drive_voltage'].values[:id_steps - 1],
+                          'y': id_series['measured_displacement'].values[1:id_steps]}}
