@@ -48,7 +48,7 @@
     creep_gain: 0.01
     # Time constant of the creep [s], > 0
     creep_time_constant_s: 0.5
-    # Voltage the loop rests at before the first sample, within [v_min, v_max] [V]; read-only
+    # Voltage the loop rests at before the first sample, from v_min to v_max [V]; read-only
     initial_voltage: 15.0
     # Samples to simulate before stopping; 0 = no limit [-]; read-only
     steps: 0
@@ -126,7 +126,7 @@
     v_min: 0.0
     # Highest feedforward voltage [V], > v_min
     v_max: 150.0
-    # Voltage the loop rests at before the first sample, within [v_min, v_max] [V]; read-only
+    # Voltage the loop rests at before the first sample, from v_min to v_max [V]; read-only
     initial_voltage: 15.0
 
 /**/hybrid_controller:
@@ -158,9 +158,9 @@
     max_slew_rate: 0.0
     # Samples the setpoint is delayed before it is compared with the measurement [-]
     setpoint_delay: 1
-    # Voltage the loop rests at before the first sample, within [v_min, v_max] [V]; read-only
+    # Voltage the loop rests at before the first sample, from v_min to v_max [V]; read-only
     initial_voltage: 15.0
-    # Real time: age beyond which a measurement or feedforward voltage is stale [s]
+    # Real time: age beyond which a measurement or feedforward voltage is stale [s], > 0
     sensor_timeout_s: 0.01
     # Reliability of the measured_displacement subscription; best_effort connects to
     #   sensor-data publishers (real time only) [-]; read-only; one of reliable, best_effort

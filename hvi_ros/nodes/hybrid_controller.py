@@ -79,7 +79,8 @@ PARAMETERS = (
     sample_rate_spec(),
     initial_voltage_spec(),
     ParamSpec('sensor_timeout_s', 0.01,
-              'Real time: age beyond which a measurement or feedforward voltage is stale [s]',
+              'Real time: age beyond which a measurement or feedforward voltage is stale '
+              '[s], > 0',
               low=0.0),
     time_mode_spec(),
     follow_clock_spec(),

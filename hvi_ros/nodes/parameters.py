@@ -430,8 +430,8 @@ def initial_voltage_spec(default=INITIAL_VOLTAGE):
 
     """
     return ParamSpec('initial_voltage', float(default),
-                     'Voltage the loop rests at before the first sample, within '
-                     '[v_min, v_max] [V]', read_only=True)
+                     'Voltage the loop rests at before the first sample, from v_min to '
+                     'v_max [V]', read_only=True)
 
 
 def check_voltage_limits(values):
