@@ -9,9 +9,11 @@ keep last 100, transient local.
 * **Reliable**: in lockstep every sample is one step of the simulation; a
   dropped message stops the loop, and a reordered one would pair inputs of
   different samples.
-* **Keep last 100**: lockstep has at most one message per topic in flight,
-  so a depth of 100 never drops one, and in real time it absorbs a burst of
-  a few milliseconds at 10 kHz without growing without bound.
+* **Keep last 100**: lockstep has at most one message per topic in flight
+  between the loop's nodes, so a depth of 100 never drops one, and in real
+  time it absorbs a burst of a few milliseconds at 10 kHz without growing
+  without bound. An observer outside the loop (a recorder) that falls more
+  than 100 samples behind loses the oldest ones.
 * **Transient local** (both ends in lockstep): the nodes are separate
   processes that discover each other in any order. The time master can see
   only its own connections, not whether, say, the sensor's publisher has

@@ -6,7 +6,10 @@ In ``'lockstep'`` the plant simulator is the time master. It publishes
 advances by exactly one sample per drive voltage it receives, so the graph
 runs as fast as its messages go and reproduces the offline loop of
 :mod:`hvi_ros.core.closed_loop` sample for sample. The other nodes set
-``use_sim_time`` to true, so ``self.get_clock()`` follows ``/clock``.
+``use_sim_time`` to true, so ``self.get_clock()`` follows ``/clock``, unless
+their ``follow_clock`` parameter is false: no node needs its clock in
+lockstep, and following ``/clock`` costs each node a callback per sample
+(about a third of the lockstep throughput).
 
 ``/clock`` is an absolute name by ROS convention. Two lockstep graphs in one
 ROS domain must not share it: give each its namespace and remap the clock
