@@ -9,7 +9,7 @@ runs as fast as its messages go and reproduces the offline loop of
 ``use_sim_time`` to true, so ``self.get_clock()`` follows ``/clock``, unless
 their ``follow_clock`` parameter is false: no node needs its clock in
 lockstep, and following ``/clock`` costs each node a callback per sample
-(about a third of the lockstep throughput).
+(about a third of the lockstep CPU time per sample).
 
 ``/clock`` is an absolute name by ROS convention. Two lockstep graphs in one
 ROS domain must not share it: give each its namespace and remap the clock
