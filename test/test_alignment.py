@@ -28,7 +28,7 @@ def test_sequence_without_any_pair_is_an_error():
 
 @pytest.fixture(scope='module')
 def lockstep_bag(tmp_path_factory):
-    """A lockstep-like record whose displacement stamps lag behind, as under load."""
+    """Write a lockstep-like record whose displacement stamps lag, as under load."""
     path = tmp_path_factory.mktemp('bags') / 'lockstep'
     k = np.arange(SAMPLES)
     v = 66.0 - 64.0 * np.cos(2.0 * np.pi * 10.0 * k * 1e-4)

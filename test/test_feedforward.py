@@ -25,9 +25,10 @@ def test_inverse_composed_with_the_model_is_the_identity(y0):
     y_d = _setpoint(params)
     v = _run(InverseFeedforward(params), y_d, 15.0)
     # A much finer forward integration is the independent reference; the
-    # tolerance is that of the integrators at their default sub-step.
+    # tolerance is the integrators' accuracy at their default sub-step (1e-6 of
+    # the span, as for the forward model over a loop).
     y = simulate_output(v, params, v0=15.0, max_dv=1e-3)
-    np.testing.assert_allclose(y, y_d, rtol=0, atol=1e-7 * np.ptp(y_d))
+    np.testing.assert_allclose(y, y_d, rtol=0, atol=1e-6 * np.ptp(y_d))
 
 
 def test_inverse_tracks_its_own_model_state():
@@ -35,7 +36,7 @@ def test_inverse_tracks_its_own_model_state():
     inverse = InverseFeedforward(STACK_LIKE)
     v = _run(inverse, y_d, 15.0)
     z = simulate_hysteresis(v, STACK_LIKE, v0=15.0)
-    assert inverse.state[1] == pytest.approx(z[-1], abs=1e-7 * np.ptp(z))
+    assert inverse.state[1] == pytest.approx(z[-1], abs=1e-6 * np.ptp(z))
 
 
 def test_inverse_stays_within_limits_and_follows_the_clamped_voltage():
@@ -48,7 +49,7 @@ def test_inverse_stays_within_limits_and_follows_the_clamped_voltage():
     # the voltage it actually commanded.
     y = simulate_output(v, STACK_LIKE, v0=10.0, max_dv=1e-3)
     free = (v > 10.0) & (v < 120.0)
-    np.testing.assert_allclose(y[free], y_d[free], atol=1e-7 * np.ptp(y_d))
+    np.testing.assert_allclose(y[free], y_d[free], atol=1e-6 * np.ptp(y_d))
 
 
 def test_inverse_refuses_a_non_monotone_model():

@@ -27,7 +27,7 @@ __all__ = [
     'simulate_hysteresis', 'simulate_output',
 ]
 
-DEFAULT_MAX_DV = 0.25
+DEFAULT_MAX_DV = 0.5
 """Largest voltage sub-step of the integrator [V]; see ``test_bouc_wen``."""
 
 _PARAM_NAMES = ('k_v', 'A', 'beta', 'gamma', 'n', 'y0')

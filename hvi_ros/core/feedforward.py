@@ -30,6 +30,11 @@ __all__ = [
     'paper_feedforward_step',
 ]
 
+# Right after a reversal dz/dy is about three times dz/dv (the loop is flat
+# there), so the inverse takes output sub-steps of half the forward model's
+# voltage sub-step times k_v, for the same accuracy.
+_OUTPUT_STEP_FRACTION = 0.5
+
 # Coefficient layout shared by both kernels.
 _K_V, _A, _BETA, _GAMMA, _N, _Y0, _MAX_DV, _V_MIN, _V_MAX = range(9)
 
@@ -93,7 +98,8 @@ def inverse_feedforward_step(state, coeffs, y_d):
     k_v, a, beta, gamma, n = coeffs[_K_V], coeffs[_A], coeffs[_BETA], coeffs[_GAMMA], coeffs[_N]
     dy = y_d - (k_v * v + coeffs[_Y0] + z)
     if dy != 0.0:
-        z_new = _advance_z_in_output(z, dy, a, beta, gamma, n, k_v, k_v * coeffs[_MAX_DV])
+        z_new = _advance_z_in_output(z, dy, a, beta, gamma, n, k_v,
+                                     _OUTPUT_STEP_FRACTION * k_v * coeffs[_MAX_DV])
         v_new = (y_d - coeffs[_Y0] - z_new) / k_v
         v_limited = min(max(v_new, coeffs[_V_MIN]), coeffs[_V_MAX])
         if v_limited != v_new:
