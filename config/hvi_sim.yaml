@@ -58,6 +58,8 @@
     expected_displacement_subscribers: 1
     # Lockstep start: matched subscriptions of /clock to wait for [-]; read-only
     expected_clock_subscribers: 1
+    # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
+    diagnostics_period_s: 1.0
 
 /**/displacement_sensor:
   ros__parameters:
@@ -75,6 +77,8 @@
     range_max_m: 7.5e-05
     # Seed of the noise generator [-]; read-only
     seed: 0
+    # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
+    diagnostics_period_s: 1.0
 
 /**/reference_generator:
   ros__parameters:
@@ -104,6 +108,8 @@
     multisine_amplitudes_m: [3.973055645996822e-06, 3.973055645996822e-06, 3.973055645996822e-06]
     # Frequency of each component: multisine [Hz]
     multisine_frequencies_hz: [10.0, 60.0, 200.0]
+    # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
+    diagnostics_period_s: 1.0
 
 /**/feedforward_compensator:
   ros__parameters:
@@ -128,6 +134,8 @@
     v_max: 150.0
     # Voltage the loop rests at before the first sample, from v_min to v_max [V]; read-only
     initial_voltage: 15.0
+    # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
+    diagnostics_period_s: 1.0
 
 /**/hybrid_controller:
   ros__parameters:
@@ -165,3 +173,5 @@
     # Reliability of the measured_displacement subscription; best_effort connects to
     #   sensor-data publishers (real time only) [-]; read-only; one of reliable, best_effort
     measurement_qos: reliable
+    # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
+    diagnostics_period_s: 1.0

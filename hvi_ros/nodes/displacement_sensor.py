@@ -14,6 +14,12 @@ before the first one arrives).
 
 The noise generator is seeded with ``seed`` and draws one value per
 measurement, so a lockstep run repeats the offline loop's noise sequence.
+
+Input checks (:class:`hvi_ros.nodes.input_guard.InputGuard`, logged once
+per burst, counted in the health report on ``/diagnostics``): a
+non-finite displacement is replaced by the last good one (a lockstep
+sample is still measured and published, so the loop goes on). A reading
+clamped to the measuring range is counted as out of range.
 """
 
 import math
@@ -21,9 +27,11 @@ import sys
 
 from hvi_ros.core.presets import DEFAULT_SENSOR
 from hvi_ros.core.sensor import CapacitiveSensor, SensorParams
+from hvi_ros.nodes.health import HealthReporter, OK, WARN
+from hvi_ros.nodes.input_guard import InputGuard, LoopMonitor
 from hvi_ros.nodes.parameters import (
-    follow_clock_spec, NodeParameters, ParamSpec, sample_rate_spec, take_parameters,
-    time_mode_spec,
+    diagnostics_period_spec, follow_clock_spec, NodeParameters, ParamSpec, sample_rate_spec,
+    take_parameters, time_mode_spec,
 )
 from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.nodes.spin import run_node
@@ -53,6 +61,7 @@ PARAMETERS = (
     sample_rate_spec(),
     time_mode_spec(),
     follow_clock_spec(),
+    diagnostics_period_spec(),
 )
 """Parameters of the node, SI units."""
 
@@ -89,6 +98,9 @@ class DisplacementSensor(Node):
         self._sensor = self._node_parameters.candidate
         self._settled = False
         self._latest = math.nan
+        self._guard = InputGuard('displacement', self.get_logger())
+        self._samples = 0
+        self._clamped = 0
         self._output = Float64()
         time_mode = values['time_mode']
         follow_sim_time(self, time_mode, values['follow_clock'])
@@ -98,26 +110,42 @@ class DisplacementSensor(Node):
         self.create_subscription(
             Float64, 'displacement', self._on_displacement_lockstep if lockstep
             else self._on_displacement, subscription_qos(time_mode))
+        self._monitor = None if lockstep else LoopMonitor(1.0 / values['sample_rate_hz'])
         if not lockstep:
             self.create_timer(1.0 / values['sample_rate_hz'], self._on_timer)
+        self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
 
     def _apply(self, candidate, changed):
         take_parameters(self._sensor, candidate)
+
+    def _health(self):
+        values = {'time_mode': 'realtime' if self._monitor else 'lockstep',
+                  'samples': self._samples, **self._guard.items(),
+                  'readings at the range limit': self._clamped,
+                  'saturated fraction': self._clamped / max(self._samples, 1)}
+        if self._monitor is not None:
+            values['loop overruns'] = self._monitor.overruns
+        if self._guard.in_burst:
+            return WARN, 'rejecting displacement', values
+        return OK, 'running', values
 
     def _measure(self, y_true):
         if not self._settled and math.isfinite(y_true):
             self._sensor.reset(y_true)
             self._settled = True
         self._output.data = self._sensor.step(y_true)
+        self._samples += 1
+        self._clamped += self._sensor.saturated
         self._publisher.publish(self._output)
 
     def _on_displacement_lockstep(self, msg):
-        self._measure(msg.data)
+        self._measure(self._guard.check(msg.data))
 
     def _on_displacement(self, msg):
-        self._latest = msg.data
+        self._latest = self._guard.check(msg.data)
 
     def _on_timer(self):
+        self._monitor.tick()
         if self._settled or math.isfinite(self._latest):
             self._measure(self._latest)
 

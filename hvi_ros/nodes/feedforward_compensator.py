@@ -15,6 +15,14 @@ either time mode. ``method`` selects the compensator of
 A change of the model, the limits or the method while running rebuilds the
 compensator from the last voltage and hysteretic state, so the output does
 not restart from rest.
+
+Input checks (:class:`hvi_ros.nodes.input_guard.InputGuard`, logged once
+per burst, counted in the health report on ``/diagnostics``): a
+non-finite setpoint is replaced by the last good one (the rest position
+``k_v * initial_voltage + y0`` at first), and an output is still published
+for it. A setpoint outside the linear reach ``y0 + k_v [v_min, v_max]`` is
+used as it is and counted; the compensator's output stays within
+``[v_min, v_max]`` (outputs at a limit are counted as saturated).
 """
 
 import sys
@@ -22,9 +30,12 @@ import sys
 from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.feedforward import InverseFeedforward, PaperFeedforward
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
+from hvi_ros.nodes.health import HealthReporter, OK, WARN
+from hvi_ros.nodes.input_guard import InputGuard
 from hvi_ros.nodes.parameters import (
-    bouc_wen_specs, check_initial_voltage, check_voltage_limits, follow_clock_spec,
-    initial_voltage_spec, NodeParameters, ParamSpec, time_mode_spec, voltage_limit_specs,
+    bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
+    follow_clock_spec, initial_voltage_spec, NodeParameters, ParamSpec, time_mode_spec,
+    voltage_limit_specs,
 )
 from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.nodes.spin import run_node
@@ -47,6 +58,7 @@ PARAMETERS = (
     initial_voltage_spec(),
     time_mode_spec(),
     follow_clock_spec(),
+    diagnostics_period_spec(),
 )
 """Parameters of the node, SI units."""
 
@@ -83,12 +95,34 @@ class FeedforwardCompensator(Node):
         self._compensator.reset(v=values['initial_voltage'])
         # Load the compiled kernel now, not during the first sample.
         _build(values).step(values['k_v'] * values['initial_voltage'] + values['y0'])
+        self._guard = InputGuard(
+            'displacement_setpoint', self.get_logger(),
+            initial=values['k_v'] * values['initial_voltage'] + values['y0'], out_of_range='pass')
+        self._set_limits(values)
+        self._samples = 0
+        self._saturated = 0
         self._output = Float64()
         follow_sim_time(self, values['time_mode'], values['follow_clock'])
         self._publisher = self.create_publisher(Float64, 'feedforward_voltage',
                                                 LOOP_PUBLISHER_QOS)
         self.create_subscription(Float64, 'displacement_setpoint', self._on_setpoint,
                                  subscription_qos(values['time_mode']))
+        self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
+
+    def _set_limits(self, values):
+        k_v, y0, v_min, v_max = values['k_v'], values['y0'], values['v_min'], values['v_max']
+        self._limits = (v_min, v_max)
+        self._guard.set_range(y0 + k_v * v_min, y0 + k_v * v_max)
+
+    def _health(self):
+        values = {'method': self._node_parameters.values['method'],
+                  'time_mode': self._node_parameters.values['time_mode'],
+                  'samples': self._samples, **self._guard.items(),
+                  'saturated samples': self._saturated,
+                  'saturated fraction': self._saturated / max(self._samples, 1)}
+        if self._guard.in_burst:
+            return WARN, 'rejecting displacement_setpoint', values
+        return OK, 'running', values
 
     def _apply(self, candidate, changed):
         old = self._compensator
@@ -97,9 +131,15 @@ class FeedforwardCompensator(Node):
         else:
             candidate.reset(v=old.voltage, z=float(old.state[1]))
         self._compensator = candidate
+        self._set_limits(self._node_parameters.values)
 
     def _on_setpoint(self, msg):
-        self._output.data = self._compensator.step(msg.data)
+        voltage = self._compensator.step(self._guard.check(msg.data))
+        self._samples += 1
+        v_min, v_max = self._limits
+        if not v_min < voltage < v_max:
+            self._saturated += 1
+        self._output.data = voltage
         self._publisher.publish(self._output)
 
 

@@ -26,7 +26,23 @@ output is always within ``[v_min, v_max]``:
   ``sensor_timeout_s`` (or none): the linear voltage ``(y_d - y0) / k_v``
   stands in for it.
 
-Each change of these conditions is logged once. Parameter changes are
+Each change of these conditions is logged once.
+
+Input checks (:class:`hvi_ros.nodes.input_guard.InputGuard`, logged once
+per burst, counted in the health report): a non-finite setpoint or
+feedforward voltage is replaced by the last good one (none yet: the drive
+is held); a feedforward voltage outside ``[v_min, v_max]`` is clamped into
+it; a setpoint outside the linear reach ``y0 + k_v [v_min, v_max]`` is
+used as it is (the drive saturates, the anti-windup holds the integral) and
+counted. A non-finite measurement marks the measurement invalid for that
+sample in lockstep (feedforward plus frozen integral); in real time it is
+not taken, so the last good one is used until it goes stale. In lockstep a
+rejected sample still counts as that sample's message, so the queues stay
+aligned.
+
+A change of ``v_min`` or ``v_max`` applies from the next sample: the last
+drive voltage is clamped into the new limits at once, so the slew limit
+cannot hold the drive outside them. Parameter changes are
 bumpless: new gains keep the integral (the proportional change is absorbed
 by it), and a switch into ``pi`` or ``hybrid`` sets the integral so that the
 drive continues from its last value.
@@ -40,10 +56,12 @@ import sys
 from hvi_ros.core.controller import CONTROL_MODES, HybridController
 from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI
+from hvi_ros.nodes.health import HealthReporter, OK, WARN
+from hvi_ros.nodes.input_guard import InputGuard, LoopMonitor
 from hvi_ros.nodes.parameters import (
-    bouc_wen_specs, check_initial_voltage, check_voltage_limits, follow_clock_spec,
-    initial_voltage_spec, NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec,
-    voltage_limit_specs,
+    bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
+    follow_clock_spec, initial_voltage_spec, NodeParameters, ParamSpec, sample_rate_spec,
+    time_mode_spec, voltage_limit_specs,
 )
 from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, RELIABILITY_CHOICES, subscription_qos
 from hvi_ros.nodes.spin import run_node
@@ -88,6 +106,7 @@ PARAMETERS = (
               'Reliability of the measured_displacement subscription; best_effort connects '
               'to sensor-data publishers (real time only) [-]',
               read_only=True, choices=RELIABILITY_CHOICES),
+    diagnostics_period_spec(),
 )
 """Parameters of the node, SI units."""
 
@@ -151,6 +170,14 @@ class HybridControllerNode(Node):
         # Load the compiled kernel now, not during the first sample.
         _build(values).step(0.0, 0.0, 0.0)
         self._last_feedforward = math.nan
+        logger = self.get_logger()
+        self._input_guards = (InputGuard('displacement_setpoint', logger, out_of_range='pass'),
+                        InputGuard('feedforward_voltage', logger, out_of_range='clamp'),
+                        InputGuard('measured_displacement', logger))
+        self._samples = 0
+        self._saturated = 0
+        self._stale_episodes = 0
+        self._status = 0
         self._configure(values)
         self._output = Float64()
         time_mode = values['time_mode']
@@ -170,18 +197,23 @@ class HybridControllerNode(Node):
         else:
             self._latest = [math.nan, math.nan, math.nan]
             self._received_ns = [None, None, None]
-            self._status = 0
             for index, (topic, qos) in enumerate(topics):
                 self.create_subscription(Float64, topic, partial(self._on_realtime, index),
                                          qos)
+            self._monitor = LoopMonitor(1.0 / values['sample_rate_hz'])
             self.create_timer(1.0 / values['sample_rate_hz'], self._on_timer)
+        self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
 
     def _configure(self, values):
         mode = values['mode']
         self._needs_feedforward = mode in _FEEDFORWARD_MODES
         self._needs_measurement = mode in _PI_MODES
         self._timeout_ns = round(values['sensor_timeout_s'] * 1e9)
-        self._linear = (values['k_v'], values['y0'])
+        k_v, y0, v_min, v_max = values['k_v'], values['y0'], values['v_min'], values['v_max']
+        self._linear = (k_v, y0)
+        self._limits = (v_min, v_max)
+        self._input_guards[_SETPOINT].set_range(y0 + k_v * v_min, y0 + k_v * v_max)
+        self._input_guards[_FEEDFORWARD].set_range(v_min, v_max)
 
     def _apply(self, candidate, changed):
         law = self._law
@@ -189,28 +221,40 @@ class HybridControllerNode(Node):
         law.pi.set_params(candidate.pi.params)
         law.coeffs = candidate.coeffs
         law.mode = candidate.mode
+        # The limits come before the slew limit: the last output (state[0],
+        # where the slew window is centred) moves into new limits at once.
+        values = self._node_parameters.values
+        law.state[0] = min(max(law.voltage, values['v_min']), values['v_max'])
         if law.mode != previous_mode and law.mode in _PI_MODES:
             feedforward = self._last_feedforward if law.mode == 'hybrid' else 0.0
             law.pi.reset(integral=law.voltage - (feedforward if math.isfinite(feedforward)
                                                  else 0.0))
-        self._configure(self._node_parameters.values)
+        self._configure(values)
         if self._lockstep:
             # A mode that needs fewer inputs may complete queued samples.
             self._lockstep_step()
 
     def _publish(self, voltage):
+        self._samples += 1
+        v_min, v_max = self._limits
+        if not v_min < voltage < v_max:
+            self._saturated += 1
         self._output.data = voltage
         self._publisher.publish(self._output)
 
     def _on_lockstep(self, index, msg):
+        guard = self._input_guards[index]
+        value = guard.check(msg.data)
+        if index == _MEASUREMENT and guard.in_burst:
+            value = math.nan  # marks the measurement of this sample invalid
         if index == _FEEDFORWARD:
             # Also when dropped: the best guess of the coming one, for a
             # bumpless switch into hybrid.
-            self._last_feedforward = msg.data
+            self._last_feedforward = value
         if self._owed[index]:
             self._owed[index] -= 1
             return
-        self._queues[index].append(msg.data)
+        self._queues[index].append(value)
         self._lockstep_step()
 
     def _take(self, index):
@@ -231,7 +275,11 @@ class HybridControllerNode(Node):
             self._publish(self._law.step(y_d, v_ff, y_m, True))
 
     def _on_realtime(self, index, msg):
-        self._latest[index] = msg.data
+        guard = self._input_guards[index]
+        value = guard.check(msg.data)
+        if guard.in_burst:
+            return  # not fresh: the last good value goes stale in time
+        self._latest[index] = value
         self._received_ns[index] = self.get_clock().now().nanoseconds
 
     def _fresh(self, index, now_ns):
@@ -239,6 +287,7 @@ class HybridControllerNode(Node):
         return received is not None and now_ns - received <= self._timeout_ns
 
     def _on_timer(self):
+        self._monitor.tick()
         self._realtime_step(self.get_clock().now().nanoseconds)
 
     def _realtime_step(self, now_ns):
@@ -263,12 +312,33 @@ class HybridControllerNode(Node):
         self._publish(voltage)
 
     def _report(self, status):
+        if status & _STALE_MEASUREMENT and not self._status & _STALE_MEASUREMENT:
+            self._stale_episodes += 1
         self._status = status
         if status:
             self.get_logger().warning('; '.join(
                 text for bit, text in _CONDITIONS if status & bit))
         else:
             self.get_logger().info('all inputs fresh')
+
+    def _health(self):
+        values = {'mode': self._law.mode,
+                  'time_mode': 'lockstep' if self._lockstep else 'realtime'}
+        for guard in self._input_guards:
+            values.update(guard.items())
+        values.update({'samples': self._samples, 'saturated samples': self._saturated,
+                       'saturated fraction': self._saturated / max(self._samples, 1),
+                       'stale inputs': '; '.join(
+                           text for bit, text in _CONDITIONS if self._status & bit) or 'none',
+                       'stale measurement episodes': self._stale_episodes})
+        if not self._lockstep:
+            values['loop overruns'] = self._monitor.overruns
+        bursts = [guard.name for guard in self._input_guards if guard.in_burst]
+        if self._status or bursts:
+            problems = [text for bit, text in _CONDITIONS if self._status & bit]
+            problems += [f'rejecting {name}' for name in bursts]
+            return WARN, '; '.join(problems), values
+        return OK, 'running', values
 
 
 def main(args=None):

@@ -43,9 +43,10 @@ from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 
 __all__ = [
-    'INITIAL_VOLTAGE', 'NodeParameters', 'ParamSpec', 'SAMPLE_RATE_HZ', 'bouc_wen_specs',
-    'check_initial_voltage', 'check_voltage_limits', 'follow_clock_spec', 'initial_voltage_spec',
-    'sample_rate_spec', 'take_parameters', 'time_mode_spec', 'voltage_limit_specs',
+    'DIAGNOSTICS_PERIOD_S', 'INITIAL_VOLTAGE', 'NodeParameters', 'ParamSpec', 'SAMPLE_RATE_HZ',
+    'bouc_wen_specs', 'check_initial_voltage', 'check_voltage_limits', 'diagnostics_period_spec',
+    'follow_clock_spec', 'initial_voltage_spec', 'sample_rate_spec', 'take_parameters',
+    'time_mode_spec', 'voltage_limit_specs',
 ]
 
 SAMPLE_RATE_HZ = 10000.0
@@ -53,6 +54,9 @@ SAMPLE_RATE_HZ = 10000.0
 
 INITIAL_VOLTAGE = PAPER_TEST['v_mean'] - PAPER_TEST['v_amplitude']
 """Default rest voltage [V]: where the paper's test drive starts, 15 V."""
+
+DIAGNOSTICS_PERIOD_S = 1.0
+"""Default period of the health reports on ``/diagnostics`` [s]."""
 
 
 def _kind(default):
@@ -345,6 +349,22 @@ def follow_clock_spec():
     return ParamSpec('follow_clock', True,
                      'Lockstep: set use_sim_time, so that the node clock follows /clock; false '
                      'saves a /clock callback per sample [-]', read_only=True)
+
+
+def diagnostics_period_spec():
+    """
+    Return the spec of ``diagnostics_period_s``.
+
+    Returns
+    -------
+    ParamSpec
+        Read-only report period of :mod:`hvi_ros.nodes.health`, default
+        :data:`DIAGNOSTICS_PERIOD_S`.
+
+    """
+    return ParamSpec('diagnostics_period_s', DIAGNOSTICS_PERIOD_S,
+                     'Period of the health reports on /diagnostics, steady time; 0 = none [s]',
+                     low=0.0, read_only=True)
 
 
 def sample_rate_spec():

@@ -22,6 +22,14 @@ observers outside the loop (a recorder, a test) that must see sample 0.
 
 Real time: a timer at ``sample_rate_hz`` of the node clock applies the
 latest drive voltage (``initial_voltage`` before the first).
+
+Input checks (:class:`hvi_ros.nodes.input_guard.InputGuard`, logged once
+per burst, counted in the health report on ``/diagnostics``): a
+non-finite drive voltage or disturbance is replaced by the last good one
+(the drive starts from ``initial_voltage``, the disturbance from 0); a
+drive voltage outside ``[v_min, v_max]`` is clamped by the amplifier and
+counted as saturated. In lockstep a rejected drive voltage still advances
+the plant by one sample, so the loop goes on.
 """
 
 import sys
@@ -30,10 +38,12 @@ import time
 from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.plant import PiezoPlant, PlantParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
+from hvi_ros.nodes.health import HealthReporter, OK, WARN
+from hvi_ros.nodes.input_guard import InputGuard, LoopMonitor
 from hvi_ros.nodes.parameters import (
-    bouc_wen_specs, check_initial_voltage, check_voltage_limits, initial_voltage_spec,
-    NodeParameters, ParamSpec, sample_rate_spec, take_parameters, time_mode_spec,
-    voltage_limit_specs,
+    bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
+    initial_voltage_spec, NodeParameters, ParamSpec, sample_rate_spec, take_parameters,
+    time_mode_spec, voltage_limit_specs,
 )
 from hvi_ros.nodes.qos import INPUT_QOS, LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.nodes.spin import run_node
@@ -73,6 +83,7 @@ PARAMETERS = (
     ParamSpec('expected_clock_subscribers', 1,
               'Lockstep start: matched subscriptions of /clock to wait for [-]',
               low=0, read_only=True),
+    diagnostics_period_spec(),
 )
 """Parameters of the node, SI units."""
 
@@ -123,6 +134,13 @@ class PlantSimulator(Node):
         self._output = Float64()
         self._clock_msg = Clock()
         lockstep = values['time_mode'] == 'lockstep'
+        logger = self.get_logger()
+        self._drive_guard = InputGuard('drive_voltage', logger, initial=self._drive,
+                                       low=values['v_min'], high=values['v_max'],
+                                       out_of_range='clamp')
+        self._disturbance_guard = InputGuard('disturbance', logger, initial=0.0)
+        self._monitor = None if lockstep else LoopMonitor(1.0 / self._rate)
+        self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
         self._displacement_pub = self.create_publisher(Float64, 'displacement',
                                                        LOOP_PUBLISHER_QOS)
         self._drive_sub = self.create_subscription(
@@ -147,9 +165,23 @@ class PlantSimulator(Node):
 
     def _apply(self, candidate, changed):
         take_parameters(self._plant, candidate)
+        values = self._node_parameters.values
+        self._drive_guard.set_range(values['v_min'], values['v_max'])
+
+    def _health(self):
+        guards = (self._drive_guard, self._disturbance_guard)
+        values = {'time_mode': 'realtime' if self._monitor else 'lockstep',
+                  'running': self._running or self._monitor is not None, 'samples': self._step}
+        for guard in guards:
+            values.update(guard.items())
+        values['saturated fraction'] = self._drive_guard.out_of_range / max(self._step, 1)
+        if self._monitor is not None:
+            values['loop overruns'] = self._monitor.overruns
+        bursts = [f'rejecting {guard.name}' for guard in guards if guard.in_burst]
+        return (WARN, '; '.join(bursts), values) if bursts else (OK, 'running', values)
 
     def _on_disturbance(self, msg):
-        self._disturbance = msg.data
+        self._disturbance = self._disturbance_guard.check(msg.data)
 
     def _try_start(self):
         displacement, clock = self._expected
@@ -177,7 +209,8 @@ class PlantSimulator(Node):
     def _on_drive_lockstep(self, msg):
         if not self._running:
             return
-        self._output.data = self._plant.step(msg.data, self._disturbance)
+        self._output.data = self._plant.step(self._drive_guard.check(msg.data),
+                                             self._disturbance)
         self._step += 1
         if self._step == self._steps:
             self._finish()
@@ -188,9 +221,10 @@ class PlantSimulator(Node):
         self._displacement_pub.publish(self._output)
 
     def _on_drive(self, msg):
-        self._drive = msg.data
+        self._drive = self._drive_guard.check(msg.data)
 
     def _on_timer(self):
+        self._monitor.tick()
         self._output.data = self._plant.step(self._drive, self._disturbance)
         self._displacement_pub.publish(self._output)
         self._step += 1

@@ -22,6 +22,9 @@ Lockstep: one setpoint per ``/clock`` message, at that message's time.
 Real time: a timer at ``sample_rate_hz``, with ``t`` the node-clock time
 since the first tick. Every parameter except the time settings can change
 while the node runs; the new signal applies from the next sample.
+
+Its health report on ``/diagnostics`` gives the signal kind, the samples
+published and, in real time, the loop overruns.
 """
 
 import math
@@ -29,8 +32,11 @@ import sys
 
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, PAPER_TEST
 from hvi_ros.core.references import CHIRP_METHODS, make_reference
+from hvi_ros.nodes.health import HealthReporter, OK
+from hvi_ros.nodes.input_guard import LoopMonitor
 from hvi_ros.nodes.parameters import (
-    follow_clock_spec, NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec,
+    diagnostics_period_spec, follow_clock_spec, NodeParameters, ParamSpec, sample_rate_spec,
+    time_mode_spec,
 )
 from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.nodes.spin import run_node
@@ -80,6 +86,7 @@ PARAMETERS = (
     sample_rate_spec(),
     time_mode_spec(),
     follow_clock_spec(),
+    diagnostics_period_spec(),
 )
 """Parameters of the node, SI units."""
 
@@ -137,12 +144,16 @@ class ReferenceGenerator(Node):
         values = self._node_parameters.values
         self._reference = self._node_parameters.candidate
         self._start_ns = None
+        self._samples = 0
         self._output = Float64()
         time_mode = values['time_mode']
         follow_sim_time(self, time_mode, values['follow_clock'])
         self._publisher = self.create_publisher(Float64, 'displacement_setpoint',
                                                 LOOP_PUBLISHER_QOS)
-        if time_mode == 'lockstep':
+        lockstep = time_mode == 'lockstep'
+        self._monitor = None if lockstep else LoopMonitor(1.0 / values['sample_rate_hz'])
+        self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
+        if lockstep:
             self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock,
                                      subscription_qos(time_mode))
         else:
@@ -151,7 +162,16 @@ class ReferenceGenerator(Node):
     def _apply(self, candidate, changed):
         self._reference = candidate
 
+    def _health(self):
+        values = {'kind': self._node_parameters.values['kind'],
+                  'time_mode': 'realtime' if self._monitor else 'lockstep',
+                  'samples': self._samples}
+        if self._monitor is not None:
+            values['loop overruns'] = self._monitor.overruns
+        return OK, 'running', values
+
     def _publish(self, t):
+        self._samples += 1
         self._output.data = self._reference(t)
         self._publisher.publish(self._output)
 
@@ -159,6 +179,7 @@ class ReferenceGenerator(Node):
         self._publish(clock_seconds(msg.clock))
 
     def _on_timer(self):
+        self._monitor.tick()
         now_ns = self.get_clock().now().nanoseconds
         if self._start_ns is None:
             self._start_ns = now_ns

@@ -1,0 +1,81 @@
+"""
+Health of a node, published as diagnostic_msgs/DiagnosticArray on ``/diagnostics``.
+
+:class:`HealthReporter` publishes, every ``diagnostics_period_s`` of steady
+(wall) time, one ``DiagnosticStatus`` for its node: ``name`` is the node's
+fully qualified name, ``hardware_id`` is ``'hvi_ros'``, and the level,
+message and key/values come from a callable of the node. The counters
+behind them are kept by :mod:`hvi_ros.nodes.input_guard`; the timer runs
+on the steady clock, so a lockstep graph (simulated time) reports too, and
+the loop does no work for it.
+
+``/diagnostics`` is absolute, as ROS diagnostic aggregators expect.
+"""
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from hvi_ros.nodes.timing import steady_clock
+
+__all__ = ['DIAGNOSTICS_TOPIC', 'ERROR', 'HealthReporter', 'OK', 'WARN']
+
+DIAGNOSTICS_TOPIC = '/diagnostics'
+"""Topic of the node health reports."""
+
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+"""Levels of a report."""
+
+
+def _text(value):
+    if isinstance(value, float):
+        return f'{value:.6g}'
+    return str(value)
+
+
+class HealthReporter:
+    """
+    Publish a node's health periodically.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node.
+    period_s : float
+        Report period of steady time [s]; 0 publishes nothing.
+    status : callable
+        ``status() -> (level, message, values)``: a level (:data:`OK`,
+        :data:`WARN`, :data:`ERROR`), a one-line message and a dict of
+        key/values (converted with ``str``).
+
+    """
+
+    def __init__(self, node, period_s, status):
+        self._node = node
+        self._status = status
+        self._publisher = None
+        if period_s > 0.0:
+            self._publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+            node.create_timer(period_s, self.publish, clock=steady_clock())
+
+    def report(self):
+        """
+        Return the node's current health.
+
+        Returns
+        -------
+        diagnostic_msgs.msg.DiagnosticStatus
+            One status, named after the node.
+
+        """
+        level, message, values = self._status()
+        return DiagnosticStatus(
+            level=level, name=self._node.get_fully_qualified_name(), message=message,
+            hardware_id='hvi_ros',
+            values=[KeyValue(key=key, value=_text(value)) for key, value in values.items()])
+
+    def publish(self):
+        """Publish the current health once (if reporting is on)."""
+        if self._publisher is None:
+            return
+        array = DiagnosticArray()
+        array.header.stamp = self._node.get_clock().now().to_msg()
+        array.status = [self.report()]
+        self._publisher.publish(array)

@@ -1,0 +1,188 @@
+"""
+Checks of the values arriving on a node's input topics, and loop overruns.
+
+ROS-free bookkeeping used by every node of the graph (see
+:mod:`hvi_ros.nodes.health` for how it is published):
+
+* :class:`InputGuard` checks one input's samples. A non-finite sample is
+  rejected: the node goes on with the last good value. A sample outside the
+  input's range is, depending on the input, rejected, clamped into the range
+  or passed on; either way it is counted. Rejections are logged once per
+  burst: one warning when a burst starts, one info line with the count when
+  good data resumes;
+* :class:`LoopMonitor` counts the timer callbacks of a real-time loop that
+  ran more than one period late.
+
+Both do a comparison and an increment per sample, so they cost the loop
+next to nothing.
+"""
+
+import math
+import time
+
+__all__ = ['InputGuard', 'LoopMonitor', 'OUT_OF_RANGE_ACTIONS']
+
+OUT_OF_RANGE_ACTIONS = ('reject', 'clamp', 'pass')
+"""What an :class:`InputGuard` does with a finite sample outside its range."""
+
+
+class InputGuard:
+    """
+    Accept, clamp or reject the samples of one input; count and report.
+
+    Parameters
+    ----------
+    name : str
+        Input name, used in the log lines and diagnostic keys.
+    logger : object
+        Has ``warning(str)`` and ``info(str)`` (an rclpy logger).
+    initial : float, optional
+        Value used until a good sample arrives (NaN: none).
+    low, high : float, optional
+        Range of the input [unit of the input].
+    out_of_range : str, optional
+        One of :data:`OUT_OF_RANGE_ACTIONS`.
+
+    Attributes
+    ----------
+    last_good : float
+        Last accepted value.
+    rejected : int
+        Samples rejected since the start.
+    out_of_range : int
+        Finite samples outside the range since the start (clamped, passed or
+        rejected).
+    in_burst : bool
+        True while the latest sample was rejected.
+
+    Raises
+    ------
+    ValueError
+        If ``out_of_range`` is unknown.
+
+    """
+
+    def __init__(self, name, logger, initial=math.nan, low=-math.inf, high=math.inf,
+                 out_of_range='reject'):
+        if out_of_range not in OUT_OF_RANGE_ACTIONS:
+            raise ValueError(f'out_of_range must be one of {", ".join(OUT_OF_RANGE_ACTIONS)}, '
+                             f'got {out_of_range!r}')
+        self.name = name
+        self._logger = logger
+        self._action = out_of_range
+        self.last_good = initial
+        self.low, self.high = low, high
+        self.rejected = 0
+        self.out_of_range = 0
+        self.in_burst = False
+        self._burst = 0
+
+    def set_range(self, low, high):
+        """
+        Change the range, e.g. after a parameter change.
+
+        Parameters
+        ----------
+        low, high : float
+            New range [unit of the input].
+
+        """
+        self.low, self.high = low, high
+
+    def check(self, value):
+        """
+        Return the value the node should use for one sample.
+
+        Parameters
+        ----------
+        value : float
+            The sample as it arrived.
+
+        Returns
+        -------
+        float
+            ``value``, clamped into the range where this input clamps, or
+            :attr:`last_good` if the sample is rejected.
+
+        """
+        if not math.isfinite(value):
+            return self._reject(value)
+        if not self.low <= value <= self.high:
+            self.out_of_range += 1
+            if self._action == 'reject':
+                return self._reject(value)
+            if self._action == 'clamp':
+                value = min(max(value, self.low), self.high)
+        if self.in_burst:
+            self.in_burst = False
+            self._logger.info(f'{self.name}: good data again after {self._burst} rejected '
+                              f'sample(s), {self.rejected} in all')
+        self.last_good = value
+        return value
+
+    def _reject(self, value):
+        self.rejected += 1
+        if not self.in_burst:
+            self.in_burst = True
+            self._burst = 0
+            self._logger.warning(f'{self.name}: rejecting {value!r} (outside '
+                                 f'[{self.low!r}, {self.high!r}] or not finite), '
+                                 f'holding {self.last_good!r}')
+        self._burst += 1
+        return self.last_good
+
+    def items(self):
+        """
+        Return the counters as diagnostic key/values.
+
+        Returns
+        -------
+        dict
+            ``{'<name> rejected': int, '<name> out of range': int}``.
+
+        """
+        return {f'{self.name} rejected': self.rejected,
+                f'{self.name} out of range': self.out_of_range}
+
+
+class LoopMonitor:
+    """
+    Count the callbacks of a periodic loop that ran more than a period late.
+
+    Parameters
+    ----------
+    period_s : float
+        Period of the loop [s].
+
+    Attributes
+    ----------
+    overruns : int
+        Callbacks that came more than two periods after the previous one
+        (more than a period late).
+    ticks : int
+        Callbacks so far.
+
+    """
+
+    def __init__(self, period_s):
+        self._limit_ns = 2 * round(period_s * 1e9)
+        self._last_ns = None
+        self.overruns = 0
+        self.ticks = 0
+
+    def tick(self, now_ns=None):
+        """
+        Record one callback.
+
+        Parameters
+        ----------
+        now_ns : int, optional
+            Steady time of the callback [ns]; defaults to
+            :func:`time.monotonic_ns`.
+
+        """
+        now_ns = time.monotonic_ns() if now_ns is None else now_ns
+        if self._last_ns is not None and now_ns - self._last_ns > self._limit_ns:
+            self.overruns += 1
+        self._last_ns = now_ns
+        self.ticks += 1
