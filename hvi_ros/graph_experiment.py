@@ -69,11 +69,14 @@ def _run_graph_once(env, bag, steps, parameters, nodes, say, label):
         shutil.rmtree(bag)
     topics = [topic for topic in RECORDED_TOPICS
               if topic != 'feedforward_voltage' or 'feedforward_compensator' in nodes]
+    # The recorder subscribes to the plant's output only once it hears every
+    # other topic, and the plant starts only once the recorder subscribes.
     recorder = NodeProcess('bag_recorder', env, parameters={
-        'output': bag, 'topics': topics, 'use_sim_time': True})
+        'output': bag, 'topics': topics, 'use_sim_time': True,
+        'subscribe_last': 'displacement'})
     parameters = {node: dict(values) for node, values in parameters.items()}
     # The plant starts once the sensor, the recorder and the observer below
-    # see its output, so that both records begin at sample 0.
+    # subscribe to its output.
     parameters.setdefault('plant_simulator', {}).update(
         steps=steps, expected_displacement_subscribers=3)
     context = rclpy.context.Context()
@@ -90,8 +93,11 @@ def _run_graph_once(env, bag, steps, parameters, nodes, say, label):
         while len(outputs) <= steps:
             # A run that makes no progress for a while has failed.
             if not spin_until(executor, lambda: len(outputs) > seen, _STALL_TIMEOUT_S):
-                raise RuntimeError(f'{label}: no progress for {_STALL_TIMEOUT_S:.0f} s after '
-                                   f'{len(outputs)} of {steps + 1} outputs')
+                raise RuntimeError(
+                    f'{label}: no progress for {_STALL_TIMEOUT_S:.0f} s after {len(outputs)} '
+                    f'of {steps + 1} outputs; plant log:\n'
+                    f'{graph["plant_simulator"].stderr()[-1500:]}\nrecorder log:\n'
+                    f'{recorder.stderr()[-1500:]}')
             seen = len(outputs)
         elapsed = time.monotonic() - started
         # Let the recorder take what is still in flight before it closes.
