@@ -3,11 +3,16 @@ Entry-point plumbing shared by the nodes: initialise, spin, shut down.
 
 A node's ``main`` returns an exit code: 0 after Ctrl-C (SIGINT), SIGTERM or
 an external shutdown, with no traceback; 1 with one error line when the
-parameters given at start-up are refused.
+parameters given at start-up are refused, or when rcl cannot parse the
+command line (a parameter file that is missing or not valid YAML).
 """
+
+import re
+
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.logging import get_logger
 
 __all__ = ['ParameterError', 'run_node']
@@ -46,10 +51,17 @@ def run_node(factory, args=None):
     Returns
     -------
     int
-        0 on a clean shutdown, 1 if the start-up parameters were refused.
+        0 on a clean shutdown, 1 if the command line or the start-up
+        parameters were refused.
 
     """
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except rclpy_implementation.RCLError as error:
+        # rcl appends the C source locations (', at file.c:123'): not for users.
+        reason = re.sub(r'\s*,? at \S+:\d+', '', ' '.join(str(error).split()))
+        get_logger('hvi_ros').error(f'invalid command line: {reason}')
+        return 1
     node = None
     try:
         node = factory()
