@@ -56,7 +56,7 @@ def plot_identification(v, y, y_model, k_v, y0, path):
 
 def plot_run(t, y_d, y_a, v, title, path):
     """
-    Save a run's figure: time response, error and voltage-output loop.
+    Save a run's figure: time response, error, linearity and drive loop.
 
     Parameters
     ----------
@@ -73,16 +73,22 @@ def plot_run(t, y_d, y_a, v, title, path):
 
     """
     t, y_d, y_a, v = (np.asarray(x, dtype=float) for x in (t, y_d, y_a, v))
-    figure, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    figure, axes = plt.subplots(1, 4, figsize=(18, 4.2))
     axes[0].plot(t * 1e3, y_d * _UM, lw=1.0, label='desired $y_d$')
     axes[0].plot(t * 1e3, y_a * _UM, lw=0.8, ls='--', label='actual $y_a$')
     axes[0].set(xlabel='time [ms]', ylabel='displacement [um]', title='(a) output')
     axes[0].legend()
     axes[1].plot(t * 1e3, (y_a - y_d) * _UM, lw=0.8)
     axes[1].set(xlabel='time [ms]', ylabel='error [um]', title='(b) error $y_a - y_d$')
-    axes[2].plot(v, y_a * _UM, lw=0.8)
-    axes[2].set(xlabel='drive voltage [V]', ylabel='displacement [um]',
-                title='(c) drive voltage against output')
+    axes[2].plot(y_d * _UM, y_a * _UM, lw=0.8, label='actual')
+    span = np.array([y_d.min(), y_d.max()]) * _UM
+    axes[2].plot(span, span, lw=0.8, ls=':', color='k', label='linear')
+    axes[2].set(xlabel='desired displacement [um]', ylabel='actual displacement [um]',
+                title='(c) linearity: actual against desired')
+    axes[2].legend()
+    axes[3].plot(v, y_a * _UM, lw=0.8)
+    axes[3].set(xlabel='drive voltage [V]', ylabel='displacement [um]',
+                title='(d) drive voltage against output')
     for axis in axes:
         axis.grid(alpha=0.3)
     figure.suptitle(title)
