@@ -38,9 +38,10 @@ COUNT = 500
 PROBE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4 * COUNT,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Transient local: messages sent before this end matched the player are not lost.
 LISTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20 * COUNT,
                         reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 @pytest.fixture(scope='module')
@@ -116,18 +117,27 @@ def wait_matched(probe, publishers, process):
     assert process.returncode is None, process.stderr()
 
 
-def publish_pairs(publishers, count, clock=None, dt_ns=1_000_000):
-    """Publish sample k as ``k`` on the first topic and ``-k - 1`` on the second."""
-    first, second = publishers
+def publish_pairs(publishers, count, clock=None, dt_ns=1_000_000, first=0):
+    """Publish sample k as ``first + k`` on one topic and ``-first - k - 1`` on the other."""
+    one, other = publishers
     message = Clock()
     for k in range(count):
         if clock is not None:
             message.clock.sec, message.clock.nanosec = divmod(k * dt_ns, 1_000_000_000)
             clock.publish(message)
-        first.publish(Float64(data=float(k)))
-        second.publish(Float64(data=float(-k - 1)))
+        one.publish(Float64(data=float(first + k)))
+        other.publish(Float64(data=float(-first - k - 1)))
     for publisher in publishers:
         assert publisher.wait_for_all_acked(Duration(seconds=TIMEOUT))
+
+
+def set_parameter(probe, node, name, value):
+    client = probe.node.create_client(SetParameters, f'{node}/set_parameters')
+    future = client.call_async(SetParameters.Request(
+        parameters=[Parameter(name, value=value).to_parameter_msg()]))
+    assert probe.spin_until(future.done), f'{node} did not answer'
+    probe.node.destroy_client(client)
+    return future.result().results[0]
 
 
 def assert_clean_exit(process, code, sig):
@@ -135,48 +145,39 @@ def assert_clean_exit(process, code, sig):
     assert 'Traceback' not in process.stderr()
 
 
-def test_recorder_keeps_every_message_until_stopped(tmp_path, env, probe, processes):
-    cases = [('mcap', signal.SIGINT), ('sqlite3', signal.SIGINT), ('sqlite3', signal.SIGTERM)]
-    bags = [tmp_path / f'{storage}_{sig.name}' for storage, sig in cases]
-    # The recorders record the same messages at once.
-    recorders = [start(processes, 'bag_recorder', env, parameters={
+def test_recorders_keep_every_message_until_stopped(tmp_path, env, context, probe, processes):
+    # Three recorders in the root namespace and one in /ns record at once.
+    cases = [('mcap', signal.SIGINT, ''), ('sqlite3', signal.SIGINT, ''),
+             ('sqlite3', signal.SIGTERM, ''), ('mcap', signal.SIGINT, '/ns')]
+    bags = [tmp_path / f'{storage}_{sig.name}{namespace.replace("/", "_")}'
+            for storage, sig, namespace in cases]
+    recorders = [start(processes, 'bag_recorder', env, namespace=namespace, parameters={
         'output': str(bag), 'storage': storage, 'topics': ['a', 'b']})
-        for bag, (storage, _) in zip(bags, cases)]
-    publishers = [probe.publisher('a'), probe.publisher('b')]
-    assert probe.spin_until(lambda: all(p.get_subscription_count() >= len(cases)
-                                        for p in publishers))
-    publish_pairs(publishers, COUNT)
+        for bag, (storage, _, namespace) in zip(bags, cases)]
+    inside = Probe(context, namespace='/ns')
+    try:
+        root = [probe.publisher('a'), probe.publisher('b')]
+        nested = [inside.publisher('a'), inside.publisher('b')]
+        assert probe.spin_until(lambda: all(p.get_subscription_count() >= 3 for p in root)
+                                and all(p.get_subscription_count() >= 1 for p in nested))
+        publish_pairs(root, COUNT)
+        publish_pairs(nested, COUNT, first=COUNT)
+    finally:
+        inside.close()
 
-    for recorder, bag, (storage, sig) in zip(recorders, bags, cases):
+    for recorder, bag, (storage, sig, namespace) in zip(recorders, bags, cases):
         assert_clean_exit(recorder, 0, sig)
         assert (bag / 'metadata.yaml').is_file()
         assert (bag / f'{bag.name}.{"mcap" if storage == "mcap" else "db3"}').is_file()
-        series = read_float64_topics(bag, ['/a', '/b'])
-        np.testing.assert_array_equal(series['/a'].values, np.arange(COUNT))
-        np.testing.assert_array_equal(series['/b'].values, -np.arange(COUNT) - 1.0)
+        topics = [f'{namespace}/a', f'{namespace}/b']
+        series = read_float64_topics(bag, topics)
+        assert {item.topic for item in series.values()} == set(topics)
+        first = COUNT if namespace else 0
+        values = np.arange(first, first + COUNT)
+        np.testing.assert_array_equal(series[topics[0]].values, values)
+        np.testing.assert_array_equal(series[topics[1]].values, -values - 1.0)
         for item in series.values():
             assert np.all(np.diff(item.t_ns) >= 0)
-
-
-def test_namespaced_recorder_records_its_namespace(tmp_path, env, context, processes):
-    bag = tmp_path / 'bag'
-    recorder = start(processes, 'bag_recorder', env, namespace='/ns', parameters={
-        'output': str(bag), 'topics': ['a', 'b']})
-    inside = Probe(context, namespace='/ns')
-    outside = Probe(context)
-    try:
-        publishers = [inside.publisher('a'), inside.publisher('b')]
-        stray = outside.publisher('a')
-        wait_matched(inside, publishers, recorder)
-        stray.publish(Float64(data=1e9))
-        publish_pairs(publishers, COUNT)
-        assert_clean_exit(recorder, 0, signal.SIGINT)
-    finally:
-        inside.close()
-        outside.close()
-    series = read_float64_topics(bag, ['/ns/a', '/ns/b'])
-    assert {item.topic for item in series.values()} == {'/ns/a', '/ns/b'}
-    np.testing.assert_array_equal(series['/ns/a'].values, np.arange(COUNT))
 
 
 def test_recorder_stamps_simulated_time_of_each_sample(tmp_path, env, probe, processes):
@@ -188,6 +189,8 @@ def test_recorder_stamps_simulated_time_of_each_sample(tmp_path, env, probe, pro
     clock = probe.publisher('/clock', Clock)
     wait_matched(probe, publishers + [clock], recorder)
     publish_pairs(publishers, COUNT, clock=clock, dt_ns=dt_ns)
+    # The stamps cannot switch to ROS time halfway.
+    assert not set_parameter(probe, '/bag_recorder', 'use_sim_time', False).successful
 
     assert_clean_exit(recorder, 0, signal.SIGTERM)
     series = read_float64_topics(bag, ['a', 'b'])
@@ -234,22 +237,6 @@ def test_recorder_subscribes_last_topic_once_the_others_have_publishers(tmp_path
     np.testing.assert_array_equal(series['b'].values, -np.arange(COUNT) - 1.0)
 
 
-def test_recorder_refuses_an_unusable_output(tmp_path, env, processes):
-    existing = tmp_path / 'existing'
-    existing.mkdir()
-    blocker = tmp_path / 'file'
-    blocker.write_text('not a folder')
-    cases = {'exists already': existing, 'Not a directory': blocker / 'bag'}
-    recorders = {text: start(processes, 'bag_recorder', env, parameters={'output': str(path)})
-                 for text, path in cases.items()}
-    for text, recorder in recorders.items():
-        assert recorder.wait(TIMEOUT) == 1
-        log = recorder.stderr()
-        assert 'cannot create bag' in log and text in log
-        assert 'Traceback' not in log
-    assert not any(existing.iterdir())
-
-
 @pytest.fixture
 def bag(tmp_path):
     """Write a bag of two topics over 1 s: a_k = k at 2k ms, b_k = -k - 1 at (2k + 1) ms."""
@@ -285,10 +272,7 @@ def test_player_rate_scales_bag_time_per_clock_tick(bag, env, probe, processes):
         'bag_path': str(bag['path']), 'rate': fast, 'publish_clock': True,
         'clock_rate_hz': clock_rate_hz, 'topics': ['a'], 'wait_for_subscribers': 1})
     assert probe.spin_until(lambda: len(clock) >= 4 or player.returncode is not None)
-    client = probe.node.create_client(SetParameters, '/bag_player/set_parameters')
-    future = client.call_async(SetParameters.Request(
-        parameters=[Parameter('rate', Parameter.Type.DOUBLE, slow).to_parameter_msg()]))
-    assert probe.spin_until(future.done) and future.result().results[0].successful
+    assert set_parameter(probe, '/bag_player', 'rate', slow).successful
     assert probe.spin_until(lambda: player.returncode is not None), player.stderr()
     probe.spin_until(lambda: False, 0.2)
     assert player.returncode == 0, player.stderr()
@@ -334,12 +318,26 @@ def test_player_filters_topics_and_applies_its_namespace(bag, env, context, proc
     assert b == []
 
 
-def test_player_refuses_a_bag_it_cannot_read(tmp_path, env, processes):
+def test_unusable_bag_paths_are_one_line_errors(tmp_path, env, processes):
+    existing = tmp_path / 'existing'
+    existing.mkdir()
+    blocker = tmp_path / 'file'
+    blocker.write_text('not a folder')
     corrupt = tmp_path / 'corrupt.mcap'
     corrupt.write_bytes(b'\x89MCAP0\r\n' + bytes(100))
-    players = [start(processes, 'bag_player', env, parameters={'bag_path': str(path)})
-               for path in (corrupt, tmp_path / 'missing')]
-    for player in players:
-        assert player.wait(TIMEOUT) == 1
-        log = player.stderr()
-        assert 'invalid parameters' in log and 'Traceback' not in log
+    cases = [
+        ('bag_recorder', {'output': str(existing)}, 'cannot create bag', 'exists already'),
+        ('bag_recorder', {'output': str(blocker / 'bag')}, 'cannot create bag',
+         'Not a directory'),
+        ('bag_player', {'bag_path': str(corrupt)}, 'cannot read bag', 'corrupt.mcap'),
+        ('bag_player', {'bag_path': str(tmp_path / 'missing')}, 'missing',
+         'no such file or directory'),
+    ]
+    nodes = [start(processes, node, env, parameters=parameters)
+             for node, parameters, *_ in cases]
+    for process, (_, _, what, why) in zip(nodes, cases):
+        assert process.wait(TIMEOUT) == 1, process.stderr()
+        errors = [line for line in process.stderr().splitlines() if 'ERROR' in line]
+        assert len(errors) == 1 and what in errors[0] and why in errors[0], errors
+        assert 'Traceback' not in process.stderr()
+    assert not any(existing.iterdir())

@@ -23,14 +23,17 @@ Time stamps are receive times of the node clock:
   reception time stamp), which does not depend on how late the executor
   takes it;
 * simulated time (``use_sim_time:=true``, as in a lockstep graph): the
-  node subscribes ``/clock`` as well and stamps each message with the
-  latest clock published before the message was (both compared by their
-  publication time stamps, one host clock). That is the simulated time the
+  node drains ``/clock`` as well and stamps each message with the latest
+  clock published before the message was (both compared by their
+  publication time stamps, one host clock). That is the simulated time a
   node clock showed when the message came out, however late the
   recorder's queues are taken, so every message of lockstep sample ``k``
   is stamped with the sample's time exactly. Messages are written once
   the clock has passed them, and messages published before the first
-  clock are stamped 0.
+  clock are stamped 0. rclpy's own ``/clock`` subscription, which would
+  wake the executor for every clock message (a third to a half of a core
+  at 1000 clock messages/s), is dropped: the node clock itself does not
+  follow ``/clock``, and ``use_sim_time`` cannot change while recording.
 
 Start of a lockstep run. The loop's topics are transient local, so a
 sample published before the recorder matched its publisher is still
@@ -65,7 +68,7 @@ from hvi_ros.nodes.parameters import NodeParameters, ParamSpec
 from hvi_ros.nodes.spin import ParameterError
 from hvi_ros.nodes.timing import CLOCK_TOPIC, steady_clock
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.callback_groups import CallbackGroup
 from rclpy.exceptions import ParameterException
@@ -127,7 +130,7 @@ PARAMETERS = (
 
 _NS_PER_S = 1_000_000_000
 _STOP_POLL_S = 0.1
-_DRAIN_PERIOD_S = 0.01
+_DRAIN_PERIOD_S = 0.05
 # Clock history kept behind the oldest message still waiting to be stamped.
 _CLOCK_MARGIN_NS = 2 * _NS_PER_S
 
@@ -310,8 +313,10 @@ class BagRecorder(Node):
         self._clock_values = []
         self._clock_subscription = None
         if self._sim_time:
+            self._stop_following_clock()
             self._clock_subscription = self.create_subscription(
                 Clock, CLOCK_TOPIC, _never_called, self._qos, callback_group=self._drained)
+        self.add_on_set_parameters_callback(self._keep_time_mode)
         self._started = time.monotonic()
         self.create_timer(_DRAIN_PERIOD_S, self._drain, clock=steady_clock())
         self.create_timer(values['flush_period_s'], self._flush, clock=steady_clock())
@@ -338,6 +343,21 @@ class BagRecorder(Node):
 
     def _now_ns(self):
         return self.get_clock().now().nanoseconds
+
+    def _stop_following_clock(self):
+        """Drop rclpy's /clock subscription: it wakes the executor for every clock message."""
+        clock_topic = self.resolve_topic_name(CLOCK_TOPIC)
+        for subscription in list(self.subscriptions):
+            if subscription.topic_name == clock_topic:
+                self.destroy_subscription(subscription)
+
+    def _keep_time_mode(self, parameters):
+        for parameter in parameters:
+            if parameter.name == 'use_sim_time' and parameter.value != self._sim_time:
+                return SetParametersResult(
+                    successful=False, reason='the recorder chooses its time stamps at start: '
+                    'restart it to change use_sim_time')
+        return SetParametersResult(successful=True)
 
     def _subscribe(self, stream):
         stream.subscription = self.create_subscription(
