@@ -10,12 +10,19 @@ default the five topics of the loop) into a new bag at ``output``, in
 Speed. The subscriptions are raw (``raw=True``): a message is taken as its
 CDR bytes, and no message object is built. They are not served by the
 executor (their callback group never runs anything): a timer takes every
-queued message of every subscription each ``_DRAIN_PERIOD_S``, so the cost
-is about a microsecond per message and not one executor wake-up per
-message, and the queues (:data:`RECORD_DEPTH` deep) fill in between. Every
-``flush_period_s`` the taken messages are decoded in bulk with numpy and
-written, and the bag is flushed to disk, so a killed recorder loses at most
-that period.
+queued message of every subscription every 50 ms, so there is no executor
+wake-up per message, and the queues (:data:`RECORD_DEPTH` deep) fill in
+between. Every ``flush_period_s`` the taken messages are decoded in bulk
+with numpy and written, and the bag is flushed to disk. In all a message
+costs about 10 us of CPU.
+
+A killed recorder (SIGKILL, power loss) leaves what was flushed up to
+``flush_period_s`` before, but no ``metadata.yaml``: an ``sqlite3`` bag holds
+its committed rows, which :func:`hvi_ros.bags.read_float64_topics` reads
+as they are (``ros2 bag reindex`` writes the metadata for ``ros2 bag``); an
+``mcap`` bag holds its complete chunks but no summary and footer, which
+rosbags needs, so it must first be rewritten by ``mcap recover`` (then
+``ros2 bag reindex``).
 
 Time stamps are receive times of the node clock:
 
