@@ -1,0 +1,148 @@
+"""
+Input checks and health reports of the plant, sensor and feedforward nodes.
+
+In process, no DDS traffic: each node is built in a ROS context of its own
+and its input callbacks are called directly; its output publisher is
+replaced by a list. Expected values come from the core step objects.
+"""
+
+import math
+import os
+
+from hvi_ros.core.plant import PiezoPlant
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
+from hvi_ros.nodes.displacement_sensor import DisplacementSensor
+from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator
+from hvi_ros.nodes.health import OK, WARN
+from hvi_ros.nodes.hybrid_controller import HybridControllerNode
+from hvi_ros.nodes.parameters import INITIAL_VOLTAGE
+from hvi_ros.nodes.plant_simulator import PlantSimulator
+from hvi_ros.nodes.reference_generator import ReferenceGenerator
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64
+
+DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '79'))
+K_V, Y0 = CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0
+
+
+class Recorder:
+    """Stands in for a node's output publisher."""
+
+    def __init__(self):
+        self.values = []
+
+    def publish(self, msg):
+        self.values.append(msg.data)
+
+
+@pytest.fixture(scope='module')
+def context():
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        ros_context = rclpy.Context()
+        rclpy.init(context=ros_context, domain_id=DOMAIN_ID)
+        yield ros_context
+        rclpy.shutdown(context=ros_context)
+
+
+@pytest.fixture
+def make(context):
+    nodes = []
+
+    def build(node_class, **overrides):
+        node = node_class(context=context, parameter_overrides=[
+            Parameter(name, value=value) for name, value in overrides.items()])
+        nodes.append(node)
+        return node
+
+    yield build
+    for node in nodes:
+        node.destroy_node()
+
+
+def _report(node):
+    status = node.health.report()
+    return status, {item.key: item.value for item in status.values}
+
+
+def test_plant_clamps_and_rejects_drive_voltages_and_keeps_stepping(make):
+    """
+    Lockstep plant: one output per drive voltage, whatever it is.
+
+    A NaN drive is replaced by the last good one, a drive beyond v_max is
+    clamped (the amplifier) and counted as saturated; the outputs equal the
+    core plant's for the drives actually applied.
+    """
+    node = make(PlantSimulator, wait_for_subscribers=False)
+    node._displacement_pub = Recorder()
+    node._clock_pub = type('Sink', (), {'publish': lambda self, msg: None})()
+    drives = [20.0, math.nan, 500.0, -math.inf, 30.0]
+    for drive in drives:
+        node._on_drive_lockstep(Float64(data=drive))
+    plant = PiezoPlant(CALIBRATED_PLANT)
+    plant.reset(INITIAL_VOLTAGE)
+    applied = [20.0, 20.0, CALIBRATED_PLANT.v_max, CALIBRATED_PLANT.v_max, 30.0]
+    expected = [plant.step(v) for v in applied]
+    assert node._displacement_pub.values == expected
+    status, values = _report(node)
+    assert values['drive_voltage rejected'] == '2'
+    assert values['drive_voltage out of range'] == '1'
+    assert status.level == OK and status.hardware_id == 'hvi_ros'
+    assert status.name == '/plant_simulator'
+
+
+def test_plant_holds_the_last_good_disturbance(make):
+    node = make(PlantSimulator, wait_for_subscribers=False)
+    node._on_disturbance(Float64(data=1e-6))
+    node._on_disturbance(Float64(data=math.nan))
+    assert node._disturbance == 1e-6
+    status, values = _report(node)
+    assert status.level == WARN and 'disturbance' in status.message
+    assert values['disturbance rejected'] == '1'
+
+
+def test_sensor_measures_the_last_good_displacement(make):
+    """A NaN displacement is measured as the last good one: one output per input."""
+    node = make(DisplacementSensor, noise_rms_m=0.0, resolution_m=0.0,
+                bandwidth_hz=math.inf)
+    node._publisher = Recorder()
+    for y in (1e-5, math.nan, 2e-5, 1.0):
+        node._on_displacement_lockstep(Float64(data=y))
+    high = node._node_parameters.values['range_max_m']
+    assert node._publisher.values == [1e-5, 1e-5, 2e-5, high]
+    _, values = _report(node)
+    assert values['displacement rejected'] == '1'
+    assert values['readings at the range limit'] == '1'
+
+
+def test_feedforward_answers_every_setpoint_with_a_voltage_within_limits(make):
+    """A NaN setpoint gives the last good one's voltage; a huge one gives v_max."""
+    node = make(FeedforwardCompensator)
+    node._publisher = Recorder()
+    setpoint = K_V * 50.0 + Y0
+    for y_d in (setpoint, math.nan, 1.0):
+        node._on_setpoint(Float64(data=y_d))
+    first, held, high = node._publisher.values
+    assert held == pytest.approx(first, abs=1e-9)
+    assert high == CALIBRATED_PLANT.v_max
+    _, values = _report(node)
+    assert values['displacement_setpoint rejected'] == '1'
+    assert values['displacement_setpoint out of range'] == '1'
+    assert values['saturated samples'] == '1'
+
+
+@pytest.mark.parametrize('node_class', [PlantSimulator, DisplacementSensor, ReferenceGenerator,
+                                        FeedforwardCompensator, HybridControllerNode])
+def test_diagnostics_are_published_on_the_absolute_topic_or_off(make, node_class):
+    """Every node offers /diagnostics at its period; 0 publishes nothing."""
+    node = make(node_class, wait_for_subscribers=False) if node_class is PlantSimulator \
+        else make(node_class)
+    topics = dict(node.get_publisher_names_and_types_by_node(node.get_name(), '/'))
+    assert topics.get('/diagnostics') == ['diagnostic_msgs/msg/DiagnosticArray']
+    status, values = _report(node)
+    assert status.name == node.get_fully_qualified_name() and 'time_mode' in values
+    quiet = make(node_class, diagnostics_period_s=0.0, **(
+        {'wait_for_subscribers': False} if node_class is PlantSimulator else {}))
+    assert quiet.health._publisher is None
