@@ -28,7 +28,8 @@ import tempfile
 import time
 
 from benchlib.report import format_ratio, parse_args, print_table, ratio, write_json
-from hvi_ros.bags import Float64BagWriter, identify_bag, read_float64_topics
+from hvi_ros.bags import Float64BagWriter, read_float64_topics
+from hvi_ros.bags.identify_bag import identify_bag
 from hvi_ros.bags.writer import STORAGES
 from hvi_ros.core.closed_loop import build_loop, run_closed_loop
 from hvi_ros.core.identification import align_zero_order_hold, identify

@@ -311,14 +311,15 @@ def test_reduced_path_gives_the_same_output_at_kept_samples():
 
 
 def test_zero_order_hold_alignment():
-    """Each displacement takes the latest voltage at or before its stamp."""
+    """Each displacement takes the latest voltage stamped strictly before it."""
     t_v = np.array([30, 10, 20])
     volts = np.array([3.0, 1.0, 2.0])
     t_y = np.array([5, 10, 15, 20, 35])
     y = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
     t, v, kept = align_zero_order_hold(t_v, volts, t_y, y)
-    np.testing.assert_array_equal(t, [10, 15, 20, 35])
-    np.testing.assert_array_equal(v, [1.0, 1.0, 2.0, 3.0])
-    np.testing.assert_array_equal(kept, [1.0, 2.0, 3.0, 4.0])
+    # A voltage with the same stamp as a displacement has not acted on it.
+    np.testing.assert_array_equal(t, [15, 20, 35])
+    np.testing.assert_array_equal(v, [1.0, 1.0, 3.0])
+    np.testing.assert_array_equal(kept, [2.0, 3.0, 4.0])
     with pytest.raises(IdentificationError, match='first voltage'):
         align_zero_order_hold(t_v, volts, t_y[:1], y[:1])

@@ -116,7 +116,8 @@ def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
         Called with a line of text at each stage and while reading.
     align : {'stamps', 'sequence'}, optional
         How samples are paired. ``'stamps'``: each displacement with the
-        latest voltage recorded at or before it (recordings of hardware).
+        latest voltage recorded strictly before it (recordings of hardware,
+        and bags stamped with exact simulated time).
         ``'sequence'``: the k-th voltage with the (k+1)-th displacement, for
         bags of a lockstep simulation, where every sample has one message on
         each topic but receipt stamps across topics are not reliable.

@@ -182,10 +182,11 @@ def align_zero_order_hold(t_voltage, voltage, t_displacement, displacement):
     The drive is piecewise constant (the amplifier holds each commanded
     voltage until the next one), and a displacement measured at time ``t``
     is the response to the voltage applied before it. So each displacement
-    sample is paired with the latest voltage received at or before its own
-    time stamp; a voltage stamped after it has not acted yet. Displacement
-    samples before the first voltage have no cause in the record and are
-    dropped.
+    sample is paired with the latest voltage stamped strictly before it; a
+    voltage stamped at the same instant or later has not acted yet (in a
+    bag stamped with simulated time, the voltage computed from a measurement
+    carries that measurement's stamp). Displacement samples with no earlier
+    voltage have no cause in the record and are dropped.
 
     Parameters
     ----------
@@ -224,10 +225,10 @@ def align_zero_order_hold(t_voltage, voltage, t_displacement, displacement):
         raise IdentificationError('no voltage samples')
     order = np.argsort(t_voltage, kind='stable')
     t_voltage, voltage = t_voltage[order], voltage[order]
-    held = np.searchsorted(t_voltage, t_displacement, side='right') - 1
+    held = np.searchsorted(t_voltage, t_displacement, side='left') - 1
     keep = held >= 0
     if not np.any(keep):
-        raise IdentificationError('no displacement sample at or after the first voltage')
+        raise IdentificationError('no displacement sample after the first voltage')
     return t_displacement[keep], voltage[held[keep]], displacement[keep]
 
 

@@ -40,7 +40,8 @@ import sys
 import threading
 import time
 
-from hvi_ros.bags import BagError, identify_bag
+from hvi_ros.bags import BagError
+from hvi_ros.bags.identify_bag import identify_bag
 from hvi_ros.bags.identify_bag import (
     ALIGNMENTS, DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, PARAM_UNITS, params_yaml,
 )
