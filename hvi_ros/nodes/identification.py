@@ -41,9 +41,9 @@ import threading
 import time
 
 from hvi_ros.bags import BagError
-from hvi_ros.bags.identify_bag import identify_bag
 from hvi_ros.bags.identify_bag import (
-    ALIGNMENTS, DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, PARAM_UNITS, params_yaml,
+    ALIGNMENTS, DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, identify_bag, PARAM_UNITS,
+    params_yaml,
 )
 from hvi_ros.cli.identify import format_summary
 from hvi_ros.core.identification import IdentificationError
@@ -85,13 +85,13 @@ PARAMETERS = (
               choices=ALIGNMENTS),
     ParamSpec('output_params', '', 'ROS 2 parameter file to write with the identified '
               'values; empty = none [-]'),
-    ParamSpec('output_report', '', 'JSON report to write with both methods\' results; '
+    ParamSpec('output_report', '', "JSON report to write with both methods' results; "
               'empty = none [-]'),
     ParamSpec('identify_on_start', True, 'Identify from bag_path when the node starts [-]',
               read_only=True),
     ParamSpec('exit_when_done', False, 'Exit after the start identification instead of '
               'serving its results [-]', read_only=True),
-    ParamSpec('target_timeout_s', 5.0, 'Longest wait for each target node\'s parameter '
+    ParamSpec('target_timeout_s', 5.0, "Longest wait for each target node's parameter "
               'services and answers [s], > 0', low=0.0),
 )
 """Scalar parameters of the node; ``target_nodes`` (string array) is declared beside them."""
