@@ -172,8 +172,6 @@ def main(argv=None):
     parser.add_argument('--output', default='results', help='output folder (default results)')
     parser.add_argument('--offline', action='store_true',
                         help='use the offline loop instead of the ROS graph')
-    parser.add_argument('--graph', action='store_true',
-                        help='run through the ROS graph (being verified; not yet the default)')
     parser.add_argument('--domain-id', type=int,
                         default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0),
                         help='ROS domain of the graph (default: $ROS_DOMAIN_ID or 0)')
@@ -185,7 +183,7 @@ def main(argv=None):
             print(line, file=sys.stderr, flush=True)
 
     started = time.monotonic()
-    if args.offline or not args.graph:
+    if args.offline:
         results, source = run_offline(say), 'offline loop'
     else:
         from hvi_ros.graph_experiment import run_graph
