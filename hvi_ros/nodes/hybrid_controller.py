@@ -171,9 +171,10 @@ class HybridControllerNode(Node):
         _build(values).step(0.0, 0.0, 0.0)
         self._last_feedforward = math.nan
         logger = self.get_logger()
-        self._input_guards = (InputGuard('displacement_setpoint', logger, out_of_range='pass'),
-                        InputGuard('feedforward_voltage', logger, out_of_range='clamp'),
-                        InputGuard('measured_displacement', logger))
+        self._input_guards = (
+            InputGuard('displacement_setpoint', logger, out_of_range='pass'),
+            InputGuard('feedforward_voltage', logger, out_of_range='clamp'),
+            InputGuard('measured_displacement', logger))
         self._samples = 0
         self._saturated = 0
         self._stale_episodes = 0
