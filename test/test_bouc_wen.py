@@ -18,7 +18,7 @@ def _sine_drive(cycles=3, samples_per_cycle=167, low=15.0, high=105.0):
     return low + (high - low) * 0.5 * (1.0 - np.cos(phase))
 
 
-def _fine_reference(v, params, refine=800):
+def _fine_reference(v, params, refine=3200):
     """Integrate on a path refined so that each sub-step is tiny."""
     return simulate_hysteresis(v, params, max_dv=DEFAULT_MAX_DV / refine)
 

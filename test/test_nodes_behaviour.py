@@ -193,7 +193,8 @@ def test_inverse_feedforward_drives_the_model_onto_the_setpoint(rig):
     assert voltages == [compensator.step(value) for value in y_d]
     # Independent of the compensator: the model driven by its output.
     model_output = simulate_output(voltages, CALIBRATED_HYSTERESIS, v0=INITIAL_VOLTAGE)
-    np.testing.assert_allclose(model_output, y_d, rtol=0.0, atol=1e-12)
+    # To the integrators' accuracy, 1e-6 of the span.
+    np.testing.assert_allclose(model_output, y_d, rtol=0.0, atol=1e-6 * np.ptp(y_d))
 
 
 def test_controller_matches_the_law_whatever_the_arrival_order(rig):

@@ -22,13 +22,16 @@ from hvi_ros.core._jit import njit
 import numpy as np
 
 __all__ = [
-    'BoucWenModel', 'BoucWenParams', 'DEFAULT_MAX_DV', 'Monotonicity',
+    'BoucWenModel', 'BoucWenParams', 'DEFAULT_MAX_DV', 'Monotonicity', 'STEP_ACCURACY',
     'advance_z', 'bouc_wen_step', 'hysteresis_slope', 'monotonicity',
-    'simulate_hysteresis', 'simulate_output',
+    'simulate_hysteresis', 'simulate_output', 'step_limit',
 ]
 
-DEFAULT_MAX_DV = 0.5
-"""Largest voltage sub-step of the integrator [V]; see ``test_bouc_wen``."""
+DEFAULT_MAX_DV = 2.0
+"""Largest voltage sub-step of the integrator [V]; see ``step_limit``."""
+
+STEP_ACCURACY = 0.05
+"""Bound on ``h L`` of one RK4 sub-step, see ``step_limit``."""
 
 _PARAM_NAMES = ('k_v', 'A', 'beta', 'gamma', 'n', 'y0')
 
@@ -203,6 +206,40 @@ def _rk4(z, h, direction, a, beta, gamma, n):
 
 
 @njit
+def step_limit(z, a, beta, gamma, n, max_dv):
+    """
+    Return the largest voltage sub-step for an accurate RK4 step from ``z``.
+
+    The sub-step keeps ``h L <= STEP_ACCURACY``, where
+    ``L = (abs(beta) + abs(gamma)) n abs(z)^(n-1)`` bounds how fast the slope
+    of eq. (6) changes with ``z``; ``abs(z)`` is floored at the change of
+    ``z`` over one ``max_dv`` so that ``L`` stays finite for ``n < 1``. A
+    mild loop takes ``max_dv`` steps, a stiff one (such as the paper's
+    printed set) smaller ones.
+
+    Parameters
+    ----------
+    z : float
+        Hysteretic displacement [m].
+    a, beta, gamma, n : float
+        Bouc-Wen parameters (SI).
+    max_dv : float
+        Largest sub-step [V], > 0.
+
+    Returns
+    -------
+    float
+        Sub-step [V], from ``max_dv / 64`` to ``max_dv``.
+
+    """
+    scale = max(abs(z), abs(a) * max_dv, 1e-300)
+    lipschitz = (abs(beta) + abs(gamma)) * n * scale ** (n - 1.0)
+    if lipschitz * max_dv <= STEP_ACCURACY:
+        return max_dv
+    return max(STEP_ACCURACY / lipschitz, max_dv / 64.0)
+
+
+@njit
 def advance_z(z, dv, a, beta, gamma, n, max_dv):
     """
     Integrate the hysteretic displacement over one voltage increment.
@@ -227,7 +264,7 @@ def advance_z(z, dv, a, beta, gamma, n, max_dv):
     if dv == 0.0:
         return z
     direction = 1.0 if dv > 0.0 else -1.0
-    steps = int(math.ceil(abs(dv) / max_dv))
+    steps = int(math.ceil(abs(dv) / step_limit(z, a, beta, gamma, n, max_dv)))
     h = dv / steps
     for _ in range(steps):
         z_next = _rk4(z, h, direction, a, beta, gamma, n)

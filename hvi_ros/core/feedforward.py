@@ -22,18 +22,15 @@ model to the clamped voltage, so its state always matches what it commanded.
 import math
 
 from hvi_ros.core._jit import njit
-from hvi_ros.core.bouc_wen import advance_z, DEFAULT_MAX_DV, hysteresis_slope, monotonicity
+from hvi_ros.core.bouc_wen import (
+    advance_z, DEFAULT_MAX_DV, hysteresis_slope, monotonicity, step_limit,
+)
 import numpy as np
 
 __all__ = [
     'InverseFeedforward', 'PaperFeedforward', 'inverse_feedforward_step',
     'paper_feedforward_step',
 ]
-
-# Right after a reversal dz/dy is about three times dz/dv (the loop is flat
-# there), so the inverse takes output sub-steps of half the forward model's
-# voltage sub-step times k_v, for the same accuracy.
-_OUTPUT_STEP_FRACTION = 0.5
 
 # Coefficient layout shared by both kernels.
 _K_V, _A, _BETA, _GAMMA, _N, _Y0, _MAX_DV, _V_MIN, _V_MAX = range(9)
@@ -58,7 +55,12 @@ def _inverse_rk4(z, h, direction, a, beta, gamma, n, k_v):
 def _advance_z_in_output(z, dy, a, beta, gamma, n, k_v, max_dy):
     # Same scheme as bouc_wen.advance_z, with the output as variable.
     direction = 1.0 if dy > 0.0 else -1.0
-    steps = int(math.ceil(abs(dy) / max_dy))
+    # dz/dy = s / (k_v + s) changes with z k_v / (k_v + s)^2 times faster
+    # than s does: the same accuracy rule as the forward model, in y.
+    s = hysteresis_slope(z, direction, a, beta, gamma, n)
+    h_v = step_limit(z, a, beta, gamma, n, max_dy / k_v)
+    h_y = min(max_dy, h_v * (k_v + s) ** 2 / k_v)
+    steps = int(math.ceil(abs(dy) / max(h_y, max_dy / 64.0)))
     h = dy / steps
     for _ in range(steps):
         z_next = _inverse_rk4(z, h, direction, a, beta, gamma, n, k_v)
@@ -98,8 +100,7 @@ def inverse_feedforward_step(state, coeffs, y_d):
     k_v, a, beta, gamma, n = coeffs[_K_V], coeffs[_A], coeffs[_BETA], coeffs[_GAMMA], coeffs[_N]
     dy = y_d - (k_v * v + coeffs[_Y0] + z)
     if dy != 0.0:
-        z_new = _advance_z_in_output(z, dy, a, beta, gamma, n, k_v,
-                                     _OUTPUT_STEP_FRACTION * k_v * coeffs[_MAX_DV])
+        z_new = _advance_z_in_output(z, dy, a, beta, gamma, n, k_v, k_v * coeffs[_MAX_DV])
         v_new = (y_d - coeffs[_Y0] - z_new) / k_v
         v_limited = min(max(v_new, coeffs[_V_MIN]), coeffs[_V_MAX])
         if v_limited != v_new:
