@@ -31,7 +31,7 @@ from benchlib.report import (
     ratio, write_json,
 )
 from hvi_ros.core._jit import JIT_ENABLED, njit
-from hvi_ros.core.bouc_wen import simulate_hysteresis
+from hvi_ros.core.bouc_wen import DEFAULT_MAX_DV, simulate_hysteresis
 from hvi_ros.core.closed_loop import build_loop, run_closed_loop
 from hvi_ros.core.controller import hybrid_step
 from hvi_ros.core.feedforward import inverse_feedforward_step
@@ -436,6 +436,7 @@ def profile(count, repeats, budget):
     max_dv = CALIBRATED_PLANT.coeffs()[MAX_DV_INDEX]
     dv = np.abs(np.diff(np.concatenate([[V_START], run.v])))
     dy = np.abs(np.diff(np.concatenate([[MODEL.k_v * V_START + MODEL.y0], y_d])))
+    # Lower bounds: step_limit shortens sub-steps where the loop is stiff.
     rk4_steps = {'plant': float(np.mean(np.ceil(dv / max_dv))),
                  'inverse feedforward': float(np.mean(np.ceil(dy / (MODEL.k_v * max_dv))))}
     _dependent_powers(10, MODEL.n)
@@ -456,7 +457,7 @@ def profile(count, repeats, budget):
     fine_z = simulate_hysteresis(run.v, MODEL, v0=V_START, max_dv=1e-3)
     fine_v_ff = feedforward_voltage(1e-3)
     larger = {}
-    for step in (max_dv, 0.5, 1.0, 2.0):
+    for step in sorted({float(max_dv), 0.5, 1.0, 2.0, 4.0}):
         seconds = cpu_time(lambda parts: run_closed_loop(parts, y_d, DT, noise=noise),
                            repeats, lambda: with_max_dv(step), budget) / count
         z = simulate_hysteresis(run.v, MODEL, v0=V_START, max_dv=step)
@@ -517,7 +518,8 @@ def print_accuracy(report, ivp_rtol):
         The tolerance chosen for the baseline.
 
     """
-    rows = [['kernel, 0.25 V sub-steps, 10 kHz samples', f'{report["kernel_error"]:.2e}',
+    rows = [[f'kernel, default sub-steps (at most {DEFAULT_MAX_DV:g} V), 10 kHz samples',
+             f'{report["kernel_error"]:.2e}',
              format_ratio(ratio(report['kernel_error'], report['max_z'])), '-'],
             ['kernel, integration error alone (same samples, 1 mV sub-steps)',
              f'{report["kernel_integration_error"]:.2e}',
@@ -578,15 +580,17 @@ def print_profile(report):
                      format_seconds(report['python'].get(name))])
     print_table('Profile: each kernel alone on the inputs of a full run; '
                 f'one dependent x**n takes {format_seconds(report["power_latency"])}',
-                ['kernel', 'compiled, per sample', 'share of loop', 'RK4 sub-steps/sample',
-                 'per RK4 sub-step', 'step object from Python, per call'], rows)
-    base = report['max_dv'][min(report['max_dv'])][0]
+                ['kernel', 'compiled, per sample', 'share of loop',
+                 'RK4 sub-steps/sample (at least)', 'per RK4 sub-step',
+                 'step object from Python, per call'], rows)
+    smallest = min(report['max_dv'])
+    base = report['max_dv'][smallest][0]
     rows = [[f'{step:g} V', format_count(1.0 / seconds), format_ratio(ratio(base, seconds)),
              f'{z_error:.1e}', f'{v_error:.1e}']
             for step, (seconds, z_error, v_error) in sorted(report['max_dv'].items())]
     print_table('Loop with larger integration sub-steps (max_dv of plant and feedforward; '
                 'errors against 1 mV sub-steps along the same inputs)',
-                ['max_dv', 'loop samples/s', 'vs 0.25 V', 'plant max abs z error [m]',
+                ['max_dv', 'loop samples/s', f'vs {smallest:g} V', 'plant max abs z error [m]',
                  'feedforward max abs v error [V]'], rows)
 
 
