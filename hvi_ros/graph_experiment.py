@@ -42,7 +42,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 
-__all__ = ['RECORDED_TOPICS', 'run_graph']
+__all__ = ['RECORDED_TOPICS', 'record_lockstep_run', 'run_graph']
 
 RECORDED_TOPICS = ('displacement_setpoint', 'feedforward_voltage', 'drive_voltage',
                    'displacement', 'measured_displacement')
@@ -63,8 +63,34 @@ def _sine_setpoint(k_v, y0, v_mean, v_amplitude, frequency_hz):
             'phase_rad': -0.5 * np.pi}
 
 
-def _run_graph_once(env, bag, steps, parameters, nodes, say, label):
-    """Run the lockstep graph for some samples, recorded to a bag; raise on failure."""
+def record_lockstep_run(env, bag, steps, parameters, nodes=GRAPH_NODES, say=print,
+                        label='run'):
+    """
+    Run the lockstep graph for some samples, recorded to a bag by bag_recorder.
+
+    Parameters
+    ----------
+    env : mapping
+        Environment of the processes (:func:`hvi_ros.nodes.harness.ros_environment`).
+    bag : str
+        Bag folder to write; an existing one is replaced.
+    steps : int
+        Samples to simulate.
+    parameters : mapping
+        Parameter values by node name.
+    nodes : sequence of str, optional
+        Nodes of the graph.
+    say : callable, optional
+        Takes a progress line.
+    label : str, optional
+        Name of the run in messages.
+
+    Raises
+    ------
+    RuntimeError
+        If the run stalls or a process fails, with its log.
+
+    """
     if os.path.exists(bag):
         shutil.rmtree(bag)
     topics = [topic for topic in RECORDED_TOPICS
@@ -173,7 +199,7 @@ def run_graph(output, identification, say, domain_id):
     nominal = drive['nominal_k_v']
     say(f'[1/3] identification run through the ROS graph: {id_steps} samples, open loop')
     id_bag = os.path.join(bags, 'identification')
-    _run_graph_once(env, id_bag, id_steps, {
+    record_lockstep_run(env, id_bag, id_steps, {
         'plant_simulator': {'initial_voltage': drive['v_low']},
         'reference_generator': _sine_setpoint(
             nominal, 0.0, 0.5 * (drive['v_low'] + drive['v_high']),
@@ -202,7 +228,7 @@ def run_graph(output, identification, say, domain_id):
             f'{ROW_LABELS[name]}')
         model_values = {**model.to_dict(), 'initial_voltage': v_start}
         bag = os.path.join(bags, name)
-        _run_graph_once(env, bag, steps, {
+        record_lockstep_run(env, bag, steps, {
             'plant_simulator': {'initial_voltage': v_start},
             'reference_generator': reference,
             'feedforward_compensator': {
