@@ -91,10 +91,12 @@ def hybrid_step(state, coeffs, pi_state, pi_coeffs, y_d, v_ff, y_m, measurement_
         valid = measurement_valid > 0.5 and math.isfinite(y_m)
         error = (delayed - y_m) / k_v if valid else 0.0
         v = pi_step(pi_state, pi_coeffs, error, feedforward, 1.0 if valid else 0.0)
-    v = min(max(v, coeffs[_V_MIN]), coeffs[_V_MAX])
     max_step = coeffs[_MAX_STEP]
     if max_step > 0.0:
         v = min(max(v, v_last - max_step), v_last + max_step)
+    # The clamp comes last, so the drive obeys limits changed at run time
+    # at once, even when the slew limit would hold it outside them.
+    v = min(max(v, coeffs[_V_MIN]), coeffs[_V_MAX])
     state[_V_LAST] = v
     return v
 
