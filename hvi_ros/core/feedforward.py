@@ -184,6 +184,23 @@ class _Feedforward:
         """Last feedforward voltage [V]."""
         return float(self.state[self._voltage_index])
 
+    def step(self, y_d):
+        """
+        Return the voltage for a displacement setpoint.
+
+        Parameters
+        ----------
+        y_d : float
+            Setpoint [m].
+
+        Returns
+        -------
+        float
+            Feedforward voltage [V].
+
+        """
+        return self._kernel(self.state, self.coeffs, float(y_d))
+
 
 class InverseFeedforward(_Feedforward):
     """
@@ -206,6 +223,8 @@ class InverseFeedforward(_Feedforward):
 
     """
 
+    _kernel = staticmethod(inverse_feedforward_step)
+
     def __init__(self, params, v_min=0.0, v_max=150.0, max_dv=DEFAULT_MAX_DV):
         report = monotonicity(params, v_min, v_max, max_dv) if v_min < v_max else None
         if report is not None and not report.is_monotone:
@@ -213,23 +232,6 @@ class InverseFeedforward(_Feedforward):
                 'the Bouc-Wen loop is not monotone over the voltage range (smallest slope '
                 f'{report.min_slope:.3g} m/V), so it has no inverse')
         super().__init__(params, v_min, v_max, max_dv)
-
-    def step(self, y_d):
-        """
-        Return the voltage for a displacement setpoint.
-
-        Parameters
-        ----------
-        y_d : float
-            Setpoint [m].
-
-        Returns
-        -------
-        float
-            Feedforward voltage [V].
-
-        """
-        return inverse_feedforward_step(self.state, self.coeffs, float(y_d))
 
 
 class PaperFeedforward(_Feedforward):
@@ -249,20 +251,4 @@ class PaperFeedforward(_Feedforward):
 
     _state_size = 3
     _voltage_index = 2
-
-    def step(self, y_d):
-        """
-        Return the voltage for a displacement setpoint.
-
-        Parameters
-        ----------
-        y_d : float
-            Setpoint [m].
-
-        Returns
-        -------
-        float
-            Feedforward voltage [V].
-
-        """
-        return paper_feedforward_step(self.state, self.coeffs, float(y_d))
+    _kernel = staticmethod(paper_feedforward_step)
