@@ -14,7 +14,7 @@ import os
 import signal
 
 from hvi_ros.bags import Float64BagWriter, read_float64_topics
-from hvi_ros.nodes.harness import NodeProcess, ros_environment, spin_until
+from hvi_ros.nodes.harness import ros_environment, spin_until
 import numpy as np
 import pytest
 from rcl_interfaces.srv import SetParameters
@@ -97,20 +97,6 @@ def probe(context):
     probe.close()
 
 
-@pytest.fixture
-def processes():
-    started = []
-    yield started
-    for process in started:
-        process.close()
-
-
-def start(processes, node, env, **options):
-    process = NodeProcess(node, env, **options)
-    processes.append(process)
-    return process
-
-
 def wait_matched(probe, publishers, process):
     assert probe.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in publishers)
                             or process.returncode is not None), process.stderr()
@@ -145,13 +131,13 @@ def assert_clean_exit(process, code, sig):
     assert 'Traceback' not in process.stderr()
 
 
-def test_recorders_keep_every_message_until_stopped(tmp_path, env, context, probe, processes):
+def test_recorders_keep_every_message_until_stopped(tmp_path, env, context, probe, start_process):
     # Three recorders in the root namespace and one in /ns record at once.
     cases = [('mcap', signal.SIGINT, ''), ('sqlite3', signal.SIGINT, ''),
              ('sqlite3', signal.SIGTERM, ''), ('mcap', signal.SIGINT, '/ns')]
     bags = [tmp_path / f'{storage}_{sig.name}{namespace.replace("/", "_")}'
             for storage, sig, namespace in cases]
-    recorders = [start(processes, 'bag_recorder', env, namespace=namespace, parameters={
+    recorders = [start_process('bag_recorder', env, namespace=namespace, parameters={
         'output': str(bag), 'storage': storage, 'topics': ['a', 'b']})
         for bag, (storage, _, namespace) in zip(bags, cases)]
     inside = Probe(context, namespace='/ns')
@@ -180,10 +166,10 @@ def test_recorders_keep_every_message_until_stopped(tmp_path, env, context, prob
             assert np.all(np.diff(item.t_ns) >= 0)
 
 
-def test_recorder_stamps_simulated_time_of_each_sample(tmp_path, env, probe, processes):
+def test_recorder_stamps_simulated_time_of_each_sample(tmp_path, env, probe, start_process):
     dt_ns = 100_000
     bag = tmp_path / 'bag'
-    recorder = start(processes, 'bag_recorder', env, parameters={
+    recorder = start_process('bag_recorder', env, parameters={
         'output': str(bag), 'storage': 'mcap', 'topics': ['a', 'b'], 'use_sim_time': True})
     publishers = [probe.publisher('a'), probe.publisher('b')]
     clock = probe.publisher('/clock', Clock)
@@ -199,9 +185,9 @@ def test_recorder_stamps_simulated_time_of_each_sample(tmp_path, env, probe, pro
         np.testing.assert_array_equal(item.t_ns, np.arange(COUNT) * dt_ns)
 
 
-def test_recorder_stops_after_messages(tmp_path, env, probe, processes):
+def test_recorder_stops_after_messages(tmp_path, env, probe, start_process):
     bag = tmp_path / 'bag'
-    recorder = start(processes, 'bag_recorder', env, parameters={
+    recorder = start_process('bag_recorder', env, parameters={
         'output': str(bag), 'storage': 'sqlite3', 'topics': ['a', 'b'],
         'stop_after_messages': 100, 'stop_topic': 'b'})
     a, b = probe.publisher('a'), probe.publisher('b')
@@ -220,9 +206,9 @@ def test_recorder_stops_after_messages(tmp_path, env, probe, processes):
 
 
 def test_recorder_subscribes_last_topic_once_the_others_have_publishers(tmp_path, env, probe,
-                                                                        processes):
+                                                                        start_process):
     bag = tmp_path / 'bag'
-    recorder = start(processes, 'bag_recorder', env, parameters={
+    recorder = start_process('bag_recorder', env, parameters={
         'output': str(bag), 'topics': ['a', 'b'], 'subscribe_last': 'b'})
     b = probe.publisher('b')
     assert probe.spin_until(lambda: 'recording' in recorder.stderr()), recorder.stderr()
@@ -248,10 +234,10 @@ def bag(tmp_path):
     return {'path': path, 'a': stamps, 'b': stamps + 1_000_000}
 
 
-def test_player_plays_every_message_in_order_with_its_clock(bag, env, probe, processes):
+def test_player_plays_every_message_in_order_with_its_clock(bag, env, probe, start_process):
     a, b = probe.listen('a'), probe.listen('b')
     clock = probe.listen('/clock', Clock)
-    player = start(processes, 'bag_player', env, parameters={
+    player = start_process('bag_player', env, parameters={
         'bag_path': str(bag['path']), 'rate': 1.0, 'publish_clock': True,
         'wait_for_subscribers': 1})
     assert probe.spin_until(lambda: player.returncode is not None), player.stderr()
@@ -264,11 +250,11 @@ def test_player_plays_every_message_in_order_with_its_clock(bag, env, probe, pro
     np.testing.assert_array_equal(clock, np.sort(np.concatenate([bag['a'], bag['b']])))
 
 
-def test_player_rate_scales_bag_time_per_clock_tick(bag, env, probe, processes):
+def test_player_rate_scales_bag_time_per_clock_tick(bag, env, probe, start_process):
     fast, slow, clock_rate_hz = 2.5, 0.5, 40.0
     probe.listen('a')
     clock = probe.listen('/clock', Clock)
-    player = start(processes, 'bag_player', env, parameters={
+    player = start_process('bag_player', env, parameters={
         'bag_path': str(bag['path']), 'rate': fast, 'publish_clock': True,
         'clock_rate_hz': clock_rate_hz, 'topics': ['a'], 'wait_for_subscribers': 1})
     assert probe.spin_until(lambda: len(clock) >= 4 or player.returncode is not None)
@@ -292,9 +278,9 @@ def test_player_rate_scales_bag_time_per_clock_tick(bag, env, probe, processes):
     assert duration - fast / clock_rate_hz <= (clock[-1] - clock[0]) * 1e-9 <= duration + 0.1
 
 
-def test_player_loops_until_stopped(bag, env, probe, processes):
+def test_player_loops_until_stopped(bag, env, probe, start_process):
     a = probe.listen('a')
-    player = start(processes, 'bag_player', env, parameters={
+    player = start_process('bag_player', env, parameters={
         'bag_path': str(bag['path']), 'rate': 4.0, 'loop': True, 'topics': ['/a'],
         'wait_for_subscribers': 1})
     assert probe.spin_until(lambda: len(a) > 2 * COUNT or player.returncode is not None)
@@ -302,11 +288,11 @@ def test_player_loops_until_stopped(bag, env, probe, processes):
     np.testing.assert_array_equal(a[:2 * COUNT], np.tile(np.arange(COUNT), 2))
 
 
-def test_player_filters_topics_and_applies_its_namespace(bag, env, context, processes):
+def test_player_filters_topics_and_applies_its_namespace(bag, env, context, start_process):
     probe = Probe(context, namespace='/p')
     try:
         a, b = probe.listen('a'), probe.listen('b')
-        player = start(processes, 'bag_player', env, namespace='/p', parameters={
+        player = start_process('bag_player', env, namespace='/p', parameters={
             'bag_path': str(bag['path']), 'rate': 4.0, 'topics': ['a'],
             'wait_for_subscribers': 1})
         assert probe.spin_until(lambda: player.returncode is not None), player.stderr()
@@ -318,7 +304,7 @@ def test_player_filters_topics_and_applies_its_namespace(bag, env, context, proc
     assert b == []
 
 
-def test_unusable_bag_paths_are_one_line_errors(tmp_path, env, processes):
+def test_unusable_bag_paths_are_one_line_errors(tmp_path, env, start_process):
     existing = tmp_path / 'existing'
     existing.mkdir()
     blocker = tmp_path / 'file'
@@ -333,7 +319,7 @@ def test_unusable_bag_paths_are_one_line_errors(tmp_path, env, processes):
         ('bag_player', {'bag_path': str(tmp_path / 'missing')}, 'missing',
          'no such file or directory'),
     ]
-    nodes = [start(processes, node, env, parameters=parameters)
+    nodes = [start_process(node, env, parameters=parameters)
              for node, parameters, *_ in cases]
     for process, (_, _, what, why) in zip(nodes, cases):
         assert process.wait(TIMEOUT) == 1, process.stderr()

@@ -19,7 +19,7 @@ import os
 from hvi_ros.bags import Float64BagWriter
 from hvi_ros.core.bouc_wen import monotonicity, simulate_output
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
-from hvi_ros.nodes.harness import NodeProcess, ros_environment, spin_until
+from hvi_ros.nodes.harness import ros_environment, spin_until
 import numpy as np
 import pytest
 from rcl_interfaces.msg import SetParametersResult
@@ -150,24 +150,10 @@ def rig(context):
     rig.close()
 
 
-@pytest.fixture
-def processes():
-    started = []
-    yield started
-    for process in started:
-        process.close()
-
-
-def start(processes, node, env, **options):
-    process = NodeProcess(node, env, **options)
-    processes.append(process)
-    return process
-
-
-def test_identify_service_serves_and_sets_the_values_on_targets(bag, env, rig, processes):
+def test_identify_service_serves_and_sets_the_values_on_targets(bag, env, rig, start_process):
     controller_like = rig.target('hvi_test_controller', ('k_v', 'y0'))
-    compensator = start(processes, 'feedforward_compensator', env)
-    identification = start(processes, 'identification', env, parameters={
+    compensator = start_process('feedforward_compensator', env)
+    identification = start_process('identification', env, parameters={
         'bag_path': str(bag), 'identify_on_start': False, 'target_timeout_s': 20.0,
         'target_nodes': ['/feedforward_compensator', '/hvi_test_controller']})
 
@@ -188,10 +174,10 @@ def test_identify_service_serves_and_sets_the_values_on_targets(bag, env, rig, p
 
 
 def test_start_identification_writes_files_and_reports_a_refusal(tmp_path, lockstep_bag, env,
-                                                                 rig, processes):
+                                                                 rig, start_process):
     rig.target('hvi_test_refuser', NAMES, reason='frozen for the test')
     output_params, output_report = tmp_path / 'params.yaml', tmp_path / 'report.json'
-    identification = start(processes, 'identification', env, parameters={
+    identification = start_process('identification', env, parameters={
         'bag_path': str(lockstep_bag), 'align': 'sequence', 'exit_when_done': True,
         'output_params': str(output_params),
         'output_report': str(output_report), 'target_nodes': ['/hvi_test_refuser'],
@@ -207,12 +193,12 @@ def test_start_identification_writes_files_and_reports_a_refusal(tmp_path, locks
     assert output_report.is_file()
 
 
-def test_bad_bag_is_a_clear_error(tmp_path, env, processes):
+def test_bad_bag_is_a_clear_error(tmp_path, env, start_process):
     corrupt = tmp_path / 'corrupt'
     corrupt.mkdir()
     (corrupt / 'corrupt.mcap').write_bytes(b'\x89MCAP0\r\n' + bytes(100))
     cases = {'no such file or directory': tmp_path / 'missing', 'cannot read bag': corrupt}
-    nodes = {text: start(processes, 'identification', env, parameters={'bag_path': str(path)})
+    nodes = {text: start_process('identification', env, parameters={'bag_path': str(path)})
              for text, path in cases.items()}
     for text, node in nodes.items():
         assert node.wait(TIMEOUT) == 1, node.stderr()
