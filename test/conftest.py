@@ -1,7 +1,27 @@
-"""Fixtures shared by the tests that start node processes."""
+"""Fixtures shared by the tests of nodes in this process and in child processes."""
 
 from hvi_ros.nodes.harness import NodeProcess
 import pytest
+import rclpy
+
+
+@pytest.fixture(scope='module')
+def context(request):
+    """
+    Return an rclpy context in the test module's ``DOMAIN_ID``, on this host.
+
+    Returns
+    -------
+    rclpy.Context
+        The context, shut down after the module.
+
+    """
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        ros_context = rclpy.Context()
+        rclpy.init(context=ros_context, domain_id=request.module.DOMAIN_ID)
+        yield ros_context
+        rclpy.shutdown(context=ros_context)
 
 
 @pytest.fixture

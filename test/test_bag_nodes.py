@@ -44,16 +44,6 @@ LISTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20 * COUNT,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-@pytest.fixture(scope='module')
-def context():
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        ros_context = rclpy.Context()
-        rclpy.init(context=ros_context, domain_id=DOMAIN_ID)
-        yield ros_context
-        rclpy.shutdown(context=ros_context)
-
-
 @pytest.fixture
 def env():
     return ros_environment(DOMAIN_ID)

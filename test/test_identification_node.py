@@ -49,16 +49,6 @@ def assert_close_to_truth(values):
         assert abs(values[name] - truth) <= tolerance, (name, values[name], truth)
 
 
-@pytest.fixture(scope='module')
-def context():
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        ros_context = rclpy.Context()
-        rclpy.init(context=ros_context, domain_id=DOMAIN_ID)
-        yield ros_context
-        rclpy.shutdown(context=ros_context)
-
-
 @pytest.fixture
 def env():
     return ros_environment(DOMAIN_ID)

@@ -30,7 +30,6 @@ from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.nodes.reference_generator import ReferenceGenerator
 import numpy as np
 import pytest
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -40,16 +39,6 @@ DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '75'))
 TIMEOUT = 20.0
 K_V, Y0 = CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0
 REST = K_V * INITIAL_VOLTAGE + Y0
-
-
-@pytest.fixture(scope='module')
-def context():
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        ros_context = rclpy.Context()
-        rclpy.init(context=ros_context, domain_id=DOMAIN_ID)
-        yield ros_context
-        rclpy.shutdown(context=ros_context)
 
 
 class Rig:

@@ -24,7 +24,6 @@ from hvi_ros.nodes.spin import ParameterError
 import numpy as np
 import pytest
 from rcl_interfaces.msg import ParameterType
-import rclpy
 from rclpy.parameter import Parameter
 
 DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '74'))
@@ -39,16 +38,6 @@ NODE_CLASSES = {
     hybrid_controller: hybrid_controller.HybridControllerNode,
 }
 MODEL_NAMES = ('k_v', 'A', 'beta', 'gamma', 'n', 'y0')
-
-
-@pytest.fixture(scope='module')
-def context():
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        ros_context = rclpy.Context()
-        rclpy.init(context=ros_context, domain_id=DOMAIN_ID)
-        yield ros_context
-        rclpy.shutdown(context=ros_context)
 
 
 @pytest.fixture

@@ -15,7 +15,6 @@ from hvi_ros.nodes.hybrid_controller import HybridControllerNode
 from hypothesis import given, HealthCheck, settings
 from hypothesis import strategies as st
 import pytest
-import rclpy
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
@@ -33,16 +32,6 @@ class Recorder:
 
     def publish(self, msg):
         self.values.append(msg.data)
-
-
-@pytest.fixture(scope='module')
-def context():
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        ros_context = rclpy.Context()
-        rclpy.init(context=ros_context, domain_id=DOMAIN_ID)
-        yield ros_context
-        rclpy.shutdown(context=ros_context)
 
 
 @pytest.fixture(scope='module')

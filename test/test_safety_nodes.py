@@ -19,7 +19,6 @@ from hvi_ros.nodes.parameters import INITIAL_VOLTAGE
 from hvi_ros.nodes.plant_simulator import PlantSimulator
 from hvi_ros.nodes.reference_generator import ReferenceGenerator
 import pytest
-import rclpy
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
@@ -35,16 +34,6 @@ class Recorder:
 
     def publish(self, msg):
         self.values.append(msg.data)
-
-
-@pytest.fixture(scope='module')
-def context():
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        ros_context = rclpy.Context()
-        rclpy.init(context=ros_context, domain_id=DOMAIN_ID)
-        yield ros_context
-        rclpy.shutdown(context=ros_context)
 
 
 @pytest.fixture
