@@ -28,8 +28,6 @@ import math
 import os
 import pstats
 import re
-import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -109,65 +107,6 @@ def offline_output(steps):
     loop = build_loop(CALIBRATED_PLANT, DEFAULT_SENSOR, CALIBRATED_HYSTERESIS, DEFAULT_PI,
                       'inverse', 'hybrid', v_start=V_START)
     return run_closed_loop(loop, y_d, 1.0 / SAMPLE_RATE_HZ).y_a
-
-
-class ProfiledNode:
-    """
-    A node of the graph run under cProfile, with the interface of ``NodeProcess``.
-
-    Parameters
-    ----------
-    node : str
-        Module name in :mod:`hvi_ros.nodes`.
-    env : mapping
-        Environment of the process.
-    parameters : mapping
-        Parameter values by name.
-    output : str
-        File that receives the profile when the node ends.
-
-    """
-
-    def __init__(self, node, env, parameters, output):
-        from hvi_ros.nodes.harness import node_command
-
-        command = node_command(node, parameters=parameters)
-        self._stderr = tempfile.TemporaryFile()
-        self._process = subprocess.Popen(
-            [command[0], '-m', 'cProfile', '-o', output, *command[1:]], env=dict(env),
-            stdout=subprocess.DEVNULL, stderr=self._stderr)
-
-    @property
-    def returncode(self):
-        """Exit code, or None while the process runs."""
-        return self._process.poll()
-
-    def stderr(self):
-        """
-        Return what the process wrote to stderr so far (the ROS log).
-
-        Returns
-        -------
-        str
-            The output.
-
-        """
-        self._stderr.seek(0)
-        return self._stderr.read().decode(errors='replace')
-
-    def stop(self):
-        """End the node with SIGINT, so that the profile is written."""
-        if self.returncode is None:
-            self._process.send_signal(signal.SIGINT)
-            try:
-                self._process.wait(30.0)
-            except subprocess.TimeoutExpired:
-                self._process.kill()
-                self._process.wait()
-
-    def close(self):
-        """Release the log file."""
-        self._stderr.close()
 
 
 def profile_split(path, node, steps):
@@ -253,7 +192,7 @@ def run_lockstep(env, steps, record, timeout, profile=None):
         If a node exits early or the run does not finish in time.
 
     """
-    from hvi_ros.nodes.harness import GRAPH_NODES, start_graph, TopicRecorder
+    from hvi_ros.nodes.harness import GRAPH_NODES, NodeProcess, start_graph, TopicRecorder
 
     markers = [f'hvi_ros.nodes.{name}' for name in GRAPH_NODES]
     started = time.monotonic()
@@ -269,7 +208,9 @@ def run_lockstep(env, steps, record, timeout, profile=None):
     nodes = start_graph(env, parameters=parameters,
                         nodes=[name for name in GRAPH_NODES if name != profile])
     if profile is not None:
-        nodes[profile] = ProfiledNode(profile, env, parameters[profile], profile_path)
+        # SIGINT ends the node cleanly, so cProfile writes its output.
+        nodes[profile] = NodeProcess(profile, env, parameters=parameters[profile],
+                                     python_options=('-m', 'cProfile', '-o', profile_path))
     try:
         deadline = time.monotonic() + timeout
         match = cpu_start = None

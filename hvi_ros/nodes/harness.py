@@ -93,7 +93,8 @@ def format_value(value):
     return str(value)
 
 
-def node_command(node, namespace='', parameters=None, params_files=(), remaps=()):
+def node_command(node, namespace='', parameters=None, params_files=(), remaps=(),
+                 python_options=()):
     """
     Return the command line that runs one node.
 
@@ -112,6 +113,9 @@ def node_command(node, namespace='', parameters=None, params_files=(), remaps=()
         Parameter files, applied in order.
     remaps : sequence of (str, str), optional
         Remapping rules ``(from, to)``.
+    python_options : sequence of str, optional
+        Interpreter options before ``-m``, e.g. ``('-m', 'cProfile', '-o',
+        path)`` to profile the node.
 
     Returns
     -------
@@ -119,7 +123,7 @@ def node_command(node, namespace='', parameters=None, params_files=(), remaps=()
         The command.
 
     """
-    command = [sys.executable, '-m', f'hvi_ros.nodes.{node}', '--ros-args']
+    command = [sys.executable, *python_options, '-m', f'hvi_ros.nodes.{node}', '--ros-args']
     if namespace:
         command += ['-r', f'__ns:={namespace}']
     for source, target in remaps:
@@ -141,14 +145,15 @@ class NodeProcess:
         Module name in :mod:`hvi_ros.nodes`.
     env : mapping
         Environment of the process, see :func:`ros_environment`.
-    namespace, params_files, remaps : optional
+    namespace, params_files, remaps, python_options : optional
         As for :func:`node_command`.
     parameters : mapping, optional
         Parameter values by name; they override the files.
 
     """
 
-    def __init__(self, node, env, namespace='', parameters=None, params_files=(), remaps=()):
+    def __init__(self, node, env, namespace='', parameters=None, params_files=(), remaps=(),
+                 python_options=()):
         self.node = node
         self._folder = tempfile.TemporaryDirectory()
         params_files = list(params_files)
@@ -159,7 +164,8 @@ class NodeProcess:
                     f'    {name}: {format_value(value)}\n' for name, value in parameters.items()))
             params_files.append(path)
             parameters = None
-        self.command = node_command(node, namespace, parameters, params_files, remaps)
+        self.command = node_command(node, namespace, parameters, params_files, remaps,
+                                    python_options)
         self._stdout = tempfile.TemporaryFile()
         self._stderr = tempfile.TemporaryFile()
         self._process = subprocess.Popen(self.command, env=dict(env), stdout=self._stdout,
