@@ -83,7 +83,7 @@ class Monitor:
     """
 
     def __init__(self, node, topic):
-        from hvi_ros.nodes.qos import subscription_qos
+        from hvi_ros.ros.qos import subscription_qos
 
         self.times = []
         self.recording = False
@@ -228,8 +228,8 @@ def period_run(env, node, executor, rate, sizes, full):
         cores used by each node over the window.
 
     """
-    from hvi_ros.nodes.harness import GRAPH_NODES, start_graph
-    from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS
+    from hvi_ros.ros.graph_processes import GRAPH_NODES, start_graph
+    from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
 
     names = GRAPH_NODES if full else MINIMAL_GRAPH
     common = _common(rate)
@@ -278,7 +278,7 @@ class Probe:
     """
 
     def __init__(self, node):
-        from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
+        from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 
         self._node = node
         self._setpoint = node.create_publisher(Float64, 'displacement_setpoint',
@@ -366,7 +366,7 @@ def latency_run(env, node, executor, rate, sizes):
         steps whose response did not come before the next step.
 
     """
-    from hvi_ros.nodes.harness import NodeProcess
+    from hvi_ros.ros.graph_processes import NodeProcess
 
     common = _common(rate)
     controller = {**common, 'mode': 'pi', 'p': 1.0, 'i': 0.0, 'initial_voltage': 0.0,

@@ -31,10 +31,9 @@ from hvi_ros.core.presets import (
     CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TEST, paper_test_setpoint,
 )
 from hvi_ros.files import write_files_atomically, write_json_atomically
-from hvi_ros.nodes.harness import (
-    GRAPH_NODES, NodeProcess, ros_environment, spin_until, start_graph,
-)
 from hvi_ros.report import ROW_LABELS, table_row
+from hvi_ros.ros.graph_processes import GRAPH_NODES, NodeProcess, ros_environment, start_graph
+from hvi_ros.ros.topic_capture import spin_until
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -71,7 +70,7 @@ def record_lockstep_run(env, bag, steps, parameters, nodes=GRAPH_NODES, say=prin
     Parameters
     ----------
     env : mapping
-        Environment of the processes (:func:`hvi_ros.nodes.harness.ros_environment`).
+        Environment of the processes (:func:`hvi_ros.ros.graph_processes.ros_environment`).
     bag : str
         Bag folder to write; an existing one is replaced.
     steps : int

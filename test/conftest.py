@@ -1,6 +1,6 @@
 """Fixtures shared by the tests of nodes in this process and in child processes."""
 
-from hvi_ros.nodes.harness import NodeProcess
+from hvi_ros.ros.graph_processes import NodeProcess
 import pytest
 import rclpy
 
@@ -33,7 +33,7 @@ def start_process():
     -------
     callable
         ``start(node, env, **options) -> NodeProcess``, with the options of
-        :class:`hvi_ros.nodes.harness.NodeProcess`.
+        :class:`hvi_ros.ros.graph_processes.NodeProcess`.
 
     """
     started = []

@@ -14,7 +14,8 @@ import os
 import signal
 
 from hvi_ros.bags import Float64BagWriter, read_float64_topics
-from hvi_ros.nodes.harness import ros_environment, spin_until
+from hvi_ros.ros.graph_processes import ros_environment
+from hvi_ros.ros.topic_capture import spin_until
 import numpy as np
 import pytest
 from rcl_interfaces.srv import SetParameters

@@ -21,8 +21,9 @@ from hvi_ros.core.presets import (
     CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TABLE1,
     paper_test_setpoint,
 )
-from hvi_ros.nodes.harness import ros_environment, spin_until, start_graph, TopicRecorder
-from hvi_ros.nodes.parameters import INITIAL_VOLTAGE
+from hvi_ros.ros.graph_processes import ros_environment, start_graph
+from hvi_ros.ros.parameters import INITIAL_VOLTAGE
+from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
 import numpy as np
 import pytest
 import rclpy

@@ -2,7 +2,7 @@
 Two lockstep graphs side by side, in namespaces ``/a`` and ``/b``.
 
 Each node runs with ``--ros-args -r __ns:=/<graph> -r /clock:=clock``, the
-recommended way (see :mod:`hvi_ros.nodes.timing`): the relative target puts
+recommended way (see :mod:`hvi_ros.ros.timing`): the relative target puts
 each graph's clock into its namespace, so the two time masters do not drive
 each other's reference generator. The graphs run different configurations
 and each must reproduce its own offline loop, every sample once. Graph
@@ -20,8 +20,9 @@ from hvi_ros.core.presets import (
     CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TEST,
     paper_test_setpoint,
 )
-from hvi_ros.nodes.harness import ros_environment, spin_until, start_graph, TopicRecorder
-from hvi_ros.nodes.parameters import INITIAL_VOLTAGE
+from hvi_ros.ros.graph_processes import ros_environment, start_graph
+from hvi_ros.ros.parameters import INITIAL_VOLTAGE
+from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
 import numpy as np
 import pytest
 import rclpy

@@ -19,7 +19,8 @@ import os
 from hvi_ros.bags import Float64BagWriter
 from hvi_ros.core.bouc_wen import monotonicity, simulate_output
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
-from hvi_ros.nodes.harness import ros_environment, spin_until
+from hvi_ros.ros.graph_processes import ros_environment
+from hvi_ros.ros.topic_capture import spin_until
 import numpy as np
 import pytest
 from rcl_interfaces.msg import SetParametersResult

@@ -22,12 +22,12 @@ from hvi_ros.core.presets import (
 from hvi_ros.core.sensor import CapacitiveSensor
 from hvi_ros.nodes.displacement_sensor import DisplacementSensor
 from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator
-from hvi_ros.nodes.harness import spin_until, TopicRecorder
 from hvi_ros.nodes.hybrid_controller import HybridControllerNode
-from hvi_ros.nodes.parameters import INITIAL_VOLTAGE
 from hvi_ros.nodes.plant_simulator import PlantSimulator
-from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.nodes.reference_generator import ReferenceGenerator
+from hvi_ros.ros.parameters import INITIAL_VOLTAGE
+from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
 import numpy as np
 import pytest
 from rclpy.executors import SingleThreadedExecutor

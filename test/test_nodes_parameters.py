@@ -11,16 +11,15 @@ import os
 from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.feedforward import InverseFeedforward, PaperFeedforward
 from hvi_ros.core.presets import (
-    CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR,
-    PAPER_PRINTED_HYSTERESIS, paper_test_setpoint,
+    CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_PRINTED_HYSTERESIS,
+    paper_test_setpoint,
 )
 from hvi_ros.core.references import REFERENCE_KINDS
 from hvi_ros.nodes import (
     displacement_sensor, feedforward_compensator, hybrid_controller, plant_simulator,
     reference_generator,
 )
-from hvi_ros.nodes.parameters import ParamSpec
-from hvi_ros.nodes.spin import ParameterError
+from hvi_ros.ros.parameters import ParameterError, ParamSpec
 import numpy as np
 import pytest
 from rcl_interfaces.msg import ParameterType

@@ -15,9 +15,10 @@ import signal
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI
-from hvi_ros.nodes.harness import NodeProcess, ros_environment, spin_until, TopicRecorder
-from hvi_ros.nodes.parameters import INITIAL_VOLTAGE
-from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS
+from hvi_ros.ros.graph_processes import NodeProcess, ros_environment
+from hvi_ros.ros.parameters import INITIAL_VOLTAGE
+from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
+from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
 import pytest
 from rcl_interfaces.srv import SetParameters
 import rclpy

@@ -2,7 +2,8 @@
 
 import math
 
-from hvi_ros.nodes.input_guard import InputGuard, LoopMonitor
+from hvi_ros.ros.input_guard import InputGuard
+from hvi_ros.ros.loop_monitor import LoopMonitor
 import pytest
 
 

@@ -13,11 +13,11 @@ from hvi_ros.core.plant import PiezoPlant
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
 from hvi_ros.nodes.displacement_sensor import DisplacementSensor
 from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator
-from hvi_ros.nodes.health import OK, WARN
 from hvi_ros.nodes.hybrid_controller import HybridControllerNode
-from hvi_ros.nodes.parameters import INITIAL_VOLTAGE
 from hvi_ros.nodes.plant_simulator import PlantSimulator
 from hvi_ros.nodes.reference_generator import ReferenceGenerator
+from hvi_ros.ros.health import OK, WARN
+from hvi_ros.ros.parameters import INITIAL_VOLTAGE
 import pytest
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64

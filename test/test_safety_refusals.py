@@ -16,7 +16,7 @@ from hvi_ros.core.presets import PAPER_PRINTED_HYSTERESIS
 from hvi_ros.nodes import (
     displacement_sensor, feedforward_compensator, hybrid_controller, plant_simulator,
 )
-from hvi_ros.nodes.harness import NodeProcess, ros_environment
+from hvi_ros.ros.graph_processes import NodeProcess, ros_environment
 import pytest
 import rclpy
 from rclpy.parameter import Parameter

@@ -90,7 +90,7 @@ def bench_environment():
         If ``HVI_BENCH_DOMAIN_ID`` is not an integer from 0 to 232.
 
     """
-    from hvi_ros.nodes.harness import ros_environment
+    from hvi_ros.ros.graph_processes import ros_environment
 
     text = os.environ.get(DOMAIN_VARIABLE, str(DEFAULT_DOMAIN_ID))
     try:
@@ -322,7 +322,7 @@ def _round_trip_stats(rtts):
 
 
 def _run_role(args):
-    from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
+    from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 
     rclpy.init()
     node = Node(f'bench_{args.role}')

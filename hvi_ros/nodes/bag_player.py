@@ -13,7 +13,7 @@ Names. Each topic is published under its recorded name made relative
 are the recorded ones, a namespace applies (``-r __ns:=/b`` plays
 ``/b/displacement``) and ROS remapping renames a topic
 (``-r displacement:=displacement_replayed``). QoS: the loop's publisher
-profile (:data:`hvi_ros.nodes.qos.LOOP_PUBLISHER_QOS`).
+profile (:data:`hvi_ros.ros.qos.LOOP_PUBLISHER_QOS`).
 
 Clock. With ``publish_clock`` the node publishes the bag's time on
 ``/clock`` (rosgraph_msgs/Clock), so that nodes with ``use_sim_time:=true``
@@ -43,10 +43,10 @@ import time
 
 from hvi_ros.bags import bag_topics, BagError, FLOAT64_TYPE, read_float64_topics
 from hvi_ros.bags.writer import serialize_float64
-from hvi_ros.nodes.parameters import NodeParameters, ParamSpec
-from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS
-from hvi_ros.nodes.spin import ParameterError, run_node
-from hvi_ros.nodes.timing import CLOCK_TOPIC
+from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
+from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
+from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.timing import CLOCK_TOPIC
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
@@ -180,7 +180,7 @@ class BagPlayer(Node):
 
     Raises
     ------
-    hvi_ros.nodes.spin.ParameterError
+    hvi_ros.ros.spin.ParameterError
         If the parameters are refused or the bag cannot be read.
 
     """

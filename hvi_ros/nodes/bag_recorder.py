@@ -71,9 +71,8 @@ import time
 from hvi_ros.bags import BagError, Float64BagWriter
 from hvi_ros.bags.reader import decode_float64
 from hvi_ros.bags.writer import STORAGES
-from hvi_ros.nodes.parameters import NodeParameters, ParamSpec
-from hvi_ros.nodes.spin import ParameterError
-from hvi_ros.nodes.timing import CLOCK_TOPIC, steady_clock
+from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
+from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
@@ -272,7 +271,7 @@ class BagRecorder(Node):
 
     Raises
     ------
-    hvi_ros.nodes.spin.ParameterError
+    hvi_ros.ros.spin.ParameterError
         If the parameters are refused or the bag cannot be created.
 
     """

@@ -15,7 +15,7 @@ before the first one arrives).
 The noise generator is seeded with ``seed`` and draws one value per
 measurement, so a lockstep run repeats the offline loop's noise sequence.
 
-Input checks (:class:`hvi_ros.nodes.input_guard.InputGuard`, logged once
+Input checks (:class:`hvi_ros.ros.input_guard.InputGuard`, logged once
 per burst, counted in the health report on ``/diagnostics``): a
 non-finite displacement is replaced by the last good one (a lockstep
 sample is still measured and published, so the loop goes on). A reading
@@ -27,15 +27,16 @@ import sys
 
 from hvi_ros.core.presets import DEFAULT_SENSOR
 from hvi_ros.core.sensor import CapacitiveSensor, SensorParams
-from hvi_ros.nodes.health import HealthReporter, OK, WARN
-from hvi_ros.nodes.input_guard import InputGuard, LoopMonitor
-from hvi_ros.nodes.parameters import (
+from hvi_ros.ros.health import HealthReporter, OK, WARN
+from hvi_ros.ros.input_guard import InputGuard
+from hvi_ros.ros.loop_monitor import LoopMonitor
+from hvi_ros.ros.parameters import (
     diagnostics_period_spec, follow_clock_spec, NodeParameters, ParamSpec, sample_rate_spec,
     take_parameters, time_mode_spec,
 )
-from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
-from hvi_ros.nodes.spin import run_node
-from hvi_ros.nodes.timing import follow_sim_time
+from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.timing import follow_sim_time
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
@@ -86,7 +87,7 @@ class DisplacementSensor(Node):
 
     Raises
     ------
-    hvi_ros.nodes.spin.ParameterError
+    hvi_ros.ros.spin.ParameterError
         If the start-up parameters are refused.
 
     """

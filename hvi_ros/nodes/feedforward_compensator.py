@@ -16,7 +16,7 @@ A change of the model, the limits or the method while running rebuilds the
 compensator from the last voltage and hysteretic state, so the output does
 not restart from rest.
 
-Input checks (:class:`hvi_ros.nodes.input_guard.InputGuard`, logged once
+Input checks (:class:`hvi_ros.ros.input_guard.InputGuard`, logged once
 per burst, counted in the health report on ``/diagnostics``): a
 non-finite setpoint is replaced by the last good one (the rest position
 ``k_v * initial_voltage + y0`` at first), and an output is still published
@@ -30,16 +30,16 @@ import sys
 from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.feedforward import InverseFeedforward, PaperFeedforward
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
-from hvi_ros.nodes.health import HealthReporter, OK, WARN
-from hvi_ros.nodes.input_guard import InputGuard
-from hvi_ros.nodes.parameters import (
+from hvi_ros.ros.health import HealthReporter, OK, WARN
+from hvi_ros.ros.input_guard import InputGuard
+from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
     follow_clock_spec, initial_voltage_spec, NodeParameters, ParamSpec, time_mode_spec,
     voltage_limit_specs,
 )
-from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
-from hvi_ros.nodes.spin import run_node
-from hvi_ros.nodes.timing import follow_sim_time
+from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.timing import follow_sim_time
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
@@ -81,7 +81,7 @@ class FeedforwardCompensator(Node):
 
     Raises
     ------
-    hvi_ros.nodes.spin.ParameterError
+    hvi_ros.ros.spin.ParameterError
         If the start-up parameters are refused.
 
     """

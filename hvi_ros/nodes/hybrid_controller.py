@@ -28,7 +28,7 @@ output is always within ``[v_min, v_max]``:
 
 Each change of these conditions is logged once.
 
-Input checks (:class:`hvi_ros.nodes.input_guard.InputGuard`, logged once
+Input checks (:class:`hvi_ros.ros.input_guard.InputGuard`, logged once
 per burst, counted in the health report): a non-finite setpoint or
 feedforward voltage is replaced by the last good one (none yet: the drive
 is held); a feedforward voltage outside ``[v_min, v_max]`` is clamped into
@@ -56,16 +56,17 @@ import sys
 from hvi_ros.core.controller import CONTROL_MODES, HybridController
 from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI
-from hvi_ros.nodes.health import HealthReporter, OK, WARN
-from hvi_ros.nodes.input_guard import InputGuard, LoopMonitor
-from hvi_ros.nodes.parameters import (
+from hvi_ros.ros.health import HealthReporter, OK, WARN
+from hvi_ros.ros.input_guard import InputGuard
+from hvi_ros.ros.loop_monitor import LoopMonitor
+from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
     follow_clock_spec, initial_voltage_spec, NodeParameters, ParamSpec, sample_rate_spec,
     time_mode_spec, voltage_limit_specs,
 )
-from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, RELIABILITY_CHOICES, subscription_qos
-from hvi_ros.nodes.spin import run_node
-from hvi_ros.nodes.timing import follow_sim_time
+from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, RELIABILITY_CHOICES, subscription_qos
+from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.timing import follow_sim_time
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
@@ -150,7 +151,7 @@ class HybridControllerNode(Node):
 
     Raises
     ------
-    hvi_ros.nodes.spin.ParameterError
+    hvi_ros.ros.spin.ParameterError
         If the start-up parameters are refused.
 
     """

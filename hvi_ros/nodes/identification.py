@@ -48,9 +48,8 @@ from hvi_ros.bags.identify_bag import (
 from hvi_ros.cli.identify import format_summary
 from hvi_ros.core.identification import IdentificationError
 from hvi_ros.files import write_files_atomically
-from hvi_ros.nodes.parameters import NodeParameters, ParamSpec
-from hvi_ros.nodes.spin import ParameterError
-from hvi_ros.nodes.timing import steady_clock
+from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
+from hvi_ros.ros.timing import steady_clock
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rcl_interfaces.srv import ListParameters, SetParametersAtomically
 import rclpy
@@ -123,7 +122,7 @@ class IdentificationNode(Node):
 
     Raises
     ------
-    hvi_ros.nodes.spin.ParameterError
+    hvi_ros.ros.spin.ParameterError
         If the start-up parameters are refused.
 
     """

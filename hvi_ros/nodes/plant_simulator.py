@@ -16,14 +16,14 @@ voltages. Start handshake: the first sample waits (if
 ``expected_displacement_subscribers`` matched subscriptions, ``/clock`` has
 ``expected_clock_subscribers`` and ``drive_voltage`` has a matched
 publisher. The loop links between the other nodes need no wait: they are
-transient local (see :mod:`hvi_ros.nodes.qos`), so a sample published
+transient local (see :mod:`hvi_ros.ros.qos`), so a sample published
 before a link matched is delivered when it does. The counts are there for
 observers outside the loop (a recorder, a test) that must see sample 0.
 
 Real time: a timer at ``sample_rate_hz`` of the node clock applies the
 latest drive voltage (``initial_voltage`` before the first).
 
-Input checks (:class:`hvi_ros.nodes.input_guard.InputGuard`, logged once
+Input checks (:class:`hvi_ros.ros.input_guard.InputGuard`, logged once
 per burst, counted in the health report on ``/diagnostics``): a
 non-finite drive voltage or disturbance is replaced by the last good one
 (the drive starts from ``initial_voltage``, the disturbance from 0); a
@@ -38,16 +38,17 @@ import time
 from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.plant import PiezoPlant, PlantParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
-from hvi_ros.nodes.health import HealthReporter, OK, WARN
-from hvi_ros.nodes.input_guard import InputGuard, LoopMonitor
-from hvi_ros.nodes.parameters import (
+from hvi_ros.ros.health import HealthReporter, OK, WARN
+from hvi_ros.ros.input_guard import InputGuard
+from hvi_ros.ros.loop_monitor import LoopMonitor
+from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
     initial_voltage_spec, NodeParameters, ParamSpec, sample_rate_spec, take_parameters,
     time_mode_spec, voltage_limit_specs,
 )
-from hvi_ros.nodes.qos import INPUT_QOS, LOOP_PUBLISHER_QOS, subscription_qos
-from hvi_ros.nodes.spin import run_node
-from hvi_ros.nodes.timing import CLOCK_TOPIC, steady_clock, step_time_ns
+from hvi_ros.ros.qos import INPUT_QOS, LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock, step_time_ns
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
@@ -110,7 +111,7 @@ class PlantSimulator(Node):
 
     Raises
     ------
-    hvi_ros.nodes.spin.ParameterError
+    hvi_ros.ros.spin.ParameterError
         If the start-up parameters are refused.
 
     """

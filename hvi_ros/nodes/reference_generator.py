@@ -32,15 +32,15 @@ import sys
 
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, PAPER_TEST
 from hvi_ros.core.references import CHIRP_METHODS, make_reference
-from hvi_ros.nodes.health import HealthReporter, OK
-from hvi_ros.nodes.input_guard import LoopMonitor
-from hvi_ros.nodes.parameters import (
+from hvi_ros.ros.health import HealthReporter, OK
+from hvi_ros.ros.loop_monitor import LoopMonitor
+from hvi_ros.ros.parameters import (
     diagnostics_period_spec, follow_clock_spec, NodeParameters, ParamSpec, sample_rate_spec,
     time_mode_spec,
 )
-from hvi_ros.nodes.qos import LOOP_PUBLISHER_QOS, subscription_qos
-from hvi_ros.nodes.spin import run_node
-from hvi_ros.nodes.timing import clock_seconds, CLOCK_TOPIC, follow_sim_time
+from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.timing import clock_seconds, CLOCK_TOPIC, follow_sim_time
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
@@ -132,7 +132,7 @@ class ReferenceGenerator(Node):
 
     Raises
     ------
-    hvi_ros.nodes.spin.ParameterError
+    hvi_ros.ros.spin.ParameterError
         If the start-up parameters are refused.
 
     """

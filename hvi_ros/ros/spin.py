@@ -9,31 +9,13 @@ command line (a parameter file that is missing or not valid YAML).
 
 import re
 
-
+from hvi_ros.ros.parameters import ParameterError
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.logging import get_logger
 
-__all__ = ['ParameterError', 'run_node']
-
-
-class ParameterError(Exception):
-    """
-    Start-up parameters that a node refuses.
-
-    Parameters
-    ----------
-    reason : str
-        Why, in one line.
-    logger_name : str, optional
-        Logger of the refusing node.
-
-    """
-
-    def __init__(self, reason, logger_name='hvi_ros'):
-        super().__init__(' '.join(str(reason).split()))
-        self.logger_name = logger_name
+__all__ = ['run_node']
 
 
 def run_node(factory, args=None):

@@ -1,26 +1,19 @@
 """
-Checks of the values arriving on a node's input topics, and loop overruns.
+Checks of the values arriving on a node's input topics.
 
 ROS-free bookkeeping used by every node of the graph (see
-:mod:`hvi_ros.nodes.health` for how it is published):
-
-* :class:`InputGuard` checks one input's samples. A non-finite sample is
-  rejected: the node goes on with the last good value. A sample outside the
-  input's range is, depending on the input, rejected, clamped into the range
-  or passed on; either way it is counted. Rejections are logged once per
-  burst: one warning when a burst starts, one info line with the count when
-  good data resumes;
-* :class:`LoopMonitor` counts the timer callbacks of a real-time loop that
-  ran more than one period late.
-
-Both do a comparison and an increment per sample, so they cost the loop
-next to nothing.
+:mod:`hvi_ros.ros.health` for how it is published). :class:`InputGuard`
+checks one input's samples. A non-finite sample is rejected: the node goes on
+with the last good value. A sample outside the input's range is, depending on
+the input, rejected, clamped into the range or passed on; either way it is
+counted. Rejections are logged once per burst: one warning when a burst
+starts, one info line with the count when good data resumes. It does a
+comparison and an increment per sample, so it costs the loop next to nothing.
 """
 
 import math
-import time
 
-__all__ = ['InputGuard', 'LoopMonitor', 'OUT_OF_RANGE_ACTIONS']
+__all__ = ['InputGuard', 'OUT_OF_RANGE_ACTIONS']
 
 OUT_OF_RANGE_ACTIONS = ('reject', 'clamp', 'pass')
 """What an :class:`InputGuard` does with a finite sample outside its range."""
@@ -143,46 +136,3 @@ class InputGuard:
         """
         return {f'{self.name} rejected': self.rejected,
                 f'{self.name} out of range': self.out_of_range}
-
-
-class LoopMonitor:
-    """
-    Count the callbacks of a periodic loop that ran more than a period late.
-
-    Parameters
-    ----------
-    period_s : float
-        Period of the loop [s].
-
-    Attributes
-    ----------
-    overruns : int
-        Callbacks that came more than two periods after the previous one
-        (more than a period late).
-    ticks : int
-        Callbacks so far.
-
-    """
-
-    def __init__(self, period_s):
-        self._limit_ns = 2 * round(period_s * 1e9)
-        self._last_ns = None
-        self.overruns = 0
-        self.ticks = 0
-
-    def tick(self, now_ns=None):
-        """
-        Record one callback.
-
-        Parameters
-        ----------
-        now_ns : int, optional
-            Steady time of the callback [ns]; defaults to
-            :func:`time.monotonic_ns`.
-
-        """
-        now_ns = time.monotonic_ns() if now_ns is None else now_ns
-        if self._last_ns is not None and now_ns - self._last_ns > self._limit_ns:
-            self.overruns += 1
-        self._last_ns = now_ns
-        self.ticks += 1

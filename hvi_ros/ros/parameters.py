@@ -14,7 +14,7 @@ A node lists its parameters as :class:`ParamSpec` entries and hands them to
 :class:`NodeParameters` declares every parameter with a
 ``ParameterDescriptor`` (description with the unit, ``FloatingPointRange``
 or ``IntegerRange``, ``read_only``, the accepted choices), checks the values
-given at start-up (raising :class:`~hvi_ros.nodes.spin.ParameterError`),
+given at start-up (raising :class:`~hvi_ros.ros.spin.ParameterError`),
 and registers the callbacks: a pre-set callback turns integer values of
 double parameters into doubles, the on-set callback checks ranges and
 choices and then calls ``build`` on the candidate values (a ``ValueError``
@@ -34,8 +34,7 @@ import math
 import numbers
 
 from hvi_ros.core.presets import PAPER_TEST
-from hvi_ros.nodes.spin import ParameterError
-from hvi_ros.nodes.timing import TIME_MODES
+from hvi_ros.ros.timing import TIME_MODES
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult,
 )
@@ -43,7 +42,8 @@ from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 
 __all__ = [
-    'DIAGNOSTICS_PERIOD_S', 'INITIAL_VOLTAGE', 'NodeParameters', 'ParamSpec', 'SAMPLE_RATE_HZ',
+    'DIAGNOSTICS_PERIOD_S', 'INITIAL_VOLTAGE', 'NodeParameters', 'ParamSpec', 'ParameterError',
+    'SAMPLE_RATE_HZ',
     'bouc_wen_specs', 'check_initial_voltage', 'check_voltage_limits', 'diagnostics_period_spec',
     'follow_clock_spec', 'initial_voltage_spec', 'sample_rate_spec', 'take_parameters',
     'time_mode_spec', 'voltage_limit_specs',
@@ -57,6 +57,24 @@ INITIAL_VOLTAGE = PAPER_TEST['v_mean'] - PAPER_TEST['v_amplitude']
 
 DIAGNOSTICS_PERIOD_S = 1.0
 """Default period of the health reports on ``/diagnostics`` [s]."""
+
+
+class ParameterError(Exception):
+    """
+    Start-up parameters that a node refuses.
+
+    Parameters
+    ----------
+    reason : str
+        Why, in one line.
+    logger_name : str, optional
+        Logger of the refusing node.
+
+    """
+
+    def __init__(self, reason, logger_name='hvi_ros'):
+        super().__init__(' '.join(str(reason).split()))
+        self.logger_name = logger_name
 
 
 def _kind(default):
@@ -327,7 +345,7 @@ def time_mode_spec():
     Returns
     -------
     ParamSpec
-        Read-only choice of :data:`~hvi_ros.nodes.timing.TIME_MODES`.
+        Read-only choice of :data:`~hvi_ros.ros.timing.TIME_MODES`.
 
     """
     return ParamSpec('time_mode', 'lockstep',
@@ -358,7 +376,7 @@ def diagnostics_period_spec():
     Returns
     -------
     ParamSpec
-        Read-only report period of :mod:`hvi_ros.nodes.health`, default
+        Read-only report period of :mod:`hvi_ros.ros.health`, default
         :data:`DIAGNOSTICS_PERIOD_S`.
 
     """

@@ -5,7 +5,7 @@ Health of a node, published as diagnostic_msgs/DiagnosticArray on ``/diagnostics
 (wall) time, one ``DiagnosticStatus`` for its node: ``name`` is the node's
 fully qualified name, ``hardware_id`` is ``'hvi_ros'``, and the level,
 message and key/values come from a callable of the node. The counters
-behind them are kept by :mod:`hvi_ros.nodes.input_guard`; the timer runs
+behind them are kept by :mod:`hvi_ros.ros.input_guard`; the timer runs
 on the steady clock, so a lockstep graph (simulated time) reports too, and
 the loop does no work for it.
 
@@ -13,7 +13,7 @@ the loop does no work for it.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from hvi_ros.nodes.timing import steady_clock
+from hvi_ros.ros.timing import steady_clock
 
 __all__ = ['DIAGNOSTICS_TOPIC', 'ERROR', 'HealthReporter', 'OK', 'WARN']
 

@@ -1,16 +1,13 @@
 """
-Run the simulation graph as separate processes and record its topics.
+Run nodes of the graph as separate processes, without ``ros2 launch``.
 
-For integration tests, benchmarks and machines without ``ros2 launch``:
-:class:`NodeProcess` starts one node as ``python -m hvi_ros.nodes.<name>``
-with ``--ros-args`` (namespace, remappings, parameters, parameter files) in
-a given environment and stops it with a signal; :func:`start_graph` starts
-the five nodes of the loop; :class:`TopicRecorder` is a node that stores
-every value of some std_msgs/Float64 topics, subscribed with the lockstep
-QoS so that it misses nothing.
-
-:func:`ros_environment` confines the processes to one ROS domain on this
-host (``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``).
+The graph experiment, the integration tests and the benchmarks start nodes
+this way: :class:`NodeProcess` starts one node as
+``python -m hvi_ros.nodes.<name>`` with ``--ros-args`` (namespace,
+remappings, parameters, parameter files) in a given environment and stops it
+with a signal; :func:`start_graph` starts the five nodes of the loop.
+:func:`ros_environment` returns an environment confined to one ROS domain on
+this host (``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``).
 """
 
 import os
@@ -18,22 +15,15 @@ import signal
 import subprocess
 import sys
 import tempfile
-import time
-
-from hvi_ros.nodes.qos import subscription_qos
-from rclpy.node import Node
-from std_msgs.msg import Float64
 
 __all__ = [
-    'GRAPH_NODES', 'NodeProcess', 'TopicRecorder', 'format_value', 'node_command',
-    'ros_environment', 'spin_until', 'start_graph',
+    'GRAPH_NODES', 'NodeProcess', 'format_value', 'node_command', 'ros_environment',
+    'start_graph',
 ]
 
 GRAPH_NODES = ('plant_simulator', 'displacement_sensor', 'reference_generator',
                'feedforward_compensator', 'hybrid_controller')
 """The nodes of the simulated loop, in start order."""
-
-_PACKAGE_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def ros_environment(domain_id, base=None):
@@ -50,15 +40,13 @@ def ros_environment(domain_id, base=None):
     Returns
     -------
     dict
-        The environment, with unbuffered Python output and this copy of
-        hvi_ros first on the import path.
+        The environment, with unbuffered Python output. The import path is
+        left alone: the child imports the hvi_ros that is installed.
 
     """
     env = dict(os.environ if base is None else base)
     env.update(ROS_DOMAIN_ID=str(int(domain_id)), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1')
-    env['PYTHONPATH'] = os.pathsep.join(
-        [_PACKAGE_ROOT] + [path for path in env.get('PYTHONPATH', '').split(os.pathsep) if path])
     return env
 
 
@@ -291,91 +279,3 @@ def start_graph(env, namespace='', parameters=None, params_files=(), remaps=(),
                               parameters=parameters.get(node), params_files=params_files,
                               remaps=remaps)
             for node in nodes}
-
-
-def spin_until(executor, condition, timeout):
-    """
-    Spin an executor until a condition holds or time runs out.
-
-    Parameters
-    ----------
-    executor : rclpy.executors.Executor
-        Executor of the nodes to spin.
-    condition : callable
-        Returns True when done.
-    timeout : float
-        Longest wait [s].
-
-    Returns
-    -------
-    bool
-        Whether the condition holds.
-
-    """
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            return False
-        executor.spin_once(timeout_sec=0.02)
-    return True
-
-
-class TopicRecorder(Node):
-    """
-    A node that keeps every value received on some Float64 topics.
-
-    Parameters
-    ----------
-    name : str, optional
-        Node name.
-    **kwargs
-        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``, ...).
-
-    Attributes
-    ----------
-    values : dict
-        List of received values by topic name as given to :meth:`record`.
-
-    """
-
-    def __init__(self, name='hvi_topic_recorder', **kwargs):
-        super().__init__(name, **kwargs)
-        self.values = {}
-        self._subscriptions_by_topic = {}
-
-    def record(self, topic):
-        """
-        Start recording a topic.
-
-        Parameters
-        ----------
-        topic : str
-            Topic name, relative to the recorder's namespace or absolute.
-
-        Returns
-        -------
-        list
-            The list that receives the values.
-
-        """
-        values = self.values.setdefault(topic, [])
-        self._subscriptions_by_topic[topic] = self.create_subscription(
-            Float64, topic, lambda msg: values.append(msg.data), subscription_qos('lockstep'))
-        return values
-
-    def publisher_count(self, topic):
-        """
-        Return how many publishers a recorded topic's subscription has matched.
-
-        Parameters
-        ----------
-        topic : str
-            A topic given to :meth:`record`.
-
-        Returns
-        -------
-        int
-            Matched publishers.
-
-        """
-        return self._subscriptions_by_topic[topic].get_publisher_count()
