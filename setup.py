@@ -39,7 +39,7 @@ setup(
             f'{node} = {PACKAGE_NAME}.nodes.{node}:main' for node in NODES
         ] + [
             f'hvi-identify = {PACKAGE_NAME}.cli.identify:main',
-            f'hvi-experiment = {PACKAGE_NAME}.experiment:main',
+            f'hvi-experiment = {PACKAGE_NAME}.experiment.cli:main',
         ],
     },
 )

@@ -13,7 +13,7 @@ import os
 
 from hvi_ros.bags.identify_bag import identify_bag
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
-from hvi_ros.graph_experiment import record_lockstep_run
+from hvi_ros.experiment.graph import record_lockstep_run
 from hvi_ros.ros.graph_processes import ros_environment
 import numpy as np
 import pytest

@@ -1,10 +1,9 @@
 """The calibrated plant reproduces Table 1's first row with a stack-like loop."""
 
 from hvi_ros.core.bouc_wen import monotonicity
-from hvi_ros.core.calibration import calibrate_hysteresis, open_loop_table_row
-from hvi_ros.core.presets import (
-    CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, PAPER_PRINTED_HYSTERESIS, PAPER_TABLE1,
-)
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, PAPER_PRINTED_HYSTERESIS
+from hvi_ros.experiment.calibration import calibrate_hysteresis, open_loop_table_row
+from hvi_ros.experiment.design import PAPER_TABLE1
 import pytest
 
 TABLE1_OPEN_LOOP = PAPER_TABLE1['open_loop']

@@ -1,11 +1,12 @@
 """Tests of the offline closed loop on the calibrated plant."""
 
 from hvi_ros.core.bouc_wen import simulate_hysteresis
-from hvi_ros.core.closed_loop import build_loop, EXPERIMENT_ROWS, run_closed_loop
+from hvi_ros.core.closed_loop import build_loop, run_closed_loop
 from hvi_ros.core.presets import (
     CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TEST,
     paper_test_setpoint,
 )
+from hvi_ros.experiment.design import EXPERIMENT_ROWS
 import numpy as np
 import pytest
 

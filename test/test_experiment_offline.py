@@ -2,9 +2,9 @@
 
 import json
 
-from hvi_ros.core.closed_loop import EXPERIMENT_ROWS
-from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, PAPER_TABLE1
-from hvi_ros.experiment import main
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
+from hvi_ros.experiment.cli import main
+from hvi_ros.experiment.design import EXPERIMENT_ROWS, PAPER_TABLE1
 import pytest
 
 

@@ -18,9 +18,9 @@ import signal
 
 from hvi_ros.core.closed_loop import build_loop, run_closed_loop
 from hvi_ros.core.presets import (
-    CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TABLE1,
-    paper_test_setpoint,
+    CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, paper_test_setpoint,
 )
+from hvi_ros.experiment.design import PAPER_TABLE1
 from hvi_ros.ros.graph_processes import ros_environment, start_graph
 from hvi_ros.ros.parameters import INITIAL_VOLTAGE
 from hvi_ros.ros.topic_capture import spin_until, TopicRecorder

@@ -30,22 +30,11 @@ from hvi_ros.core.sensor import CapacitiveSensor, sensor_step
 import numpy as np
 
 __all__ = [
-    'ClosedLoopResult', 'EXPERIMENT_ROWS', 'FEEDFORWARD_METHODS', 'LoopElements',
-    'build_loop', 'run_closed_loop',
+    'ClosedLoopResult', 'FEEDFORWARD_METHODS', 'LoopElements', 'build_loop', 'run_closed_loop',
 ]
 
 FEEDFORWARD_METHODS = ('none', 'paper', 'inverse')
 """Feedforward compensators, in the order of their codes in the kernel."""
-
-EXPERIMENT_ROWS = {
-    'open_loop': ('none', 'open_loop'),
-    'feedforward_paper': ('paper', 'feedforward'),
-    'feedforward_inverse': ('inverse', 'feedforward'),
-    'pi_only': ('none', 'pi'),
-    'hybrid_paper': ('paper', 'hybrid'),
-    'hybrid': ('inverse', 'hybrid'),
-}
-"""The experiment's runs: name -> (feedforward method, control mode)."""
 
 
 @njit

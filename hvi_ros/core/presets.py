@@ -29,7 +29,7 @@ from hvi_ros.core.sensor import SensorParams
 
 __all__ = [
     'CALIBRATED_HYSTERESIS', 'CALIBRATED_PLANT', 'DEFAULT_PI', 'DEFAULT_SENSOR',
-    'PAPER_PRINTED_HYSTERESIS', 'PAPER_TABLE1', 'PAPER_TEST', 'paper_test_setpoint',
+    'PAPER_PRINTED_HYSTERESIS', 'PAPER_TEST', 'paper_test_setpoint',
 ]
 
 PAPER_PRINTED_HYSTERESIS = BoucWenParams.from_micrometres(
@@ -57,13 +57,6 @@ DEFAULT_PI = PIParams(
 
 PAPER_TEST = {'frequency_hz': 60.0, 'v_mean': 60.0, 'v_amplitude': 45.0, 'cycles': 6}
 """The paper's test drive: 60 Hz, 90 V peak to peak, here around 60 V."""
-
-PAPER_TABLE1 = {
-    'open_loop': {'max_error_m': 2.813e-6, 'nonlinearity_pct': 11.2},
-    'feedforward': {'max_error_m': 0.8031e-6, 'nonlinearity_pct': 4.015},
-    'hybrid': {'max_error_m': 0.052e-6, 'nonlinearity_pct': 0.26},
-}
-"""Table 1 of the paper, sinusoidal drive."""
 
 
 def paper_test_setpoint(t, k_v, y0=0.0):

@@ -8,25 +8,16 @@ recorded to a bag.
 
 import os
 
+from hvi_ros.core.bouc_wen import simulate_output
 from hvi_ros.core.metrics import summarize
-from hvi_ros.core.presets import PAPER_TABLE1
+from hvi_ros.core.presets import CALIBRATED_PLANT, PAPER_TEST
+from hvi_ros.experiment import plots
+from hvi_ros.experiment.design import (
+    IDENTIFICATION_DRIVE, PAPER_ROW_OF, PAPER_TABLE1, ROW_LABELS,
+)
 from hvi_ros.files import write_json_atomically
 
-__all__ = ['PAPER_ROW_OF', 'ROW_LABELS', 'format_table', 'table_row', 'write_table']
-
-ROW_LABELS = {
-    'open_loop': 'without control',
-    'feedforward_paper': 'feedforward, paper observer (eq. 18)',
-    'feedforward_inverse': 'feedforward, exact inverse',
-    'pi_only': 'PI only',
-    'hybrid_paper': 'hybrid, paper observer + PI',
-    'hybrid': 'hybrid, exact inverse + PI',
-}
-"""Human names of the experiment's runs."""
-
-PAPER_ROW_OF = {'open_loop': 'open_loop', 'feedforward_paper': 'feedforward',
-                'hybrid_paper': 'hybrid'}
-"""The paper's Table 1 row each run corresponds to."""
+__all__ = ['format_table', 'table_row', 'write_outputs', 'write_table']
 
 
 def table_row(control, y_d, y_a, v, settle_samples):
@@ -117,3 +108,42 @@ def write_table(folder, rows, identified, plant, extra=None):
         stream.write('# Table 1: hysteresis linearization, sinusoidal drive\n\n')
         stream.write(format_table(rows))
     return json_path, md_path
+
+
+def write_outputs(output, results, source):
+    """
+    Write the table, its JSON document and the figures of an experiment.
+
+    Parameters
+    ----------
+    output : str
+        Output folder.
+    results : dict
+        From :func:`hvi_ros.experiment.offline.run_offline` or
+        :func:`hvi_ros.experiment.graph.run_graph`.
+    source : str
+        How the runs were made, for the JSON document.
+
+    Returns
+    -------
+    tuple of str
+        Paths of the JSON and Markdown tables.
+
+    """
+    model = results['model']
+    extra = {'source': source, 'identification': results['identification'],
+             'settle': 'the first half of each run is left out',
+             'paper_test': PAPER_TEST, 'identification_drive': IDENTIFICATION_DRIVE}
+    if 'lockstep_vs_offline' in results:
+        extra['lockstep_vs_offline_max_relative_difference'] = results['lockstep_vs_offline']
+    paths = write_table(output, results['rows'], model.to_dict(),
+                        CALIBRATED_PLANT.hysteresis.to_dict(), extra)
+    folder = os.path.join(output, 'figures')
+    os.makedirs(folder, exist_ok=True)
+    v_id, y_id = results['id_record']['v'], results['id_record']['y']
+    plots.plot_identification(v_id, y_id, simulate_output(v_id, model, v0=v_id[0]),
+                              model.k_v, model.y0, os.path.join(folder, 'identification.png'))
+    for name, run in results['series'].items():
+        plots.plot_run(run['t'], run['y_d'], run['y_a'], run['v'], ROW_LABELS[name],
+                       os.path.join(folder, f'{name}.png'))
+    return paths

@@ -12,9 +12,9 @@ nodes with SIGINT, and reads the bag back:
 2. identification from that bag with :func:`hvi_ros.bags.identify_bag`,
    the same code as ``hvi-identify``: ``identified_params.yaml`` and
    ``identification_report.json``;
-3. one run per entry of ``EXPERIMENT_ROWS`` with the identified model given
-   to the compensator and the controller (the plant keeps its own truth):
-   bags ``bags/<run>``.
+3. one run per entry of :data:`~hvi_ros.experiment.design.EXPERIMENT_ROWS`
+   with the identified model given to the compensator and the controller
+   (the plant keeps its own truth): bags ``bags/<run>``.
 
 The same runs are also made with the offline loop; the report gives the
 largest difference between the two (lockstep determinism).
@@ -26,12 +26,13 @@ import time
 
 from hvi_ros.bags import read_float64_topics
 from hvi_ros.bags.identify_bag import identify_bag, params_yaml
-from hvi_ros.core.closed_loop import build_loop, EXPERIMENT_ROWS, run_closed_loop
+from hvi_ros.core.closed_loop import build_loop, run_closed_loop
 from hvi_ros.core.presets import (
     CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TEST, paper_test_setpoint,
 )
+from hvi_ros.experiment.design import EXPERIMENT_ROWS, ROW_LABELS
+from hvi_ros.experiment.report import table_row
 from hvi_ros.files import write_files_atomically, write_json_atomically
-from hvi_ros.report import ROW_LABELS, table_row
 from hvi_ros.ros.graph_processes import GRAPH_NODES, NodeProcess, ros_environment, start_graph
 from hvi_ros.ros.topic_capture import spin_until
 import numpy as np

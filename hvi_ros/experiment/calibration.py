@@ -19,9 +19,9 @@ mode, creep) and the sensor-free loop, gives
 from hvi_ros.core.bouc_wen import BoucWenParams, hysteresis_slope, simulate_hysteresis
 from hvi_ros.core.closed_loop import build_loop, run_closed_loop
 from hvi_ros.core.presets import (
-    CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TABLE1, PAPER_TEST,
-    paper_test_setpoint,
+    CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TEST, paper_test_setpoint,
 )
+from hvi_ros.experiment.design import PAPER_TABLE1
 import numpy as np
 import scipy.optimize
 
