@@ -26,6 +26,7 @@ import os
 from pathlib import Path
 import sys
 
+from hvi_ros.bags.identification_summary import format_summary
 from hvi_ros.bags.identify_bag import (
     ALIGNMENTS, DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, identify_bag, params_yaml,
 )
@@ -33,15 +34,12 @@ from hvi_ros.bags.reader import BagError
 from hvi_ros.core.identification import IdentificationError
 from hvi_ros.files import write_files_atomically
 
-__all__ = ['PROG', 'build_parser', 'format_summary', 'main']
+__all__ = ['PROG', 'build_parser', 'main']
 
 PROG = 'hvi-identify'
 
 EXIT_DATA_ERROR = 1
 EXIT_USAGE_ERROR = 2
-
-_ROWS = (('k_v', 'um/V'), ('A', 'um/V'), ('beta', 'um^(1-n)/V'), ('gamma', 'um^(1-n)/V'),
-         ('n', '-'), ('y0', 'um'))
 
 
 class _UsageError(Exception):
@@ -100,61 +98,6 @@ def _check_writable(path):
         raise _UsageError(f'{folder} is not a directory')
     if not os.access(folder, os.W_OK):
         raise _UsageError(f'{folder} is not writable')
-
-
-def _micrometre_units(params):
-    shape = 1e-6 ** (params.n - 1.0)
-    return {'k_v': params.k_v * 1e6, 'A': params.A * 1e6, 'beta': params.beta * shape,
-            'gamma': params.gamma * shape, 'n': params.n, 'y0': params.y0 * 1e6}
-
-
-def format_summary(identification, written=()):
-    """
-    Return a short human summary of a bag identification.
-
-    Parameters
-    ----------
-    identification : BagIdentification
-        The result of ``identify_bag``.
-    written : sequence of pathlib.Path, optional
-        Files that were written.
-
-    Returns
-    -------
-    str
-        Lines of text: the data used, both methods' parameters in
-        micrometre units with their fit errors, the chosen parameters in SI
-        units, and the files written.
-
-    """
-    report = identification.report
-    results = [('paper', report.paper), ('nls', report.nls)]
-    lines = [
-        f'{identification.source}: {identification.n_samples} samples over '
-        f'{identification.time_span_s:.3f} s, {identification.voltage_topic} -> '
-        f'{identification.displacement_topic}',
-        f'non-finite samples dropped: {identification.dropped_voltage} voltage, '
-        f'{identification.dropped_displacement} displacement',
-        f'{"":20}' + ''.join(f'{name:>16}' for name, _ in results),
-    ]
-    values = {name: _micrometre_units(result.params) for name, result in results if result}
-    for key, unit in _ROWS:
-        cells = ''.join(f'{values[name][key]:16.6g}' if name in values else f'{"-":>16}'
-                        for name, _ in results)
-        lines.append(f'{key + " [" + unit + "]":20}{cells}')
-    for label, field in (('rms error [um]', 'rms_error_m'), ('max error [um]', 'max_error_m')):
-        cells = ''.join(f'{getattr(result, field) * 1e6:16.4g}' if result else f'{"-":>16}'
-                        for _, result in results)
-        lines.append(f'{label:20}{cells}')
-    lines.append(f'{"monotone":20}' + ''.join(
-        f'{("yes" if result.monotone else "NO") if result else "-":>16}'
-        for _, result in results))
-    chosen = report.result.params
-    lines.append(f'chosen: {report.chosen} ({report.reason})')
-    lines.append('SI: ' + ', '.join(f'{name}={value!r}'
-                                    for name, value in chosen.to_dict().items()))
-    lines += [f'wrote {path}' for path in written]
-    return '\n'.join(lines)
 
 
 def _run(args):

@@ -41,11 +41,11 @@ import threading
 import time
 
 from hvi_ros.bags import BagError
+from hvi_ros.bags.identification_summary import format_summary
 from hvi_ros.bags.identify_bag import (
     ALIGNMENTS, DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, identify_bag, PARAM_UNITS,
     params_yaml,
 )
-from hvi_ros.cli.identify import format_summary
 from hvi_ros.core.identification import IdentificationError
 from hvi_ros.files import write_files_atomically
 from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec

@@ -1,0 +1,159 @@
+"""What a voltage record excites: its turning points, sweeps and settled loops."""
+
+import math
+
+from hvi_ros.core.identification.results import IdentificationError, MIN_SAMPLES
+import numpy as np
+
+__all__ = ['reduce_path', 'turning_points']
+
+
+def turning_points(v):
+    """
+    Return the indices of the voltage reversals of a path.
+
+    A reversal is the sample where the voltage stops moving one way and
+    starts moving the other; samples that repeat the previous voltage do not
+    count as a direction.
+
+    Parameters
+    ----------
+    v : array_like
+        Voltage samples [V].
+
+    Returns
+    -------
+    numpy.ndarray
+        Sorted indices of the extreme samples, first and last sample
+        excluded.
+
+    """
+    dv = np.diff(np.asarray(v, dtype=float))
+    moving = np.flatnonzero(dv)
+    direction = np.sign(dv[moving])
+    change = np.flatnonzero(direction[1:] != direction[:-1])
+    return moving[change] + 1
+
+
+def reduce_path(v, max_points):
+    """
+    Return sample indices that keep every voltage reversal of a path.
+
+    The Bouc-Wen model is rate-independent: its state after a monotone
+    stretch of voltage depends only on the stretch's end points. So
+    simulating only the kept samples gives exactly (to the integrator's
+    sub-step) the same output at those samples as simulating all of them,
+    provided every reversal is kept. In between, samples are kept at an
+    even stride so that about ``max_points`` remain (more if there are more
+    reversals than that).
+
+    Parameters
+    ----------
+    v : array_like
+        Voltage samples [V].
+    max_points : int
+        Target number of kept samples.
+
+    Returns
+    -------
+    numpy.ndarray
+        Sorted unique indices, including the first and last sample.
+
+    """
+    v = np.asarray(v, dtype=float)
+    reversals = turning_points(v)
+    stride = max(1, math.ceil(v.size / max(int(max_points) - reversals.size, 1)))
+    kept = np.concatenate([np.arange(0, v.size, stride), reversals, [v.size - 1]])
+    return np.unique(kept)
+
+
+def _fit_windows(v, max_sweeps):
+    """
+    Split a record into windows whose total voltage travel fits a budget.
+
+    Returns ``(start, stop)`` index pairs. A record within the budget is one
+    window. Otherwise windows of equal travel are spread evenly over the
+    record, each starting at a reversal (the first at sample 0), so the fit
+    sees every part of a changing drive at a bounded simulation cost.
+    """
+    travel = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(v)))])
+    budget = max_sweeps * np.ptp(v)
+    if travel[-1] <= budget:
+        return [(0, v.size)]
+    count = max(1, min(8, int(max_sweeps // 4)))
+    length = budget / count
+    reversals = turning_points(v)
+    windows = []
+    for k in range(count):
+        target = k * (travel[-1] - length) / max(count - 1, 1)
+        if k == 0:
+            start = 0
+        else:
+            later = reversals[travel[reversals] >= target]
+            if later.size == 0:
+                break
+            start = int(later[0])
+        stop = int(np.searchsorted(travel, travel[start] + length, side='right'))
+        if windows and start < windows[-1][1]:
+            start = windows[-1][1]
+        if stop - start >= MIN_SAMPLES:
+            windows.append((start, min(stop, v.size)))
+    return windows
+
+
+def _rising_samples(v):
+    """
+    Return the samples of the rising branches and a segment id for each.
+
+    A rising segment runs from a minimum of the path to the next maximum,
+    both included; repeated voltages (a held drive) stay in their segment.
+    """
+    bounds = np.concatenate([[0], turning_points(v), [v.size - 1]])
+    starts, stops = bounds[:-1], bounds[1:]
+    up = v[stops] > v[starts]
+    starts, stops = starts[up], stops[up]
+    lengths = stops - starts + 1
+    segment = np.repeat(np.arange(starts.size), lengths)
+    offsets = np.arange(segment.size) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+    return np.repeat(starts, lengths) + offsets, segment
+
+
+def _settled_loops(v):
+    """
+    Return the slice of the record over its settled whole loops.
+
+    From one reversal to a later one of the same kind (maximum to maximum or
+    minimum to minimum) the hysteresis runs whole loops. A record that
+    starts from an unknown state settles onto its loop within about a
+    half cycle, so the loops start at the second reversal when at least a
+    whole loop follows it. Falls back to the whole record.
+    """
+    reversals = turning_points(v)
+    if reversals.size >= 4:
+        reversals = reversals[1:]
+    if reversals.size < 3:
+        return slice(None)
+    last = reversals[(reversals.size - 1) // 2 * 2]
+    return slice(int(reversals[0]), int(last) + 1)
+
+
+def _check_record(v, y):
+    """Return ``v`` and ``y`` as float arrays, or raise with the reason."""
+    v = np.asarray(v, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if v.ndim != 1 or v.shape != y.shape:
+        raise IdentificationError(
+            f'voltage and displacement must be 1-D of equal length, got shapes '
+            f'{v.shape} and {y.shape}')
+    if v.size < MIN_SAMPLES:
+        raise IdentificationError(f'too few samples: {v.size} < {MIN_SAMPLES}')
+    bad = np.count_nonzero(~np.isfinite(v)) + np.count_nonzero(~np.isfinite(y))
+    if bad:
+        raise IdentificationError(f'{bad} non-finite sample(s); drop them first')
+    if not np.ptp(v) > 0.0:
+        raise IdentificationError('the voltage is constant')
+    if not np.ptp(y) > 0.0:
+        raise IdentificationError('the displacement is constant')
+    if turning_points(v).size == 0:
+        raise IdentificationError('the voltage never reverses, so there is no loop')
+    return v, y
