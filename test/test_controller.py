@@ -2,7 +2,7 @@
 
 import math
 
-from hvi_ros.core.controller import CONTROL_MODES, HybridController
+from hvi_ros.core.controller import CONTROL_MODES, HybridControlLaw
 from hvi_ros.core.pi import PIParams
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -13,13 +13,13 @@ PI = PIParams(p=0.5, i=2000.0, dt=1e-4)
 
 
 def _law(mode, **kwargs):
-    law = HybridController(mode, K_V, PI, 0.0, 150.0, **kwargs)
+    law = HybridControlLaw(mode, K_V, PI, 0.0, 150.0, **kwargs)
     law.reset(voltage=20.0, setpoint=K_V * 20.0)
     return law
 
 
 def test_open_loop_is_the_linear_inverse():
-    law = HybridController('open_loop', K_V, PI, 0.0, 150.0, y0=1e-6)
+    law = HybridControlLaw('open_loop', K_V, PI, 0.0, 150.0, y0=1e-6)
     assert law.step(K_V * 40.0 + 1e-6, math.nan, math.nan) == pytest.approx(40.0)
 
 
@@ -74,7 +74,7 @@ def test_bad_values_are_refused_with_a_reason(kwargs, reason):
     arguments = {'mode': 'hybrid', 'k_v': K_V, 'pi': PI, 'v_min': 0.0, 'v_max': 150.0}
     arguments.update(kwargs)
     with pytest.raises(ValueError, match=reason):
-        HybridController(**arguments)
+        HybridControlLaw(**arguments)
 
 
 ANY_FLOAT = st.floats(allow_nan=True, allow_infinity=True)
@@ -85,7 +85,7 @@ ANY_FLOAT = st.floats(allow_nan=True, allow_infinity=True)
        inputs=st.lists(st.tuples(ANY_FLOAT, ANY_FLOAT, ANY_FLOAT, st.booleans()),
                        min_size=1, max_size=60))
 def test_drive_never_leaves_its_limits(mode, inputs):
-    law = HybridController(mode, K_V, PI, 5.0, 120.0, max_slew_rate=2e5)
+    law = HybridControlLaw(mode, K_V, PI, 5.0, 120.0, max_slew_rate=2e5)
     law.reset(voltage=50.0)
     last = 50.0
     for y_d, v_ff, y_m, valid in inputs:

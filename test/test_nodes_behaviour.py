@@ -13,7 +13,7 @@ import math
 import os
 
 from hvi_ros.core.bouc_wen import simulate_output
-from hvi_ros.core.controller import HybridController
+from hvi_ros.core.controller import HybridControlLaw
 from hvi_ros.core.feedforward import InverseFeedforward
 from hvi_ros.core.plant import PiezoPlant
 from hvi_ros.core.presets import (
@@ -22,7 +22,7 @@ from hvi_ros.core.presets import (
 from hvi_ros.core.sensor import CapacitiveSensor
 from hvi_ros.nodes.displacement_sensor import DisplacementSensor
 from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator
-from hvi_ros.nodes.hybrid_controller import HybridControllerNode
+from hvi_ros.nodes.hybrid_controller import HybridController
 from hvi_ros.nodes.plant_simulator import PlantSimulator
 from hvi_ros.nodes.reference_generator import ReferenceGenerator
 from hvi_ros.ros.parameters import INITIAL_VOLTAGE
@@ -113,7 +113,7 @@ def rig(context):
 
 def _core_law(mode='hybrid', **pi_changes):
     """Return the control law as build_loop builds it, at rest at the start voltage."""
-    law = HybridController(mode, K_V, DEFAULT_PI.replace(**pi_changes), CALIBRATED_PLANT.v_min,
+    law = HybridControlLaw(mode, K_V, DEFAULT_PI.replace(**pi_changes), CALIBRATED_PLANT.v_min,
                            CALIBRATED_PLANT.v_max, Y0)
     law.reset(voltage=INITIAL_VOLTAGE, setpoint=REST)
     return law
@@ -188,7 +188,7 @@ def test_inverse_feedforward_drives_the_model_onto_the_setpoint(rig):
 
 def test_controller_matches_the_law_whatever_the_arrival_order(rig):
     drive = rig.probe.record('drive_voltage')
-    rig.start(HybridControllerNode)
+    rig.start(HybridController)
     rng = np.random.default_rng(3)
     y_d = REST + rng.uniform(0.0, 2e-6, 12)
     v_ff = rng.uniform(15.0, 30.0, 12)
@@ -210,7 +210,7 @@ def test_controller_matches_the_law_whatever_the_arrival_order(rig):
 
 def test_controller_waits_for_every_input_its_mode_needs(rig):
     drive = rig.probe.record('drive_voltage')
-    node = rig.start(HybridControllerNode)
+    node = rig.start(HybridController)
     rig.publish('displacement_setpoint', REST)
     rig.publish('feedforward_voltage', 20.0)
     rig.settle()
@@ -224,7 +224,7 @@ def test_controller_waits_for_every_input_its_mode_needs(rig):
 
 def test_mode_switches_are_bumpless_and_keep_samples_aligned(rig):
     drive = rig.probe.record('drive_voltage')
-    node = rig.start(HybridControllerNode)
+    node = rig.start(HybridController)
     for _ in range(3):
         for topic, value in (('displacement_setpoint', REST), ('feedforward_voltage', 20.0),
                              ('measured_displacement', REST)):
@@ -247,7 +247,7 @@ def test_mode_switches_are_bumpless_and_keep_samples_aligned(rig):
 
 def test_gain_change_is_bumpless_and_acts_on_the_next_error(rig):
     drive = rig.probe.record('drive_voltage')
-    node = rig.start(HybridControllerNode, i=0.0)
+    node = rig.start(HybridController, i=0.0)
     errors = (1e-7, 2e-7)
     for count, (p, error) in enumerate(zip((0.3, 0.6), errors), start=1):
         if count > 1:
@@ -264,7 +264,7 @@ def test_gain_change_is_bumpless_and_acts_on_the_next_error(rig):
 
 def test_realtime_controller_falls_back_safely(rig, capfd):
     drive = rig.probe.record('drive_voltage')
-    rig.start(HybridControllerNode, time_mode='realtime', sample_rate_hz=200.0, i=0.0,
+    rig.start(HybridController, time_mode='realtime', sample_rate_hz=200.0, i=0.0,
               sensor_timeout_s=0.2)
     # No setpoint: the start voltage is held.
     assert set(rig.wait(drive, 5)) == {INITIAL_VOLTAGE}
@@ -296,7 +296,7 @@ def test_realtime_controller_falls_back_safely(rig, capfd):
 
 def test_realtime_controller_freezes_the_integral_on_a_stale_sensor(rig):
     drive = rig.probe.record('drive_voltage')
-    node = rig.start(HybridControllerNode, time_mode='realtime', sample_rate_hz=200.0,
+    node = rig.start(HybridController, time_mode='realtime', sample_rate_hz=200.0,
                      i=200.0, sensor_timeout_s=0.5)
     # The feedforward equals the linear voltage, so that the drive does not
     # depend on whether it is fresh.

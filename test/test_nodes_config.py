@@ -33,7 +33,7 @@ NODE_CLASSES = {
     'displacement_sensor': displacement_sensor.DisplacementSensor,
     'reference_generator': reference_generator.ReferenceGenerator,
     'feedforward_compensator': feedforward_compensator.FeedforwardCompensator,
-    'hybrid_controller': hybrid_controller.HybridControllerNode,
+    'hybrid_controller': hybrid_controller.HybridController,
 }
 MODEL_NAMES = ('k_v', 'A', 'beta', 'gamma', 'n', 'y0')
 

@@ -11,7 +11,7 @@ import math
 import os
 
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, DEFAULT_PI
-from hvi_ros.nodes.hybrid_controller import HybridControllerNode
+from hvi_ros.nodes.hybrid_controller import HybridController
 from hypothesis import given, HealthCheck, settings
 from hypothesis import strategies as st
 import pytest
@@ -43,7 +43,7 @@ def nodes(context):
         if key not in built:
             parameters = dict(time_mode=time_mode, sample_rate_hz=RATE,
                               diagnostics_period_s=0.0, **overrides)
-            node = HybridControllerNode(context=context, parameter_overrides=[
+            node = HybridController(context=context, parameter_overrides=[
                 Parameter(name, value=value) for name, value in parameters.items()])
             node._publisher = Recorder()
             built[key] = node

@@ -13,7 +13,7 @@ from hvi_ros.core.plant import PiezoPlant
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
 from hvi_ros.nodes.displacement_sensor import DisplacementSensor
 from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator
-from hvi_ros.nodes.hybrid_controller import HybridControllerNode
+from hvi_ros.nodes.hybrid_controller import HybridController
 from hvi_ros.nodes.plant_simulator import PlantSimulator
 from hvi_ros.nodes.reference_generator import ReferenceGenerator
 from hvi_ros.ros.health import OK, WARN
@@ -123,7 +123,7 @@ def test_feedforward_answers_every_setpoint_with_a_voltage_within_limits(make):
 
 
 @pytest.mark.parametrize('node_class', [PlantSimulator, DisplacementSensor, ReferenceGenerator,
-                                        FeedforwardCompensator, HybridControllerNode])
+                                        FeedforwardCompensator, HybridController])
 def test_diagnostics_are_published_on_the_absolute_topic_or_off(make, node_class):
     """Every node offers /diagnostics at its period; 0 publishes nothing."""
     node = make(node_class, wait_for_subscribers=False) if node_class is PlantSimulator \

@@ -23,7 +23,7 @@ from rclpy.parameter import Parameter
 
 DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '77'))
 TIMEOUT = 30.0
-NODES = {'hybrid_controller': hybrid_controller.HybridControllerNode,
+NODES = {'hybrid_controller': hybrid_controller.HybridController,
          'plant_simulator': plant_simulator.PlantSimulator,
          'feedforward_compensator': feedforward_compensator.FeedforwardCompensator,
          'displacement_sensor': displacement_sensor.DisplacementSensor}

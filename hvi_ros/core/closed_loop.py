@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import math
 
 from hvi_ros.core._jit import njit
-from hvi_ros.core.controller import hybrid_step, HybridController
+from hvi_ros.core.controller import hybrid_step, HybridControlLaw
 from hvi_ros.core.feedforward import (
     inverse_feedforward_step, InverseFeedforward, paper_feedforward_step, PaperFeedforward,
 )
@@ -71,7 +71,7 @@ class LoopElements:
         Displacement sensor.
     feedforward : PaperFeedforward or InverseFeedforward or None
         Compensator, None for none.
-    law : HybridController
+    law : HybridControlLaw
         Control law.
 
     """
@@ -79,7 +79,7 @@ class LoopElements:
     plant: PiezoPlant
     sensor: CapacitiveSensor
     feedforward: object
-    law: HybridController
+    law: HybridControlLaw
 
 
 def build_loop(plant_params, sensor_params, model, pi_params, feedforward='inverse',
@@ -105,9 +105,9 @@ def build_loop(plant_params, sensor_params, model, pi_params, feedforward='inver
         Voltage everything rests at before the first sample [V]; defaults
         to the plant's ``v_min``.
     setpoint_delay : int, optional
-        See :class:`HybridController`.
+        See :class:`HybridControlLaw`.
     max_slew_rate : float, optional
-        See :class:`HybridController` [V/s].
+        See :class:`HybridControlLaw` [V/s].
 
     Returns
     -------
@@ -134,7 +134,7 @@ def build_loop(plant_params, sensor_params, model, pi_params, feedforward='inver
     if compensator is not None:
         compensator = compensator(model, v_min, v_max)
         compensator.reset(v=v_start)
-    law = HybridController(mode, model.k_v, pi_params, v_min, v_max, model.y0,
+    law = HybridControlLaw(mode, model.k_v, pi_params, v_min, v_max, model.y0,
                            max_slew_rate=max_slew_rate, setpoint_delay=setpoint_delay)
     y_rest = model.k_v * v_start + model.y0
     law.reset(voltage=v_start, setpoint=y_rest)

@@ -29,7 +29,7 @@ from hvi_ros.core._jit import njit
 from hvi_ros.core.pi import pi_step, PIController
 import numpy as np
 
-__all__ = ['CONTROL_MODES', 'HybridController', 'hybrid_step']
+__all__ = ['CONTROL_MODES', 'HybridControlLaw', 'hybrid_step']
 
 CONTROL_MODES = ('open_loop', 'feedforward', 'pi', 'hybrid')
 """Modes of the law, in the order of their codes in the kernel."""
@@ -101,7 +101,7 @@ def hybrid_step(state, coeffs, pi_state, pi_coeffs, y_d, v_ff, y_m, measurement_
     return v
 
 
-class HybridController:
+class HybridControlLaw:
     """
     The drive-voltage law of the hybrid controller, one sample at a time.
 

@@ -48,11 +48,8 @@ from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import CLOCK_TOPIC
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -61,6 +58,8 @@ __all__ = ['BagPlayer', 'NODE_NAME', 'PARAMETERS', 'Playlist', 'load_playlist', 
 NODE_NAME = 'bag_player'
 
 PARAMETERS = (
+    ParamSpec('topics', (), 'Topics of the bag to play; empty = every Float64 topic [-]',
+              read_only=True),
     ParamSpec('bag_path', '', 'Bag to play: rosbag2 directory, .mcap, .db3 or ROS 1 .bag [-]',
               read_only=True),
     ParamSpec('rate', 1.0, 'Playback speed as a multiple of the recorded one, > 0 [-]',
@@ -193,7 +192,7 @@ class BagPlayer(Node):
             raise ParameterError('bag_path is empty: give the bag to play',
                                  self.get_logger().name)
         try:
-            self._playlist = load_playlist(values['bag_path'], self._topics())
+            self._playlist = load_playlist(values['bag_path'], list(values['topics']))
         except BagError as error:
             raise ParameterError(error, self.get_logger().name) from None
         self._topic_publishers = [
@@ -214,18 +213,6 @@ class BagPlayer(Node):
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name='playback', daemon=True)
         self._thread.start()
-
-    def _topics(self):
-        descriptor = ParameterDescriptor(
-            description='Topics of the bag to play; empty = every Float64 topic [-]',
-            read_only=True)
-        try:
-            value = self.declare_parameter('topics', Parameter.Type.STRING_ARRAY,
-                                           descriptor).value
-        except ParameterException as error:
-            raise ParameterError(error, self.get_logger().name) from None
-        # An unset or empty string array reads as None.
-        return value or []
 
     def _apply(self, values, changed):
         if 'rate' in changed:

@@ -74,10 +74,9 @@ from hvi_ros.bags.writer import STORAGES
 from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
 from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.callback_groups import CallbackGroup
-from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
@@ -111,6 +110,8 @@ QOS_CHOICES = ('loop', 'reliable', 'best_effort')
 """Accepted values of the ``qos`` parameter, see :func:`record_qos`."""
 
 PARAMETERS = (
+    ParamSpec('topics', DEFAULT_TOPICS, 'Float64 topics to record; relative names resolve in '
+              'the node namespace [-]', read_only=True),
     ParamSpec('output', '', 'Bag directory to create, must not exist; empty = '
               'hvi_bag_<date>-<time> in the working directory [-]', read_only=True),
     ParamSpec('storage', 'mcap', 'Storage format of the bag [-]', read_only=True,
@@ -132,7 +133,7 @@ PARAMETERS = (
               'flushing it to disk; what a killed recorder can lose [s]', low=0.001,
               read_only=True),
 )
-"""Scalar parameters of the node; ``topics`` (string array) is declared beside them."""
+"""Parameters of the node."""
 
 _NS_PER_S = 1_000_000_000
 _STOP_POLL_S = 0.1
@@ -282,7 +283,10 @@ class BagRecorder(Node):
         self.finished = False
         self._bag = None
         values = NodeParameters(self, PARAMETERS, dict, _no_change).values
-        topics = self._topics()
+        topics = values['topics']
+        if not topics:
+            raise ParameterError('topics is empty: give at least one topic to record',
+                                 self.get_logger().name)
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
         self._stamp_key = 'source_timestamp' if self._sim_time else 'received_timestamp'
         try:
@@ -329,19 +333,6 @@ class BagRecorder(Node):
         self.get_logger().info(
             f'recording {", ".join(names)} to {output} ({values["storage"]}, '
             f'{"simulated time" if self._sim_time else "ROS time"} stamps)')
-
-    def _topics(self):
-        descriptor = ParameterDescriptor(
-            description='Float64 topics to record; relative names resolve in the node '
-            'namespace [-]', read_only=True)
-        try:
-            topics = self.declare_parameter('topics', list(DEFAULT_TOPICS), descriptor).value
-        except ParameterException as error:
-            raise ParameterError(error, self.get_logger().name) from None
-        if not topics:
-            raise ParameterError('topics is empty: give at least one topic to record',
-                                 self.get_logger().name)
-        return topics
 
     def _add_clock(self, msg, info):
         self._clock_times.append(info['source_timestamp'])

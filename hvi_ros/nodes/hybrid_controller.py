@@ -3,7 +3,7 @@ Hybrid controller node: feedforward plus PI, eqs. (20)-(21).
 
 Subscribes ``displacement_setpoint`` [m], ``feedforward_voltage`` [V] and
 ``measured_displacement`` [m]; publishes ``drive_voltage`` [V]
-(std_msgs/Float64) from :class:`hvi_ros.core.controller.HybridController`.
+(std_msgs/Float64) from :class:`hvi_ros.core.controller.HybridControlLaw`.
 ``mode`` is one of ``open_loop``, ``feedforward``, ``pi`` and ``hybrid``
 and may change at run time; the PI parameters use control_toolbox's names.
 
@@ -53,7 +53,7 @@ from functools import partial
 import math
 import sys
 
-from hvi_ros.core.controller import CONTROL_MODES, HybridController
+from hvi_ros.core.controller import CONTROL_MODES, HybridControlLaw
 from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI
 from hvi_ros.ros.health import HealthReporter, OK, WARN
@@ -70,7 +70,7 @@ from hvi_ros.ros.timing import follow_sim_time
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-__all__ = ['HybridControllerNode', 'NODE_NAME', 'PARAMETERS', 'main']
+__all__ = ['HybridController', 'NODE_NAME', 'PARAMETERS', 'main']
 
 NODE_NAME = 'hybrid_controller'
 
@@ -134,12 +134,12 @@ def _build(values):
                   antiwindup_strategy=values['antiwindup_strategy'],
                   tracking_time_constant=values['tracking_time_constant'],
                   dt=1.0 / values['sample_rate_hz'])
-    return HybridController(values['mode'], values['k_v'], pi, values['v_min'], values['v_max'],
+    return HybridControlLaw(values['mode'], values['k_v'], pi, values['v_min'], values['v_max'],
                             values['y0'], max_slew_rate=values['max_slew_rate'],
                             setpoint_delay=values['setpoint_delay'])
 
 
-class HybridControllerNode(Node):
+class HybridController(Node):
     """
     The drive-voltage controller of the loop.
 
@@ -358,7 +358,7 @@ def main(args=None):
         Process exit code.
 
     """
-    return run_node(HybridControllerNode, args)
+    return run_node(HybridController, args)
 
 
 if __name__ == '__main__':

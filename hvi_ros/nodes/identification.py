@@ -54,14 +54,13 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rcl_interfaces.srv import ListParameters, SetParametersAtomically
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
-__all__ = ['IDENTIFIED_PARAMETERS', 'IdentificationNode', 'NODE_NAME', 'PARAMETERS', 'main']
+__all__ = ['IDENTIFIED_PARAMETERS', 'BagIdentifier', 'NODE_NAME', 'PARAMETERS', 'main']
 
 NODE_NAME = 'identification'
 
@@ -90,10 +89,12 @@ PARAMETERS = (
               read_only=True),
     ParamSpec('exit_when_done', False, 'Exit after the start identification instead of '
               'serving its results [-]', read_only=True),
+    ParamSpec('target_nodes', (), 'Nodes to set the identified values on, e.g. '
+              '/feedforward_compensator [-]'),
     ParamSpec('target_timeout_s', 5.0, "Longest wait for each target node's parameter "
               'services and answers [s], > 0', low=0.0),
 )
-"""Scalar parameters of the node; ``target_nodes`` (string array) is declared beside them."""
+"""Parameters of the node."""
 
 _POLL_S = 0.01
 _SPIN_S = 0.1
@@ -109,7 +110,7 @@ def _one_line(error):
     return ' '.join(str(error).split())
 
 
-class IdentificationNode(Node):
+class BagIdentifier(Node):
     """
     The identification node.
 
@@ -136,16 +137,6 @@ class IdentificationNode(Node):
         if values['identify_on_start'] and not values['bag_path']:
             raise ParameterError('bag_path is empty: give the bag to identify from, or set '
                                  'identify_on_start to false', self.get_logger().name)
-        try:
-            targets = self.declare_parameter(
-                'target_nodes', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-                    description='Nodes to set the identified values on, e.g. '
-                    '/feedforward_compensator [-]'))
-        except ParameterException as error:
-            raise ParameterError(error, self.get_logger().name) from None
-        if targets.value is None:
-            # Declared by type and given no value: make it an empty list.
-            self.set_parameters([Parameter('target_nodes', Parameter.Type.STRING_ARRAY, [])])
         self._serving = False
         self._updating = False
         self.add_on_set_parameters_callback(self._guard_results)
@@ -213,7 +204,7 @@ class IdentificationNode(Node):
                 self.get_logger().info(line)
             params = identification.report.result.params
             self._serve(params)
-            targets = self.get_parameter('target_nodes').value or []
+            targets = values['target_nodes']
             failures = [f'{target}: {reason}' for target, reason in
                         ((target, self._set_on(target, params, values['target_timeout_s']))
                          for target in targets) if reason]
@@ -337,7 +328,7 @@ def main(args=None):
     """
     rclpy.init(args=args)
     try:
-        node = IdentificationNode()
+        node = BagIdentifier()
     except ParameterError as error:
         get_logger(error.logger_name).error(f'invalid parameters: {error}')
         rclpy.try_shutdown()

@@ -86,6 +86,9 @@ def _kind(default):
         return 'double'
     if isinstance(default, str):
         return 'string'
+    if isinstance(default, tuple) and all(isinstance(value, str) for value in default):
+        # The empty tuple too: every double array of the package has a default.
+        return 'string_array'
     if isinstance(default, tuple) and all(isinstance(value, float) for value in default):
         return 'double_array'
     raise TypeError(f'unsupported parameter default {default!r}')
@@ -104,8 +107,9 @@ class ParamSpec:
     ----------
     name : str
         Parameter name.
-    default : float or int or bool or str or tuple of float
-        Default value; its Python type sets the ROS type.
+    default : float or int or bool or str or tuple of float or tuple of str
+        Default value; its Python type sets the ROS type. A tuple of
+        strings, or the empty tuple, is a string array.
     description : str
         What it is, with the unit in brackets, e.g. ``'[V]'``.
     low, high : float or int, optional
@@ -130,13 +134,16 @@ class ParamSpec:
 
     @property
     def kind(self):
-        """ROS type: ``'double'``, ``'integer'``, ``'bool'``, ``'string'``, ``'double_array'``."""
+        """ROS type: ``'double'``, ``'integer'``, ``'bool'``, ``'string'`` or an array kind."""
         return _kind(self.default)
 
     @property
     def declared_default(self):
         """Return the default in the form ``declare_parameter`` takes."""
-        return list(self.default) if self.kind == 'double_array' else self.default
+        if self.kind == 'string_array' and not self.default:
+            # rclpy cannot infer a type from an empty list: declare by type.
+            return Parameter.Type.STRING_ARRAY
+        return list(self.default) if self.kind.endswith('_array') else self.default
 
     def descriptor(self):
         """
@@ -179,7 +186,7 @@ class ParamSpec:
         -------
         object
             The value: float for doubles (integers accepted), tuple of
-            floats for double arrays.
+            floats or strings for arrays (an unset string array is empty).
 
         Raises
         ------
@@ -195,6 +202,13 @@ class ParamSpec:
                 raise ValueError(f'{self.name} must be an array of numbers, got {value!r}')
             return tuple(self._double(f'{self.name}[{k}]', item)
                          for k, item in enumerate(list(value)))
+        if kind == 'string_array':
+            if value is None:
+                return ()
+            if not isinstance(value, (list, tuple)) or not all(
+                    isinstance(item, str) for item in value):
+                raise ValueError(f'{self.name} must be an array of strings, got {value!r}')
+            return tuple(value)
         if kind == 'integer':
             if not isinstance(value, int) or isinstance(value, bool):
                 raise ValueError(f'{self.name} must be an integer, got {value!r}')
@@ -269,6 +283,13 @@ class NodeParameters:
         try:
             declared = node.declare_parameters(
                 '', [(spec.name, spec.declared_default, spec.descriptor()) for spec in specs])
+            unset = [Parameter(parameter.name, Parameter.Type.STRING_ARRAY, [])
+                     for parameter in declared
+                     if parameter.value is None and not self._specs[parameter.name].read_only]
+            if unset:
+                # An empty string array declared by type has no value yet; one
+                # that can change is given [] so that `ros2 param get` shows it.
+                node.set_parameters(unset)
             self.values = {parameter.name: self._specs[parameter.name].check(parameter.value)
                            for parameter in declared}
             self.candidate = build(dict(self.values))
