@@ -1,8 +1,27 @@
-"""Fixtures shared by the tests of nodes in this process and in child processes."""
+"""
+Fixtures and markers shared by the whole suite.
+
+``test/unit`` mirrors the package and runs in this process (in-process node
+tests included); ``test/integration`` starts real node processes talking over
+DDS, or builds the package: its tests are marked ``integration`` here, so
+``pytest -m "not integration"`` runs the fast part alone. ``test/lint``
+holds the linters ROS CI runs.
+"""
+
+from pathlib import Path
 
 from hvi_ros.ros.graph_processes import NodeProcess
 import pytest
 import rclpy
+
+_INTEGRATION = Path(__file__).resolve().parent / 'integration'
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark every test under ``test/integration`` as ``integration``."""
+    for item in items:
+        if _INTEGRATION in Path(str(item.fspath)).resolve().parents:
+            item.add_marker(pytest.mark.integration)
 
 
 @pytest.fixture(scope='module')

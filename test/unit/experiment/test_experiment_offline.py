@@ -5,6 +5,7 @@ import json
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
 from hvi_ros.experiment.cli import main
 from hvi_ros.experiment.design import EXPERIMENT_ROWS, PAPER_TABLE1
+from hvi_ros.experiment.report import format_table
 import pytest
 
 
@@ -41,9 +42,10 @@ def test_identified_model_is_not_the_truth_but_close(table):
     assert identified['k_v'] == pytest.approx(CALIBRATED_HYSTERESIS.k_v, rel=0.02)
 
 
-def test_markdown_table_and_figures_are_written(table):
-    folder, _ = table
+def test_markdown_table_shows_the_json_rows_and_figures_are_written(table):
+    folder, document = table
     markdown = (folder / 'table1.md').read_text()
-    assert '| without control |' in markdown and '2.813' in markdown
+    assert markdown.endswith(format_table(document['rows']))
+    assert len(markdown.splitlines()) > len(EXPERIMENT_ROWS) + 2
     names = {path.name for path in (folder / 'figures').glob('*.png')}
     assert names == {'identification.png', *(f'{row}.png' for row in EXPERIMENT_ROWS)}

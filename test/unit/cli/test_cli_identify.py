@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import yaml
 
-PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+PACKAGE_ROOT = Path(__file__).resolve().parents[3]
 
 TRUTH = BoucWenParams.from_micrometres(
     k_v=0.3103, A=-0.08597, beta=0.021767, gamma=0.005768, n=1.51, y0=0.2)

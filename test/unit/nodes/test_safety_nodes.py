@@ -7,7 +7,6 @@ replaced by a list. Expected values come from the core step objects.
 """
 
 import math
-import os
 
 from hvi_ros.core.plant import PiezoPlant
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
@@ -20,9 +19,10 @@ from hvi_ros.ros.health import OK, WARN
 from hvi_ros.ros.parameters import INITIAL_VOLTAGE
 import pytest
 from rclpy.parameter import Parameter
+from ros_test_env import module_domain_id
 from std_msgs.msg import Float64
 
-DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '79'))
+DOMAIN_ID = module_domain_id(__file__)
 K_V, Y0 = CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0
 
 

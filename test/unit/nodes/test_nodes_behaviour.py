@@ -2,15 +2,14 @@
 Tests of each node on its own: inputs published, outputs recorded over DDS.
 
 The node under test and a probe node (publishers and a recorder) run in
-this process, in a ROS context of their own (domain ``ROS_DOMAIN_ID``, else
-a fixed one for this module, on this host only). Expected values come from
+this process, in a ROS context of their own (this module's domain, on this
+host only). Expected values come from
 the core step objects built as :func:`hvi_ros.core.closed_loop.build_loop`
 builds them, or from analytic values.
 """
 
 from dataclasses import replace
 import math
-import os
 
 from hvi_ros.core.bouc_wen import simulate_output
 from hvi_ros.core.controller import HybridControlLaw
@@ -32,11 +31,12 @@ import numpy as np
 import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from ros_test_env import module_domain_id, scaled
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '75'))
-TIMEOUT = 20.0
+DOMAIN_ID = module_domain_id(__file__)
+TIMEOUT = scaled(60.0)
 K_V, Y0 = CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0
 REST = K_V * INITIAL_VOLTAGE + Y0
 

@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = 'hvi_ros'
 
 # One executable per node, named after it, plus the command-line tools.

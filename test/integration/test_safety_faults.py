@@ -2,15 +2,14 @@
 Faults injected into a running real-time controller over DDS.
 
 Each test starts ``hybrid_controller`` as a process in real time (its own
-namespace, in the ROS domain ``ROS_DOMAIN_ID`` or a fixed one for this
-module, on this host only). A feeder node in this process stands in for the
+namespace, in this module's own ROS domain, on this host
+only). A feeder node in this process stands in for the
 setpoint, the feedforward and the sensor, at the controller's rate, and
 records the drive voltage and ``/diagnostics``. Every wait has a deadline,
 so a hang fails the test; no wall-clock time is asserted.
 """
 
 import math
-import os
 import signal
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -24,10 +23,11 @@ from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from ros_test_env import module_domain_id, scaled
 from std_msgs.msg import Float64
 
-DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '78'))
-TIMEOUT = 20.0
+DOMAIN_ID = module_domain_id(__file__)
+TIMEOUT = scaled(60.0)
 RATE = 200.0
 K_V, Y0 = CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0
 V_MIN, V_MAX = CALIBRATED_PLANT.v_min, CALIBRATED_PLANT.v_max

@@ -5,7 +5,7 @@ from pathlib import Path
 from ament_pep257.main import main
 import pytest
 
-PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 
 # Output folders of colcon, make demo and make bench, when made in the checkout.
 GENERATED = ['build', 'install', 'log', 'results']

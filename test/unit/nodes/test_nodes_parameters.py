@@ -1,12 +1,11 @@
 """
 Tests of the node parameters: specs, descriptors, defaults and live changes.
 
-The nodes are built in this process, in a ROS context of their own (domain
-``ROS_DOMAIN_ID``, else a fixed one for this module, on this host only).
+The nodes are built in this process, in a ROS context of their own (this
+module's domain, on this host only).
 """
 
 import math
-import os
 
 from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.feedforward import InverseFeedforward, PaperFeedforward
@@ -24,8 +23,9 @@ import numpy as np
 import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
+from ros_test_env import module_domain_id
 
-DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '74'))
+DOMAIN_ID = module_domain_id(__file__)
 
 NODE_MODULES = (plant_simulator, displacement_sensor, reference_generator,
                 feedforward_compensator, hybrid_controller)

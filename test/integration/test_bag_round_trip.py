@@ -9,17 +9,15 @@ close to the truth and the model output must fit the data to the noise
 level.
 """
 
-import os
-
 from hvi_ros.bags.identify_bag import identify_bag
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
 from hvi_ros.experiment.graph import record_lockstep_run
 from hvi_ros.ros.graph_processes import ros_environment
 import numpy as np
 import pytest
+from ros_test_env import module_domain_id
 
-pytestmark = pytest.mark.integration
-
+DOMAIN_ID = module_domain_id(__file__)
 NOISE = 20e-9
 STEPS = 2000
 NOMINAL_K_V = 0.25e-6
@@ -34,7 +32,7 @@ def _in_micrometres(params):
 @pytest.fixture(scope='module')
 def identified(tmp_path_factory):
     bag = str(tmp_path_factory.mktemp('round_trip') / 'identification')
-    env = ros_environment(int(os.environ.get('HVI_TEST_DOMAIN_ID', '81')))
+    env = ros_environment(DOMAIN_ID)
     plant = {'initial_voltage': 2.0, 'creep_gain': 0.0, 'natural_frequency_hz': 1e5,
              'damping_ratio': 0.7}
     # A 10 Hz sine from 2 V to 130 V, as an open-loop drive through the graph.

@@ -8,11 +8,10 @@ a change takes effect on the next sample, a bad value is refused with a
 reason and the running value stays. Bad start-up parameters end a node with
 exit code 1 and one error line.
 
-ROS domain: ``ROS_DOMAIN_ID``, else a fixed one for this module; discovery
-stays on this host.
+ROS domain: this module's own (see ``ros_test_env``); discovery stays on
+this host.
 """
 
-import os
 from pathlib import Path
 import signal
 
@@ -27,11 +26,12 @@ from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomic
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
+from ros_test_env import module_domain_id, scaled
 from std_msgs.msg import Float64
 
-DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '72'))
-CONFIG = Path(__file__).resolve().parents[1] / 'config'
-TIMEOUT = 60.0
+DOMAIN_ID = module_domain_id(__file__)
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
+TIMEOUT = scaled(60.0)
 K_V, Y0 = CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0
 REST = K_V * INITIAL_VOLTAGE + Y0
 

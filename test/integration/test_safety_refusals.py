@@ -8,7 +8,6 @@ process in a ROS domain of its own and check for one error line, exit code
 """
 
 import math
-import os
 import subprocess
 import sys
 
@@ -20,9 +19,10 @@ from hvi_ros.ros.graph_processes import NodeProcess, ros_environment
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
+from ros_test_env import module_domain_id, scaled
 
-DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '77'))
-TIMEOUT = 30.0
+DOMAIN_ID = module_domain_id(__file__)
+TIMEOUT = scaled(60.0)
 NODES = {'hybrid_controller': hybrid_controller.HybridController,
          'plant_simulator': plant_simulator.PlantSimulator,
          'feedforward_compensator': feedforward_compensator.FeedforwardCompensator,

@@ -9,11 +9,10 @@ its other subscriptions have matched their publishers, and the plant waits
 for that subscription (``expected_displacement_subscribers: 2``) before
 sample 0. The processes are then stopped with SIGINT.
 
-ROS domain: ``ROS_DOMAIN_ID``, else a fixed one for this module; discovery
-stays on this host.
+ROS domain: this module's own (see ``ros_test_env``); discovery stays on
+this host.
 """
 
-import os
 import signal
 
 from hvi_ros.core.closed_loop import build_loop, run_closed_loop
@@ -28,14 +27,15 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from ros_test_env import module_domain_id, scaled
 
-DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '71'))
+DOMAIN_ID = module_domain_id(__file__)
 STEPS = 300
 DT = CALIBRATED_PLANT.dt
 TOPICS = ('drive_voltage', 'displacement_setpoint', 'feedforward_voltage',
           'measured_displacement')
-START_TIMEOUT = 60.0
-RUN_TIMEOUT = 60.0
+START_TIMEOUT = scaled(60.0)
+RUN_TIMEOUT = scaled(60.0)
 
 
 def _logs(processes):

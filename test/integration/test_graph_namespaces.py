@@ -8,11 +8,10 @@ each other's reference generator. The graphs run different configurations
 and each must reproduce its own offline loop, every sample once. Graph
 ``/a`` is stopped with SIGINT, ``/b`` with SIGTERM.
 
-ROS domain: ``ROS_DOMAIN_ID``, else a fixed one for this module; discovery
-stays on this host.
+ROS domain: this module's own (see ``ros_test_env``); discovery stays on
+this host.
 """
 
-import os
 import signal
 
 from hvi_ros.core.closed_loop import build_loop, run_closed_loop
@@ -27,8 +26,9 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from ros_test_env import module_domain_id, scaled
 
-DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '73'))
+DOMAIN_ID = module_domain_id(__file__)
 STEPS = 200
 DT = CALIBRATED_PLANT.dt
 K_V, Y0 = CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0
@@ -42,7 +42,7 @@ GRAPHS = {
           'hybrid_controller': {'mode': 'feedforward'}},
 }
 STOP_SIGNALS = {'a': signal.SIGINT, 'b': signal.SIGTERM}
-TIMEOUT = 90.0
+TIMEOUT = scaled(90.0)
 
 
 def _offline(graph):

@@ -14,7 +14,7 @@ import textwrap
 
 import pytest
 
-PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 
 FORBIDDEN = ('rclpy', 'rosbags')
 

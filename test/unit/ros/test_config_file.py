@@ -10,7 +10,6 @@ checked by its syntax tree.
 
 import ast
 import math
-import os
 from pathlib import Path
 
 from hvi_ros.core.presets import CALIBRATED_PLANT, PAPER_PRINTED_HYSTERESIS, PAPER_TEST
@@ -23,11 +22,12 @@ from hvi_ros.ros.graph_processes import format_value, GRAPH_NODES
 from hvi_ros.ros.parameters import ParameterError
 import pytest
 import rclpy
+from ros_test_env import module_domain_id
 import yaml
 
-PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+PACKAGE_ROOT = Path(__file__).resolve().parents[3]
 CONFIG = PACKAGE_ROOT / 'config'
-DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '76'))
+DOMAIN_ID = module_domain_id(__file__)
 NODE_CLASSES = {
     'plant_simulator': plant_simulator.PlantSimulator,
     'displacement_sensor': displacement_sensor.DisplacementSensor,

@@ -9,12 +9,10 @@ recording of hardware and once as a lockstep simulation stamps it. Targets are t
 feedforward compensator (a process) and small parameter nodes in this
 process, one that declares only ``k_v`` and ``y0`` (as the hybrid
 controller does) and one that refuses every change with a reason.
-Everything runs in a ROS domain of its own (``ROS_DOMAIN_ID``, else a fixed
-one for this module, on this host only).
+Everything runs in this module's own ROS domain, on this host only.
 """
 
 from dataclasses import replace
-import os
 
 from hvi_ros.bags import Float64BagWriter
 from hvi_ros.core.bouc_wen import monotonicity, simulate_output
@@ -28,13 +26,12 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from ros_test_env import module_domain_id, scaled
 from std_srvs.srv import Trigger
 import yaml
 
-pytestmark = pytest.mark.integration
-
-DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '77'))
-TIMEOUT = 30.0
+DOMAIN_ID = module_domain_id(__file__)
+TIMEOUT = scaled(60.0)
 NAMES = ('k_v', 'A', 'beta', 'gamma', 'n', 'y0')
 TRUTH = replace(CALIBRATED_HYSTERESIS, k_v=0.8 * CALIBRATED_HYSTERESIS.k_v,
                 A=0.7 * CALIBRATED_HYSTERESIS.A, beta=1.2 * CALIBRATED_HYSTERESIS.beta,

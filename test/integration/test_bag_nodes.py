@@ -4,13 +4,12 @@ Tests of the bag recorder and bag player nodes, run as processes over DDS.
 Each node runs as its own process (``python -m hvi_ros.nodes.<name>``); a
 probe node in this process publishes what the recorder records and
 receives what the player plays. Everything runs in a ROS domain of its own
-(``ROS_DOMAIN_ID``, else a fixed one for this module, on this host only),
+(this module's own, on this host only),
 and the bags are real rosbag2 bags in a temporary folder, read back with
 :func:`hvi_ros.bags.read_float64_topics` or written with
 :class:`hvi_ros.bags.Float64BagWriter`.
 """
 
-import os
 import signal
 
 from hvi_ros.bags import Float64BagWriter, read_float64_topics
@@ -24,13 +23,12 @@ from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from ros_test_env import module_domain_id, scaled
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-pytestmark = pytest.mark.integration
-
-DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '76'))
-TIMEOUT = 30.0
+DOMAIN_ID = module_domain_id(__file__)
+TIMEOUT = scaled(60.0)
 COUNT = 500
 # The probe's publishers keep every message, so that nothing is lost for
 # a recorder that lags on a busy machine; its subscriptions hold a whole bag.

@@ -8,7 +8,6 @@ parameter values at the time of each sample.
 """
 
 import math
-import os
 
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, DEFAULT_PI
 from hvi_ros.nodes.hybrid_controller import HybridController
@@ -16,9 +15,10 @@ from hypothesis import given, HealthCheck, settings
 from hypothesis import strategies as st
 import pytest
 from rclpy.parameter import Parameter
+from ros_test_env import module_domain_id
 from std_msgs.msg import Float64
 
-DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID', '76'))
+DOMAIN_ID = module_domain_id(__file__)
 K_V, Y0 = CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0
 RATE = 1000.0
 SETPOINT, FEEDFORWARD, MEASUREMENT = range(3)
