@@ -23,7 +23,7 @@ import numpy as np
 
 __all__ = [
     'BoucWenModel', 'BoucWenParams', 'DEFAULT_MAX_DV', 'Monotonicity', 'STEP_ACCURACY',
-    'advance_z', 'bouc_wen_step', 'hysteresis_slope', 'monotonicity',
+    'advance_z', 'bouc_wen_step', 'hysteresis_slope', 'integrate_branch', 'monotonicity',
     'simulate_hysteresis', 'simulate_output', 'step_limit',
 ]
 
@@ -197,12 +197,61 @@ def hysteresis_slope(z, direction, a, beta, gamma, n):
 
 
 @njit
-def _rk4(z, h, direction, a, beta, gamma, n):
-    k1 = hysteresis_slope(z, direction, a, beta, gamma, n)
-    k2 = hysteresis_slope(z + 0.5 * h * k1, direction, a, beta, gamma, n)
-    k3 = hysteresis_slope(z + 0.5 * h * k2, direction, a, beta, gamma, n)
-    k4 = hysteresis_slope(z + h * k3, direction, a, beta, gamma, n)
+def _slope_in(z, direction, a, beta, gamma, n, k_v):
+    s = hysteresis_slope(z, direction, a, beta, gamma, n)
+    # In the output y = k_v v + z, dz/dy = s / (k_v + s); k_v = 0 means in v.
+    return s if k_v == 0.0 else s / (k_v + s)
+
+
+@njit
+def _rk4(z, h, direction, a, beta, gamma, n, k_v):
+    k1 = _slope_in(z, direction, a, beta, gamma, n, k_v)
+    k2 = _slope_in(z + 0.5 * h * k1, direction, a, beta, gamma, n, k_v)
+    k3 = _slope_in(z + 0.5 * h * k2, direction, a, beta, gamma, n, k_v)
+    k4 = _slope_in(z + h * k3, direction, a, beta, gamma, n, k_v)
     return z + h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
+
+
+@njit
+def integrate_branch(z, h, steps, direction, a, beta, gamma, n, k_v):
+    """
+    Integrate ``z`` along one branch of the loop in ``steps`` RK4 sub-steps.
+
+    The variable is the voltage (``k_v = 0``) or the output
+    ``y = k_v v + z`` (``k_v > 0``, for the inverse). A sub-step that takes
+    ``z`` through zero is split there, where the branch of eq. (6) switches.
+
+    Parameters
+    ----------
+    z : float
+        Hysteretic displacement at the start [m].
+    h : float
+        Sub-step in the variable [V or m]; its sign is ``direction``'s.
+    steps : int
+        Number of sub-steps.
+    direction : float
+        Sign of the voltage change, +1.0 or -1.0.
+    a, beta, gamma, n : float
+        Bouc-Wen parameters (SI).
+    k_v : float
+        0 to integrate in the voltage, else the linear gain [m/V] to
+        integrate in the output.
+
+    Returns
+    -------
+    float
+        Hysteretic displacement at the end [m].
+
+    """
+    for _ in range(steps):
+        z_next = _rk4(z, h, direction, a, beta, gamma, n, k_v)
+        if z != 0.0 and (z_next > 0.0) != (z > 0.0) and z_next != 0.0:
+            # The slope is close to A near zero, so a secant step finds it.
+            fraction = z / (z - z_next)
+            z_zero = _rk4(z, fraction * h, direction, a, beta, gamma, n, k_v)
+            z_next = _rk4(z_zero, (1.0 - fraction) * h, direction, a, beta, gamma, n, k_v)
+        z = z_next
+    return z
 
 
 @njit
@@ -265,17 +314,7 @@ def advance_z(z, dv, a, beta, gamma, n, max_dv):
         return z
     direction = 1.0 if dv > 0.0 else -1.0
     steps = int(math.ceil(abs(dv) / step_limit(z, a, beta, gamma, n, max_dv)))
-    h = dv / steps
-    for _ in range(steps):
-        z_next = _rk4(z, h, direction, a, beta, gamma, n)
-        if z != 0.0 and (z_next > 0.0) != (z > 0.0) and z_next != 0.0:
-            # The branch switches at z = 0: split the sub-step there (the
-            # slope is close to A near zero, so a secant step finds it).
-            fraction = z / (z - z_next)
-            z_zero = _rk4(z, fraction * h, direction, a, beta, gamma, n)
-            z_next = _rk4(z_zero, (1.0 - fraction) * h, direction, a, beta, gamma, n)
-        z = z_next
-    return z
+    return integrate_branch(z, dv / steps, steps, direction, a, beta, gamma, n, 0.0)
 
 
 @njit

@@ -23,7 +23,7 @@ import math
 
 from hvi_ros.core._jit import njit
 from hvi_ros.core.bouc_wen import (
-    advance_z, DEFAULT_MAX_DV, hysteresis_slope, monotonicity, step_limit,
+    advance_z, DEFAULT_MAX_DV, hysteresis_slope, integrate_branch, monotonicity, step_limit,
 )
 import numpy as np
 
@@ -37,21 +37,6 @@ _K_V, _A, _BETA, _GAMMA, _N, _Y0, _MAX_DV, _V_MIN, _V_MAX = range(9)
 
 
 @njit
-def _inverse_slope(z, direction, a, beta, gamma, n, k_v):
-    s = hysteresis_slope(z, direction, a, beta, gamma, n)
-    return s / (k_v + s)
-
-
-@njit
-def _inverse_rk4(z, h, direction, a, beta, gamma, n, k_v):
-    k1 = _inverse_slope(z, direction, a, beta, gamma, n, k_v)
-    k2 = _inverse_slope(z + 0.5 * h * k1, direction, a, beta, gamma, n, k_v)
-    k3 = _inverse_slope(z + 0.5 * h * k2, direction, a, beta, gamma, n, k_v)
-    k4 = _inverse_slope(z + h * k3, direction, a, beta, gamma, n, k_v)
-    return z + h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0
-
-
-@njit
 def _advance_z_in_output(z, dy, a, beta, gamma, n, k_v, max_dy):
     # Same scheme as bouc_wen.advance_z, with the output as variable.
     direction = 1.0 if dy > 0.0 else -1.0
@@ -61,16 +46,7 @@ def _advance_z_in_output(z, dy, a, beta, gamma, n, k_v, max_dy):
     h_v = step_limit(z, a, beta, gamma, n, max_dy / k_v)
     h_y = min(max_dy, h_v * (k_v + s) ** 2 / k_v)
     steps = int(math.ceil(abs(dy) / max(h_y, max_dy / 64.0)))
-    h = dy / steps
-    for _ in range(steps):
-        z_next = _inverse_rk4(z, h, direction, a, beta, gamma, n, k_v)
-        if z != 0.0 and (z_next > 0.0) != (z > 0.0) and z_next != 0.0:
-            fraction = z / (z - z_next)
-            z_zero = _inverse_rk4(z, fraction * h, direction, a, beta, gamma, n, k_v)
-            z_next = _inverse_rk4(z_zero, (1.0 - fraction) * h, direction, a, beta, gamma,
-                                  n, k_v)
-        z = z_next
-    return z
+    return integrate_branch(z, dy / steps, steps, direction, a, beta, gamma, n, k_v)
 
 
 @njit
