@@ -62,7 +62,6 @@ Exit status: 0 after a clean stop, 1 when the parameters are refused or
 the bag cannot be created or written, with one error line.
 """
 
-import bisect
 import signal
 import sys
 import threading
@@ -70,6 +69,7 @@ import time
 
 from hvi_ros.bags import BagError, Float64BagWriter
 from hvi_ros.bags.reader import decode_float64
+from hvi_ros.bags.recording import ClockHistory, default_output, TopicBuffer, write_ready
 from hvi_ros.bags.writer import STORAGES
 from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
 from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock
@@ -90,7 +90,7 @@ from std_msgs.msg import Float64
 
 __all__ = [
     'DEFAULT_TOPICS', 'NODE_NAME', 'PARAMETERS', 'QOS_CHOICES', 'RECORD_DEPTH', 'BagRecorder',
-    'default_output', 'main', 'record_qos',
+    'main', 'record_qos',
 ]
 
 NODE_NAME = 'bag_recorder'
@@ -138,8 +138,6 @@ PARAMETERS = (
 _NS_PER_S = 1_000_000_000
 _STOP_POLL_S = 0.1
 _DRAIN_PERIOD_S = 0.05
-# Clock history kept behind the oldest message still waiting to be stamped.
-_CLOCK_MARGIN_NS = 2 * _NS_PER_S
 
 
 def record_qos(choice):
@@ -175,62 +173,14 @@ def record_qos(choice):
                       reliability=reliability, durability=durability)
 
 
-def default_output(now=None):
-    """
-    Return the default bag name, after the time of day.
-
-    Parameters
-    ----------
-    now : float, optional
-        Seconds since the epoch; defaults to the current time.
-
-    Returns
-    -------
-    str
-        ``hvi_bag_YYYY_MM_DD-HH_MM_SS`` (local time), as ``ros2 bag record``
-        names its bags.
-
-    """
-    return time.strftime('hvi_bag_%Y_%m_%d-%H_%M_%S', time.localtime(now))
-
-
-class _Stream:
-    """The messages of one recorded topic that wait to be written."""
-
-    def __init__(self, topic, limit):
-        self.topic = topic
-        self.limit = limit
-        self.subscription = None
-        self.times = []
-        self.payloads = []
-        self.received = 0
-        self.written = 0
-
-    @property
-    def full(self):
-        return self.limit > 0 and self.received >= self.limit
-
-    def add(self, payload, time_ns):
-        self.payloads.append(payload)
-        self.times.append(time_ns)
-        self.received += 1
-
-    def take(self, limit=None):
-        """Remove and return the pending messages with times at or before ``limit``."""
-        times = np.asarray(self.times, dtype=np.int64)
-        if limit is None or times.size == 0 or times.max() <= limit:
-            payloads = self.payloads
-            self.times, self.payloads = [], []
-            return times, payloads
-        ready = times <= limit
-        payloads = [self.payloads[k] for k in np.flatnonzero(ready)]
-        self.payloads = [self.payloads[k] for k in np.flatnonzero(~ready)]
-        self.times = times[~ready].tolist()
-        return times[ready], payloads
-
-
 class _TakenByTheNode(CallbackGroup):
-    """A callback group whose entities the executor never waits on nor runs."""
+    """
+    A callback group whose entities the executor never waits on nor runs.
+
+    rclpy's executors (checked with rclpy 7.1.6, SingleThreadedExecutor)
+    skip an entity whose group's ``can_execute`` is False: its messages stay
+    queued for :meth:`BagRecorder._drain`, which takes them in batches.
+    """
 
     def can_execute(self, entity):
         return False
@@ -303,8 +253,9 @@ class BagRecorder(Node):
                 raise ParameterError(f'{name} {used} is not one of the recorded topics '
                                      f'{", ".join(names)}', self.get_logger().name)
         self._streams = [
-            _Stream(name, values['stop_after_messages'] if name == stop_topic else 0)
+            TopicBuffer(name, values['stop_after_messages'] if name == stop_topic else 0)
             for name in names]
+        self._subscriptions_by_topic = {}
         output = values['output'] or default_output()
         try:
             self._bag = Float64BagWriter(output, names, values['storage'])
@@ -319,8 +270,7 @@ class BagRecorder(Node):
                 self._held = stream
             else:
                 self._subscribe(stream)
-        self._clock_times = []
-        self._clock_values = []
+        self._clock = ClockHistory() if self._sim_time else None
         self._clock_subscription = None
         if self._sim_time:
             self._stop_following_clock()
@@ -333,10 +283,6 @@ class BagRecorder(Node):
         self.get_logger().info(
             f'recording {", ".join(names)} to {output} ({values["storage"]}, '
             f'{"simulated time" if self._sim_time else "ROS time"} stamps)')
-
-    def _add_clock(self, msg, info):
-        self._clock_times.append(info['source_timestamp'])
-        self._clock_values.append(msg.clock.sec * _NS_PER_S + msg.clock.nanosec)
 
     def _now_ns(self):
         return self.get_clock().now().nanoseconds
@@ -357,13 +303,12 @@ class BagRecorder(Node):
         return SetParametersResult(successful=True)
 
     def _subscribe(self, stream):
-        stream.subscription = self.create_subscription(
+        self._subscriptions_by_topic[stream.topic] = self.create_subscription(
             Float64, stream.topic, _never_called, self._qos, callback_group=self._drained,
             raw=True)
 
     def _subscribe_held(self):
-        subscriptions = [stream.subscription for stream in self._streams
-                         if stream.subscription is not None] + (
+        subscriptions = list(self._subscriptions_by_topic.values()) + (
             [self._clock_subscription] if self._clock_subscription is not None else [])
         if all(subscription.get_publisher_count() for subscription in subscriptions):
             self.get_logger().info(f'every other topic has a publisher: subscribing '
@@ -377,9 +322,14 @@ class BagRecorder(Node):
             self._subscribe_held()
         key = self._stamp_key
         for stream in self._streams:
-            if stream.subscription is None:
+            subscription = self._subscriptions_by_topic.get(stream.topic)
+            if subscription is None:
                 continue
-            handle = stream.subscription.handle
+            # rclpy internals (checked with rclpy 7.1.6): the C subscription
+            # handle's take_message(type, raw) returns (message or CDR bytes,
+            # message info dict with 'source_timestamp' and
+            # 'received_timestamp' in ns) or None when the queue is empty.
+            handle = subscription.handle
             with handle:
                 while not stream.full:
                     taken = handle.take_message(Float64, True)
@@ -394,7 +344,9 @@ class BagRecorder(Node):
                     taken = handle.take_message(Clock, False)
                     if taken is None:
                         break
-                    self._add_clock(*taken)
+                    message, info = taken
+                    self._clock.add(info['source_timestamp'],
+                                    message.clock.sec * _NS_PER_S + message.clock.nanosec)
         if not self.finished and any(stream.full for stream in self._streams):
             stream = next(stream for stream in self._streams if stream.full)
             self.get_logger().info(f'{stream.received} messages of {stream.topic}: stopping')
@@ -414,40 +366,7 @@ class BagRecorder(Node):
         self.finished = True
 
     def _write_pending(self, final):
-        """Write the messages that can be stamped now, all of them if ``final``."""
-        limit = None
-        if self._sim_time and not final:
-            if not self._clock_times:
-                return
-            # A message published after the last clock received may belong to
-            # a clock still on its way: it waits for the next flush.
-            limit = self._clock_times[-1]
-        for stream in self._streams:
-            times, payloads = stream.take(limit)
-            if payloads:
-                self._bag.write_many(stream.topic, self._stamps(times), _values(payloads))
-                stream.written += len(payloads)
-        self._trim_clock()
-
-    def _stamps(self, times):
-        if not self._sim_time:
-            return times
-        index = np.searchsorted(np.asarray(self._clock_times, dtype=np.int64), times,
-                                side='right') - 1
-        values = np.asarray(self._clock_values, dtype=np.int64)
-        if values.size == 0:
-            return np.zeros_like(times)
-        return np.where(index >= 0, values[np.maximum(index, 0)], 0)
-
-    def _trim_clock(self):
-        if len(self._clock_times) < 2:
-            return
-        waiting = [stream.times[0] for stream in self._streams if stream.times]
-        horizon = min(waiting + [self._clock_times[-1]]) - _CLOCK_MARGIN_NS
-        # Keep the last clock before the horizon: it stamps what follows it.
-        cut = bisect.bisect_right(self._clock_times, horizon) - 1
-        if cut > 0:
-            del self._clock_times[:cut], self._clock_values[:cut]
+        write_ready(self._bag, self._streams, _values, self._clock, final)
 
     def close(self):
         """Take what is still queued, write it and close the bag; closing twice is harmless."""
