@@ -1,10 +1,14 @@
 """
-Check that ``hvi_ros.core`` imports neither rclpy nor rosbags.
+Check the layers: what each subpackage of hvi_ros may import.
 
-Each check runs in a fresh interpreter, so modules imported by pytest or by
-other tests cannot hide or fake an import.
+``hvi_ros.core`` imports neither rclpy nor rosbags: that check imports every
+module in a fresh interpreter, so modules imported by pytest or by other
+tests cannot hide or fake an import. The layers above it are checked on the
+source: no module imports a layer above its own (the nodes never import the
+command line or the experiment, for instance).
 """
 
+import ast
 import json
 import os
 from pathlib import Path
@@ -88,3 +92,67 @@ def test_check_catches_a_forbidden_import(tmp_path, forbidden_import):
 
     assert sorted(report['modules']) == ['fake_core', 'fake_core.clean', 'fake_core.leaky']
     assert forbidden_import in report['leaked']
+
+
+LAYERS = {
+    'core': {'core'},
+    'bags': {'core', 'bags', 'files'},
+    'cli': {'core', 'bags', 'files', 'cli'},
+    'ros': {'core', 'bags', 'files', 'ros'},
+    'nodes': {'core', 'bags', 'files', 'ros', 'nodes'},
+    'experiment': {'core', 'bags', 'files', 'ros', 'experiment'},
+}
+"""For each subpackage of hvi_ros, the subpackages its modules may import."""
+
+
+def hvi_ros_imports(path):
+    """
+    Return the hvi_ros subpackages a source file imports, at any depth of its code.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        A Python file.
+
+    Returns
+    -------
+    set of str
+        ``'core'``, ``'ros'``, ... for ``hvi_ros.core...``, ``hvi_ros.ros...``.
+
+    """
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        names = ([alias.name for alias in node.names] if isinstance(node, ast.Import)
+                 else [node.module or ''] if isinstance(node, ast.ImportFrom) else [])
+        for name in names:
+            parts = name.split('.')
+            if parts[0] == 'hvi_ros' and len(parts) > 1:
+                found.add(parts[1])
+            elif name == 'hvi_ros' and isinstance(node, ast.ImportFrom):
+                found.update(alias.name for alias in node.names)
+    return found
+
+
+@pytest.mark.parametrize('layer', sorted(LAYERS))
+def test_no_module_imports_a_layer_above_its_own(layer):
+    """Each subpackage imports only the layers at or below it."""
+    folder = PACKAGE_ROOT / 'hvi_ros' / layer
+    files = sorted(folder.rglob('*.py'))
+    assert files, folder
+    upward = {str(path.relative_to(PACKAGE_ROOT)): sorted(hvi_ros_imports(path) - LAYERS[layer])
+              for path in files}
+    assert {name: found for name, found in upward.items() if found} == {}
+
+
+def test_every_subpackage_has_a_layer():
+    """A new subpackage must be given its place in LAYERS."""
+    subpackages = {path.parent.name for path in (PACKAGE_ROOT / 'hvi_ros').glob('*/__init__.py')}
+    assert subpackages == set(LAYERS)
+
+
+def test_layer_check_sees_imports_inside_functions(tmp_path):
+    """A deferred import of the command line from a node is caught."""
+    source = tmp_path / 'node.py'
+    source.write_text('import math\n\n\ndef main():\n    from hvi_ros.cli.identify import x\n'
+                      '    from hvi_ros import files\n')
+    assert hvi_ros_imports(source) == {'cli', 'files'}
