@@ -26,20 +26,19 @@ import subprocess
 import sys
 import time
 
+from benchlib.kernels import (
+    dependent_powers, feedforward_only, law_only, plant_only, sensor_only,
+)
 from benchlib.report import (
-    best_time, format_count, format_ratio, format_seconds, machine, parse_args, print_table,
+    cpu_time, format_count, format_ratio, format_seconds, machine, parse_args, print_table,
     ratio, write_json,
 )
-from hvi_ros.core._jit import JIT_ENABLED, njit
+from hvi_ros.core._jit import JIT_ENABLED
 from hvi_ros.core.bouc_wen import DEFAULT_MAX_DV, simulate_hysteresis
 from hvi_ros.core.closed_loop import build_loop, run_closed_loop
-from hvi_ros.core.controller import hybrid_step
-from hvi_ros.core.feedforward import inverse_feedforward_step
-from hvi_ros.core.plant import plant_step
 from hvi_ros.core.presets import (
     CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TEST,
 )
-from hvi_ros.core.sensor import sensor_step
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -65,34 +64,6 @@ SIZES = {
     True: {'growth': (10 ** 4, 10 ** 5), 'pure': 5000, 'ivp': 2000,
            'window': 1000, 'profile': 20000, 'repeats': 2},
 }
-
-
-def cpu_time(function, repeats, setup=None, budget=0.0):
-    """
-    Return the least CPU time of this thread over several calls.
-
-    CPU time leaves out the time the machine gave to other processes, so a
-    single-threaded kernel's figure is its cost on one core.
-
-    Parameters
-    ----------
-    function : callable
-        Timed call.
-    repeats : int
-        Fewest calls.
-    setup : callable, optional
-        Called before each timed call, outside the timing; its result is
-        passed to ``function``.
-    budget : float, optional
-        Keep calling until the timed calls add up to this many seconds.
-
-    Returns
-    -------
-    float
-        Least CPU time of one call [s].
-
-    """
-    return best_time(function, repeats, setup, clock=time.thread_time, budget=budget)
 
 
 def drive(count, refine=1):
@@ -335,39 +306,6 @@ def accuracy(window):
     }
 
 
-@njit
-def _feedforward_only(state, coeffs, y_d, out):
-    for k in range(y_d.shape[0]):
-        out[k] = inverse_feedforward_step(state, coeffs, y_d[k])
-
-
-@njit
-def _sensor_only(state, coeffs, y, noise):
-    for k in range(y.shape[0]):
-        sensor_step(state, coeffs, y[k], noise[k])
-
-
-@njit
-def _law_only(state, coeffs, pi_state, pi_coeffs, y_d, v_ff, y_m):
-    for k in range(y_d.shape[0]):
-        hybrid_step(state, coeffs, pi_state, pi_coeffs, y_d[k], v_ff[k], y_m[k], 1.0)
-
-
-@njit
-def _plant_only(state, coeffs, v):
-    for k in range(v.shape[0]):
-        plant_step(state, coeffs, v[k], 0.0)
-
-
-@njit
-def _dependent_powers(count, n):
-    # Each power needs the previous one, as the stages of an RK4 step do.
-    x = 0.5
-    for _ in range(count):
-        x = 0.25 + 0.5 * x ** n
-    return x
-
-
 def _call_each(step, *columns):
     for args in zip(*columns):
         step(*args)
@@ -413,14 +351,14 @@ def profile(count, repeats, budget):
                         budget) / count
 
     compiled = {
-        'inverse feedforward': alone(_feedforward_only, lambda e: (
+        'inverse feedforward': alone(feedforward_only, lambda e: (
             e.feedforward.state, e.feedforward.coeffs, y_d, out)),
-        'sensor': alone(_sensor_only, lambda e: (e.sensor.state, e.sensor.coeffs, y_true,
-                                                 noise)),
-        'hybrid law + PI': alone(_law_only, lambda e: (
+        'sensor': alone(sensor_only, lambda e: (e.sensor.state, e.sensor.coeffs, y_true,
+                                                noise)),
+        'hybrid law + PI': alone(law_only, lambda e: (
             e.law.state, e.law.coeffs, e.law.pi.state, e.law.pi.coeffs, y_d, run.v_ff,
             run.y_m)),
-        'plant': alone(_plant_only, lambda e: (e.plant.state, e.plant.coeffs, run.v)),
+        'plant': alone(plant_only, lambda e: (e.plant.state, e.plant.coeffs, run.v)),
         'whole loop': alone(run_closed_loop, lambda e: (e, y_d, DT, None, noise)),
     }
     columns = {name: values.tolist() for name, values in (
@@ -439,9 +377,9 @@ def profile(count, repeats, budget):
     # Lower bounds: step_limit shortens sub-steps where the loop is stiff.
     rk4_steps = {'plant': float(np.mean(np.ceil(dv / max_dv))),
                  'inverse feedforward': float(np.mean(np.ceil(dy / (MODEL.k_v * max_dv))))}
-    _dependent_powers(10, MODEL.n)
+    dependent_powers(10, MODEL.n)
     powers = 10 ** 6
-    power_latency = cpu_time(lambda: _dependent_powers(powers, MODEL.n), repeats) / powers
+    power_latency = cpu_time(lambda: dependent_powers(powers, MODEL.n), repeats) / powers
 
     def with_max_dv(step):
         parts = new_loop()
@@ -451,7 +389,7 @@ def profile(count, repeats, budget):
 
     def feedforward_voltage(step):
         parts = with_max_dv(step)
-        _feedforward_only(parts.feedforward.state, parts.feedforward.coeffs, y_d, out)
+        feedforward_only(parts.feedforward.state, parts.feedforward.coeffs, y_d, out)
         return out.copy()
 
     fine_z = simulate_hysteresis(run.v, MODEL, v0=V_START, max_dv=1e-3)

@@ -88,6 +88,34 @@ def best_time(function, repeats, setup=None, clock=time.perf_counter, budget=0.0
     return best
 
 
+def cpu_time(function, repeats, setup=None, budget=0.0):
+    """
+    Return the least CPU time of this thread over several calls.
+
+    CPU time leaves out the time the machine gave to other processes, so a
+    single-threaded kernel's figure is its cost on one core.
+
+    Parameters
+    ----------
+    function : callable
+        Timed call.
+    repeats : int
+        Fewest calls.
+    setup : callable, optional
+        Called before each timed call, outside the timing; its result is
+        passed to ``function``.
+    budget : float, optional
+        Keep calling until the timed calls add up to this many seconds.
+
+    Returns
+    -------
+    float
+        Least CPU time of one call [s].
+
+    """
+    return best_time(function, repeats, setup, clock=time.thread_time, budget=budget)
+
+
 def ratio(value, baseline):
     """
     Return ``value / baseline``, NaN when either is missing or zero.
