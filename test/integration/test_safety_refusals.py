@@ -101,7 +101,7 @@ def test_bad_params_files_end_with_one_line_and_exit_1(tmp_path, text, words):
 
 def test_unknown_experiment_option_is_a_usage_error():
     """``hvi-experiment --bogus``: argparse's usage line and exit 2, no traceback."""
-    result = subprocess.run([sys.executable, '-m', 'hvi_ros.experiment', '--bogus'],
+    result = subprocess.run([sys.executable, '-m', 'hvi_ros.experiment.cli', '--bogus'],
                             env=ros_environment(DOMAIN_ID), capture_output=True, text=True,
                             timeout=TIMEOUT)
     assert result.returncode == 2
