@@ -21,6 +21,12 @@ choices and then calls ``build`` on the candidate values (a ``ValueError``
 refuses the whole change with its reason), and the post-set callback calls
 ``apply``, so a change takes effect without a restart.
 
+A managed (lifecycle) node declares its parameters at construction but
+checks them when it is configured: with ``deferred=True`` the values are
+checked and built by :meth:`NodeParameters.load`, and until then (and
+after :meth:`NodeParameters.unload`) a change is checked against its own
+spec only, since there is nothing to build yet.
+
 Types follow the default: ``float`` is a ROS double, ``int`` an integer,
 ``bool`` a bool, ``str`` a string and a tuple of floats a double array.
 Double parameters are declared with ``dynamic_typing`` so that a parameter
@@ -44,9 +50,10 @@ from rclpy.parameter import Parameter
 __all__ = [
     'DIAGNOSTICS_PERIOD_S', 'INITIAL_VOLTAGE', 'NodeParameters', 'ParamSpec', 'ParameterError',
     'SAMPLE_RATE_HZ',
-    'bouc_wen_specs', 'check_initial_voltage', 'check_voltage_limits', 'diagnostics_period_spec',
-    'follow_clock_spec', 'initial_voltage_spec', 'sample_rate_spec', 'take_parameters',
-    'time_mode_spec', 'voltage_limit_specs',
+    'bouc_wen_specs', 'check_initial_voltage', 'check_voltage_limits',
+    'check_within_voltage_limits', 'diagnostics_period_spec', 'follow_clock_spec',
+    'initial_voltage_spec', 'sample_rate_spec', 'take_parameters', 'time_mode_spec',
+    'voltage_limit_specs', 'with_check',
 ]
 
 SAMPLE_RATE_HZ = 10000.0
@@ -259,13 +266,17 @@ class NodeParameters:
     check_start : callable, optional
         ``check_start(values)``, run on the start-up values only (for
         read-only values that matter only then); raises ``ValueError``.
+    deferred : bool, optional
+        True to declare only; :meth:`load` checks and builds later.
 
     Attributes
     ----------
     values : dict
-        Checked current values by name.
+        Checked current values by name (empty until loaded).
     candidate : object
-        What ``build`` returned for the start-up values.
+        What ``build`` returned for the start-up values (None until loaded).
+    loaded : bool
+        Whether the values have been checked and built.
 
     Raises
     ------
@@ -274,12 +285,14 @@ class NodeParameters:
 
     """
 
-    def __init__(self, node, specs, build, apply, check_start=None):
+    def __init__(self, node, specs, build, apply, check_start=None, deferred=False):
         self._node = node
         self._specs = {spec.name: spec for spec in specs}
         self._build = build
         self._apply = apply
-        logger_name = node.get_logger().name
+        self._check_start = check_start
+        self._logger_name = node.get_logger().name
+        self.values, self.candidate, self.loaded = {}, None, False
         try:
             declared = node.declare_parameters(
                 '', [(spec.name, spec.declared_default, spec.descriptor()) for spec in specs])
@@ -290,16 +303,68 @@ class NodeParameters:
                 # An empty string array declared by type has no value yet; one
                 # that can change is given [] so that `ros2 param get` shows it.
                 node.set_parameters(unset)
-            self.values = {parameter.name: self._specs[parameter.name].check(parameter.value)
-                           for parameter in declared}
-            self.candidate = build(dict(self.values))
-            if check_start is not None:
-                check_start(self.values)
-        except (ParameterException, ValueError) as error:
-            raise ParameterError(error, logger_name) from None
+        except ParameterException as error:
+            raise ParameterError(error, self._logger_name) from None
+        if not deferred:
+            self.load()
         node.add_pre_set_parameters_callback(self._as_declared_types)
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._update)
+
+    def load(self):
+        """
+        Check the current values and build the core objects from them.
+
+        Returns
+        -------
+        object
+            What ``build`` returned, also kept as :attr:`candidate`.
+
+        Raises
+        ------
+        ParameterError
+            If a value is refused, with the reason; nothing is kept then.
+
+        """
+        try:
+            values = {name: spec.check(self._node.get_parameter(name).value)
+                      for name, spec in self._specs.items()}
+            candidate = self._build(dict(values))
+            if self._check_start is not None:
+                self._check_start(values)
+        except ValueError as error:
+            raise ParameterError(error, self._logger_name) from None
+        self.values, self.candidate, self.loaded = values, candidate, True
+        return candidate
+
+    def current(self, name):
+        """
+        Return the checked current value of one parameter, loaded or not.
+
+        Parameters
+        ----------
+        name : str
+            A declared parameter.
+
+        Returns
+        -------
+        object
+            Its value, as :meth:`ParamSpec.check` returns it.
+
+        Raises
+        ------
+        ParameterError
+            If the value is refused, with the reason.
+
+        """
+        try:
+            return self._specs[name].check(self._node.get_parameter(name).value)
+        except ValueError as error:
+            raise ParameterError(error, self._logger_name) from None
+
+    def unload(self):
+        """Forget the checked values: changes are checked by their specs only until loaded."""
+        self.values, self.candidate, self.loaded = {}, None, False
 
     def _as_declared_types(self, parameters):
         converted = []
@@ -327,7 +392,9 @@ class NodeParameters:
         if not any(parameter.name in self._specs for parameter in parameters):
             return SetParametersResult(successful=True)
         try:
-            self._build(self._candidate_values(parameters))
+            values = self._candidate_values(parameters)
+            if self.loaded:
+                self._build(values)
         except ValueError as error:
             return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
@@ -335,7 +402,7 @@ class NodeParameters:
     def _update(self, parameters):
         changed = frozenset(parameter.name for parameter in parameters
                             if parameter.name in self._specs)
-        if not changed:
+        if not changed or not self.loaded:
             return
         self.values = self._candidate_values(parameters)
         self._apply(self._build(dict(self.values)), changed)
@@ -513,6 +580,29 @@ def check_voltage_limits(values):
                          f'{values["v_max"]!r} V')
 
 
+def check_within_voltage_limits(values, name):
+    """
+    Check that a voltage parameter lies within ``[v_min, v_max]``.
+
+    Parameters
+    ----------
+    values : dict
+        Checked parameter values.
+    name : str
+        The voltage parameter, e.g. ``'initial_voltage'``.
+
+    Raises
+    ------
+    ValueError
+        If not, with the reason.
+
+    """
+    v_min, v_max, voltage = values['v_min'], values['v_max'], values[name]
+    if not v_min <= voltage <= v_max:
+        raise ValueError(f'{name} {voltage!r} V is outside [v_min, v_max] = '
+                         f'[{v_min!r}, {v_max!r}] V')
+
+
 def check_initial_voltage(values):
     """
     Check that ``initial_voltage`` lies within ``[v_min, v_max]``.
@@ -528,7 +618,31 @@ def check_initial_voltage(values):
         If not, with the reason.
 
     """
-    v_min, v_max, initial = values['v_min'], values['v_max'], values['initial_voltage']
-    if not v_min <= initial <= v_max:
-        raise ValueError(f'initial_voltage {initial!r} V is outside [v_min, v_max] = '
-                         f'[{v_min!r}, {v_max!r}] V')
+    check_within_voltage_limits(values, 'initial_voltage')
+
+
+def with_check(build, check=None):
+    """
+    Return a build function that runs a check first.
+
+    Parameters
+    ----------
+    build : callable
+        ``build(values) -> candidate``.
+    check : callable, optional
+        ``check(values)``, raising ``ValueError``; None returns ``build``.
+
+    Returns
+    -------
+    callable
+        ``build`` preceded by ``check``.
+
+    """
+    if check is None:
+        return build
+
+    def checked(values):
+        check(values)
+        return build(values)
+
+    return checked
