@@ -164,6 +164,8 @@
     v_max: 150.0
     # Largest rate of change of the drive; 0 = no limit [V/s]
     max_slew_rate: 0.0
+    # Time constant with which ~/reset removes the integral [s], > 0
+    reset_time_constant_s: 0.01
     # Samples the setpoint is delayed before it is compared with the measurement [-]
     setpoint_delay: 1
     # Voltage the loop rests at before the first sample, from v_min to v_max [V]; read-only

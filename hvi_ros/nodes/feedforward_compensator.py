@@ -35,7 +35,7 @@ from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
     follow_clock_spec, initial_voltage_spec, NodeParameters, ParamSpec, time_mode_spec,
-    voltage_limit_specs,
+    voltage_limit_specs, with_check,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.spin import run_node
@@ -88,11 +88,23 @@ class FeedforwardCompensator(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply,
-                                               check_start=check_initial_voltage)
+        self._node_parameters = self._declare_parameters()
+        self._start()
+
+    def _declare_parameters(self, specs=PARAMETERS, check=None, deferred=False):
+        return NodeParameters(self, specs, with_check(_build, check), self._apply,
+                              check_start=check_initial_voltage, deferred=deferred)
+
+    def _start(self):
+        values = self._node_parameters.values
+        self._set_up(self.create_publisher)
+        self._rest(values['initial_voltage'])
+        self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
+
+    def _set_up(self, create_publisher):
+        """Build the compensator, the input check and the topics from the loaded parameters."""
         values = self._node_parameters.values
         self._compensator = self._node_parameters.candidate
-        self._compensator.reset(v=values['initial_voltage'])
         # Load the compiled kernel now, not during the first sample.
         _build(values).step(values['k_v'] * values['initial_voltage'] + values['y0'])
         self._guard = InputGuard(
@@ -103,11 +115,14 @@ class FeedforwardCompensator(Node):
         self._saturated = 0
         self._output = Float64()
         follow_sim_time(self, values['time_mode'], values['follow_clock'])
-        self._publisher = self.create_publisher(Float64, 'feedforward_voltage',
-                                                LOOP_PUBLISHER_QOS)
-        self.create_subscription(Float64, 'displacement_setpoint', self._on_setpoint,
-                                 subscription_qos(values['time_mode']))
-        self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
+        self._publisher = create_publisher(Float64, 'feedforward_voltage', LOOP_PUBLISHER_QOS)
+        self._setpoint_subscription = self.create_subscription(
+            Float64, 'displacement_setpoint', self._on_setpoint,
+            subscription_qos(values['time_mode']))
+
+    def _rest(self, voltage):
+        """Put the compensator at rest at a voltage, with no hysteresis."""
+        self._compensator.reset(v=voltage)
 
     def _set_limits(self, values):
         k_v, y0, v_min, v_max = values['k_v'], values['y0'], values['v_min'], values['v_max']
@@ -134,7 +149,9 @@ class FeedforwardCompensator(Node):
         self._set_limits(self._node_parameters.values)
 
     def _on_setpoint(self, msg):
-        voltage = self._compensator.step(self._guard.check(msg.data))
+        self._publish(self._compensator.step(self._guard.check(msg.data)))
+
+    def _publish(self, voltage):
         self._samples += 1
         v_min, v_max = self._limits
         if not v_min < voltage < v_max:

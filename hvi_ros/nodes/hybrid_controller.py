@@ -40,6 +40,14 @@ not taken, so the last good one is used until it goes stale. In lockstep a
 rejected sample still counts as that sample's message, so the queues stay
 aligned.
 
+Service ``~/reset`` (std_srvs/Trigger) clears the PI integral without a
+jump in the drive: the integral accumulated so far decays to zero with
+``reset_time_constant_s`` while the PI goes on integrating new errors
+(:class:`hvi_ros.core.bumpless.IntegralBleed`); in closed loop the integral
+rebuilds only as far as the errors after the reset call for. The response
+gives the integral that is being cleared, in volts. It refuses, with the
+reason, in ``open_loop`` and ``feedforward``, which have no integral.
+
 A change of ``v_min`` or ``v_max`` applies from the next sample: the last
 drive voltage is clamped into the new limits at once, so the slew limit
 cannot hold the drive outside them. Parameter changes are
@@ -53,6 +61,7 @@ from functools import partial
 import math
 import sys
 
+from hvi_ros.core.bumpless import holding_integral, IntegralBleed
 from hvi_ros.core.controller import CONTROL_MODES, HybridControlLaw
 from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI
@@ -62,13 +71,14 @@ from hvi_ros.ros.loop_monitor import LoopMonitor
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
     follow_clock_spec, initial_voltage_spec, NodeParameters, ParamSpec, sample_rate_spec,
-    time_mode_spec, voltage_limit_specs,
+    time_mode_spec, voltage_limit_specs, with_check,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, RELIABILITY_CHOICES, subscription_qos
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import follow_sim_time
 from rclpy.node import Node
 from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
 
 __all__ = ['HybridController', 'NODE_NAME', 'PARAMETERS', 'main']
 
@@ -92,6 +102,8 @@ PARAMETERS = (
     *voltage_limit_specs(CALIBRATED_PLANT.v_min, CALIBRATED_PLANT.v_max, 'drive'),
     ParamSpec('max_slew_rate', 0.0, 'Largest rate of change of the drive; 0 = no limit [V/s]',
               low=0.0),
+    ParamSpec('reset_time_constant_s', 0.01,
+              'Time constant with which ~/reset removes the integral [s], > 0', low=0.0),
     ParamSpec('setpoint_delay', 1,
               'Samples the setpoint is delayed before it is compared with the measurement [-]',
               low=0, high=8),
@@ -126,8 +138,9 @@ _CONDITIONS = (
 def _build(values):
     check_voltage_limits(values)
     subscription_qos(values['time_mode'], values['measurement_qos'])
-    if values['sensor_timeout_s'] <= 0.0:
-        raise ValueError(f'sensor_timeout_s must be > 0 s, got {values["sensor_timeout_s"]!r}')
+    for name in ('sensor_timeout_s', 'reset_time_constant_s'):
+        if values[name] <= 0.0:
+            raise ValueError(f'{name} must be > 0 s, got {values[name]!r}')
     pi = PIParams(p=values['p'], i=values['i'], i_clamp_min=values['i_clamp_min'],
                   i_clamp_max=values['i_clamp_max'], u_clamp_min=values['v_min'],
                   u_clamp_max=values['v_max'],
@@ -158,16 +171,30 @@ class HybridController(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply,
-                                               check_start=check_initial_voltage)
+        self._node_parameters = self._declare_parameters()
+        self._law = None
+        self._bleed = IntegralBleed()
+        # A drive voltage to take over at the next computed sample, or None.
+        self._hold = None
+        self.create_service(Trigger, '~/reset', self._on_reset)
+        self._start()
+
+    def _declare_parameters(self, specs=PARAMETERS, check=None, deferred=False):
+        return NodeParameters(self, specs, with_check(_build, check), self._apply,
+                              check_start=check_initial_voltage, deferred=deferred)
+
+    def _start(self):
+        values = self._node_parameters.values
+        self._set_up(self.create_publisher)
+        self._rest(values['initial_voltage'])
+        if not self._lockstep:
+            self._start_timer()
+        self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
+
+    def _set_up(self, create_publisher):
+        """Build the law, the input checks and the topics from the loaded parameters."""
         values = self._node_parameters.values
         self._law = self._node_parameters.candidate
-        # The rest state of build_loop: drive, setpoint history and, in pure
-        # PI, an integral that carries the whole drive.
-        voltage = values['initial_voltage']
-        self._law.reset(voltage=voltage, setpoint=values['k_v'] * voltage + values['y0'])
-        if self._law.mode == 'pi':
-            self._law.pi.reset(integral=voltage)
         # Load the compiled kernel now, not during the first sample.
         _build(values).step(0.0, 0.0, 0.0)
         self._last_feedforward = math.nan
@@ -184,7 +211,7 @@ class HybridController(Node):
         self._output = Float64()
         time_mode = values['time_mode']
         follow_sim_time(self, time_mode, values['follow_clock'])
-        self._publisher = self.create_publisher(Float64, 'drive_voltage', LOOP_PUBLISHER_QOS)
+        self._publisher = create_publisher(Float64, 'drive_voltage', LOOP_PUBLISHER_QOS)
         loop_qos = subscription_qos(time_mode)
         topics = (('displacement_setpoint', loop_qos), ('feedforward_voltage', loop_qos),
                   ('measured_displacement',
@@ -193,18 +220,46 @@ class HybridController(Node):
         if self._lockstep:
             self._queues = (deque(), deque(), deque())
             self._owed = [0, 0, 0]
-            for index, (topic, qos) in enumerate(topics):
-                self.create_subscription(Float64, topic, partial(self._on_lockstep, index),
-                                         qos)
+            callback = self._on_lockstep
         else:
             self._latest = [math.nan, math.nan, math.nan]
             self._received_ns = [None, None, None]
-            for index, (topic, qos) in enumerate(topics):
-                self.create_subscription(Float64, topic, partial(self._on_realtime, index),
-                                         qos)
             self._monitor = LoopMonitor(1.0 / values['sample_rate_hz'])
-            self.create_timer(1.0 / values['sample_rate_hz'], self._on_timer)
-        self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
+            callback = self._on_realtime
+        self._subscriptions_of_loop = [
+            self.create_subscription(Float64, topic, partial(callback, index), qos)
+            for index, (topic, qos) in enumerate(topics)]
+
+    def _start_timer(self):
+        self._timer = self.create_timer(1.0 / self._node_parameters.values['sample_rate_hz'],
+                                        self._on_timer)
+
+    def _rest(self, voltage):
+        """Put the law at rest at a drive voltage, as build_loop does."""
+        values = self._node_parameters.values
+        # The rest state of build_loop: drive, setpoint history and, in pure
+        # PI, an integral that carries the whole drive.
+        self._law.reset(voltage=voltage, setpoint=values['k_v'] * voltage + values['y0'])
+        if self._law.mode == 'pi':
+            self._law.pi.reset(integral=voltage)
+        self._bleed.remaining = 0.0
+
+    def _on_reset(self, request, response):
+        law = self._law
+        if law is None:
+            response.success, response.message = False, 'not configured: no integral'
+        elif law.mode not in _PI_MODES:
+            response.success = False
+            response.message = f'mode {law.mode} has no integral to clear'
+        else:
+            values = self._node_parameters.values
+            cleared = self._bleed.start(law.pi, values['reset_time_constant_s'],
+                                        1.0 / values['sample_rate_hz'])
+            response.success = True
+            response.message = (f'clearing an integral of {cleared:.6g} V with a time constant '
+                                f'of {values["reset_time_constant_s"]:g} s')
+            self.get_logger().info(response.message)
+        return response
 
     def _configure(self, values):
         mode = values['mode']
@@ -231,6 +286,7 @@ class HybridController(Node):
             feedforward = self._last_feedforward if law.mode == 'hybrid' else 0.0
             law.pi.reset(integral=law.voltage - (feedforward if math.isfinite(feedforward)
                                                  else 0.0))
+            self._bleed.remaining = 0.0
         self._configure(values)
         if self._lockstep:
             # A mode that needs fewer inputs may complete queued samples.
@@ -274,7 +330,27 @@ class HybridController(Node):
             y_d = setpoints.popleft()
             v_ff = self._take(_FEEDFORWARD)
             y_m = self._take(_MEASUREMENT)
-            self._publish(self._law.step(y_d, v_ff, y_m, True))
+            self._publish(self._step_law(y_d, v_ff, y_m, True))
+
+    def _step_law(self, y_d, v_ff, y_m, valid):
+        law = self._law
+        usable = math.isfinite(y_d) and (law.mode != 'hybrid' or math.isfinite(v_ff))
+        if self._hold is not None and usable:
+            self._take_over(self._hold, y_d, v_ff, y_m, valid and math.isfinite(y_m))
+            self._hold = None
+        self._bleed.apply(law.pi)
+        return law.step(y_d, v_ff, y_m, valid)
+
+    def _take_over(self, voltage, y_d, v_ff, y_m, valid):
+        """Start the law from a held drive: its output for these inputs is ``voltage``."""
+        law = self._law
+        law.reset(voltage=voltage, setpoint=y_d)
+        self._bleed.remaining = 0.0
+        if law.mode in _PI_MODES:
+            values = self._node_parameters.values
+            error = (y_d - y_m) / values['k_v'] if valid else 0.0
+            law.pi.reset(integral=holding_integral(
+                voltage, v_ff if law.mode == 'hybrid' else 0.0, values['p'], error))
 
     def _on_realtime(self, index, msg):
         guard = self._input_guards[index]
@@ -308,7 +384,7 @@ class HybridController(Node):
             if not valid:
                 status |= _STALE_MEASUREMENT if self._needs_measurement else 0
             self._last_feedforward = v_ff
-            voltage = law.step(y_d, v_ff, y_m, valid)
+            voltage = self._step_law(y_d, v_ff, y_m, valid)
         if status != self._status:
             self._report(status)
         self._publish(voltage)
@@ -325,7 +401,8 @@ class HybridController(Node):
 
     def _health(self):
         values = {'mode': self._law.mode,
-                  'time_mode': 'lockstep' if self._lockstep else 'realtime'}
+                  'time_mode': 'lockstep' if self._lockstep else 'realtime',
+                  'integral': self._law.pi.integral}
         for guard in self._input_guards:
             values.update(guard.items())
         values.update({'samples': self._samples, 'saturated samples': self._saturated,
