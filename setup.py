@@ -15,6 +15,8 @@ NODES = (
     'identification',
     'bag_recorder',
     'bag_player',
+    'managed_feedforward_compensator',
+    'managed_hybrid_controller',
 )
 
 setup(

@@ -13,6 +13,7 @@ from pathlib import Path
 from hvi_ros.ros.graph_processes import NodeProcess
 import pytest
 import rclpy
+from rclpy.parameter import Parameter
 
 _INTEGRATION = Path(__file__).resolve().parent / 'integration'
 
@@ -65,3 +66,28 @@ def start_process():
     yield start
     for process in started:
         process.close()
+
+
+@pytest.fixture
+def make_node(context):
+    """
+    Return a function that builds a node in the module's context, destroyed after the test.
+
+    Returns
+    -------
+    callable
+        ``make(node_class, **overrides) -> node``, the overrides being
+        parameter values by name.
+
+    """
+    built = []
+
+    def make(node_class, **overrides):
+        node = node_class(context=context, parameter_overrides=[
+            Parameter(name, value=value) for name, value in overrides.items()])
+        built.append(node)
+        return node
+
+    yield make
+    for node in built:
+        node.destroy_node()

@@ -19,7 +19,7 @@ PACKAGE = 'hvi_ros'
 NODES = [
     'plant_simulator', 'displacement_sensor', 'reference_generator',
     'feedforward_compensator', 'hybrid_controller', 'identification',
-    'bag_recorder', 'bag_player',
+    'bag_recorder', 'bag_player', 'managed_feedforward_compensator', 'managed_hybrid_controller',
 ]
 TOOLS = ['hvi-identify', 'hvi-experiment']
 

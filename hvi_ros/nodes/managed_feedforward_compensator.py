@@ -1,0 +1,125 @@
+"""
+Managed (lifecycle) feedforward compensator node.
+
+The node ``feedforward_compensator`` of
+:mod:`hvi_ros.nodes.feedforward_compensator` as a ROS 2 managed node: same
+name, topics and parameters and, while active, the same behaviour (one
+``feedforward_voltage`` per ``displacement_setpoint``). The lifecycle is
+that of :mod:`hvi_ros.ros.managed`: setpoints are ignored and nothing is
+published outside the active state. The model rests at the held voltage
+(``initial_voltage`` until the first deactivation); deactivation ramps the
+output to ``rest_voltage`` at ``max_slew_rate`` and moves the model's
+hysteretic state along the same ramp, so a later activation starts from
+the state the stack is left in.
+
+Parameters beyond the unmanaged node's: ``rest_voltage`` [V],
+``fault_timeout_s`` [s] (setpoints rejected, non-finite, for longer than
+that while active are a fault: the output is parked at rest through error
+processing and the node ends unconfigured), ``max_slew_rate`` [V/s] and
+``sample_rate_hz`` [Hz] of the parking ramp. ``time_mode`` must be
+``realtime``.
+"""
+
+import sys
+
+from hvi_ros.core.bouc_wen import BoucWenParams
+from hvi_ros.core.bumpless import rested_hysteresis
+from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator, PARAMETERS
+from hvi_ros.ros.managed import managed_parameters, ManagedDrive
+from hvi_ros.ros.parameters import ParamSpec, sample_rate_spec
+from hvi_ros.ros.spin import run_node
+
+__all__ = ['MANAGED_PARAMETERS', 'ManagedFeedforwardCompensator', 'main']
+
+MANAGED_PARAMETERS = managed_parameters(PARAMETERS, (
+    ParamSpec('max_slew_rate', 0.0,
+              'Rate of the parking ramp of the output; 0 = one step [V/s]', low=0.0),
+    sample_rate_spec(),
+))
+"""Parameters of the managed node, SI units."""
+
+
+class ManagedFeedforwardCompensator(ManagedDrive, FeedforwardCompensator):
+    """
+    The feedforward compensator as a managed node, unconfigured after construction.
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
+        ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    hvi_ros.ros.spin.ParameterError
+        If a parameter cannot be declared, or ``diagnostics_period_s`` is
+        refused (the diagnostics run in every state).
+
+    """
+
+    MANAGED_PARAMETERS = MANAGED_PARAMETERS
+
+    def __init__(self, **kwargs):
+        FeedforwardCompensator.__init__(self, **kwargs)
+        self._init_managed()
+        self._computing = False
+        self._rejecting_since_ns = None
+
+    @property
+    def _output_voltage(self):
+        return self._compensator.voltage
+
+    def _start_loop(self):
+        self._computing = True
+        self._rejecting_since_ns = None
+
+    def _stop_loop(self):
+        self._computing = False
+
+    def _park(self, voltage):
+        state = self._compensator.state
+        z = rested_hysteresis(BoucWenParams.from_dict(self._node_parameters.values),
+                              state[0], state[1], voltage)
+        self._compensator.reset(v=voltage, z=z)
+
+    def _tear_down(self):
+        self._stop_loop()
+        self.destroy_subscription(self._setpoint_subscription)
+        self.destroy_lifecycle_publisher(self._publisher)
+        self._compensator = None
+
+    def _on_setpoint(self, msg):
+        if not self._computing:
+            return
+        super()._on_setpoint(msg)
+        timeout_s = self._node_parameters.values['fault_timeout_s']
+        if not self._guard.in_burst or timeout_s <= 0.0:
+            self._rejecting_since_ns = None
+            return
+        now_ns = self.get_clock().now().nanoseconds
+        if self._rejecting_since_ns is None:
+            self._rejecting_since_ns = now_ns
+        elif now_ns - self._rejecting_since_ns > timeout_s * 1e9:
+            self._fail(f'displacement_setpoint rejected for more than {timeout_s:g} s')
+
+
+def main(args=None):
+    """
+    Run the managed feedforward compensator node.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command-line arguments for ``rclpy.init``.
+
+    Returns
+    -------
+    int
+        Process exit code.
+
+    """
+    return run_node(ManagedFeedforwardCompensator, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,127 @@
+"""
+Managed (lifecycle) hybrid controller node.
+
+The node ``hybrid_controller`` of :mod:`hvi_ros.nodes.hybrid_controller`
+as a ROS 2 managed node: same name, topics, parameters, ``~/reset``
+service and, while active, the same real-time behaviour. The lifecycle is
+that of :mod:`hvi_ros.ros.managed`; ``drive_voltage`` is published only
+while active. Activation takes over the held drive (``initial_voltage``
+before the first activation, ``rest_voltage`` after a deactivation): the
+first drive is that voltage, in ``pi`` and ``hybrid`` by setting the
+integral so that ``v_ff + p e + I`` equals it, and from there the law moves
+the drive at most ``max_slew_rate`` per second.
+
+Parameters beyond the unmanaged node's: ``rest_voltage`` [V] and
+``fault_timeout_s`` [s]: while active in ``pi`` or ``hybrid``, a
+measurement that stays absent or stale for longer than that (the
+unmanaged node rides it out on feedforward plus the frozen integral) is a
+fault: the node parks the drive at ``rest_voltage`` through error
+processing and ends unconfigured. ``time_mode`` must be ``realtime``.
+"""
+
+import sys
+
+from hvi_ros.nodes.hybrid_controller import HybridController, PARAMETERS
+from hvi_ros.ros.loop_monitor import LoopMonitor
+from hvi_ros.ros.managed import managed_parameters, ManagedDrive
+from hvi_ros.ros.spin import run_node
+
+__all__ = ['MANAGED_PARAMETERS', 'ManagedHybridController', 'main']
+
+MANAGED_PARAMETERS = managed_parameters(PARAMETERS)
+"""Parameters of the managed node, SI units."""
+
+_MEASUREMENT = 2
+
+
+class ManagedHybridController(ManagedDrive, HybridController):
+    """
+    The hybrid controller as a managed node, unconfigured after construction.
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
+        ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    hvi_ros.ros.spin.ParameterError
+        If a parameter cannot be declared, or ``diagnostics_period_s`` is
+        refused (the diagnostics run in every state).
+
+    """
+
+    MANAGED_PARAMETERS = MANAGED_PARAMETERS
+
+    def __init__(self, **kwargs):
+        HybridController.__init__(self, **kwargs)
+        self._init_managed()
+        self._timer = None
+
+    @property
+    def _output_voltage(self):
+        return self._law.voltage
+
+    def _start_loop(self):
+        self._hold = self._law.voltage
+        self._monitor = LoopMonitor(1.0 / self._node_parameters.values['sample_rate_hz'])
+        self._active_since_ns = self.get_clock().now().nanoseconds
+        self._start_timer()
+
+    def _stop_loop(self):
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        self._hold = None
+
+    def _park(self, voltage):
+        self._rest(voltage)
+
+    def _tear_down(self):
+        self._stop_loop()
+        for subscription in self._subscriptions_of_loop:
+            self.destroy_subscription(subscription)
+        self.destroy_lifecycle_publisher(self._publisher)
+        self._law = None
+
+    def _on_reset(self, request, response):
+        if self._lifecycle_state != 'active':
+            response.success = False
+            response.message = f'{self._lifecycle_state}: activation starts the integral afresh'
+            return response
+        return super()._on_reset(request, response)
+
+    def _on_timer(self):
+        super()._on_timer()
+        timeout_s = self._node_parameters.values['fault_timeout_s']
+        if timeout_s <= 0.0 or not self._needs_measurement:
+            return
+        received = self._received_ns[_MEASUREMENT]
+        now_ns = self.get_clock().now().nanoseconds
+        # Counted from the activation at the earliest.
+        since = max(received or 0, self._active_since_ns)
+        if now_ns - since > timeout_s * 1e9:
+            self._fail(f'no fresh measured_displacement for more than {timeout_s:g} s')
+
+
+def main(args=None):
+    """
+    Run the managed hybrid controller node.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command-line arguments for ``rclpy.init``.
+
+    Returns
+    -------
+    int
+        Process exit code.
+
+    """
+    return run_node(ManagedHybridController, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

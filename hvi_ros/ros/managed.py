@@ -1,0 +1,345 @@
+"""
+Managed (lifecycle) operation of the nodes that drive the stack.
+
+``managed_hybrid_controller`` and ``managed_feedforward_compensator`` run
+the hybrid controller and the feedforward compensator as ROS 2 managed
+nodes (``rclpy.lifecycle``, ``lifecycle_msgs``), under the same node names,
+with the same topics and parameters and, while active, the same behaviour
+as the unmanaged nodes in real time. A supervisor drives them through the
+standard lifecycle services (``~/change_state``, ``~/get_state``, ...;
+``ros2 lifecycle set <node> configure``); every transition is published on
+``~/transition_event``. The output is published with a lifecycle
+publisher, so no drive leaves the node outside the active state.
+
+* **unconfigured** (after start, after cleanup, after an error): the
+  parameters are declared but not checked; a change is checked against its
+  own range and choices only. ``/diagnostics`` reports the state.
+* **configure** checks every parameter together and builds the core
+  objects, as the unmanaged node does at start; a refusal is logged with
+  its reason and the node stays unconfigured. It creates the topics. The
+  held drive is ``initial_voltage`` until the node has driven.
+* **inactive**: inputs are received (latest values), nothing is computed
+  and nothing published.
+* **activate** starts from the held drive without a jump: the controller's
+  first drive is the held voltage (in ``pi`` and ``hybrid`` the integral is
+  set so that ``v_ff + p e + I`` equals it), then the law and the slew
+  limit take over; the compensator's model is at rest at the held voltage.
+* **deactivate** ramps the output from its last value to ``rest_voltage``
+  at ``max_slew_rate``, one sample per period of ``sample_rate_hz`` (one
+  sample if ``max_slew_rate`` is 0), answers the service after the last
+  sample, then stops publishing. ``rest_voltage`` is then the held drive.
+* **error processing** (a transition that fails with an error, or a fault
+  while active: an input lost or rejected for longer than
+  ``fault_timeout_s``, after which the node deactivates itself with an
+  error): the same ramp if the output was live, then the topics and core
+  objects go and the node is unconfigured, ready to be configured again.
+* **cleanup** removes the topics and core objects; **shutdown** ramps
+  first if active.
+
+The managed nodes run in real time only (``time_mode`` ``realtime``): a
+lockstep loop needs every node publishing one sample per sample, which a
+supervisor cannot stop and start. The ramp is paced by the node itself and
+holds its executor for its duration (at most ``(v_max - v_min) /
+max_slew_rate``); the node answers nothing else meanwhile, so a ramp cannot
+be interleaved with loop samples. Ctrl-C or SIGTERM end the process at
+once, with no ramp (the amplifier holds the last drive): deactivate first.
+"""
+
+import time
+
+from hvi_ros.core.bumpless import ramp
+from hvi_ros.ros.health import ERROR, HealthReporter, OK
+from hvi_ros.ros.parameters import (
+    check_within_voltage_limits, INITIAL_VOLTAGE, ParameterError, ParamSpec,
+)
+from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
+
+__all__ = ['DEFAULT_FAULT_TIMEOUT_S', 'ManagedDrive', 'check_rest_voltage', 'managed_parameters',
+           'publish_paced']
+
+DEFAULT_FAULT_TIMEOUT_S = 0.5
+"""Default time an input may stay lost or rejected while active [s]."""
+
+_REALTIME_ONLY = ParamSpec(
+    'time_mode', 'realtime', 'Managed nodes run in real time: timers on the node clock [-]',
+    read_only=True, choices=('realtime',))
+
+
+def managed_parameters(specs, extra=()):
+    """
+    Return the parameter specs of a managed node.
+
+    Parameters
+    ----------
+    specs : sequence of ParamSpec
+        The unmanaged node's specs.
+    extra : sequence of ParamSpec, optional
+        Specs the managed node adds, besides ``rest_voltage`` and
+        ``fault_timeout_s``.
+
+    Returns
+    -------
+    tuple of ParamSpec
+        ``specs`` with ``time_mode`` limited to ``realtime``, then
+        ``rest_voltage``, ``fault_timeout_s`` and ``extra``.
+
+    """
+    return tuple(_REALTIME_ONLY if spec.name == 'time_mode' else spec for spec in specs) + (
+        ParamSpec('rest_voltage', float(INITIAL_VOLTAGE),
+                  'Voltage the output ramps to on deactivation and on an error, and holds '
+                  'while inactive; from v_min to v_max [V]'),
+        ParamSpec('fault_timeout_s', DEFAULT_FAULT_TIMEOUT_S,
+                  'Active: time an input may stay lost or rejected before the node parks its '
+                  'output and goes through error processing; 0 = never [s]', low=0.0),
+        *extra)
+
+
+def check_rest_voltage(values):
+    """
+    Check that ``rest_voltage`` lies within ``[v_min, v_max]``.
+
+    Parameters
+    ----------
+    values : dict
+        Checked parameter values.
+
+    Raises
+    ------
+    ValueError
+        If not, with the reason.
+
+    """
+    check_within_voltage_limits(values, 'rest_voltage')
+
+
+def publish_paced(publish, values, period):
+    """
+    Publish values one per period, the first at once.
+
+    Parameters
+    ----------
+    publish : callable
+        ``publish(value)``.
+    values : sequence of float
+        What to publish, in order.
+    period : float
+        Time between two values [s]; the deadlines are absolute (steady
+        clock), so a late sample does not delay the next ones.
+
+    """
+    start = time.monotonic()
+    for index, value in enumerate(values):
+        delay = start + index * period - time.monotonic()
+        if delay > 0.0:
+            time.sleep(delay)
+        publish(value)
+
+
+class ManagedDrive(LifecycleNodeMixin):
+    """
+    Lifecycle transitions of a node whose output drives the stack.
+
+    A managed node derives from this class first and from the unmanaged
+    node class second; its constructor runs the node class's constructor,
+    which declares the class's ``MANAGED_PARAMETERS`` with
+    ``deferred=True`` (the start of the node class is replaced by one that
+    only creates :attr:`health`), then :meth:`_init_managed`. The node class
+    provides ``_declare_parameters(specs, check, deferred)``,
+    ``_node_parameters``, ``_set_up(create_publisher)``, ``_publisher``,
+    ``_publish(voltage)`` and ``_health()``; the managed node adds:
+
+    * ``_output_voltage``: the last output [V];
+    * ``_start_loop()`` and ``_stop_loop()``: start and stop computing
+      (idempotent);
+    * ``_park(voltage)``: put the core at rest at a voltage after the ramp;
+    * ``_tear_down()``: remove the topics and timers of ``_set_up``.
+
+    """
+
+    def _declare_parameters(self):
+        # The node class declares them, deferred: configure checks them.
+        return super()._declare_parameters(self.MANAGED_PARAMETERS, check_rest_voltage,
+                                           deferred=True)
+
+    def _start(self):
+        # Unconfigured: only the health reports run, in every state.
+        self.health = HealthReporter(
+            self, self._node_parameters.current('diagnostics_period_s'), self._health)
+
+    def _init_managed(self):
+        LifecycleNodeMixin.__init__(self)
+        self._lifecycle_state = 'unconfigured'
+        self._fault = None
+        self._held = None
+
+    @property
+    def lifecycle_state(self):
+        """Label of the primary state the node is in (or was in, during a transition)."""
+        return self._lifecycle_state
+
+    def _fail(self, reason):
+        """Deactivate with an error because of a fault while active."""
+        self._fault = reason
+        self.get_logger().error(f'fault: {reason}; parking the output at rest')
+        self.trigger_deactivate()
+
+    def _park_output(self):
+        values = self._node_parameters.values
+        rest, rate = values['rest_voltage'], values['sample_rate_hz']
+        publish_paced(self._publish, ramp(self._output_voltage, rest,
+                                          values['max_slew_rate'] / rate), 1.0 / rate)
+        self._park(rest)
+        self._held = rest
+
+    def on_configure(self, state):
+        """
+        Check the parameters, build the core objects and create the topics.
+
+        Parameters
+        ----------
+        state : rclpy.lifecycle.LifecycleState
+            The state before the transition.
+
+        Returns
+        -------
+        rclpy.lifecycle.TransitionCallbackReturn
+            ``SUCCESS``, or ``FAILURE`` if a parameter is refused (logged).
+
+        """
+        try:
+            self._node_parameters.load()
+        except ParameterError as error:
+            self.get_logger().error(f'configure refused: {error}')
+            return TransitionCallbackReturn.FAILURE
+        self._set_up(self.create_lifecycle_publisher)
+        if self._held is None:
+            self._held = self._node_parameters.values['initial_voltage']
+        self._park(self._held)
+        self._fault = None
+        self._lifecycle_state = 'inactive'
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state):
+        """
+        Start computing from the held drive and enable the output.
+
+        Parameters
+        ----------
+        state : rclpy.lifecycle.LifecycleState
+            The state before the transition.
+
+        Returns
+        -------
+        rclpy.lifecycle.TransitionCallbackReturn
+            ``SUCCESS``.
+
+        """
+        self._start_loop()
+        self._lifecycle_state = 'active'
+        return LifecycleNodeMixin.on_activate(self, state)
+
+    def on_deactivate(self, state):
+        """
+        Stop computing, ramp the output to rest and disable it.
+
+        Parameters
+        ----------
+        state : rclpy.lifecycle.LifecycleState
+            The state before the transition.
+
+        Returns
+        -------
+        rclpy.lifecycle.TransitionCallbackReturn
+            ``SUCCESS``, or ``ERROR`` after a fault (error processing then
+            parks the output).
+
+        """
+        if self._fault is not None:
+            return TransitionCallbackReturn.ERROR
+        self._stop_loop()
+        self._park_output()
+        self._lifecycle_state = 'inactive'
+        return LifecycleNodeMixin.on_deactivate(self, state)
+
+    def on_cleanup(self, state):
+        """
+        Remove the topics and the core objects.
+
+        Parameters
+        ----------
+        state : rclpy.lifecycle.LifecycleState
+            The state before the transition.
+
+        Returns
+        -------
+        rclpy.lifecycle.TransitionCallbackReturn
+            ``SUCCESS``.
+
+        """
+        self._tear_down()
+        self._node_parameters.unload()
+        self._lifecycle_state = 'unconfigured'
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state):
+        """
+        Park the output if it is live, then remove everything.
+
+        Parameters
+        ----------
+        state : rclpy.lifecycle.LifecycleState
+            The state before the transition.
+
+        Returns
+        -------
+        rclpy.lifecycle.TransitionCallbackReturn
+            ``SUCCESS``.
+
+        """
+        self._release(state)
+        self._lifecycle_state = 'finalized'
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state):
+        """
+        Park the output if it is live, remove everything, and be unconfigured.
+
+        Parameters
+        ----------
+        state : rclpy.lifecycle.LifecycleState
+            The state before the failed transition.
+
+        Returns
+        -------
+        rclpy.lifecycle.TransitionCallbackReturn
+            ``SUCCESS``: the node goes to unconfigured.
+
+        """
+        self.get_logger().error(
+            f'error processing from {state.label}: '
+            + (self._fault or 'a transition failed with an error'))
+        self._release(state)
+        self._lifecycle_state = 'unconfigured'
+        return TransitionCallbackReturn.SUCCESS
+
+    def _release(self, state):
+        if not self._node_parameters.loaded:
+            return
+        self._stop_loop()
+        if self._publisher.is_activated:
+            self._park_output()
+            LifecycleNodeMixin.on_deactivate(self, state)
+        self._tear_down()
+        self._node_parameters.unload()
+
+    def _health(self):
+        state = self._lifecycle_state
+        if self._node_parameters.loaded:
+            level, message, values = super()._health()
+            if state != 'active':
+                message = f'{state}; {message}'
+        elif self._fault is not None:
+            level, message, values = ERROR, f'{state} after a fault: {self._fault}', {}
+        else:
+            level, message, values = OK, state, {}
+        return level, message, {'lifecycle state': state, **values}

@@ -1,0 +1,172 @@
+"""
+In-process tests of the managed nodes and of the controller's ``~/reset``.
+
+The nodes are built in this module's own ROS context and driven by calling
+their transition methods and callbacks directly, so every sample is
+deterministic (the transitions over DDS, between processes, are in
+``test/integration/test_managed_nodes.py``).
+"""
+
+import math
+from types import SimpleNamespace
+
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
+from hvi_ros.nodes.hybrid_controller import HybridController
+from hvi_ros.nodes.managed_feedforward_compensator import (
+    MANAGED_PARAMETERS as COMPENSATOR_PARAMETERS, ManagedFeedforwardCompensator,
+)
+from hvi_ros.nodes.managed_hybrid_controller import (
+    MANAGED_PARAMETERS as CONTROLLER_PARAMETERS, ManagedHybridController,
+)
+import numpy as np
+import pytest
+from rclpy.lifecycle import TransitionCallbackReturn
+from rclpy.parameter import Parameter
+from ros_test_env import module_domain_id
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+
+DOMAIN_ID = module_domain_id(__file__)
+K_V = CALIBRATED_HYSTERESIS.k_v
+RATE = 1000.0
+SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
+
+
+@pytest.mark.parametrize('specs', [CONTROLLER_PARAMETERS, COMPENSATOR_PARAMETERS])
+def test_managed_parameters_are_described_and_real_time_only(specs):
+    names = [spec.name for spec in specs]
+    assert len(names) == len(set(names))
+    assert {'rest_voltage', 'fault_timeout_s', 'max_slew_rate', 'sample_rate_hz'} <= set(names)
+    for spec in specs:
+        assert '[' in spec.description and ']' in spec.description, spec.name
+    (time_mode,) = [spec for spec in specs if spec.name == 'time_mode']
+    assert time_mode.default == 'realtime' and time_mode.choices == ('realtime',)
+    with pytest.raises(ValueError, match='one of realtime'):
+        time_mode.check('lockstep')
+
+
+@pytest.mark.parametrize('node_class', [ManagedHybridController, ManagedFeedforwardCompensator])
+def test_configure_checks_the_parameters_and_a_fix_lets_it_pass(make_node, node_class):
+    # Refused only by the check of the whole set, which runs at configure.
+    node = make_node(node_class, rest_voltage=160.0)
+    assert node.lifecycle_state == 'unconfigured'
+    assert node.trigger_configure() == FAILURE
+    assert node.lifecycle_state == 'unconfigured'
+    assert node.set_parameters([Parameter('rest_voltage', value=40.0)])[0].successful
+    assert node.trigger_configure() == SUCCESS
+    assert node.lifecycle_state == 'inactive'
+    # Configured, a change is checked with the whole set again.
+    result = node.set_parameters([Parameter('rest_voltage', value=160.0)])[0]
+    assert not result.successful and 'rest_voltage 160.0 V is outside' in result.reason
+
+
+def test_unconfigured_changes_are_checked_against_their_own_spec(make_node):
+    node = make_node(ManagedHybridController)
+    result = node.set_parameters([Parameter('mode', value='bang_bang')])[0]
+    assert not result.successful and 'mode must be one of' in result.reason
+    assert node.set_parameters([Parameter('v_min', value=200.0)])[0].successful
+
+
+def test_lockstep_is_refused_at_configure(make_node):
+    node = make_node(ManagedHybridController, time_mode='lockstep')
+    assert node.trigger_configure() == FAILURE
+
+
+def test_the_output_is_live_only_while_active(make_node):
+    node = make_node(ManagedHybridController, sample_rate_hz=RATE)
+    node.trigger_configure()
+    assert not node._publisher.is_activated
+    node.trigger_activate()
+    assert node._publisher.is_activated and node.lifecycle_state == 'active'
+    node.trigger_deactivate()
+    assert not node._publisher.is_activated and node._law.voltage == 15.0
+    assert node.trigger_shutdown() == SUCCESS and node.lifecycle_state == 'finalized'
+
+
+def test_reset_is_refused_unless_active(make_node):
+    node = make_node(ManagedHybridController)
+    response = node._on_reset(Trigger.Request(), Trigger.Response())
+    assert not response.success and 'unconfigured' in response.message
+    node.trigger_configure()
+    response = node._on_reset(Trigger.Request(), Trigger.Response())
+    assert not response.success and 'inactive' in response.message
+
+
+def test_diagnostics_name_the_lifecycle_state(make_node):
+    node = make_node(ManagedFeedforwardCompensator)
+    level, message, values = node._health()
+    assert (message, values) == ('unconfigured', {'lifecycle state': 'unconfigured'})
+    node.trigger_configure()
+    level, message, values = node._health()
+    assert values['lifecycle state'] == 'inactive' and message.startswith('inactive')
+
+
+def _controller(make_node, **overrides):
+    node = make_node(HybridController, time_mode='realtime', sample_rate_hz=RATE,
+                     diagnostics_period_s=0.0, **overrides)
+    node.drive = []
+    node._publisher = SimpleNamespace(publish=lambda msg: node.drive.append(msg.data))
+    return node
+
+
+def _sample(node, y_d, v_ff, y_m):
+    for index, value in enumerate((y_d, v_ff, y_m)):
+        node._on_realtime(index, Float64(data=value))
+    node._realtime_step(node.get_clock().now().nanoseconds)
+
+
+def test_reset_bleeds_the_integral_out_without_a_jump(make_node):
+    tau = 0.02
+    node = _controller(make_node, i=2000.0, setpoint_delay=0, reset_time_constant_s=tau)
+    y_d, v_ff = K_V * 50.0, 50.0
+    for _ in range(20):
+        _sample(node, y_d, v_ff, y_d - K_V * 0.5)
+    integral = node._law.pi.integral
+    assert integral > 9.0
+    response = node._on_reset(Trigger.Request(), Trigger.Response())
+    assert response.success and f'{integral:.6g} V' in response.message
+    drive = node.drive
+    start = len(drive)
+    # No error from here: only the bleed moves the drive.
+    for _ in range(200):
+        _sample(node, y_d, v_ff, y_d)
+    after = np.array(drive[start - 1:])
+    k = np.arange(1, after.size)
+    np.testing.assert_allclose(after[1:] - v_ff, integral * np.exp(-k / (RATE * tau)),
+                               rtol=1e-9)
+    assert np.max(np.abs(np.diff(after))) <= integral / (RATE * tau)
+
+
+def test_reset_is_refused_without_an_integral(make_node):
+    node = _controller(make_node, mode='feedforward')
+    response = node._on_reset(Trigger.Request(), Trigger.Response())
+    assert not response.success and 'feedforward has no integral' in response.message
+
+
+def test_a_lost_measurement_faults_the_active_controller_into_unconfigured(make_node):
+    node = make_node(ManagedHybridController, sample_rate_hz=RATE, fault_timeout_s=0.001,
+                     max_slew_rate=1e4, rest_voltage=20.0)
+    node.trigger_configure()
+    node.trigger_activate()
+    for index, value in enumerate((K_V * 50.0, 50.0, K_V * 50.0)):
+        node._on_realtime(index, Float64(data=value))
+    node._on_timer()
+    assert node.lifecycle_state == 'active'
+    node._received_ns[2] -= 10 ** 9
+    node._active_since_ns -= 10 ** 9
+    node._on_timer()
+    assert node.lifecycle_state == 'unconfigured' and not node._node_parameters.loaded
+    level, message, _ = node._health()
+    assert 'after a fault: no fresh measured_displacement' in message
+    assert node.trigger_configure() == SUCCESS
+
+
+def test_compensator_parks_its_model_where_the_ramp_leaves_the_stack(make_node):
+    node = make_node(ManagedFeedforwardCompensator, rest_voltage=15.0, max_slew_rate=1e6)
+    node.trigger_configure()
+    node.trigger_activate()
+    node._on_setpoint(Float64(data=K_V * 100.0))
+    assert node._compensator.voltage > 100.0
+    node.trigger_deactivate()
+    v, z = node._compensator.state[:2]
+    assert v == 15.0 and z > 0.0 and not math.isclose(z, 0.0)
