@@ -136,7 +136,8 @@ def record(context):
     def wait_parked(topic):
         # The ramp's samples may still be in flight when the service answers.
         samples = supervisor.samples[topic]
-        assert spin_until(executor, lambda: samples and samples[-1][1] == REST, TIMEOUT), topic
+        assert spin_until(executor, lambda: samples and samples[-1][1] == REST, TIMEOUT), (
+            topic, samples[-5:], supervisor.transitions, result['answers'])
 
     try:
         answers = result['answers']
