@@ -33,7 +33,7 @@ from benchlib.report import (
     cpu_time, format_count, format_ratio, format_seconds, machine, parse_args, print_table,
     ratio, write_json,
 )
-from hvi_ros.core._jit import JIT_ENABLED
+from hvi_ros.core._jit import JIT_AVAILABLE
 from hvi_ros.core.bouc_wen import DEFAULT_MAX_DV, simulate_hysteresis
 from hvi_ros.core.closed_loop import build_loop, run_closed_loop
 from hvi_ros.core.presets import (
@@ -439,7 +439,7 @@ def print_throughput(top, pure, accuracy_report, ivp_rate, ivp_rtol, ivp_error):
     rows.append([f'baseline: solve_ivp RK45, rtol={ivp_rtol:g}', format_count(ivp_rate),
                  '1x', '-', '-', f'{ivp_error:.2e}'])
     print_table('Throughput, 60 Hz 15-105 V drive at 10 kHz (compiled kernels: '
-                + ('numba' if JIT_ENABLED else 'NONE, numba unavailable') + ')',
+                + ('numba' if JIT_AVAILABLE else 'NONE, numba unavailable') + ')',
                 ['path', 'samples/s', 'vs solve_ivp (Bouc-Wen)', 'pure Python samples/s',
                  'vs pure Python', 'max abs z error [m]'], rows)
 
@@ -583,14 +583,14 @@ def main(argv=None):
           f'{"MET" if met else "NOT MET"} ({loop_rate:.3e} samples/s, '
           f'{ratio(loop_rate, TARGET_LOOP_RATE):.2f} of the target)')
     results = {
-        'benchmark': 'core_speed', 'quick': args.quick, 'jit': JIT_ENABLED,
+        'benchmark': 'core_speed', 'quick': args.quick, 'jit': JIT_AVAILABLE,
         'seconds_per_sample': {str(size): value for size, value in growth.items()},
         'pure_python_seconds_per_sample': pure, 'accuracy': report,
         'baseline': {'rtol': ivp_rtol, 'samples_per_second': ivp_rate,
                      'error_m': ivp_error},
         'target': {'loop_samples_per_second': TARGET_LOOP_RATE, 'met': met},
     }
-    if JIT_ENABLED:
+    if JIT_AVAILABLE:
         profile_report = profile(sizes['profile'], repeats, budget)
         print_profile(profile_report)
         results['profile'] = {

@@ -1,42 +1,123 @@
 """
-Optional numba compilation of the per-sample kernels.
+Optional numba compilation of the per-sample kernels, decided per process.
 
-Kernels are plain Python functions over floats and float64 arrays. When numba
-is importable they are compiled (and cached on disk); otherwise, or when the
-environment variable ``HVI_ROS_NO_JIT`` is set to a non-empty value, they run
-as ordinary Python with the same results.
+Kernels are plain Python functions over floats and float64 arrays, marked
+with :func:`njit`. A marked kernel is called like the function, and each
+call runs either compiled code or the Python function, with the same
+results:
+
+* compiled by default, when numba is importable: numba is imported at the
+  first compiled call, not at import, and a kernel is compiled (and cached
+  on disk) together with the kernels it calls;
+* Python when numba is missing, when the environment variable
+  ``HVI_ROS_NO_JIT`` is set to a non-empty value, or after
+  :func:`use_python_kernels`. The node processes of the loop call that:
+  they make one kernel call per message, which costs 2 to 10 us in Python,
+  while numba and LLVM would double their memory and start-up time.
 """
 
+import importlib
+import importlib.util
 import os
+import types
 
-__all__ = ['JIT_ENABLED', 'njit']
+__all__ = ['JIT_AVAILABLE', 'Kernel', 'jit_active', 'njit', 'use_python_kernels']
 
-try:
-    if os.environ.get('HVI_ROS_NO_JIT'):
-        raise ImportError('disabled by HVI_ROS_NO_JIT')
-    import numba
-except ImportError:
-    numba = None
+JIT_AVAILABLE = (not os.environ.get('HVI_ROS_NO_JIT')
+                 and importlib.util.find_spec('numba') is not None)
+"""Whether kernels can be compiled in this process (numba importable, not disabled)."""
 
-JIT_ENABLED = numba is not None
+_compile = JIT_AVAILABLE
 
 
-def njit(function):
+def use_python_kernels():
+    """Run every kernel of this process as Python from now on; numba stays unloaded."""
+    global _compile
+    _compile = False
+
+
+def jit_active():
     """
-    Compile a kernel with numba when available, else return it unchanged.
+    Tell whether kernel calls of this process run compiled code.
+
+    Returns
+    -------
+    bool
+        True unless numba is unavailable or :func:`use_python_kernels` was called.
+
+    """
+    return _compile
+
+
+class Kernel:
+    """
+    A kernel function that runs compiled or as Python, see the module notes.
 
     Parameters
     ----------
     function : callable
-        A function using only floats, float64 arrays, ``math`` and numpy
-        scalar operations.
+        The kernel as Python.
+
+    Attributes
+    ----------
+    py_func : callable
+        The Python function.
+
+    """
+
+    def __init__(self, function):
+        self.py_func = function
+        self.__name__ = function.__name__
+        self.__qualname__ = function.__qualname__
+        self.__doc__ = function.__doc__
+        self.__module__ = function.__module__
+        self._compiled = None
+
+    def __call__(self, *args):
+        if _compile:
+            return (self._compiled or self.compiled())(*args)
+        return self.py_func(*args)
+
+    def compiled(self):
+        """
+        Return the compiled kernel, compiling it (and its callees) at the first request.
+
+        Returns
+        -------
+        numba.core.registry.CPUDispatcher
+            The numba dispatcher.
+
+        """
+        if self._compiled is None:
+            numba = importlib.import_module('numba')
+            function = self.py_func
+            # numba resolves the names a kernel calls in its globals: in a
+            # copy of them, every kernel it calls stands as its dispatcher.
+            names = dict(function.__globals__)
+            for name in function.__code__.co_names:
+                if isinstance(names.get(name), Kernel):
+                    names[name] = names[name].compiled()
+            copy = types.FunctionType(function.__code__, names, function.__name__,
+                                      function.__defaults__, function.__closure__)
+            copy.__qualname__ = function.__qualname__
+            self._compiled = numba.njit(cache=True, nogil=True)(copy)
+        return self._compiled
+
+
+def njit(function):
+    """
+    Mark a function as a kernel, compiled with numba where that is on.
+
+    Parameters
+    ----------
+    function : callable
+        A function using only floats, float64 arrays, ``math``, numpy scalar
+        operations and other kernels.
 
     Returns
     -------
-    callable
-        The compiled kernel, or ``function`` itself.
+    Kernel
+        The kernel, called like ``function``.
 
     """
-    if numba is None:
-        return function
-    return numba.njit(cache=True, nogil=True)(function)
+    return Kernel(function)
