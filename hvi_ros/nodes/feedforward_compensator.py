@@ -105,8 +105,6 @@ class FeedforwardCompensator(Node):
         """Build the compensator, the input check and the topics from the loaded parameters."""
         values = self._node_parameters.values
         self._compensator = self._node_parameters.candidate
-        # Load the compiled kernel now, not during the first sample.
-        _build(values).step(values['k_v'] * values['initial_voltage'] + values['y0'])
         self._guard = InputGuard(
             'displacement_setpoint', self.get_logger(),
             initial=values['k_v'] * values['initial_voltage'] + values['y0'], out_of_range='pass')

@@ -195,8 +195,6 @@ class HybridController(Node):
         """Build the law, the input checks and the topics from the loaded parameters."""
         values = self._node_parameters.values
         self._law = self._node_parameters.candidate
-        # Load the compiled kernel now, not during the first sample.
-        _build(values).step(0.0, 0.0, 0.0)
         self._last_feedforward = math.nan
         logger = self.get_logger()
         self._input_guards = (

@@ -123,8 +123,6 @@ class PlantSimulator(Node):
         values = self._node_parameters.values
         self._plant = self._node_parameters.candidate
         self._plant.reset(values['initial_voltage'])
-        # Load the compiled kernel now, not during the first sample.
-        _build(values).step(values['initial_voltage'])
         self._rate = values['sample_rate_hz']
         self._steps = values['steps']
         self._step = 0

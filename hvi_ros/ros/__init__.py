@@ -4,6 +4,7 @@ ROS support shared by the nodes of hvi_ros: everything rclpy that is not a node.
 :mod:`~hvi_ros.ros.parameters` (declared, checked and live-updated
 parameters), :mod:`~hvi_ros.ros.qos` (QoS profiles),
 :mod:`~hvi_ros.ros.timing` (lockstep and real time),
+:mod:`~hvi_ros.ros.executors` (the executor a process spins on),
 :mod:`~hvi_ros.ros.spin` (start-up and shutdown),
 :mod:`~hvi_ros.ros.health` (``/diagnostics``),
 :mod:`~hvi_ros.ros.input_guard` and :mod:`~hvi_ros.ros.loop_monitor` (checks of

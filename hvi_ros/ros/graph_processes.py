@@ -82,7 +82,7 @@ def format_value(value):
 
 
 def node_command(node, namespace='', parameters=None, params_files=(), remaps=(),
-                 python_options=()):
+                 python_options=(), executor=None):
     """
     Return the command line that runs one node.
 
@@ -104,6 +104,9 @@ def node_command(node, namespace='', parameters=None, params_files=(), remaps=()
     python_options : sequence of str, optional
         Interpreter options before ``-m``, e.g. ``('-m', 'cProfile', '-o',
         path)`` to profile the node.
+    executor : str, optional
+        ``--executor`` of the node (:data:`hvi_ros.ros.executors.EXECUTORS`);
+        None leaves the node's default.
 
     Returns
     -------
@@ -111,7 +114,10 @@ def node_command(node, namespace='', parameters=None, params_files=(), remaps=()
         The command.
 
     """
-    command = [sys.executable, *python_options, '-m', f'hvi_ros.nodes.{node}', '--ros-args']
+    command = [sys.executable, *python_options, '-m', f'hvi_ros.nodes.{node}']
+    if executor is not None:
+        command += ['--executor', executor]
+    command.append('--ros-args')
     if namespace:
         command += ['-r', f'__ns:={namespace}']
     for source, target in remaps:
@@ -133,7 +139,7 @@ class NodeProcess:
         Module name in :mod:`hvi_ros.nodes`.
     env : mapping
         Environment of the process, see :func:`ros_environment`.
-    namespace, params_files, remaps, python_options : optional
+    namespace, params_files, remaps, python_options, executor : optional
         As for :func:`node_command`.
     parameters : mapping, optional
         Parameter values by name; they override the files.
@@ -141,7 +147,7 @@ class NodeProcess:
     """
 
     def __init__(self, node, env, namespace='', parameters=None, params_files=(), remaps=(),
-                 python_options=()):
+                 python_options=(), executor=None):
         self.node = node
         self._folder = tempfile.TemporaryDirectory()
         params_files = list(params_files)
@@ -153,11 +159,16 @@ class NodeProcess:
             params_files.append(path)
             parameters = None
         self.command = node_command(node, namespace, parameters, params_files, remaps,
-                                    python_options)
+                                    python_options, executor)
         self._stdout = tempfile.TemporaryFile()
         self._stderr = tempfile.TemporaryFile()
         self._process = subprocess.Popen(self.command, env=dict(env), stdout=self._stdout,
                                          stderr=self._stderr)
+
+    @property
+    def pid(self):
+        """Process id."""
+        return self._process.pid
 
     @property
     def returncode(self):
@@ -249,7 +260,7 @@ class NodeProcess:
 
 
 def start_graph(env, namespace='', parameters=None, params_files=(), remaps=(),
-                nodes=GRAPH_NODES):
+                nodes=GRAPH_NODES, executor=None):
     """
     Start the nodes of the loop, one process each.
 
@@ -267,6 +278,8 @@ def start_graph(env, namespace='', parameters=None, params_files=(), remaps=(),
         Remapping rules given to every node, e.g. ``[('/clock', 'clock')]``.
     nodes : sequence of str, optional
         Which nodes.
+    executor : str, optional
+        ``--executor`` of every node; None leaves their default.
 
     Returns
     -------
@@ -277,5 +290,5 @@ def start_graph(env, namespace='', parameters=None, params_files=(), remaps=(),
     parameters = parameters or {}
     return {node: NodeProcess(node, env, namespace=namespace,
                               parameters=parameters.get(node), params_files=params_files,
-                              remaps=remaps)
+                              remaps=remaps, executor=executor)
             for node in nodes}

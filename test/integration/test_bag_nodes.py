@@ -13,6 +13,7 @@ and the bags are real rosbag2 bags in a temporary folder, read back with
 import signal
 
 from hvi_ros.bags import Float64BagWriter, read_float64_topics
+from hvi_ros.ros.executors import EXECUTORS
 from hvi_ros.ros.graph_processes import ros_environment
 from hvi_ros.ros.topic_capture import spin_until
 import numpy as np
@@ -223,12 +224,14 @@ def bag(tmp_path):
     return {'path': path, 'a': stamps, 'b': stamps + 1_000_000}
 
 
-def test_player_plays_every_message_in_order_with_its_clock(bag, env, probe, start_process):
+@pytest.mark.parametrize('executor', EXECUTORS)
+def test_player_plays_every_message_in_order_with_its_clock(bag, env, probe, start_process,
+                                                            executor):
     a, b = probe.listen('a'), probe.listen('b')
     clock = probe.listen('/clock', Clock)
     player = start_process('bag_player', env, parameters={
         'bag_path': str(bag['path']), 'rate': 1.0, 'publish_clock': True,
-        'wait_for_subscribers': 1})
+        'wait_for_subscribers': 1}, executor=executor)
     assert probe.spin_until(lambda: player.returncode is not None), player.stderr()
     probe.spin_until(lambda: len(a) == len(b) == COUNT, 5.0)
     assert player.returncode == 0, player.stderr()

@@ -7,7 +7,8 @@ process collects the loop's topics. The start handshake guarantees that no
 sample is missed: the recorder subscribes to ``displacement`` last, after
 its other subscriptions have matched their publishers, and the plant waits
 for that subscription (``expected_displacement_subscribers: 2``) before
-sample 0. The processes are then stopped with SIGINT.
+sample 0. The processes are then stopped with SIGINT. The graph runs once on
+each executor a node process can choose.
 
 ROS domain: this module's own (see ``ros_test_env``); discovery stays on
 this host.
@@ -20,6 +21,7 @@ from hvi_ros.core.presets import (
     CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, paper_test_setpoint,
 )
 from hvi_ros.experiment.design import PAPER_TABLE1
+from hvi_ros.ros.executors import EXECUTORS
 from hvi_ros.ros.graph_processes import ros_environment, start_graph
 from hvi_ros.ros.parameters import INITIAL_VOLTAGE
 from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
@@ -43,9 +45,14 @@ def _logs(processes):
                      for name, process in processes.items())
 
 
-@pytest.fixture(scope='module')
-def run():
-    """Run the graph once; return what was recorded and how the nodes ended."""
+def _shared_libraries(pid):
+    with open(f'/proc/{pid}/maps') as maps:
+        return {line.split()[-1] for line in maps if '.so' in line}
+
+
+@pytest.fixture(scope='module', params=EXECUTORS)
+def run(request):
+    """Run the graph once per executor; return what was recorded and how the nodes ended."""
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         context = rclpy.Context()
@@ -55,7 +62,8 @@ def run():
         executor.add_node(recorder)
         values = {topic: recorder.record(topic) for topic in TOPICS}
         processes = start_graph(ros_environment(DOMAIN_ID), parameters={
-            'plant_simulator': {'steps': STEPS, 'expected_displacement_subscribers': 2}})
+            'plant_simulator': {'steps': STEPS, 'expected_displacement_subscribers': 2}},
+            executor=request.param)
         try:
             def alive():
                 return all(process.returncode is None for process in processes.values())
@@ -63,6 +71,8 @@ def run():
             connected = spin_until(executor, lambda: not alive() or all(
                 recorder.publisher_count(topic) >= 1 for topic in TOPICS), START_TIMEOUT)
             assert connected and alive(), 'graph did not come up\n' + _logs(processes)
+            libraries = {name: _shared_libraries(process.pid)
+                         for name, process in processes.items()}
             values['displacement'] = recorder.record('displacement')
             done = spin_until(executor, lambda: not alive() or (
                 len(values['displacement']) >= STEPS + 1
@@ -81,7 +91,7 @@ def run():
             recorder.destroy_node()
             rclpy.shutdown(context=context)
     yield {'values': {topic: np.array(data) for topic, data in values.items()},
-           'codes': codes, 'logs': logs}
+           'codes': codes, 'logs': logs, 'libraries': libraries}
 
 
 @pytest.fixture(scope='module')
@@ -128,3 +138,10 @@ def test_sigint_ends_every_node_cleanly(run):
     for name, log in run['logs'].items():
         assert 'Traceback' not in log, f'{name}:\n{log}'
     assert 'finished 300 samples' in run['logs']['plant_simulator']
+
+
+def test_the_nodes_run_without_numba(run):
+    # Their kernels run as Python: numba's LLVM would double their memory.
+    for name, libraries in run['libraries'].items():
+        assert not [library for library in libraries if 'llvmlite' in library
+                    or 'numba' in library], name

@@ -3,7 +3,7 @@ Tests of each node on its own: inputs published, outputs recorded over DDS.
 
 The node under test and a probe node (publishers and a recorder) run in
 this process, in a ROS context of their own (this module's domain, on this
-host only). Expected values come from
+host only), on each executor a node process can choose. Expected values come from
 the core step objects built as :func:`hvi_ros.core.closed_loop.build_loop`
 builds them, or from analytic values.
 """
@@ -24,12 +24,12 @@ from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator
 from hvi_ros.nodes.hybrid_controller import HybridController
 from hvi_ros.nodes.plant_simulator import PlantSimulator
 from hvi_ros.nodes.reference_generator import ReferenceGenerator
+from hvi_ros.ros.executors import EXECUTORS, make_executor
 from hvi_ros.ros.parameters import INITIAL_VOLTAGE
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
 import numpy as np
 import pytest
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from ros_test_env import module_domain_id, scaled
 from rosgraph_msgs.msg import Clock
@@ -44,9 +44,9 @@ REST = K_V * INITIAL_VOLTAGE + Y0
 class Rig:
     """A node under test, a probe node and an executor spinning both."""
 
-    def __init__(self, context):
+    def __init__(self, context, executor):
         self.context = context
-        self.executor = SingleThreadedExecutor(context=context)
+        self.executor = make_executor(executor, context=context)
         self.probe = TopicRecorder('probe', context=context)
         self.executor.add_node(self.probe)
         self.nodes = []
@@ -104,9 +104,9 @@ class Rig:
         self.executor.shutdown()
 
 
-@pytest.fixture
-def rig(context):
-    rig = Rig(context)
+@pytest.fixture(params=EXECUTORS)
+def rig(context, request):
+    rig = Rig(context, request.param)
     yield rig
     rig.close()
 

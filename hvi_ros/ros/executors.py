@@ -1,0 +1,148 @@
+"""
+The executor a node process spins on, and how it spins.
+
+:data:`EXECUTORS` names the choices, given to a node executable as
+``--executor NAME`` before ``--ros-args``:
+
+* ``'events'`` (default): ``rclpy.experimental.EventsExecutor`` (rclpy 7.1.4
+  and later). It dispatches from C++ callbacks instead of rebuilding a wait
+  set per callback, and takes about half the CPU per message of the
+  single-threaded executor (``bench/realtime.py``, ``bench/ros_loop.py``).
+* ``'single_threaded'``: ``rclpy.executors.SingleThreadedExecutor``, the
+  fallback.
+
+What the EventsExecutor of rclpy 7.1.6 does not do, checked one case per
+process: it raises ``RuntimeError('Guard conditions not supported')`` for a
+node with a guard condition; it never runs an ``async def`` subscription
+callback and fails on an ``async def`` service callback (``async`` timer
+callbacks work); it ignores callback groups, so an entity whose group
+refuses to execute (the bag recorder's drained subscriptions) is dispatched
+anyway; and it has no threads to run callbacks in parallel. No loop node
+needs any of these. Its ``spin()`` and untimed ``spin_once()`` busy-wait (a
+fifth of a core for an idle node) and do not return when the context shuts
+down, so :func:`spin_until_shutdown` spins in slices of
+:data:`SPIN_SLICE_S`; a timed spin returns at once when the context shuts
+down (SIGINT, SIGTERM) or a task is created from another thread. Timers
+(one-shot by cancel or destroy included), transient-local subscriptions,
+parameter services, ``/clock`` time sources, several nodes on one executor,
+``spin_once`` and ``spin_until_future_complete`` behave as in the
+single-threaded executor.
+"""
+
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.task import Future
+
+__all__ = [
+    'DEFAULT_EXECUTOR', 'EXECUTOR_OPTION', 'EXECUTORS', 'SPIN_SLICE_S', 'make_executor',
+    'spin_until_shutdown', 'take_executor_option',
+]
+
+EXECUTORS = ('events', 'single_threaded')
+"""Accepted executor names."""
+
+DEFAULT_EXECUTOR = 'events'
+"""The executor of a node process unless ``--executor`` says otherwise."""
+
+EXECUTOR_OPTION = '--executor'
+"""Command-line option that chooses the executor, before ``--ros-args``."""
+
+SPIN_SLICE_S = 0.1
+"""Longest single wait of :func:`spin_until_shutdown` [s]."""
+
+_CLASSES = {'events': EventsExecutor, 'single_threaded': SingleThreadedExecutor}
+
+
+def make_executor(name=DEFAULT_EXECUTOR, context=None):
+    """
+    Return a new executor.
+
+    Parameters
+    ----------
+    name : str, optional
+        One of :data:`EXECUTORS`.
+    context : rclpy.Context, optional
+        Context of the executor; defaults to rclpy's default context.
+
+    Returns
+    -------
+    rclpy.executors.Executor
+        The executor.
+
+    Raises
+    ------
+    ValueError
+        If the name is unknown.
+
+    """
+    if name not in _CLASSES:
+        raise ValueError(f'executor must be one of {", ".join(EXECUTORS)}, got {name!r}')
+    return _CLASSES[name](context=context)
+
+
+def take_executor_option(args):
+    """
+    Split ``--executor NAME`` (or ``--executor=NAME``) off a command line.
+
+    Only arguments before ``--ros-args`` are looked at.
+
+    Parameters
+    ----------
+    args : list of str
+        The command line, program name first.
+
+    Returns
+    -------
+    name : str
+        The executor asked for, :data:`DEFAULT_EXECUTOR` if none.
+    rest : list of str
+        The command line without the option.
+
+    Raises
+    ------
+    ValueError
+        If the option has no value or an unknown one.
+
+    """
+    args = list(args)
+    end = args.index('--ros-args') if '--ros-args' in args else len(args)
+    name = DEFAULT_EXECUTOR
+    for index in range(1, end):
+        argument = args[index]
+        if argument == EXECUTOR_OPTION:
+            if index + 1 >= end:
+                raise ValueError(f'{EXECUTOR_OPTION} needs one of {", ".join(EXECUTORS)}')
+            name = args[index + 1]
+            del args[index:index + 2]
+            break
+        if argument.startswith(EXECUTOR_OPTION + '='):
+            name = argument.partition('=')[2]
+            del args[index]
+            break
+    if name not in EXECUTORS:
+        raise ValueError(f'{EXECUTOR_OPTION} must be one of {", ".join(EXECUTORS)}, '
+                         f'got {name!r}')
+    return name, args
+
+
+def spin_until_shutdown(executor, context):
+    """
+    Run the executor's callbacks until the context shuts down.
+
+    Parameters
+    ----------
+    executor : rclpy.executors.Executor
+        The executor, with its nodes added.
+    context : rclpy.Context
+        The context whose shutdown ends the spin.
+
+    Raises
+    ------
+    rclpy.executors.ExternalShutdownException
+        If the context shuts down during a wait (the executors raise it
+        then; a shutdown between two waits just ends the loop).
+
+    """
+    never = Future()
+    while context.ok():
+        executor.spin_until_future_complete(never, timeout_sec=SPIN_SLICE_S)
