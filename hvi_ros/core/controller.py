@@ -17,7 +17,10 @@ comparing the measurement with the current setpoint would make the PI fight
 the loop's own transport delay.
 
 The output is always within ``[v_min, v_max]`` and, when ``max_slew_rate``
-is positive, changes by at most ``max_slew_rate * dt`` per sample. When the
+is positive, changes by at most ``max_slew_rate * dt`` per sample. The PI
+modes hand that reach to the PI as the window of the sample, so the
+anti-windup knows the slew limit (a ramp held back by it does not wind up
+the integral). When the
 measurement is marked invalid (stale or rejected sensor data) the PI holds
 its integral and drops its proportional term, so the command is
 ``v_ff`` plus the frozen integral: no wind-up and no jump when data resumes.
@@ -81,6 +84,11 @@ def hybrid_step(state, coeffs, pi_state, pi_coeffs, y_d, v_ff, y_m, measurement_
     state[_HEAD] = head
     state[_HISTORY + head] = y_d
     delayed = state[_HISTORY + (head - int(coeffs[_DELAY])) % size]
+    max_step = coeffs[_MAX_STEP]
+    # The reach of the slew limit is the window of this sample.
+    low, high = -math.inf, math.inf
+    if max_step > 0.0:
+        low, high = v_last - max_step, v_last + max_step
     k_v = coeffs[_K_V]
     if mode == 0:
         v = (y_d - coeffs[_Y0]) / k_v
@@ -90,10 +98,8 @@ def hybrid_step(state, coeffs, pi_state, pi_coeffs, y_d, v_ff, y_m, measurement_
         feedforward = v_ff if mode == 3 else 0.0
         valid = measurement_valid > 0.5 and math.isfinite(y_m)
         error = (delayed - y_m) / k_v if valid else 0.0
-        v = pi_step(pi_state, pi_coeffs, error, feedforward, 1.0 if valid else 0.0)
-    max_step = coeffs[_MAX_STEP]
-    if max_step > 0.0:
-        v = min(max(v, v_last - max_step), v_last + max_step)
+        v = pi_step(pi_state, pi_coeffs, error, feedforward, 1.0 if valid else 0.0, low, high)
+    v = min(max(v, low), high)
     # The clamp comes last, so the drive obeys limits changed at run time
     # at once, even when the slew limit would hold it outside them.
     v = min(max(v, coeffs[_V_MIN]), coeffs[_V_MAX])

@@ -2,9 +2,10 @@
 PI feedback of the hybrid controller, eq. (20), with limits and anti-windup.
 
 The command is ``u = v_ff + p e + I``, clamped to ``[u_clamp_min,
-u_clamp_max]``, where ``e`` is the error in volts (eq. (21) divides the
-displacement error by ``k_v``) and ``I`` is the integral term in volts,
-kept within ``[i_clamp_min, i_clamp_max]``. The names, the order of
+u_clamp_max]`` and to the window of the sample, if any, where ``e`` is the
+error in volts (eq. (21) divides the displacement error by ``k_v``) and
+``I`` is the integral term in volts, kept within ``[i_clamp_min,
+i_clamp_max]``. The names, the order of
 operations and the anti-windup strategies follow control_toolbox's ``Pid``
 (ros-controls), so that ROS users find what they know:
 
@@ -22,6 +23,13 @@ operations and the anti-windup strategies follow control_toolbox's ``Pid``
   controller without derivative, ``T_t = p / i``. ``T_t`` is never taken
   below ``dt``: with ``T_t = dt`` one sample removes the whole excess, and
   less would over-correct.
+
+The window of a sample is a narrower range the command must stay in at that
+sample, such as the reach of a slew-rate limit from the last drive. Clamping
+to it inside the PI, not after it, lets the anti-windup see it: a limit
+applied downstream of the PI would let the integral wind up during a
+slew-limited ramp and overshoot at its end. A window that does not meet
+``[u_clamp_min, u_clamp_max]`` gives way to it (the nearest limit holds).
 
 Unlike control_toolbox, a non-finite error or feedforward never yields NaN:
 the controller holds its last valid command and does not integrate.
@@ -145,7 +153,7 @@ class PIParams:
 
 
 @njit
-def pi_step(state, coeffs, error, feedforward, integrate):
+def pi_step(state, coeffs, error, feedforward, integrate, low, high):
     """
     Compute one PI command and update the integral term.
 
@@ -163,19 +171,26 @@ def pi_step(state, coeffs, error, feedforward, integrate):
         Feedforward voltage added to the command [V].
     integrate : float
         1.0 to update the integral term, 0.0 to hold it (stale sensor).
+    low, high : float
+        Window of this sample [V], see the module notes; ``-inf`` and
+        ``inf`` for none.
 
     Returns
     -------
     float
-        Command clamped to ``[u_clamp_min, u_clamp_max]`` [V]; the last
-        valid command if ``error`` or ``feedforward`` is not finite.
+        Command clamped to ``[u_clamp_min, u_clamp_max]`` and the window
+        [V]; the last valid command if ``error`` or ``feedforward`` is not
+        finite.
 
     """
     if not (math.isfinite(error) and math.isfinite(feedforward)):
         return state[_COMMAND]
+    u_min, u_max = coeffs[_U_MIN], coeffs[_U_MAX]
+    low = min(max(low, u_min), u_max)
+    high = max(min(high, u_max), u_min)
     integral = state[_INTEGRAL]
     unclamped = feedforward + coeffs[_P] * error + integral
-    command = min(max(unclamped, coeffs[_U_MIN]), coeffs[_U_MAX])
+    command = min(max(unclamped, low), high)
     excess = unclamped - command
     if integrate != 0.0:
         i_gain, dt = coeffs[_I], coeffs[_DT]
@@ -290,7 +305,7 @@ class PIController:
         self.params = params
         self.coeffs = params.coeffs()
 
-    def step(self, error, feedforward=0.0, integrate=True):
+    def step(self, error, feedforward=0.0, integrate=True, low=-math.inf, high=math.inf):
         """
         Compute the command for one sample.
 
@@ -302,6 +317,8 @@ class PIController:
             Feedforward voltage [V].
         integrate : bool, optional
             False holds the integral term, e.g. while the sensor is stale.
+        low, high : float, optional
+            Window of this sample [V], see the module notes; none by default.
 
         Returns
         -------
@@ -310,4 +327,4 @@ class PIController:
 
         """
         return pi_step(self.state, self.coeffs, float(error), float(feedforward),
-                       1.0 if integrate else 0.0)
+                       1.0 if integrate else 0.0, float(low), float(high))

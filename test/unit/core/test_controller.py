@@ -4,8 +4,10 @@ import math
 
 from hvi_ros.core.controller import CONTROL_MODES, HybridControlLaw
 from hvi_ros.core.pi import PIParams
+from hvi_ros.core.presets import DEFAULT_PI
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import numpy as np
 import pytest
 
 K_V = 2.65e-7
@@ -58,6 +60,43 @@ def test_slew_rate_limits_each_step():
     law = _law('feedforward', max_slew_rate=1e4)
     steps = [law.step(K_V * 100.0, 100.0, math.nan) for _ in range(3)]
     assert steps == pytest.approx([21.0, 22.0, 23.0])
+
+
+def _slew_limited_step(mode, strategy, target=100.0, slew=2e4, samples=400):
+    """
+    Step the setpoint from rest at 0 V to ``target`` volts worth, slew-limited.
+
+    The plant is a pure gain seen one sample later, ``y[k] = k_v v[k-1]``,
+    so the drive itself shows any overshoot, without hysteresis or dynamics.
+    """
+    law = HybridControlLaw(mode, K_V, DEFAULT_PI.replace(antiwindup_strategy=strategy),
+                           0.0, 150.0, max_slew_rate=slew)
+    law.reset(voltage=0.0, setpoint=0.0)
+    v, drive = 0.0, []
+    for _ in range(samples):
+        v = law.step(K_V * target, target if mode == 'hybrid' else math.nan, K_V * v)
+        drive.append(v)
+    return np.array(drive)
+
+
+@pytest.mark.parametrize('mode', ['pi', 'hybrid'])
+@pytest.mark.parametrize('strategy', ['back_calculation', 'conditional_integration'])
+def test_a_slew_limited_step_does_not_wind_up(mode, strategy):
+    drive = _slew_limited_step(mode, strategy)
+    if mode == 'hybrid':
+        # The feedforward asks for the target at once: the drive ramps at
+        # the slew limit ...
+        ramp = DEFAULT_PI.dt * 2e4
+        np.testing.assert_allclose(drive[:45], ramp * np.arange(1, 46), rtol=1e-12)
+    # ... and the ramp ends at the target: no integral was wound up during it.
+    assert drive.max() <= 100.0 + 0.5
+    assert drive[-1] == pytest.approx(100.0, abs=1e-6)
+
+
+def test_without_antiwindup_the_slew_limited_step_overshoots():
+    # The reference point of the test above: the integral winds up while the
+    # slew limit holds the drive back, and the drive overshoots by far.
+    assert _slew_limited_step('pi', 'none').max() > 110.0
 
 
 @pytest.mark.parametrize('mode', CONTROL_MODES)

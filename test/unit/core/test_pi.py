@@ -100,6 +100,32 @@ def test_conditional_integration_uses_the_side_of_the_limit():
     assert pi.integral == pytest.approx(1000.0 * DT)
 
 
+def test_the_window_of_a_sample_clamps_and_the_antiwindup_sees_it():
+    # An I-only controller held in a window at 5 V by back-calculation with
+    # T_t = dt: each sample bleeds the whole excess, so the integral stays
+    # one integration step above the window, whatever the duration.
+    pi = PIController(PIParams(p=0.0, i=1000.0, antiwindup_strategy='back_calculation',
+                               dt=DT, **AMPLIFIER))
+    pi.reset(integral=5.0)
+    for _ in range(200):
+        assert pi.step(10.0, low=-math.inf, high=5.0) == 5.0
+    assert pi.saturated
+    assert pi.integral == pytest.approx(5.0 + 1000.0 * 10.0 * DT)
+    # Without a window the same run integrates freely: 200 steps of 1 V.
+    free = PIController(PIParams(p=0.0, i=1000.0, dt=DT))
+    free.reset(integral=5.0)
+    for _ in range(200):
+        free.step(10.0)
+    assert free.integral == pytest.approx(205.0)
+
+
+def test_a_window_outside_the_command_clamps_gives_way_to_them():
+    pi = PIController(PIParams(p=1.0, i=0.0, dt=DT, **AMPLIFIER))
+    assert pi.step(100.0, 100.0, low=170.0, high=180.0) == 150.0
+    assert pi.step(-100.0, 0.0, low=-20.0, high=-10.0) == 0.0
+    assert pi.step(10.0, 100.0, low=20.0, high=105.0) == 105.0
+
+
 def test_back_calculation_default_tracking_time_constant():
     assert PIParams(p=0.3, i=500.0).effective_tracking_time_constant == pytest.approx(6e-4)
     assert PIParams(p=0.3, i=500.0, tracking_time_constant=2e-3) \
