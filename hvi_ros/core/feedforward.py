@@ -17,6 +17,11 @@ identified Bouc-Wen model.
 
 Both clamp the voltage to the amplifier limits; the inverse then follows the
 model to the clamped voltage, so its state always matches what it commanded.
+
+Both invert the setpoint of the instant their drive takes effect: each
+sample's setpoint goes through a :class:`SetpointPredictor` first (or is
+replaced by the source's preview), see :mod:`hvi_ros.core.prediction`. With
+the default horizon of 0 the setpoint of the sample itself is inverted.
 """
 
 import math
@@ -25,6 +30,7 @@ from hvi_ros.core._jit import njit
 from hvi_ros.core.bouc_wen import (
     advance_z, DEFAULT_MAX_DV, hysteresis_slope, integrate_branch, monotonicity, step_limit,
 )
+from hvi_ros.core.prediction import predicted_setpoint, SetpointPredictor
 import numpy as np
 
 __all__ = [
@@ -120,12 +126,13 @@ def paper_feedforward_step(state, coeffs, y_d):
 
 
 class _Feedforward:
-    """Common set-up of both compensators: coefficients, limits, reset."""
+    """Common set-up of both compensators: coefficients, limits, prediction, reset."""
 
     _state_size = 2
     _voltage_index = 0
 
-    def __init__(self, params, v_min=0.0, v_max=150.0, max_dv=DEFAULT_MAX_DV):
+    def __init__(self, params, v_min=0.0, v_max=150.0, max_dv=DEFAULT_MAX_DV,
+                 prediction_samples=0.0, prediction_order=2):
         if not (math.isfinite(v_min) and math.isfinite(v_max) and v_min < v_max):
             raise ValueError(f'need finite v_min < v_max, got {v_min!r} and {v_max!r}')
         if not max_dv > 0.0:
@@ -134,12 +141,15 @@ class _Feedforward:
         self.v_min = float(v_min)
         self.v_max = float(v_max)
         self.coeffs = np.append(params.coeffs(), [max_dv, v_min, v_max])
+        self.predictor = SetpointPredictor(prediction_samples, prediction_order)
         self.state = np.zeros(self._state_size)
         self.reset()
 
     def reset(self, v=None, z=0.0):
         """
         Start from rest at a voltage with a given hysteretic state.
+
+        The setpoint is taken to have rested at the model's output there.
 
         Parameters
         ----------
@@ -154,20 +164,24 @@ class _Feedforward:
         self.state[0] = v
         self.state[1] = z
         self.state[self._voltage_index] = v
+        self.predictor.reset(self.params.k_v * v + self.params.y0 + z)
 
     @property
     def voltage(self):
         """Last feedforward voltage [V]."""
         return float(self.state[self._voltage_index])
 
-    def step(self, y_d):
+    def step(self, y_d, preview=math.nan):
         """
         Return the voltage for a displacement setpoint.
 
         Parameters
         ----------
         y_d : float
-            Setpoint [m].
+            Setpoint of this sample [m].
+        preview : float, optional
+            Setpoint at the prediction horizon, from a source that knows
+            its trajectory [m]; NaN, the default, predicts it.
 
         Returns
         -------
@@ -175,7 +189,9 @@ class _Feedforward:
             Feedforward voltage [V].
 
         """
-        return self._kernel(self.state, self.coeffs, float(y_d))
+        target = predicted_setpoint(self.predictor.state, self.predictor.coeffs, float(y_d),
+                                    float(preview))
+        return self._kernel(self.state, self.coeffs, target)
 
 
 class InverseFeedforward(_Feedforward):
@@ -190,6 +206,12 @@ class InverseFeedforward(_Feedforward):
         Voltage limits [V].
     max_dv : float, optional
         Largest integration sub-step, as a voltage [V].
+    prediction_samples : float, optional
+        Horizon of the setpoint prediction [samples], see
+        :class:`SetpointPredictor`; 0 (default) inverts each sample's own
+        setpoint.
+    prediction_order : int, optional
+        Degree of the extrapolating polynomial.
 
     Raises
     ------
@@ -201,13 +223,14 @@ class InverseFeedforward(_Feedforward):
 
     _kernel = staticmethod(inverse_feedforward_step)
 
-    def __init__(self, params, v_min=0.0, v_max=150.0, max_dv=DEFAULT_MAX_DV):
+    def __init__(self, params, v_min=0.0, v_max=150.0, max_dv=DEFAULT_MAX_DV,
+                 prediction_samples=0.0, prediction_order=2):
         report = monotonicity(params, v_min, v_max, max_dv) if v_min < v_max else None
         if report is not None and not report.is_monotone:
             raise ValueError(
                 'the Bouc-Wen loop is not monotone over the voltage range (smallest slope '
                 f'{report.min_slope:.3g} m/V), so it has no inverse')
-        super().__init__(params, v_min, v_max, max_dv)
+        super().__init__(params, v_min, v_max, max_dv, prediction_samples, prediction_order)
 
 
 class PaperFeedforward(_Feedforward):
@@ -222,6 +245,15 @@ class PaperFeedforward(_Feedforward):
         Voltage limits [V].
     max_dv : float, optional
         Largest integration sub-step [V].
+    prediction_samples : float, optional
+        Horizon of the setpoint prediction [samples]; 0 (default) for none.
+    prediction_order : int, optional
+        Degree of the extrapolating polynomial.
+
+    Raises
+    ------
+    ValueError
+        If the limits or the prediction settings are invalid.
 
     """
 

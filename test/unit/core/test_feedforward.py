@@ -80,6 +80,39 @@ def test_paper_feedforward_is_eq_18_and_worse_than_the_inverse():
     assert paper < 0.5 * open_loop
 
 
+def test_with_prediction_the_inverse_gives_the_next_setpoint():
+    # The model as a plant that shows a held voltage one sample later: the
+    # output at sample k + 1 is the model's at v[k]. Predicting one sample
+    # ahead, the inverse makes that the setpoint of sample k + 1, up to the
+    # prediction's own error (its remainder for a 3-cycle sine of 501
+    # samples, order 2: about 3e-5 of the span).
+    y_d = _setpoint(STACK_LIKE)
+    y_next = {}
+    for horizon in (0.0, 1.0):
+        v = _run(InverseFeedforward(STACK_LIKE, prediction_samples=horizon), y_d, 15.0)
+        y_next[horizon] = simulate_output(v, STACK_LIKE, v0=15.0, max_dv=1e-3)[:-1] - y_d[1:]
+    span = np.ptp(y_d)
+    assert np.abs(y_next[1.0][2:]).max() < 1e-4 * span
+    # Without prediction the output is one sample late: the setpoint's step.
+    assert np.abs(y_next[0.0]).max() > 0.9 * np.abs(np.diff(y_d)).max()
+
+
+@pytest.mark.parametrize('kind', [InverseFeedforward, PaperFeedforward])
+def test_preview_replaces_the_prediction(kind):
+    y_d = _setpoint(STACK_LIKE)
+    predicted = kind(STACK_LIKE, prediction_samples=1.0)
+    previewed = kind(STACK_LIKE, prediction_samples=1.0)
+    exact = kind(STACK_LIKE)
+    for compensator in (predicted, previewed, exact):
+        compensator.reset(v=15.0)
+    for now, ahead in zip(y_d[:-1], y_d[1:]):
+        # The preview is the setpoint one sample ahead: what a compensator
+        # without prediction would invert one sample later.
+        assert previewed.step(now, preview=ahead) == exact.step(ahead)
+        predicted.step(now)
+    assert previewed.voltage != predicted.voltage
+
+
 @pytest.mark.parametrize('bad', [(150.0, 0.0), (float('nan'), 150.0), (0.0, float('inf'))])
 def test_invalid_limits_are_refused(bad):
     with pytest.raises(ValueError, match='v_min'):
