@@ -25,13 +25,13 @@
 /**/plant_simulator:
   ros__parameters:
     # Linear gain from voltage to displacement of the simulated stack (the truth) [m/V], > 0
-    k_v: 2.6487037639978817e-07
+    k_v: 2.641412101523213e-07
     # Bouc-Wen hysteresis slope at z = 0 of the simulated stack (the truth) [m/V]
-    A: -7.68088090418997e-08
+    A: -7.586408939146315e-08
     # Bouc-Wen shape coefficient beta of the simulated stack (the truth) [m^(1-n)/V]
-    beta: 21.305804419757646
+    beta: 22.322093149724093
     # Bouc-Wen shape coefficient gamma of the simulated stack (the truth) [m^(1-n)/V]
-    gamma: 5.652835032405693
+    gamma: 5.9224757567177
     # Bouc-Wen exponent of the simulated stack (the truth) [-], > 0
     n: 1.51
     # Displacement at zero voltage and zero hysteresis of the simulated stack (the truth) [m]
@@ -85,15 +85,15 @@
     # Signal kind [-]; one of sine, triangle, steps, chirp, multisine
     kind: sine
     # Peak amplitude: sine, triangle, chirp [m]
-    amplitude_m: 1.1919166937990467e-05
+    amplitude_m: 1.1886354456854458e-05
     # Mean value: sine, triangle, chirp, multisine [m]
-    offset_m: 1.589222258398729e-05
+    offset_m: 1.5848472609139278e-05
     # Frequency: sine, triangle [Hz]
     frequency_hz: 60.0
     # Phase at t = 0: sine [rad]
     phase_rad: -1.5707963267948966
     # Levels held one after the other: steps [m]
-    step_levels_m: [3.973055645996822e-06, 1.589222258398729e-05, 2.7811389521977758e-05]
+    step_levels_m: [3.962118152284819e-06, 1.5848472609139278e-05, 2.7734827065993738e-05]
     # Time each level is held: steps [s], > 0
     step_duration_s: 0.01
     # Start frequency: chirp [Hz]
@@ -105,7 +105,7 @@
     # Sweep law: chirp [-]; one of linear, logarithmic
     chirp_method: linear
     # Amplitude of each component: multisine [m]
-    multisine_amplitudes_m: [3.973055645996822e-06, 3.973055645996822e-06, 3.973055645996822e-06]
+    multisine_amplitudes_m: [3.962118152284819e-06, 3.962118152284819e-06, 3.962118152284819e-06]
     # Frequency of each component: multisine [Hz]
     multisine_frequencies_hz: [10.0, 60.0, 200.0]
     # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
@@ -117,13 +117,13 @@
     #   paper
     method: inverse
     # Linear gain from voltage to displacement of the identified model [m/V], > 0
-    k_v: 2.6487037639978817e-07
+    k_v: 2.641412101523213e-07
     # Bouc-Wen hysteresis slope at z = 0 of the identified model [m/V]
-    A: -7.68088090418997e-08
+    A: -7.586408939146315e-08
     # Bouc-Wen shape coefficient beta of the identified model [m^(1-n)/V]
-    beta: 21.305804419757646
+    beta: 22.322093149724093
     # Bouc-Wen shape coefficient gamma of the identified model [m^(1-n)/V]
-    gamma: 5.652835032405693
+    gamma: 5.9224757567177
     # Bouc-Wen exponent of the identified model [-], > 0
     n: 1.51
     # Displacement at zero voltage and zero hysteresis of the identified model [m]
@@ -155,7 +155,7 @@
     # Back-calculation time constant; 0 = p / i [s]
     tracking_time_constant: 0.0
     # Linear gain from voltage to displacement of the identified model [m/V], > 0
-    k_v: 2.6487037639978817e-07
+    k_v: 2.641412101523213e-07
     # Displacement at zero voltage and zero hysteresis of the identified model [m]
     y0: 0.0
     # Lowest drive voltage [V], < v_max

@@ -4,16 +4,21 @@ Offline closed loop: plant, sensor, feedforward and control law in one run.
 One sample ``k`` runs the same kernels in the same order as the ROS graph in
 lockstep:
 
-1. the reference gives the setpoint ``y_d[k]``;
-2. the feedforward compensator turns it into ``v_ff[k]``;
-3. the sensor measures the plant output ``y[k]`` as ``y_m[k]``;
-4. the control law returns the drive voltage ``v[k]``;
+1. the reference gives the setpoint ``y_d[k]`` of the instant ``t_k`` (and,
+   with preview, the setpoint at the compensator's horizon);
+2. the feedforward compensator predicts the setpoint at the instant its
+   drive takes effect and turns it into ``v_ff[k]``;
+3. the sensor measures the plant output ``y[k]`` of the instant ``t_k`` as
+   ``y_m[k]``;
+4. the control law returns the drive voltage ``v[k]``, comparing ``y_m[k]``
+   with ``y_d[k]``;
 5. the plant holds ``v[k]`` over the interval and returns ``y[k + 1]``.
 
-The result keeps ``y_a[k] = y[k + 1]``: the output at the end of the interval
-whose command was computed for ``y_d[k]``. Metrics compare ``y_a`` with
-``y_d`` sample by sample, so the loop's one-sample transport delay, which no
-controller can remove, is not counted as hysteresis error.
+The result pairs every series at the same instant, as eqs. (22)-(23) do:
+``y_a[k]`` is the true output at ``t_k`` and ``y_m[k]`` its measurement,
+both to be compared with ``y_d[k]``. The loop's delay (the drive of sample
+``k`` shows from ``t_(k+1)`` on) is error under this metric, and is the
+feedforward's to remove by prediction or preview.
 """
 
 from dataclasses import dataclass
@@ -24,8 +29,9 @@ from hvi_ros.core.controller import hybrid_step, HybridControlLaw
 from hvi_ros.core.feedforward import (
     inverse_feedforward_step, InverseFeedforward, paper_feedforward_step, PaperFeedforward,
 )
-from hvi_ros.core.metrics import summarize
+from hvi_ros.core.metrics import tracking_metrics
 from hvi_ros.core.plant import PiezoPlant, plant_step
+from hvi_ros.core.prediction import predicted_setpoint, SetpointPredictor
 from hvi_ros.core.sensor import CapacitiveSensor, sensor_step
 import numpy as np
 
@@ -38,24 +44,25 @@ FEEDFORWARD_METHODS = ('none', 'paper', 'inverse')
 
 
 @njit
-def _run(y_d, disturbance, noise, plant_state, plant_coeffs, sensor_state, sensor_coeffs,
-         ff_code, ff_state, ff_coeffs, law_state, law_coeffs, pi_state, pi_coeffs,
-         out_y, out_y_m, out_v, out_v_ff):
+def _run(y_d, preview, disturbance, noise, plant_state, plant_coeffs, sensor_state,
+         sensor_coeffs, ff_code, prediction_state, prediction_coeffs, ff_state, ff_coeffs,
+         law_state, law_coeffs, pi_state, pi_coeffs, out_y, out_y_m, out_v, out_v_ff):
     y = plant_state[3]
     for k in range(y_d.shape[0]):
-        if ff_code == 1:
-            v_ff = paper_feedforward_step(ff_state, ff_coeffs, y_d[k])
-        elif ff_code == 2:
-            v_ff = inverse_feedforward_step(ff_state, ff_coeffs, y_d[k])
-        else:
-            v_ff = math.nan
+        v_ff = math.nan
+        if ff_code != 0:
+            target = predicted_setpoint(prediction_state, prediction_coeffs, y_d[k], preview[k])
+            if ff_code == 1:
+                v_ff = paper_feedforward_step(ff_state, ff_coeffs, target)
+            else:
+                v_ff = inverse_feedforward_step(ff_state, ff_coeffs, target)
         y_m = sensor_step(sensor_state, sensor_coeffs, y, noise[k])
         v = hybrid_step(law_state, law_coeffs, pi_state, pi_coeffs, y_d[k], v_ff, y_m, 1.0)
-        y = plant_step(plant_state, plant_coeffs, v, disturbance[k])
         out_y[k] = y
         out_y_m[k] = y_m
         out_v[k] = v
         out_v_ff[k] = v_ff
+        y = plant_step(plant_state, plant_coeffs, v, disturbance[k])
 
 
 @dataclass
@@ -83,7 +90,8 @@ class LoopElements:
 
 
 def build_loop(plant_params, sensor_params, model, pi_params, feedforward='inverse',
-               mode='hybrid', v_start=None, setpoint_delay=1, max_slew_rate=0.0):
+               mode='hybrid', v_start=None, measurement_delay=0.0, max_slew_rate=0.0,
+               prediction_samples=0.0, prediction_order=2):
     """
     Build the step objects of a loop, at rest at a starting voltage.
 
@@ -104,10 +112,15 @@ def build_loop(plant_params, sensor_params, model, pi_params, feedforward='inver
     v_start : float, optional
         Voltage everything rests at before the first sample [V]; defaults
         to the plant's ``v_min``.
-    setpoint_delay : int, optional
-        See :class:`HybridControlLaw`.
+    measurement_delay : float, optional
+        See :class:`HybridControlLaw` [samples].
     max_slew_rate : float, optional
         See :class:`HybridControlLaw` [V/s].
+    prediction_samples : float, optional
+        Horizon of the compensator's setpoint prediction [samples], see
+        :mod:`hvi_ros.core.prediction`; 0 inverts each sample's setpoint.
+    prediction_order : int, optional
+        Degree of the extrapolating polynomial.
 
     Returns
     -------
@@ -132,10 +145,12 @@ def build_loop(plant_params, sensor_params, model, pi_params, feedforward='inver
     compensator = {'none': None, 'paper': PaperFeedforward,
                    'inverse': InverseFeedforward}[feedforward]
     if compensator is not None:
-        compensator = compensator(model, v_min, v_max)
+        compensator = compensator(model, v_min, v_max, prediction_samples=prediction_samples,
+                                  prediction_order=prediction_order)
         compensator.reset(v=v_start)
     law = HybridControlLaw(mode, model.k_v, pi_params, v_min, v_max, model.y0,
-                           max_slew_rate=max_slew_rate, setpoint_delay=setpoint_delay)
+                           max_slew_rate=max_slew_rate,
+                           measurement_delay=measurement_delay)
     y_rest = model.k_v * v_start + model.y0
     law.reset(voltage=v_start, setpoint=y_rest)
     if mode == 'pi':
@@ -154,13 +169,14 @@ class ClosedLoopResult:
     t : numpy.ndarray
         Sample times [s].
     y_d : numpy.ndarray
-        Setpoint [m].
+        Setpoint of each sample's instant [m].
     y_a : numpy.ndarray
-        True output at the end of each sample's interval [m].
+        True output at the same instant [m]; the first is the rest output.
     y_m : numpy.ndarray
-        Measured displacement used by the law at each sample [m].
+        Its measurement, which the law used at that sample [m].
     v : numpy.ndarray
-        Drive voltage [V].
+        Drive voltage computed at that sample, held over the interval that
+        follows [V].
     v_ff : numpy.ndarray
         Feedforward voltage [V] (NaN without feedforward).
 
@@ -175,7 +191,7 @@ class ClosedLoopResult:
 
     def metrics(self, settle_time=0.0):
         """
-        Return the paper's metrics after a settling time.
+        Return the paper's metrics at the same instant, after a settling time.
 
         Parameters
         ----------
@@ -185,15 +201,16 @@ class ClosedLoopResult:
         Returns
         -------
         dict
-            ``max_error_m``, ``nonlinearity_pct``, ``rms_error_m`` and
-            ``hysteresis_width_m`` (of ``y_a`` against ``v``).
+            ``true`` (of ``y_a``) and ``measured`` (of ``y_m``), each with
+            ``max_error_m``, ``nonlinearity_pct`` and ``rms_error_m``, see
+            :func:`hvi_ros.core.metrics.tracking_metrics`.
 
         """
         keep = self.t >= settle_time
-        return summarize(self.y_d[keep], self.y_a[keep], v=self.v[keep])
+        return tracking_metrics(self.y_d[keep], self.y_a[keep], self.y_m[keep])
 
 
-def run_closed_loop(elements, y_d, dt, disturbance=None, noise=None):
+def run_closed_loop(elements, y_d, dt, disturbance=None, noise=None, preview=None):
     """
     Run a loop over a setpoint sequence with the compiled kernels.
 
@@ -213,6 +230,10 @@ def run_closed_loop(elements, y_d, dt, disturbance=None, noise=None):
     noise : array_like, optional
         Standard normal draws of the sensor, one per sample; by default
         drawn from the sensor's own generator, as stepping it would.
+    preview : array_like, optional
+        Setpoint at the compensator's horizon for each sample, from a
+        source that knows its trajectory [m]; used instead of the
+        prediction where finite. By default the compensator predicts.
 
     Returns
     -------
@@ -227,15 +248,20 @@ def run_closed_loop(elements, y_d, dt, disturbance=None, noise=None):
     if noise is None:
         noise = elements.sensor.draw_noise(count)
     noise = np.ascontiguousarray(noise, dtype=float)
-    if disturbance.size != count or noise.size != count:
-        raise ValueError('disturbance and noise need one value per setpoint sample')
+    preview = (np.full(count, math.nan) if preview is None
+               else np.ascontiguousarray(preview, dtype=float))
+    if disturbance.size != count or noise.size != count or preview.size != count:
+        raise ValueError('disturbance, noise and preview need one value per setpoint sample')
     ff = elements.feedforward
-    ff_code = 0 if ff is None else (1 if isinstance(ff, PaperFeedforward) else 2)
-    ff_state = np.zeros(3) if ff is None else ff.state
-    ff_coeffs = np.zeros(9) if ff is None else ff.coeffs
+    if ff is None:
+        ff_code, predictor, ff_state, ff_coeffs = 0, SetpointPredictor(), np.zeros(3), np.zeros(9)
+    else:
+        ff_code = 1 if isinstance(ff, PaperFeedforward) else 2
+        predictor, ff_state, ff_coeffs = ff.predictor, ff.state, ff.coeffs
     out = [np.empty(count) for _ in range(4)]
     law = elements.law
-    _run(y_d, disturbance, noise, elements.plant.state, elements.plant.coeffs,
-         elements.sensor.state, elements.sensor.coeffs, ff_code, ff_state, ff_coeffs,
-         law.state, law.coeffs, law.pi.state, law.pi.coeffs, *out)
+    _run(y_d, preview, disturbance, noise, elements.plant.state, elements.plant.coeffs,
+         elements.sensor.state, elements.sensor.coeffs, ff_code, predictor.state,
+         predictor.coeffs, ff_state, ff_coeffs, law.state, law.coeffs, law.pi.state,
+         law.pi.coeffs, *out)
     return ClosedLoopResult(np.arange(count) * dt, y_d, *out)

@@ -11,10 +11,18 @@ and returns the drive voltage [V]:
   volts as in eq. (21);
 * ``hybrid``: ``v = v_ff + K_P e + K_I int(e)``, eq. (20).
 
-``y_d'`` is the setpoint delayed by ``setpoint_delay`` samples: a command
-computed at sample ``k`` shows at the sensor at ``k + 1`` at the earliest, so
-comparing the measurement with the current setpoint would make the PI fight
-the loop's own transport delay.
+``y_d'`` is the setpoint of the measurement's own instant: the PI compares
+what the stage did at an instant with what it should have done at that
+instant, never with a setpoint of another instant. The measurement that
+arrives with the setpoint of sample ``k`` was taken ``measurement_delay``
+samples before it, and ``y_d'`` is the setpoint history read that far back,
+linearly interpolated between samples. In the offline loop and the lockstep
+graph the setpoint and the measurement of sample ``k`` are both of the
+instant ``t_k``, so the delay is 0; in real time it is the measurement's
+latency. (The loop's transport delay, the drive of sample ``k`` showing
+only from ``k + 1`` on, is not the PI's to hide: it belongs to the
+feedforward, which can aim at the setpoint of the instant its drive takes
+effect.)
 
 The output is always within ``[v_min, v_max]`` and, when ``max_slew_rate``
 is positive, changes by at most ``max_slew_rate * dt`` per sample. The PI
@@ -32,16 +40,31 @@ from hvi_ros.core._jit import njit
 from hvi_ros.core.pi import pi_step, PIController
 import numpy as np
 
-__all__ = ['CONTROL_MODES', 'HybridControlLaw', 'hybrid_step']
+__all__ = ['CONTROL_MODES', 'HybridControlLaw', 'MAX_MEASUREMENT_DELAY', 'hybrid_step']
 
 CONTROL_MODES = ('open_loop', 'feedforward', 'pi', 'hybrid')
 """Modes of the law, in the order of their codes in the kernel."""
 
-_MAX_DELAY = 8
+MAX_MEASUREMENT_DELAY = 8.0
+"""Largest ``measurement_delay`` the setpoint history covers [samples]."""
+
+_HISTORY_SIZE = int(MAX_MEASUREMENT_DELAY) + 2
 # coeffs: [mode, k_v, y0, v_min, v_max, max_step, delay]
-# state: [v_last, head, y_d history (_MAX_DELAY + 1)]
+# state: [v_last, head, y_d history (_HISTORY_SIZE)]
 _MODE, _K_V, _Y0, _V_MIN, _V_MAX, _MAX_STEP, _DELAY = range(7)
 _V_LAST, _HEAD, _HISTORY = 0, 1, 2
+
+
+@njit
+def _setpoint_back(state, head, delay):
+    """Return the setpoint ``delay`` samples before the newest, interpolated."""
+    whole = int(math.floor(delay))
+    fraction = delay - whole
+    newer = state[_HISTORY + (head - whole) % _HISTORY_SIZE]
+    if fraction == 0.0:
+        return newer
+    older = state[_HISTORY + (head - whole - 1) % _HISTORY_SIZE]
+    return newer + fraction * (older - newer)
 
 
 @njit
@@ -56,7 +79,8 @@ def hybrid_step(state, coeffs, pi_state, pi_coeffs, y_d, v_ff, y_m, measurement_
     coeffs : numpy.ndarray
         ``[mode, k_v, y0, v_min, v_max, max_step, delay]``: mode code (index
         in ``CONTROL_MODES``), model gain [m/V] and offset [m], limits [V],
-        largest change per sample [V] (0 = none), setpoint delay [samples].
+        largest change per sample [V] (0 = none), measurement delay
+        [samples].
     pi_state, pi_coeffs : numpy.ndarray
         State and coefficients of the PI kernel (:func:`pi_step`).
     y_d : float
@@ -79,11 +103,9 @@ def hybrid_step(state, coeffs, pi_state, pi_coeffs, y_d, v_ff, y_m, measurement_
     v_last = state[_V_LAST]
     if not math.isfinite(y_d) or (mode in (1, 3) and not math.isfinite(v_ff)):
         return v_last
-    size = _MAX_DELAY + 1
-    head = (int(state[_HEAD]) + 1) % size
+    head = (int(state[_HEAD]) + 1) % _HISTORY_SIZE
     state[_HEAD] = head
     state[_HISTORY + head] = y_d
-    delayed = state[_HISTORY + (head - int(coeffs[_DELAY])) % size]
     max_step = coeffs[_MAX_STEP]
     # The reach of the slew limit is the window of this sample.
     low, high = -math.inf, math.inf
@@ -97,7 +119,7 @@ def hybrid_step(state, coeffs, pi_state, pi_coeffs, y_d, v_ff, y_m, measurement_
     else:
         feedforward = v_ff if mode == 3 else 0.0
         valid = measurement_valid > 0.5 and math.isfinite(y_m)
-        error = (delayed - y_m) / k_v if valid else 0.0
+        error = (_setpoint_back(state, head, coeffs[_DELAY]) - y_m) / k_v if valid else 0.0
         v = pi_step(pi_state, pi_coeffs, error, feedforward, 1.0 if valid else 0.0, low, high)
     v = min(max(v, low), high)
     # The clamp comes last, so the drive obeys limits changed at run time
@@ -126,9 +148,11 @@ class HybridControlLaw:
         Model offset [m], used by ``open_loop``.
     max_slew_rate : float, optional
         Largest rate of change of the drive [V/s]; 0 disables the limit.
-    setpoint_delay : int, optional
-        Samples by which the setpoint is delayed before it is compared with
-        the measurement, 0 to 8.
+    measurement_delay : float, optional
+        How much earlier than the newest setpoint the measurement was taken
+        [samples], 0 to ``MAX_MEASUREMENT_DELAY``: the PI compares it with
+        the setpoint of that instant (see the module notes). 0, the
+        default, for the offline loop and the lockstep graph.
 
     Raises
     ------
@@ -138,7 +162,7 @@ class HybridControlLaw:
     """
 
     def __init__(self, mode, k_v, pi, v_min=0.0, v_max=150.0, y0=0.0, max_slew_rate=0.0,
-                 setpoint_delay=1):
+                 measurement_delay=0.0):
         if mode not in CONTROL_MODES:
             raise ValueError(f'mode must be one of {", ".join(CONTROL_MODES)}, got {mode!r}')
         checks = [
@@ -148,9 +172,10 @@ class HybridControlLaw:
             (math.isfinite(y0), f'y0 must be finite, got {y0!r}'),
             (math.isfinite(max_slew_rate) and max_slew_rate >= 0.0,
              f'max_slew_rate must be >= 0 V/s, got {max_slew_rate!r}'),
-            (isinstance(setpoint_delay, int) and 0 <= setpoint_delay <= _MAX_DELAY,
-             f'setpoint_delay must be an integer from 0 to {_MAX_DELAY}, '
-             f'got {setpoint_delay!r}'),
+            (isinstance(measurement_delay, (int, float)) and not isinstance(
+                measurement_delay, bool) and 0.0 <= measurement_delay <= MAX_MEASUREMENT_DELAY,
+             f'measurement_delay must be a number from 0 to {MAX_MEASUREMENT_DELAY:g} samples, '
+             f'got {measurement_delay!r}'),
         ]
         for ok, reason in checks:
             if not ok:
@@ -160,8 +185,8 @@ class HybridControlLaw:
                         u_clamp_max=min(pi.u_clamp_max, v_max))
         self.pi = PIController(pi)
         self.coeffs = np.array([CONTROL_MODES.index(mode), k_v, y0, v_min, v_max,
-                                max_slew_rate * pi.dt, setpoint_delay], dtype=float)
-        self.state = np.zeros(_HISTORY + _MAX_DELAY + 1)
+                                max_slew_rate * pi.dt, measurement_delay], dtype=float)
+        self.state = np.zeros(_HISTORY + _HISTORY_SIZE)
         self.reset()
 
     def reset(self, voltage=None, setpoint=0.0):

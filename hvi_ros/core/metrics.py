@@ -1,9 +1,13 @@
 """
 Tracking and hysteresis metrics: eqs. (22) and (23) of the paper, and more.
 
-``y_d`` is the desired and ``y_a`` the actual displacement [m]. Every
-function takes array_like input and raises ``ValueError`` with the reason
-when the input is empty, of mismatched lengths or not finite.
+``y_d`` is the desired and ``y_a`` the actual displacement [m], sample ``k``
+of both of the same instant ``t_k``, as the paper compares them: a lag of
+the output behind the setpoint is error. (Pairing the output of ``t_(k+1)``
+with the setpoint of ``t_k`` would hide one sample of lag, 0.45 um at the
+paper's 60 Hz test and 10 kHz.) Every function takes array_like input and
+raises ``ValueError`` with the reason when the input is empty, of
+mismatched lengths or not finite.
 """
 
 import numbers
@@ -12,7 +16,7 @@ import numpy as np
 
 __all__ = [
     'hysteresis_width', 'hysteresis_width_pct', 'max_error', 'nonlinearity_pct',
-    'rms_error', 'summarize',
+    'rms_error', 'summarize', 'tracking_metrics',
 ]
 
 
@@ -227,3 +231,35 @@ def summarize(y_d, y_a, v=None):
     if v is not None:
         summary['hysteresis_width_m'] = hysteresis_width(v, y_a)
     return summary
+
+
+def tracking_metrics(y_d, y_true, y_measured):
+    """
+    Return the tracking metrics of the true output and of its measurement.
+
+    The true output is what the stage does; the measurement, what an
+    experimenter sees, adds the sensor's noise, resolution and lag. Both
+    are compared with the setpoint of the same instant.
+
+    Parameters
+    ----------
+    y_d : array_like
+        Setpoint [m].
+    y_true : array_like
+        True output at the same instants [m].
+    y_measured : array_like
+        Measured output at the same instants [m].
+
+    Returns
+    -------
+    dict
+        ``true`` and ``measured``, each the dict of :func:`summarize`
+        (``max_error_m``, ``nonlinearity_pct``, ``rms_error_m``).
+
+    Raises
+    ------
+    ValueError
+        As the individual metrics.
+
+    """
+    return {'true': summarize(y_d, y_true), 'measured': summarize(y_d, y_measured)}

@@ -8,7 +8,8 @@ paper's values, ``k_v``, ``A`` and ``beta`` are solved for so that the
 paper's test drive without control, run through the whole plant (amplifier,
 mode, creep) and the sensor-free loop, gives
 
-* the maximum error ``max |y_a - k_v v|`` of Table 1 (2.813 um),
+* the maximum error ``max |y_a - k_v v|`` of Table 1 (2.813 um), output and
+  linear drive of the same instant, as eq. (22) compares them,
 * the non-linearity of Table 1 (11.2 %), that is the maximum displacement
   ``2.813 / 0.112 = 25.1 um``, and
 * a loop that is flat right after a reversal, as stacks are: there
@@ -42,8 +43,8 @@ def open_loop_table_row(plant_params, cycles=PAPER_TEST['cycles']):
     Returns
     -------
     dict
-        ``max_error_m``, ``nonlinearity_pct``, ``rms_error_m``,
-        ``hysteresis_width_m``, and ``reversal_slope_fraction``: the
+        ``max_error_m``, ``nonlinearity_pct``, ``rms_error_m`` of the true
+        output at the same instant, and ``reversal_slope_fraction``: the
         quasi-static ``dy/dv`` right after the upper reversal relative to
         ``k_v``.
 
@@ -57,7 +58,7 @@ def open_loop_table_row(plant_params, cycles=PAPER_TEST['cycles']):
     loop = build_loop(plant_params, sensor, truth, DEFAULT_PI, 'none', 'open_loop',
                       v_start=v_start)
     result = run_closed_loop(loop, y_d, dt)
-    row = result.metrics(settle_time=t[-1] / 2.0)
+    row = result.metrics(settle_time=t[-1] / 2.0)['true']
     z = simulate_hysteresis(result.v, truth, v0=v_start)
     z_top = z[np.argmax(result.v[t >= t[-1] / 2.0]) + np.argmax(t >= t[-1] / 2.0)]
     slope = hysteresis_slope(z_top, -1.0, truth.A, truth.beta, truth.gamma, truth.n)

@@ -149,7 +149,7 @@ def _build(values):
                   dt=1.0 / values['sample_rate_hz'])
     return HybridControlLaw(values['mode'], values['k_v'], pi, values['v_min'], values['v_max'],
                             values['y0'], max_slew_rate=values['max_slew_rate'],
-                            setpoint_delay=values['setpoint_delay'])
+                            measurement_delay=float(values['setpoint_delay']))
 
 
 class HybridController(Node):

@@ -29,24 +29,37 @@ def test_feedforward_passes_the_compensator_voltage():
     assert _law('feedforward').step(K_V * 40.0, 42.5, math.nan) == 42.5
 
 
-def test_hybrid_is_feedforward_plus_pi_of_the_delayed_setpoint():
-    law = _law('hybrid', setpoint_delay=1)
+@pytest.mark.parametrize('measurement_delay, compared_with', [(0, (30.0, 40.0)),
+                                                              (1, (20.0, 30.0))])
+def test_hybrid_compares_the_measurement_with_the_setpoint_of_its_instant(
+        measurement_delay, compared_with):
+    # By default the measurement is of the setpoint's own instant; one
+    # sample older, it meets the setpoint of the previous sample.
+    law = _law('hybrid', measurement_delay=measurement_delay)
     y_m = K_V * 19.0
-    first = law.step(K_V * 30.0, 31.0, y_m)
-    # The error uses the setpoint of the previous sample (20 V worth).
-    assert first == pytest.approx(31.0 + PI.p * 1.0)
-    second = law.step(K_V * 40.0, 41.0, y_m)
-    integral = PI.i * PI.dt * 1.0
-    assert second == pytest.approx(41.0 + PI.p * 11.0 + integral)
+    first, second = compared_with
+    assert law.step(K_V * 30.0, 31.0, y_m) == pytest.approx(31.0 + PI.p * (first - 19.0))
+    integral = PI.i * PI.dt * (first - 19.0)
+    assert law.step(K_V * 40.0, 41.0, y_m) == pytest.approx(
+        41.0 + PI.p * (second - 19.0) + integral)
+
+
+def test_a_fractional_measurement_delay_interpolates_the_setpoints():
+    law = _law('pi', measurement_delay=2.25)
+    for volts in (30.0, 40.0, 50.0, 60.0):
+        law.step(K_V * volts, math.nan, K_V * 10.0)
+    error = law.pi.state[3]
+    # 2.25 samples before 60 V: between 40 V and 30 V, a quarter of the way.
+    assert error == pytest.approx(40.0 - 0.25 * 10.0 - 10.0)
 
 
 def test_pi_mode_has_no_feedforward():
-    law = _law('pi', setpoint_delay=0)
+    law = _law('pi')
     assert law.step(K_V * 30.0, 99.0, K_V * 20.0) == pytest.approx(PI.p * 10.0)
 
 
 def test_invalid_measurement_freezes_the_integral_and_drops_p():
-    law = _law('hybrid', setpoint_delay=0)
+    law = _law('hybrid')
     for _ in range(50):
         law.step(K_V * 30.0, 30.0, K_V * 29.0)
     frozen = law.pi.integral
@@ -107,7 +120,8 @@ def test_non_finite_setpoint_holds_the_last_voltage(mode):
 
 @pytest.mark.parametrize('kwargs, reason', [
     ({'mode': 'fast'}, 'mode'), ({'k_v': 0.0}, 'k_v'), ({'v_min': 150.0}, 'v_min'),
-    ({'max_slew_rate': -1.0}, 'max_slew_rate'), ({'setpoint_delay': 9}, 'setpoint_delay'),
+    ({'max_slew_rate': -1.0}, 'max_slew_rate'), ({'measurement_delay': 8.5}, 'measurement_delay'),
+    ({'measurement_delay': -0.1}, 'measurement_delay'),
 ])
 def test_bad_values_are_refused_with_a_reason(kwargs, reason):
     arguments = {'mode': 'hybrid', 'k_v': K_V, 'pi': PI, 'v_min': 0.0, 'v_max': 150.0}

@@ -4,6 +4,7 @@ import math
 
 from hvi_ros.core.metrics import (
     hysteresis_width, hysteresis_width_pct, max_error, nonlinearity_pct, rms_error, summarize,
+    tracking_metrics,
 )
 import numpy as np
 import pytest
@@ -68,6 +69,31 @@ def test_summarize_collects_the_metrics():
     with_loop = summarize(y_d, y_a, v=v)
     assert with_loop['hysteresis_width_m'] == pytest.approx(2 * 9e-6 * math.sin(0.1), rel=1e-5)
     assert all(isinstance(value, float) for value in with_loop.values())
+
+
+def test_a_lag_at_the_same_instant_is_error():
+    # A sine that lags its setpoint by one sample of 10 kHz at 60 Hz: the
+    # same-instant error is 2 A sin(omega dt / 2), about A omega dt.
+    amplitude, omega, dt = 12e-6, 2 * math.pi * 60.0, 1e-4
+    t = np.arange(2000) * dt
+    y_d = 15e-6 + amplitude * np.sin(omega * t)
+    y_a = 15e-6 + amplitude * np.sin(omega * (t - dt))
+    expected = 2 * amplitude * math.sin(omega * dt / 2)
+    assert max_error(y_d, y_a) == pytest.approx(expected, rel=1e-4)
+    assert rms_error(y_d, y_a) == pytest.approx(expected / math.sqrt(2), rel=1e-3)
+
+
+def test_tracking_metrics_of_the_true_and_the_measured_output():
+    phase = _cycles()
+    y_d = 10e-6 * (1.0 - np.cos(phase))
+    y_true = y_d + 0.1e-6 * np.sin(phase)
+    y_measured = y_true + 0.02e-6 * np.cos(3 * phase)
+    metrics = tracking_metrics(y_d, y_true, y_measured)
+    assert metrics['true'] == summarize(y_d, y_true)
+    assert metrics['measured'] == summarize(y_d, y_measured)
+    assert metrics['true']['max_error_m'] == pytest.approx(0.1e-6, rel=1e-4)
+    with pytest.raises(ValueError, match='lengths differ'):
+        tracking_metrics(y_d, y_true, y_measured[1:])
 
 
 @pytest.mark.parametrize('function', [max_error, nonlinearity_pct, rms_error, summarize])
