@@ -149,7 +149,7 @@ class _Feedforward:
         """
         Start from rest at a voltage with a given hysteretic state.
 
-        The setpoint is taken to have rested at the model's output there.
+        The setpoint history of the prediction starts anew.
 
         Parameters
         ----------
@@ -164,7 +164,7 @@ class _Feedforward:
         self.state[0] = v
         self.state[1] = z
         self.state[self._voltage_index] = v
-        self.predictor.reset(self.params.k_v * v + self.params.y0 + z)
+        self.predictor.reset()
 
     @property
     def voltage(self):

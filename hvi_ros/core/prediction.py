@@ -19,6 +19,10 @@ instant its drive takes effect, ``horizon`` samples ahead:
   prediction. An upstream controller that computes its setpoint sample by
   sample cannot.
 
+The history starts with the first setpoint after a reset, as if it had
+rested there: the setpoint before the first is unknown, and taking it for
+anything else would start the prediction with a step.
+
 For a smooth setpoint the prediction error is about
 ``h (h + 1) ... (h + order) / (order + 1)! dt^(order + 1) |y_d^(order + 1)|``:
 0.6 nm for the paper's 60 Hz test at 10 kHz with ``order = 2`` and
@@ -46,9 +50,11 @@ MAX_PREDICTION_ORDER = 4
 MAX_PREDICTION_HORIZON = 10.0
 """Longest horizon [samples]; farther, a polynomial is no prediction."""
 
-# state: the last MAX_PREDICTION_ORDER + 1 setpoints, oldest first.
+# state: the last MAX_PREDICTION_ORDER + 1 setpoints, oldest first, then 1.0
+# once the first setpoint has filled them (0.0 after a reset).
 # coeffs: the weights of those setpoints, oldest first (zero beyond the order).
 _SIZE = MAX_PREDICTION_ORDER + 1
+_STARTED = _SIZE
 
 
 def extrapolation_weights(order, horizon):
@@ -86,8 +92,8 @@ def predicted_setpoint(state, coeffs, y_d, preview):
     Parameters
     ----------
     state : numpy.ndarray
-        The last setpoints, oldest first; updated in place with ``y_d``
-        when it is finite.
+        The last setpoints, oldest first, and whether they were filled yet;
+        updated in place with ``y_d`` when it is finite.
     coeffs : numpy.ndarray
         Extrapolation weights, aligned with ``state``.
     y_d : float
@@ -105,6 +111,9 @@ def predicted_setpoint(state, coeffs, y_d, preview):
     """
     if not math.isfinite(y_d):
         return y_d
+    if state[_STARTED] == 0.0:
+        state[:_SIZE] = y_d
+        state[_STARTED] = 1.0
     prediction = 0.0
     for j in range(_SIZE - 1):
         state[j] = state[j + 1]
@@ -150,19 +159,11 @@ class SetpointPredictor:
         self.order = int(_checked('prediction order', order, MAX_PREDICTION_ORDER, True))
         self.coeffs = np.zeros(_SIZE)
         self.coeffs[_SIZE - 1 - self.order:] = extrapolation_weights(self.order, self.horizon)
-        self.state = np.zeros(_SIZE)
+        self.state = np.zeros(_SIZE + 1)
 
-    def reset(self, setpoint):
-        """
-        Start as if the setpoint had rested at a value.
-
-        Parameters
-        ----------
-        setpoint : float
-            Setpoint of the past samples [m].
-
-        """
-        self.state[:] = setpoint
+    def reset(self):
+        """Forget the setpoints: the next one fills the history."""
+        self.state[:] = 0.0
 
     def step(self, y_d, preview=math.nan):
         """

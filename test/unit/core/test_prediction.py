@@ -28,7 +28,6 @@ def test_a_polynomial_setpoint_of_that_degree_is_predicted_exactly(order):
     predictor = SetpointPredictor(horizon=1.5, order=order)
     k = np.arange(40, dtype=float)
     setpoint = 1e-6 * (0.3 + 0.02 * k) ** order
-    predictor.reset(setpoint[0])
     predicted = np.array([predictor.step(value) for value in setpoint])
     future = 1e-6 * (0.3 + 0.02 * (k + 1.5)) ** order
     np.testing.assert_allclose(predicted[order:], future[order:], rtol=1e-9, atol=1e-18)
@@ -37,7 +36,6 @@ def test_a_polynomial_setpoint_of_that_degree_is_predicted_exactly(order):
 def test_horizon_zero_passes_the_setpoint_through_bit_for_bit():
     predictor = SetpointPredictor(horizon=0.0, order=3)
     setpoint = np.random.default_rng(1).normal(size=200) * 1e-5
-    predictor.reset(0.0)
     assert [predictor.step(value) for value in setpoint] == list(setpoint)
 
 
@@ -47,7 +45,6 @@ def test_error_on_a_sine_follows_the_remainder_of_the_polynomial(order, horizon)
     amplitude, omega = 11.9e-6, 2.0 * math.pi * 60.0
     t = np.arange(2000) * DT
     predictor = SetpointPredictor(horizon=horizon, order=order)
-    predictor.reset(0.0)
     predicted = np.array([predictor.step(value) for value in amplitude * np.sin(omega * t)])
     error = np.abs(predicted - amplitude * np.sin(omega * (t + horizon * DT)))[order:]
     # Lagrange remainder: h (h + 1) ... (h + order) / (order + 1)! times the
@@ -58,9 +55,20 @@ def test_error_on_a_sine_follows_the_remainder_of_the_polynomial(order, horizon)
     assert error.max() >= bound * 0.9
 
 
+def test_the_first_setpoint_after_a_reset_fills_the_history():
+    # No step from whatever came before: the first prediction is the setpoint.
+    predictor = SetpointPredictor(horizon=1.0, order=2)
+    for value in (1.0, 2.0, 3.0):
+        predictor.step(value)
+    predictor.reset()
+    assert predictor.step(7.0) == 7.0
+    # The parabola through 7, 7, 8 at one sample ahead, then the line 7, 8, 9.
+    assert predictor.step(8.0) == pytest.approx(10.0)
+    assert predictor.step(9.0) == pytest.approx(10.0)
+
+
 def test_preview_is_used_instead_and_the_history_keeps_up():
     predictor = SetpointPredictor(horizon=1.0, order=1)
-    predictor.reset(0.0)
     assert predictor.step(1.0, preview=5.0) == 5.0
     # The previewed sample is remembered: the line through 1 and 2 at 3.
     assert predictor.step(2.0) == pytest.approx(3.0)
@@ -68,7 +76,7 @@ def test_preview_is_used_instead_and_the_history_keeps_up():
 
 def test_a_non_finite_setpoint_is_returned_and_forgotten():
     predictor = SetpointPredictor(horizon=1.0, order=1)
-    predictor.reset(1.0)
+    predictor.step(1.0)
     assert math.isnan(predictor.step(math.nan))
     assert math.isinf(predictor.step(math.inf, preview=2.0))
     assert predictor.step(2.0) == pytest.approx(3.0)
