@@ -108,6 +108,14 @@
     multisine_amplitudes_m: [3.962118152284819e-06, 3.962118152284819e-06, 3.962118152284819e-06]
     # Frequency of each component: multisine [Hz]
     multisine_frequencies_hz: [10.0, 60.0, 200.0]
+    # Also publish displacement_setpoint_preview, the setpoint at the preview horizon [-];
+    #   read-only
+    publish_preview: false
+    # Lockstep: how far after each sample the previewed setpoint is; 0 = none [samples]
+    preview_samples: 1.0
+    # Real time: how far after each sample the previewed setpoint is, as a time (at most 10
+    #   samples at sample_rate_hz); 0 = none [s]
+    preview_horizon_s: 0.0001
     # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
     diagnostics_period_s: 1.0
 
@@ -132,6 +140,17 @@
     v_min: 0.0
     # Highest feedforward voltage [V], > v_min
     v_max: 150.0
+    # Lockstep: how far ahead of each setpoint the one to invert is predicted, the delay from a
+    #   drive to the output; 0 = none [samples]
+    prediction_samples: 1.0
+    # Real time: how far ahead of each setpoint the one to invert is predicted, the delay from
+    #   a drive to the output, as a time (at most 10 samples at sample_rate_hz); 0 = none [s]
+    prediction_horizon_s: 0.0001
+    # Degree of the polynomial through the last setpoints that predicts them [-]
+    prediction_order: 2
+    # Invert displacement_setpoint_preview, the setpoint at the horizon from the source,
+    #   instead of predicting it [-]; read-only
+    preview: false
     # Voltage the loop rests at before the first sample, from v_min to v_max [V]; read-only
     initial_voltage: 15.0
     # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
@@ -166,8 +185,10 @@
     max_slew_rate: 0.0
     # Time constant with which ~/reset removes the integral [s], > 0
     reset_time_constant_s: 0.01
-    # Samples the setpoint is delayed before it is compared with the measurement [-]
-    setpoint_delay: 1
+    # How much earlier than the newest setpoint the measurement was taken; the PI compares it
+    #   with the setpoint of its own instant. 0 in lockstep, where both are of one instant; at
+    #   most 8 samples [s]
+    measurement_delay_s: 0.0
     # Voltage the loop rests at before the first sample, from v_min to v_max [V]; read-only
     initial_voltage: 15.0
     # Real time: age beyond which a measurement or feedforward voltage is stale [s], > 0

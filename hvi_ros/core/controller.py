@@ -211,6 +211,11 @@ class HybridControlLaw:
         """Last drive voltage [V]."""
         return float(self.state[_V_LAST])
 
+    @property
+    def measurement_delay(self):
+        """Age of the measurement relative to the newest setpoint [samples]."""
+        return float(self.coeffs[_DELAY])
+
     def step(self, y_d, v_ff, y_m, measurement_valid=True):
         """
         Return the drive voltage for one sample.

@@ -1,7 +1,8 @@
 """
 Feedforward hysteresis compensator node.
 
-Subscribes ``displacement_setpoint`` [m] and publishes
+Subscribes ``displacement_setpoint`` [m] (or, with ``preview``,
+``displacement_setpoint_preview``) and publishes
 ``feedforward_voltage`` [V] (std_msgs/Float64), one output per input in
 either time mode. ``method`` selects the compensator of
 :mod:`hvi_ros.core.feedforward`:
@@ -12,9 +13,23 @@ either time mode. ``method`` selects the compensator of
   the reason, at start-up and at run time;
 * ``paper``: the paper's observer, eq. (18) with the errata fixed.
 
-A change of the model, the limits or the method while running rebuilds the
-compensator from the last voltage and hysteretic state, so the output does
-not restart from rest.
+The drive computed from a setpoint shows in the output only after the loop's
+delay, so the compensator inverts the setpoint of the instant the drive
+takes effect (:mod:`hvi_ros.core.prediction`): a polynomial of degree
+``prediction_order`` through the last setpoints, extrapolated
+``prediction_samples`` ahead in lockstep, or ``prediction_horizon_s`` in
+real time (converted at ``sample_rate_hz``, the rate of the setpoints). The
+default horizon, one sample, is the lockstep transport delay; the plant's
+own dynamics change it (0.72 samples for the calibrated plant, as the
+experiment identifies it from a step run). A horizon of 0 inverts each
+setpoint as it comes. With ``preview`` true the compensator subscribes
+``displacement_setpoint_preview`` instead, the setpoint at the horizon from
+a source that knows its trajectory (the reference generator with
+``publish_preview``), and inverts it as it is.
+
+A change of the model, the limits, the method or the prediction while
+running rebuilds the compensator from the last voltage, hysteretic state
+and setpoint history, so the output does not restart from rest.
 
 Input checks (:class:`hvi_ros.ros.input_guard.InputGuard`, logged once
 per burst, counted in the health report on ``/diagnostics``): a
@@ -25,17 +40,19 @@ used as it is and counted; the compensator's output stays within
 ``[v_min, v_max]`` (outputs at a limit are counted as saturated).
 """
 
+import math
 import sys
 
 from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.feedforward import InverseFeedforward, PaperFeedforward
+from hvi_ros.core.prediction import MAX_PREDICTION_ORDER
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
 from hvi_ros.ros.health import HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
-    follow_clock_spec, initial_voltage_spec, NodeParameters, ParamSpec, time_mode_spec,
-    voltage_limit_specs, with_check,
+    follow_clock_spec, horizon_samples, horizon_specs, initial_voltage_spec, NodeParameters,
+    ParamSpec, sample_rate_spec, time_mode_spec, voltage_limit_specs, with_check,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.spin import run_node
@@ -55,7 +72,16 @@ PARAMETERS = (
               'observer (eq. 18) [-]', choices=tuple(FEEDFORWARD_CLASSES)),
     *bouc_wen_specs(CALIBRATED_HYSTERESIS, 'identified model'),
     *voltage_limit_specs(CALIBRATED_PLANT.v_min, CALIBRATED_PLANT.v_max, 'feedforward'),
+    *horizon_specs('prediction', 'how far ahead of each setpoint the one to invert is '
+                   'predicted, the delay from a drive to the output'),
+    ParamSpec('prediction_order', 2,
+              'Degree of the polynomial through the last setpoints that predicts them [-]',
+              low=0, high=MAX_PREDICTION_ORDER),
+    ParamSpec('preview', False,
+              'Invert displacement_setpoint_preview, the setpoint at the horizon from the '
+              'source, instead of predicting it [-]', read_only=True),
     initial_voltage_spec(),
+    sample_rate_spec(),
     time_mode_spec(),
     follow_clock_spec(),
     diagnostics_period_spec(),
@@ -66,7 +92,9 @@ PARAMETERS = (
 def _build(values):
     check_voltage_limits(values)
     return FEEDFORWARD_CLASSES[values['method']](
-        BoucWenParams.from_dict(values), values['v_min'], values['v_max'])
+        BoucWenParams.from_dict(values), values['v_min'], values['v_max'],
+        prediction_samples=horizon_samples(values, 'prediction'),
+        prediction_order=values['prediction_order'])
 
 
 class FeedforwardCompensator(Node):
@@ -105,8 +133,10 @@ class FeedforwardCompensator(Node):
         """Build the compensator, the input check and the topics from the loaded parameters."""
         values = self._node_parameters.values
         self._compensator = self._node_parameters.candidate
+        self._preview = values['preview']
+        topic = 'displacement_setpoint_preview' if self._preview else 'displacement_setpoint'
         self._guard = InputGuard(
-            'displacement_setpoint', self.get_logger(),
+            topic, self.get_logger(),
             initial=values['k_v'] * values['initial_voltage'] + values['y0'], out_of_range='pass')
         self._set_limits(values)
         self._samples = 0
@@ -115,8 +145,7 @@ class FeedforwardCompensator(Node):
         follow_sim_time(self, values['time_mode'], values['follow_clock'])
         self._publisher = create_publisher(Float64, 'feedforward_voltage', LOOP_PUBLISHER_QOS)
         self._setpoint_subscription = self.create_subscription(
-            Float64, 'displacement_setpoint', self._on_setpoint,
-            subscription_qos(values['time_mode']))
+            Float64, topic, self._on_setpoint, subscription_qos(values['time_mode']))
 
     def _rest(self, voltage):
         """Put the compensator at rest at a voltage, with no hysteresis."""
@@ -134,7 +163,7 @@ class FeedforwardCompensator(Node):
                   'saturated samples': self._saturated,
                   'saturated fraction': self._saturated / max(self._samples, 1)}
         if self._guard.in_burst:
-            return WARN, 'rejecting displacement_setpoint', values
+            return WARN, f'rejecting {self._guard.name}', values
         return OK, 'running', values
 
     def _apply(self, candidate, changed):
@@ -143,11 +172,13 @@ class FeedforwardCompensator(Node):
             candidate.state[:] = old.state
         else:
             candidate.reset(v=old.voltage, z=float(old.state[1]))
+        candidate.predictor.state[:] = old.predictor.state
         self._compensator = candidate
         self._set_limits(self._node_parameters.values)
 
     def _on_setpoint(self, msg):
-        self._publish(self._compensator.step(self._guard.check(msg.data)))
+        setpoint = self._guard.check(msg.data)
+        self._publish(self._compensator.step(setpoint, setpoint if self._preview else math.nan))
 
     def _publish(self, voltage):
         self._samples += 1

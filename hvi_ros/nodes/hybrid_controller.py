@@ -7,6 +7,14 @@ Subscribes ``displacement_setpoint`` [m], ``feedforward_voltage`` [V] and
 ``mode`` is one of ``open_loop``, ``feedforward``, ``pi`` and ``hybrid``
 and may change at run time; the PI parameters use control_toolbox's names.
 
+The PI compares the measurement with the setpoint of the measurement's own
+instant: ``measurement_delay_s`` back in the setpoint history (0 in
+lockstep, where message k of ``displacement_setpoint`` and of
+``measured_displacement`` are both of the instant ``t_k``; in real time the
+measurement's latency). The loop's delay from the drive to the output is the
+feedforward compensator's to remove, by prediction. ``max_slew_rate`` is
+part of the PI's limits, so its anti-windup knows it.
+
 Lockstep: every input is queued in order, and one output is computed as
 soon as one message of each input the mode REQUIRES is queued (the setpoint
 always, the feedforward in ``feedforward`` and ``hybrid``, the measurement
@@ -62,7 +70,7 @@ import math
 import sys
 
 from hvi_ros.core.bumpless import holding_integral, IntegralBleed
-from hvi_ros.core.controller import CONTROL_MODES, HybridControlLaw
+from hvi_ros.core.controller import CONTROL_MODES, HybridControlLaw, MAX_MEASUREMENT_DELAY
 from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI
 from hvi_ros.ros.health import HealthReporter, OK, WARN
@@ -104,9 +112,11 @@ PARAMETERS = (
               low=0.0),
     ParamSpec('reset_time_constant_s', 0.01,
               'Time constant with which ~/reset removes the integral [s], > 0', low=0.0),
-    ParamSpec('setpoint_delay', 1,
-              'Samples the setpoint is delayed before it is compared with the measurement [-]',
-              low=0, high=8),
+    ParamSpec('measurement_delay_s', 0.0,
+              'How much earlier than the newest setpoint the measurement was taken; the PI '
+              'compares it with the setpoint of its own instant. 0 in lockstep, where both '
+              f'are of one instant; at most {MAX_MEASUREMENT_DELAY:g} samples [s]',
+              low=0.0),
     sample_rate_spec(),
     initial_voltage_spec(),
     ParamSpec('sensor_timeout_s', 0.01,
@@ -135,6 +145,14 @@ _CONDITIONS = (
 )
 
 
+def _measurement_delay(values):
+    delay = values['measurement_delay_s'] * values['sample_rate_hz']
+    if delay > MAX_MEASUREMENT_DELAY:
+        raise ValueError(f'measurement_delay_s is {delay:g} samples at sample_rate_hz, more '
+                         f'than {MAX_MEASUREMENT_DELAY:g}')
+    return delay
+
+
 def _build(values):
     check_voltage_limits(values)
     subscription_qos(values['time_mode'], values['measurement_qos'])
@@ -149,7 +167,7 @@ def _build(values):
                   dt=1.0 / values['sample_rate_hz'])
     return HybridControlLaw(values['mode'], values['k_v'], pi, values['v_min'], values['v_max'],
                             values['y0'], max_slew_rate=values['max_slew_rate'],
-                            measurement_delay=float(values['setpoint_delay']))
+                            measurement_delay=_measurement_delay(values))
 
 
 class HybridController(Node):

@@ -15,8 +15,8 @@ the state the stack is left in.
 Parameters beyond the unmanaged node's: ``rest_voltage`` [V],
 ``fault_timeout_s`` [s] (setpoints rejected, non-finite, for longer than
 that while active are a fault: the output is parked at rest through error
-processing and the node ends unconfigured), ``max_slew_rate`` [V/s] and
-``sample_rate_hz`` [Hz] of the parking ramp. ``time_mode`` must be
+processing and the node ends unconfigured) and ``max_slew_rate`` [V/s] of
+the parking ramp, which runs at ``sample_rate_hz``. ``time_mode`` must be
 ``realtime``.
 """
 
@@ -26,15 +26,15 @@ from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.bumpless import rested_hysteresis
 from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator, PARAMETERS
 from hvi_ros.ros.managed import managed_parameters, ManagedDrive
-from hvi_ros.ros.parameters import ParamSpec, sample_rate_spec
+from hvi_ros.ros.parameters import ParamSpec
 from hvi_ros.ros.spin import run_node
 
 __all__ = ['MANAGED_PARAMETERS', 'ManagedFeedforwardCompensator', 'main']
 
+# sample_rate_hz, the rate of the parking ramp, is one of the node's own.
 MANAGED_PARAMETERS = managed_parameters(PARAMETERS, (
     ParamSpec('max_slew_rate', 0.0,
               'Rate of the parking ramp of the output; 0 = one step [V/s]', low=0.0),
-    sample_rate_spec(),
 ))
 """Parameters of the managed node, SI units."""
 

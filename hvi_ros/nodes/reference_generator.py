@@ -20,8 +20,19 @@ through the calibrated plant:
 
 Lockstep: one setpoint per ``/clock`` message, at that message's time.
 Real time: a timer at ``sample_rate_hz``, with ``t`` the node-clock time
-since the first tick. Every parameter except the time settings can change
-while the node runs; the new signal applies from the next sample.
+since the first tick. The message of sample ``k`` is the setpoint of that
+sample's instant ``t_k``.
+
+Preview: the generator knows its trajectory, so with ``publish_preview``
+true it also publishes ``displacement_setpoint_preview``, the setpoint
+``r(t_k + h)`` at the horizon ``h`` of ``preview_samples`` (lockstep) or
+``preview_horizon_s`` (real time) after each sample's instant, for a
+feedforward compensator with ``preview`` true to invert instead of
+predicting. An upstream controller that computes its setpoint sample by
+sample cannot do this; prediction is the default.
+
+Every parameter except the time settings and ``publish_preview`` can
+change while the node runs; the new signal applies from the next sample.
 
 Its health report on ``/diagnostics`` gives the signal kind, the samples
 published and, in real time, the loop overruns.
@@ -35,8 +46,8 @@ from hvi_ros.core.references import CHIRP_METHODS, make_reference
 from hvi_ros.ros.health import HealthReporter, OK
 from hvi_ros.ros.loop_monitor import LoopMonitor
 from hvi_ros.ros.parameters import (
-    diagnostics_period_spec, follow_clock_spec, NodeParameters, ParamSpec, sample_rate_spec,
-    time_mode_spec,
+    diagnostics_period_spec, follow_clock_spec, horizon_samples, horizon_specs,
+    NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.spin import run_node
@@ -83,12 +94,20 @@ PARAMETERS = (
               'Amplitude of each component: multisine [m]'),
     ParamSpec('multisine_frequencies_hz', (10.0, 60.0, 200.0),
               'Frequency of each component: multisine [Hz]'),
+    ParamSpec('publish_preview', False,
+              'Also publish displacement_setpoint_preview, the setpoint at the preview '
+              'horizon [-]', read_only=True),
+    *horizon_specs('preview', 'how far after each sample the previewed setpoint is'),
     sample_rate_spec(),
     time_mode_spec(),
     follow_clock_spec(),
     diagnostics_period_spec(),
 )
 """Parameters of the node, SI units."""
+
+
+def _build(values):
+    return reference_from_values(values), horizon_samples(values, 'preview')
 
 
 def reference_from_values(values):
@@ -139,10 +158,10 @@ class ReferenceGenerator(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self._node_parameters = NodeParameters(self, PARAMETERS, reference_from_values,
-                                               self._apply)
+        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply)
         values = self._node_parameters.values
-        self._reference = self._node_parameters.candidate
+        self._apply(self._node_parameters.candidate, ())
+        self._period = 1.0 / values['sample_rate_hz']
         self._start_ns = None
         self._samples = 0
         self._output = Float64()
@@ -150,6 +169,11 @@ class ReferenceGenerator(Node):
         follow_sim_time(self, time_mode, values['follow_clock'])
         self._publisher = self.create_publisher(Float64, 'displacement_setpoint',
                                                 LOOP_PUBLISHER_QOS)
+        self._preview_publisher = None
+        if values['publish_preview']:
+            self._preview_output = Float64()
+            self._preview_publisher = self.create_publisher(
+                Float64, 'displacement_setpoint_preview', LOOP_PUBLISHER_QOS)
         lockstep = time_mode == 'lockstep'
         self._monitor = None if lockstep else LoopMonitor(1.0 / values['sample_rate_hz'])
         self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
@@ -160,7 +184,7 @@ class ReferenceGenerator(Node):
             self.create_timer(1.0 / values['sample_rate_hz'], self._on_timer)
 
     def _apply(self, candidate, changed):
-        self._reference = candidate
+        self._reference, self._preview_samples = candidate
 
     def _health(self):
         values = {'kind': self._node_parameters.values['kind'],
@@ -172,6 +196,11 @@ class ReferenceGenerator(Node):
 
     def _publish(self, t):
         self._samples += 1
+        if self._preview_publisher is not None:
+            # Before the setpoint: a compensator has it when the sample starts.
+            self._preview_output.data = self._reference(
+                t + self._preview_samples * self._period)
+            self._preview_publisher.publish(self._preview_output)
         self._output.data = self._reference(t)
         self._publisher.publish(self._output)
 

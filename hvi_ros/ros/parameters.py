@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import math
 import numbers
 
+from hvi_ros.core.prediction import MAX_PREDICTION_HORIZON
 from hvi_ros.core.presets import PAPER_TEST
 from hvi_ros.ros.timing import TIME_MODES
 from rcl_interfaces.msg import (
@@ -52,8 +53,8 @@ __all__ = [
     'SAMPLE_RATE_HZ',
     'bouc_wen_specs', 'check_initial_voltage', 'check_voltage_limits',
     'check_within_voltage_limits', 'diagnostics_period_spec', 'follow_clock_spec',
-    'initial_voltage_spec', 'sample_rate_spec', 'take_parameters', 'time_mode_spec',
-    'voltage_limit_specs', 'with_check',
+    'horizon_samples', 'horizon_specs', 'initial_voltage_spec', 'sample_rate_spec',
+    'take_parameters', 'time_mode_spec', 'voltage_limit_specs', 'with_check',
 ]
 
 SAMPLE_RATE_HZ = 10000.0
@@ -486,6 +487,75 @@ def sample_rate_spec():
     return ParamSpec('sample_rate_hz', SAMPLE_RATE_HZ,
                      'Sample rate of the loop; the same on every node [Hz]',
                      low=1.0, high=1e6, read_only=True)
+
+
+def horizon_specs(prefix, what, default_samples=1.0):
+    """
+    Return the specs of a look-ahead horizon, in samples and in seconds.
+
+    In lockstep the loop's delay is a whole number of messages plus the
+    plant's lag, naturally counted in samples; in real time it is a latency,
+    naturally a time. A node takes ``<prefix>_samples`` in lockstep and
+    ``<prefix>_horizon_s`` in real time (see :func:`horizon_samples`).
+
+    Parameters
+    ----------
+    prefix : str
+        Start of the names, e.g. ``'prediction'``.
+    what : str
+        What the horizon is, for the descriptions.
+    default_samples : float, optional
+        Default in samples; the default in seconds is that many periods of
+        the default sample rate.
+
+    Returns
+    -------
+    tuple of ParamSpec
+        ``<prefix>_samples`` (0 to ``MAX_PREDICTION_HORIZON``) and
+        ``<prefix>_horizon_s``.
+
+    """
+    return (
+        ParamSpec(f'{prefix}_samples', float(default_samples),
+                  f'Lockstep: {what}; 0 = none [samples]', low=0.0, high=MAX_PREDICTION_HORIZON),
+        ParamSpec(f'{prefix}_horizon_s', default_samples / SAMPLE_RATE_HZ,
+                  f'Real time: {what}, as a time (at most {MAX_PREDICTION_HORIZON:g} samples '
+                  'at sample_rate_hz); 0 = none [s]', low=0.0),
+    )
+
+
+def horizon_samples(values, prefix):
+    """
+    Return the horizon of a node's time mode in samples.
+
+    Parameters
+    ----------
+    values : dict
+        Checked parameter values with ``time_mode``, ``sample_rate_hz`` and
+        the specs of :func:`horizon_specs`.
+    prefix : str
+        As given to :func:`horizon_specs`.
+
+    Returns
+    -------
+    float
+        ``<prefix>_samples`` in lockstep, ``<prefix>_horizon_s *
+        sample_rate_hz`` in real time [samples].
+
+    Raises
+    ------
+    ValueError
+        If the real-time horizon is longer than ``MAX_PREDICTION_HORIZON``
+        samples.
+
+    """
+    if values['time_mode'] == 'lockstep':
+        return values[f'{prefix}_samples']
+    samples = values[f'{prefix}_horizon_s'] * values['sample_rate_hz']
+    if samples > MAX_PREDICTION_HORIZON:
+        raise ValueError(f'{prefix}_horizon_s is {samples:g} samples at sample_rate_hz, more '
+                         f'than {MAX_PREDICTION_HORIZON:g}')
+    return samples
 
 
 def bouc_wen_specs(params, role, names=('k_v', 'A', 'beta', 'gamma', 'n', 'y0')):

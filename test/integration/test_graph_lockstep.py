@@ -2,13 +2,15 @@
 The lockstep graph, five node processes over DDS, against the offline loop.
 
 The nodes run with their defaults (the paper's test on the calibrated plant,
-inverse feedforward, hybrid control) for a short run; a recorder in this
-process collects the loop's topics. The start handshake guarantees that no
-sample is missed: the recorder subscribes to ``displacement`` last, after
-its other subscriptions have matched their publishers, and the plant waits
-for that subscription (``expected_displacement_subscribers: 2``) before
-sample 0. The processes are then stopped with SIGINT. The graph runs once on
-each executor a node process can choose.
+inverse feedforward predicting one sample ahead, hybrid control) for a
+short run; a recorder in this process collects the loop's topics. The start
+handshake guarantees that no sample is missed: the recorder subscribes to
+``displacement`` last, after its other subscriptions have matched their
+publishers, and the plant waits for that subscription
+(``expected_displacement_subscribers: 2``) before sample 0. The processes
+are then stopped with SIGINT. The graph runs once on each executor a node
+process can choose, and once more with the reference generator's preview
+instead of the compensator's prediction.
 
 ROS domain: this module's own (see ``ros_test_env``); discovery stays on
 this host.
@@ -21,6 +23,7 @@ from hvi_ros.core.presets import (
     CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, paper_test_setpoint,
 )
 from hvi_ros.experiment.design import PAPER_TABLE1
+from hvi_ros.nodes import feedforward_compensator
 from hvi_ros.ros.executors import EXECUTORS
 from hvi_ros.ros.graph_processes import ros_environment, start_graph
 from hvi_ros.ros.parameters import INITIAL_VOLTAGE
@@ -38,6 +41,16 @@ TOPICS = ('drive_voltage', 'displacement_setpoint', 'feedforward_voltage',
           'measured_displacement')
 START_TIMEOUT = scaled(60.0)
 RUN_TIMEOUT = scaled(60.0)
+# The compensator's default horizon, and a preview horizon of its own.
+(HORIZON,) = [spec.default for spec in feedforward_compensator.PARAMETERS
+              if spec.name == 'prediction_samples']
+PREVIEW = HORIZON - 0.25
+MODES = {'prediction': {},
+         'preview': {'reference_generator': {'publish_preview': True,
+                                             'preview_samples': PREVIEW},
+                     'feedforward_compensator': {'preview': True}}}
+# Prediction on every executor, preview on the default one.
+RUNS = [(executor, 'prediction') for executor in EXECUTORS] + [(EXECUTORS[0], 'preview')]
 
 
 def _logs(processes):
@@ -50,9 +63,15 @@ def _shared_libraries(pid):
         return {line.split()[-1] for line in maps if '.so' in line}
 
 
-@pytest.fixture(scope='module', params=EXECUTORS)
-def run(request):
-    """Run the graph once per executor; return what was recorded and how the nodes ended."""
+@pytest.fixture(scope='module', params=RUNS, ids=['-'.join(run) for run in RUNS])
+def case(request):
+    return request.param
+
+
+@pytest.fixture(scope='module')
+def run(case):
+    """Run the graph on an executor; return what was recorded and how the nodes ended."""
+    executor_name, mode = case
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         context = rclpy.Context()
@@ -62,8 +81,8 @@ def run(request):
         executor.add_node(recorder)
         values = {topic: recorder.record(topic) for topic in TOPICS}
         processes = start_graph(ros_environment(DOMAIN_ID), parameters={
-            'plant_simulator': {'steps': STEPS, 'expected_displacement_subscribers': 2}},
-            executor=request.param)
+            'plant_simulator': {'steps': STEPS, 'expected_displacement_subscribers': 2},
+            **MODES[mode]}, executor=executor_name)
         try:
             def alive():
                 return all(process.returncode is None for process in processes.values())
@@ -95,13 +114,16 @@ def run(request):
 
 
 @pytest.fixture(scope='module')
-def offline():
+def offline(case):
     loop = build_loop(CALIBRATED_PLANT, DEFAULT_SENSOR, CALIBRATED_HYSTERESIS, DEFAULT_PI,
-                      'inverse', 'hybrid', v_start=INITIAL_VOLTAGE)
+                      'inverse', 'hybrid', v_start=INITIAL_VOLTAGE, prediction_samples=HORIZON)
     rest = loop.plant.displacement
-    y_d = paper_test_setpoint(np.arange(STEPS) * DT, CALIBRATED_HYSTERESIS.k_v,
-                              CALIBRATED_HYSTERESIS.y0)
-    return rest, run_closed_loop(loop, y_d, DT)
+    t = np.arange(STEPS) * DT
+    model = CALIBRATED_HYSTERESIS
+    preview = (paper_test_setpoint(t + PREVIEW * DT, model.k_v, model.y0)
+               if case[1] == 'preview' else None)
+    return rest, run_closed_loop(loop, paper_test_setpoint(t, model.k_v, model.y0), DT,
+                                 preview=preview)
 
 
 def test_every_sample_arrives_once(run):
@@ -116,8 +138,10 @@ def test_every_sample_arrives_once(run):
 def test_graph_reproduces_the_offline_loop(run, offline):
     rest, result = offline
     values = run['values']
-    assert values['displacement'][0] == rest
-    np.testing.assert_allclose(values['displacement'][1:], result.y_a, rtol=1e-9, atol=0.0)
+    assert values['displacement'][0] == rest == result.y_a[0]
+    # Message k of every topic is of the instant t_k, as sample k offline.
+    np.testing.assert_allclose(values['displacement'][:STEPS], result.y_a, rtol=1e-9,
+                               atol=0.0)
     np.testing.assert_allclose(values['drive_voltage'], result.v, rtol=1e-9, atol=0.0)
     np.testing.assert_allclose(values['displacement_setpoint'], result.y_d, rtol=1e-9, atol=0.0)
     np.testing.assert_allclose(values['feedforward_voltage'], result.v_ff, rtol=1e-9, atol=0.0)
@@ -125,12 +149,13 @@ def test_graph_reproduces_the_offline_loop(run, offline):
                                rtol=1e-9, atol=0.0)
 
 
-def test_the_run_tracks_the_setpoint(run, offline):
+def test_the_run_tracks_the_setpoint_at_the_same_instant(run):
     # Independent of the offline loop: the hybrid loop follows the paper's
-    # test within twice the error of Table 1's hybrid row (0.052 um).
-    _, result = offline
-    error = run['values']['displacement'][1:] - result.y_d
-    assert np.max(np.abs(error)) < 2.0 * PAPER_TABLE1['hybrid']['max_error_m']
+    # test within the error of Table 1's hybrid row (0.052 um), output and
+    # setpoint of the same instant, start-up included.
+    values = run['values']
+    error = values['displacement'][:STEPS] - values['displacement_setpoint']
+    assert np.max(np.abs(error)) < PAPER_TABLE1['hybrid']['max_error_m']
 
 
 def test_sigint_ends_every_node_cleanly(run):

@@ -19,6 +19,7 @@ from hvi_ros.core.presets import (
     CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TEST,
     paper_test_setpoint,
 )
+from hvi_ros.nodes import feedforward_compensator
 from hvi_ros.ros.graph_processes import ros_environment, start_graph
 from hvi_ros.ros.parameters import INITIAL_VOLTAGE
 from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
@@ -43,6 +44,9 @@ GRAPHS = {
 }
 STOP_SIGNALS = {'a': signal.SIGINT, 'b': signal.SIGTERM}
 TIMEOUT = scaled(90.0)
+# The compensators run with their default prediction horizon.
+(HORIZON,) = [spec.default for spec in feedforward_compensator.PARAMETERS
+              if spec.name == 'prediction_samples']
 
 
 def _offline(graph):
@@ -50,12 +54,14 @@ def _offline(graph):
     if graph == 'a':
         y_d = paper_test_setpoint(t, K_V, Y0)
         loop = build_loop(CALIBRATED_PLANT, DEFAULT_SENSOR, CALIBRATED_HYSTERESIS, DEFAULT_PI,
-                          'inverse', 'hybrid', v_start=INITIAL_VOLTAGE)
+                          'inverse', 'hybrid', v_start=INITIAL_VOLTAGE,
+                          prediction_samples=HORIZON)
     else:
         y_d = K_V * (PAPER_TEST['v_mean'] - 0.5 * PAPER_TEST['v_amplitude']
                      * np.cos(2.0 * np.pi * PAPER_TEST['frequency_hz'] * t)) + Y0
         loop = build_loop(CALIBRATED_PLANT, DEFAULT_SENSOR, CALIBRATED_HYSTERESIS, DEFAULT_PI,
-                          'paper', 'feedforward', v_start=INITIAL_VOLTAGE)
+                          'paper', 'feedforward', v_start=INITIAL_VOLTAGE,
+                          prediction_samples=HORIZON)
     return run_closed_loop(loop, y_d, DT)
 
 
@@ -113,7 +119,8 @@ def test_each_graph_reproduces_its_own_offline_loop(run, graph):
     assert drive.size == STEPS and output.size == STEPS + 1
     result = _offline(graph)
     np.testing.assert_allclose(drive, result.v, rtol=1e-9, atol=0.0)
-    np.testing.assert_allclose(output[1:], result.y_a, rtol=1e-9, atol=0.0)
+    # Message k of the output is of the instant t_k, as sample k offline.
+    np.testing.assert_allclose(output[:STEPS], result.y_a, rtol=1e-9, atol=0.0)
 
 
 def test_graphs_differ(run):

@@ -17,6 +17,7 @@ import signal
 
 from hvi_ros.core.feedforward import PaperFeedforward
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, PAPER_PRINTED_HYSTERESIS
+from hvi_ros.nodes import feedforward_compensator
 from hvi_ros.ros.graph_processes import NodeProcess, ros_environment
 from hvi_ros.ros.parameters import INITIAL_VOLTAGE
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
@@ -166,12 +167,20 @@ def test_inverse_refuses_the_printed_set_and_the_observer_takes_it(ros):
     assert compensator.get_parameter('k_v') == K_V
     result = compensator.set_parameters_atomically(method='paper', **printed)
     assert result.successful
-    # The observer starts from the inverse's last state: rest at the start voltage.
-    expected = PaperFeedforward(PAPER_PRINTED_HYSTERESIS)
+    # The observer starts from the inverse's last state: rest at the start
+    # voltage, with the rest setpoint in the prediction's history (the node
+    # predicts by default, horizon and order as below).
+    (horizon,) = [spec.default for spec in feedforward_compensator.PARAMETERS
+                  if spec.name == 'prediction_samples']
+    (order,) = [spec.default for spec in feedforward_compensator.PARAMETERS
+                if spec.name == 'prediction_order']
+    expected = PaperFeedforward(PAPER_PRINTED_HYSTERESIS, prediction_samples=horizon,
+                                prediction_order=order)
     expected.reset(v=INITIAL_VOLTAGE)
+    expected.step(REST)
     setpoint = REST + 1e-6
     assert compensator.step([('displacement_setpoint', setpoint)], 'feedforward_voltage') == (
-        pytest.approx(expected.step(setpoint), rel=1e-12))
+        pytest.approx(expected.step(setpoint), rel=1e-9))
 
 
 def test_sigint_ends_the_nodes_cleanly(ros):

@@ -117,7 +117,7 @@ def _sample(node, y_d, v_ff, y_m):
 
 def test_reset_bleeds_the_integral_out_without_a_jump(make_node):
     tau = 0.02
-    node = _controller(make_node, i=2000.0, setpoint_delay=0, reset_time_constant_s=tau)
+    node = _controller(make_node, i=2000.0, reset_time_constant_s=tau)
     y_d, v_ff = K_V * 50.0, 50.0
     for _ in range(20):
         _sample(node, y_d, v_ff, y_d - K_V * 0.5)

@@ -176,14 +176,17 @@ def test_inverse_feedforward_drives_the_model_onto_the_setpoint(rig):
     rig.start(FeedforwardCompensator)
     y_d = paper_test_setpoint(np.arange(300) * 1e-4, K_V, Y0)
     rig.feed('displacement_setpoint', y_d, voltages)
+    # By default the node predicts one sample ahead, with a polynomial of order 2.
     compensator = InverseFeedforward(CALIBRATED_HYSTERESIS, CALIBRATED_PLANT.v_min,
-                                     CALIBRATED_PLANT.v_max)
+                                     CALIBRATED_PLANT.v_max, prediction_samples=1.0,
+                                     prediction_order=2)
     compensator.reset(v=INITIAL_VOLTAGE)
     assert voltages == [compensator.step(value) for value in y_d]
-    # Independent of the compensator: the model driven by its output.
+    # Independent of the compensator: the model driven by its output gives
+    # the next setpoint, to the prediction's accuracy (its remainder, about
+    # A (omega dt)^3 = 0.6 nm here, above the integrators' 1e-6 of the span).
     model_output = simulate_output(voltages, CALIBRATED_HYSTERESIS, v0=INITIAL_VOLTAGE)
-    # To the integrators' accuracy, 1e-6 of the span.
-    np.testing.assert_allclose(model_output, y_d, rtol=0.0, atol=1e-6 * np.ptp(y_d))
+    np.testing.assert_allclose(model_output[2:-1], y_d[3:], rtol=0.0, atol=1e-9)
 
 
 def test_controller_matches_the_law_whatever_the_arrival_order(rig):

@@ -8,6 +8,7 @@ module's domain, on this host only).
 import math
 
 from hvi_ros.core.bouc_wen import BoucWenParams
+from hvi_ros.core.controller import MAX_MEASUREMENT_DELAY
 from hvi_ros.core.feedforward import InverseFeedforward, PaperFeedforward
 from hvi_ros.core.presets import (
     CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_PRINTED_HYSTERESIS,
@@ -153,12 +154,27 @@ def test_every_reference_kind_builds_from_the_defaults(kind):
     assert np.all(np.isfinite(reference(np.linspace(0.0, 1.0, 101))))
 
 
-def test_setpoint_delay_range_is_the_cores():
+def test_measurement_delay_reaches_the_core_in_samples_up_to_its_limit():
     values = _defaults(hybrid_controller)
-    (spec,) = [spec for spec in hybrid_controller.PARAMETERS if spec.name == 'setpoint_delay']
-    hybrid_controller._build(dict(values, setpoint_delay=spec.high))
-    with pytest.raises(ValueError):
-        hybrid_controller._build(dict(values, setpoint_delay=spec.high + 1))
+    period = 1.0 / values['sample_rate_hz']
+    law = hybrid_controller._build(dict(values, measurement_delay_s=2.5 * period))
+    assert law.measurement_delay == pytest.approx(2.5)
+    hybrid_controller._build(dict(values, measurement_delay_s=MAX_MEASUREMENT_DELAY * period))
+    with pytest.raises(ValueError, match='measurement_delay_s'):
+        hybrid_controller._build(dict(values,
+                                      measurement_delay_s=(MAX_MEASUREMENT_DELAY + 1) * period))
+
+
+@pytest.mark.parametrize('time_mode, horizon', [('lockstep', 0.7), ('realtime', 2.5)])
+def test_prediction_horizon_of_each_time_mode_reaches_the_compensator(time_mode, horizon):
+    values = dict(_defaults(feedforward_compensator), time_mode=time_mode,
+                  prediction_samples=0.7, prediction_horizon_s=2.5e-4, prediction_order=3)
+    compensator = feedforward_compensator._build(values)
+    assert compensator.predictor.horizon == pytest.approx(horizon)
+    assert compensator.predictor.order == 3
+    with pytest.raises(ValueError, match='prediction_horizon_s'):
+        feedforward_compensator._build(dict(values, time_mode='realtime',
+                                            prediction_horizon_s=1.0))
 
 
 def test_printed_set_is_refused_by_the_inverse_only():
@@ -188,7 +204,7 @@ def test_integer_overrides_of_doubles_are_accepted(make_node):
     ({'initial_voltage': 200.0}, 'initial_voltage'),
     ({'p': -1.0}, 'out of range'),
     ({'mode': 'fast'}, 'mode must be one of'),
-    ({'setpoint_delay': 2.0}, 'INTEGER'),
+    ({'measurement_delay_s': -1e-4}, 'out of range'),
 ])
 def test_bad_start_up_values_raise_one_line_errors(make_node, overrides, words):
     with pytest.raises(ParameterError, match=words) as error:

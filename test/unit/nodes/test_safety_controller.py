@@ -132,7 +132,7 @@ def test_stale_sensor_freezes_the_integral_and_resumes_without_a_jump(nodes):
     it went stale, and the first drive after resuming differs from the stale
     drive only by the proportional term of the new error.
     """
-    node = nodes('realtime', i=500.0, mode='hybrid', setpoint_delay=0)
+    node = nodes('realtime', i=500.0, mode='hybrid')
     setpoint, v_ff, error = K_V * 50.0 + Y0, 50.0, 2e-8
     for _ in range(20):
         _sample(node, False, (setpoint, v_ff, setpoint - error), stale=False)
@@ -182,7 +182,7 @@ def test_rejected_lockstep_samples_keep_the_queues_aligned(nodes):
     replaced by the last good ones, a NaN measurement freezes the integral
     for that sample, and the counts reach the health report.
     """
-    node = nodes('lockstep', i=100.0, mode='hybrid', setpoint_delay=0)
+    node = nodes('lockstep', i=100.0, mode='hybrid')
     setpoint, v_ff = K_V * 50.0 + Y0, 50.0
     drive = node._publisher.values
     count = len(drive)

@@ -108,7 +108,8 @@ def test_sensor_measures_the_last_good_displacement(make):
 
 def test_feedforward_answers_every_setpoint_with_a_voltage_within_limits(make):
     """A NaN setpoint gives the last good one's voltage; a huge one gives v_max."""
-    node = make(FeedforwardCompensator)
+    # Without prediction, which would extrapolate the jump from rest.
+    node = make(FeedforwardCompensator, prediction_samples=0.0)
     node._publisher = Recorder()
     setpoint = K_V * 50.0 + Y0
     for y_d in (setpoint, math.nan, 1.0):
