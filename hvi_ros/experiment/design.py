@@ -2,38 +2,66 @@
 The experiment's design: its runs, their drives and the paper's Table 1.
 
 Everything that says *what* the experiment does, in one place: the
-identification run, the runs of the paper's 60 Hz test (which feedforward,
-which control mode) and their names, and the paper's published numbers that
-the report prints beside the results.
+identification run, the step run that measures the loop's delay, the runs
+of the paper's 60 Hz test (which feedforward, which control mode, whether
+the compensator removes the loop's delay) and their names, and the paper's
+published numbers that the report prints beside the results.
 """
 
+from hvi_ros.core.references import steps
 import numpy as np
 
-__all__ = ['EXPERIMENT_ROWS', 'IDENTIFICATION_DRIVE', 'NOMINAL_K_V', 'PAPER_ROW_OF',
-           'PAPER_TABLE1', 'ROW_LABELS', 'identification_setpoint']
+__all__ = ['DELAY_REMOVAL', 'DELAY_RUN', 'EXPERIMENT_ROWS', 'IDENTIFICATION_DRIVE',
+           'NOMINAL_K_V', 'PAPER_ROW_OF', 'PAPER_TABLE1', 'ROW_LABELS', 'delay_run_samples',
+           'delay_run_setpoint', 'identification_setpoint']
+
+DELAY_REMOVAL = {
+    'none': 'none',
+    'prediction': 'prediction',
+    'preview': 'preview of the trajectory',
+}
+"""How a run's compensator meets the loop's delay, and how the table says it."""
 
 EXPERIMENT_ROWS = {
-    'open_loop': ('none', 'open_loop'),
-    'feedforward_paper': ('paper', 'feedforward'),
-    'feedforward_inverse': ('inverse', 'feedforward'),
-    'pi_only': ('none', 'pi'),
-    'hybrid_paper': ('paper', 'hybrid'),
-    'hybrid': ('inverse', 'hybrid'),
+    'open_loop': ('none', 'open_loop', 'none'),
+    'feedforward_paper': ('paper', 'feedforward', 'none'),
+    'feedforward_paper_predicted': ('paper', 'feedforward', 'prediction'),
+    'feedforward_inverse': ('inverse', 'feedforward', 'none'),
+    'feedforward_inverse_predicted': ('inverse', 'feedforward', 'prediction'),
+    'pi_only': ('none', 'pi', 'none'),
+    'hybrid_paper': ('paper', 'hybrid', 'none'),
+    'hybrid_paper_predicted': ('paper', 'hybrid', 'prediction'),
+    'hybrid': ('inverse', 'hybrid', 'none'),
+    'hybrid_predicted': ('inverse', 'hybrid', 'prediction'),
+    'hybrid_previewed': ('inverse', 'hybrid', 'preview'),
 }
-"""The experiment's runs: name -> (feedforward method, control mode)."""
+"""
+The experiment's runs: name -> (feedforward method, control mode, delay removal).
+
+Delay removal is a key of ``DELAY_REMOVAL``: with ``prediction`` the
+compensator predicts the setpoint at the identified loop delay (no upstream
+help, as behind an isolation controller); with ``preview`` the reference
+generator gives it that setpoint.
+"""
 
 ROW_LABELS = {
     'open_loop': 'without control',
     'feedforward_paper': 'feedforward, paper observer (eq. 18)',
+    'feedforward_paper_predicted': 'feedforward, paper observer (eq. 18)',
     'feedforward_inverse': 'feedforward, exact inverse',
+    'feedforward_inverse_predicted': 'feedforward, exact inverse',
     'pi_only': 'PI only',
     'hybrid_paper': 'hybrid, paper observer + PI',
+    'hybrid_paper_predicted': 'hybrid, paper observer + PI',
     'hybrid': 'hybrid, exact inverse + PI',
+    'hybrid_predicted': 'hybrid, exact inverse + PI',
+    'hybrid_previewed': 'hybrid, exact inverse + PI',
 }
-"""Human names of the experiment's runs."""
+"""Human names of the controls of the experiment's runs."""
 
 PAPER_ROW_OF = {'open_loop': 'open_loop', 'feedforward_paper': 'feedforward',
-                'hybrid_paper': 'hybrid'}
+                'feedforward_paper_predicted': 'feedforward', 'hybrid_paper': 'hybrid',
+                'hybrid_paper_predicted': 'hybrid'}
 """The paper's Table 1 row each run corresponds to."""
 
 PAPER_TABLE1 = {
@@ -49,6 +77,61 @@ NOMINAL_K_V = 0.25e-6
 IDENTIFICATION_DRIVE = {'nominal_k_v': NOMINAL_K_V, 'frequency_hz': 10.0, 'v_low': 2.0,
                         'v_high': 130.0, 'cycles': 3}
 """Identification run: a sine from 2 V to 130 V at 10 Hz, three cycles, open loop."""
+
+
+DELAY_RUN = {'nominal_k_v': NOMINAL_K_V,
+             'levels_v': (20.0, 60.0, 35.0, 90.0, 50.0, 110.0, 70.0, 30.0, 80.0, 40.0, 100.0,
+                          20.0),
+             'hold_s': 0.01}
+"""
+Delay run: open-loop voltage steps, each held 10 ms, up and down the range.
+
+The holds let the plant's mode ring out, and
+:func:`hvi_ros.core.loop_delay.identify_loop_delay` takes the delay from the
+drive to the measured output from the record: the prediction horizon of the
+runs with prediction.
+"""
+
+
+def delay_run_setpoint(t, run=DELAY_RUN):
+    """
+    Return the delay run's setpoint, an open-loop drive in metres.
+
+    Parameters
+    ----------
+    t : array_like
+        Time [s].
+    run : dict, optional
+        The run, as ``DELAY_RUN``; the open-loop law divides the setpoint
+        by the same ``nominal_k_v``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Setpoint [m]: the levels, held ``hold_s`` each.
+
+    """
+    return run['nominal_k_v'] * steps(t, run['levels_v'], run['hold_s'])
+
+
+def delay_run_samples(run=DELAY_RUN, dt=1e-4):
+    """
+    Return the number of samples of the delay run: every level held once.
+
+    Parameters
+    ----------
+    run : dict, optional
+        The run, as ``DELAY_RUN``.
+    dt : float, optional
+        Sample period [s].
+
+    Returns
+    -------
+    int
+        Samples.
+
+    """
+    return int(round(len(run['levels_v']) * run['hold_s'] / dt))
 
 
 def identification_setpoint(t, drive=IDENTIFICATION_DRIVE):

@@ -12,9 +12,18 @@ nodes with SIGINT, and reads the bag back:
 2. identification from that bag with :func:`hvi_ros.bags.identify_bag`,
    the same code as ``hvi-identify``: ``identified_params.yaml`` and
    ``identification_report.json``;
-3. one run per entry of :data:`~hvi_ros.experiment.design.EXPERIMENT_ROWS`
+3. delay run (open loop, voltage steps): bag ``bags/delay``, from which
+   :func:`hvi_ros.core.loop_delay.identify_loop_delay` takes the loop's
+   delay, message ``k`` of ``drive_voltage`` against message ``k`` of
+   ``measured_displacement``;
+4. one run per entry of :data:`~hvi_ros.experiment.design.EXPERIMENT_ROWS`
    with the identified model given to the compensator and the controller
-   (the plant keeps its own truth): bags ``bags/<run>``.
+   (the plant keeps its own truth) and, where the row removes the loop
+   delay, the identified delay as the compensator's prediction horizon or
+   the reference generator's preview horizon: bags ``bags/<run>``. The
+   rows compare message ``k`` of ``displacement_setpoint`` with message
+   ``k`` of ``displacement`` and of ``measured_displacement``, all of the
+   instant ``t_k``.
 
 The same runs are also made with the offline loop; the report gives the
 largest difference between the two (lockstep determinism).
@@ -26,11 +35,12 @@ import time
 
 from hvi_ros.bags import read_float64_topics
 from hvi_ros.bags.identify_bag import identify_bag, params_yaml
-from hvi_ros.core.closed_loop import build_loop, run_closed_loop
-from hvi_ros.core.presets import (
-    CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TEST, paper_test_setpoint,
+from hvi_ros.core.loop_delay import identify_loop_delay
+from hvi_ros.core.presets import CALIBRATED_PLANT, PAPER_TEST
+from hvi_ros.experiment.design import (
+    DELAY_REMOVAL, DELAY_RUN, delay_run_samples, EXPERIMENT_ROWS, ROW_LABELS,
 )
-from hvi_ros.experiment.design import EXPERIMENT_ROWS, ROW_LABELS
+from hvi_ros.experiment.offline import paper_test_run, paper_test_times, TEST_START_VOLTAGE
 from hvi_ros.experiment.report import table_row
 from hvi_ros.files import write_files_atomically, write_json_atomically
 from hvi_ros.ros.graph_processes import GRAPH_NODES, NodeProcess, ros_environment, start_graph
@@ -148,21 +158,34 @@ def record_lockstep_run(env, bag, steps, parameters, nodes=GRAPH_NODES, say=prin
         raise RuntimeError(f'{label}: nodes ended with {failed}:\n{details}')
 
 
-def _read_run(bag, steps):
-    """Read a run's bag; every sample must be there."""
-    recorded = read_float64_topics(bag, ['displacement_setpoint', 'displacement',
-                                         'drive_voltage'])
+_TEST_TOPICS = ('displacement_setpoint', 'displacement', 'measured_displacement',
+                'drive_voltage')
+
+
+def _read_run(bag, steps, topics=_TEST_TOPICS):
+    """Read a run's bag; the first ``steps`` messages of every topic must be there."""
+    recorded = read_float64_topics(bag, list(topics))
     short = {topic: series.values.size for topic, series in recorded.items()
-             if series.values.size < steps + (topic == 'displacement')}
+             if series.values.size < steps}
     if short:
         raise RuntimeError(f'{bag}: the bag misses samples of a {steps}-sample run: {short}')
-    return recorded
+    return {topic: series.values[:steps] for topic, series in recorded.items()}
 
 
-def _offline_run(model, feedforward, mode, y_d, v_start):
-    loop = build_loop(CALIBRATED_PLANT, DEFAULT_SENSOR, model, DEFAULT_PI, feedforward, mode,
-                      v_start=v_start)
-    return run_closed_loop(loop, y_d, CALIBRATED_PLANT.dt)
+def _row_parameters(name, model, reference, horizon):
+    """Node parameters of one row of the paper's test."""
+    feedforward, mode, removal = EXPERIMENT_ROWS[name]
+    model_values = {**model.to_dict(), 'initial_voltage': TEST_START_VOLTAGE}
+    return {
+        'plant_simulator': {'initial_voltage': TEST_START_VOLTAGE},
+        'reference_generator': {**reference, 'publish_preview': removal == 'preview',
+                                'preview_samples': horizon},
+        'feedforward_compensator': {
+            **model_values, 'method': 'inverse' if feedforward == 'none' else feedforward,
+            'prediction_samples': horizon if removal == 'prediction' else 0.0,
+            'preview': removal == 'preview'},
+        'hybrid_controller': {**model_values, 'mode': mode},
+    }
 
 
 def run_graph(output, identification, say, domain_id):
@@ -185,9 +208,11 @@ def run_graph(output, identification, say, domain_id):
     -------
     dict
         ``rows`` (Table 1), ``model`` (identified BoucWenParams),
-        ``identification`` (its report as a dict), ``series`` (per run:
-        ``t``, ``y_d``, ``y_a``, ``v``), ``id_record`` (``v``, ``y``) and
-        ``lockstep_vs_offline`` (largest relative difference of the drive).
+        ``identification`` (its report as a dict), ``loop_delay`` (the
+        identified delay, :class:`~hvi_ros.core.loop_delay.LoopDelay` as a
+        dict), ``series`` (per run: ``t``, ``y_d``, ``y_a``, ``y_m``,
+        ``v``), ``id_record`` (``v``, ``y``) and ``lockstep_vs_offline``
+        (largest relative difference of the drive).
 
     """
     env = ros_environment(domain_id)
@@ -197,7 +222,8 @@ def run_graph(output, identification, say, domain_id):
     drive = identification
     id_steps = int(round(drive['cycles'] / drive['frequency_hz'] / dt))
     nominal = drive['nominal_k_v']
-    say(f'[1/3] identification run through the ROS graph: {id_steps} samples, open loop')
+    open_loop_nodes = [node for node in GRAPH_NODES if node != 'feedforward_compensator']
+    say(f'[1/4] identification run through the ROS graph: {id_steps} samples, open loop')
     id_bag = os.path.join(bags, 'identification')
     record_lockstep_run(env, id_bag, id_steps, {
         'plant_simulator': {'initial_voltage': drive['v_low']},
@@ -206,9 +232,8 @@ def run_graph(output, identification, say, domain_id):
             0.5 * (drive['v_high'] - drive['v_low']), drive['frequency_hz']),
         'hybrid_controller': {'mode': 'open_loop', 'k_v': nominal, 'y0': 0.0,
                               'initial_voltage': drive['v_low']},
-    }, [node for node in GRAPH_NODES if node != 'feedforward_compensator'], say,
-        'identification run')
-    say(f'[2/3] identifying from {id_bag} (drive_voltage, measured_displacement, '
+    }, open_loop_nodes, say, 'identification run')
+    say(f'[2/4] identifying from {id_bag} (drive_voltage, measured_displacement, '
         'paired by sequence)')
     found = identify_bag(id_bag, method='nls', align='sequence')
     model = found.report.result.params
@@ -216,36 +241,44 @@ def run_graph(output, identification, say, domain_id):
     write_json_atomically(os.path.join(output, 'identification_report.json'), found.to_dict())
     say(f'      {found.report.chosen}: fit RMS {found.report.result.rms_error_m * 1e6:.4f} um '
         f'over {found.n_samples} samples')
-    v_start = PAPER_TEST['v_mean'] - PAPER_TEST['v_amplitude']
+    delay_steps = delay_run_samples(DELAY_RUN, dt)
+    say(f'[3/4] delay run through the ROS graph: {delay_steps} samples of voltage steps')
+    delay_bag = os.path.join(bags, 'delay')
+    first = DELAY_RUN['levels_v'][0]
+    record_lockstep_run(env, delay_bag, delay_steps, {
+        'plant_simulator': {'initial_voltage': first},
+        'reference_generator': {
+            'kind': 'steps', 'step_duration_s': DELAY_RUN['hold_s'],
+            'step_levels_m': [DELAY_RUN['nominal_k_v'] * level
+                              for level in DELAY_RUN['levels_v']]},
+        'hybrid_controller': {'mode': 'open_loop', 'k_v': DELAY_RUN['nominal_k_v'],
+                              'y0': 0.0, 'initial_voltage': first},
+    }, open_loop_nodes, say, 'delay run')
+    recorded = _read_run(delay_bag, delay_steps, ('drive_voltage', 'measured_displacement'))
+    delay = identify_loop_delay(recorded['drive_voltage'], recorded['measured_displacement'])
+    say(f'      loop delay {delay.samples:.4f} samples over {delay.steps} steps')
     steps = int(round(PAPER_TEST['cycles'] / PAPER_TEST['frequency_hz'] / dt))
     reference = _sine_setpoint(model.k_v, model.y0, PAPER_TEST['v_mean'],
                                PAPER_TEST['v_amplitude'], PAPER_TEST['frequency_hz'])
-    t = np.arange(steps) * dt
-    y_d_offline = paper_test_setpoint(t, model.k_v, model.y0)
+    t = paper_test_times(dt)
     rows, series, worst = [], {}, 0.0
-    for index, (name, (feedforward, mode)) in enumerate(EXPERIMENT_ROWS.items(), 1):
-        say(f'[3/3] run {index}/{len(EXPERIMENT_ROWS)} through the ROS graph: '
-            f'{ROW_LABELS[name]}')
-        model_values = {**model.to_dict(), 'initial_voltage': v_start}
+    for index, name in enumerate(EXPERIMENT_ROWS, 1):
+        say(f'[4/4] run {index}/{len(EXPERIMENT_ROWS)} through the ROS graph: '
+            f'{ROW_LABELS[name]}, loop delay removed by '
+            f'{DELAY_REMOVAL[EXPERIMENT_ROWS[name][2]]}')
         bag = os.path.join(bags, name)
-        record_lockstep_run(env, bag, steps, {
-            'plant_simulator': {'initial_voltage': v_start},
-            'reference_generator': reference,
-            'feedforward_compensator': {
-                **model_values, 'method': 'inverse' if feedforward == 'none' else feedforward},
-            'hybrid_controller': {**model_values, 'mode': mode},
-        }, GRAPH_NODES, say, name)
+        record_lockstep_run(env, bag, steps,
+                            _row_parameters(name, model, reference, delay.samples),
+                            GRAPH_NODES, say, name)
         recorded = _read_run(bag, steps)
-        y_d = recorded['displacement_setpoint'].values[:steps]
-        # displacement[k + 1] is the output at the end of sample k's interval.
-        y_a = recorded['displacement'].values[1:steps + 1]
-        v = recorded['drive_voltage'].values[:steps]
-        rows.append(table_row(name, y_d, y_a, v, steps // 2))
-        series[name] = {'t': t, 'y_d': y_d, 'y_a': y_a, 'v': v}
-        offline = _offline_run(model, feedforward, mode, y_d_offline, v_start)
+        # Message k of every topic is of the instant t_k: the same instant.
+        y_d, y_a, y_m, v = (recorded[topic] for topic in _TEST_TOPICS)
+        rows.append(table_row(name, y_d, y_a, y_m, steps // 2))
+        series[name] = {'t': t, 'y_d': y_d, 'y_a': y_a, 'y_m': y_m, 'v': v}
+        offline = paper_test_run(model, name, delay.samples, t)
         worst = max(worst, float(np.max(np.abs(offline.v - v)) / np.max(np.abs(offline.v))))
     id_series = read_float64_topics(id_bag, ['drive_voltage', 'measured_displacement'])
     return {'rows': rows, 'model': model, 'identification': found.to_dict(),
-            'series': series, 'lockstep_vs_offline': worst,
+            'loop_delay': delay.to_dict(), 'series': series, 'lockstep_vs_offline': worst,
             'id_record': {'v': id_series['drive_voltage'].values[:id_steps - 1],
                           'y': id_series['measured_displacement'].values[1:id_steps]}}

@@ -54,32 +54,38 @@ def plot_identification(v, y, y_model, k_v, y0, path):
     plt.close(figure)
 
 
-def plot_run(t, y_d, y_a, v, title, path):
+def plot_run(t, y_d, y_a, y_m, v, title, path):
     """
     Save a run's figure: time response, error, linearity and drive loop.
+
+    Every panel pairs the series at the same instant: sample ``k`` of each
+    is of ``t_k``, as eqs. (22)-(23) compare them.
 
     Parameters
     ----------
     t : array_like
         Time [s].
-    y_d, y_a : array_like
-        Setpoint and true output [m].
+    y_d, y_a, y_m : array_like
+        Setpoint, true output and measured output [m].
     v : array_like
-        Drive voltage [V].
+        Drive voltage computed at each instant [V].
     title : str
         Figure title.
     path : str
         PNG file to write.
 
     """
-    t, y_d, y_a, v = (np.asarray(x, dtype=float) for x in (t, y_d, y_a, v))
+    t, y_d, y_a, y_m, v = (np.asarray(x, dtype=float) for x in (t, y_d, y_a, y_m, v))
     figure, axes = plt.subplots(1, 4, figsize=(18, 4.2))
     axes[0].plot(t * 1e3, y_d * _UM, lw=1.0, label='desired $y_d$')
     axes[0].plot(t * 1e3, y_a * _UM, lw=0.8, ls='--', label='actual $y_a$')
     axes[0].set(xlabel='time [ms]', ylabel='displacement [um]', title='(a) output')
     axes[0].legend()
-    axes[1].plot(t * 1e3, (y_a - y_d) * _UM, lw=0.8)
-    axes[1].set(xlabel='time [ms]', ylabel='error [um]', title='(b) error $y_a - y_d$')
+    axes[1].plot(t * 1e3, (y_m - y_d) * _UM, lw=0.6, alpha=0.6, label='measured $y_m - y_d$')
+    axes[1].plot(t * 1e3, (y_a - y_d) * _UM, lw=0.9, label='true $y_a - y_d$')
+    axes[1].set(xlabel='time [ms]', ylabel='error [um]',
+                title='(b) error at the same instant')
+    axes[1].legend()
     axes[2].plot(y_d * _UM, y_a * _UM, lw=0.8, label='actual')
     span = np.array([y_d.min(), y_d.max()]) * _UM
     axes[2].plot(span, span, lw=0.8, ls=':', color='k', label='linear')

@@ -1,50 +1,56 @@
 """
 Table 1 of the experiment: rows, JSON and Markdown beside the paper's numbers.
 
-A row is computed from a run's time series (setpoint, true output and drive
-voltage), whichever way the run was made: the offline loop or the ROS graph
-recorded to a bag.
+A row is computed from a run's time series (setpoint, true output and its
+measurement, sample ``k`` of each of the same instant ``t_k``), whichever
+way the run was made: the offline loop or the ROS graph recorded to a bag,
+message ``k`` of ``displacement_setpoint`` against message ``k`` of
+``displacement`` and of ``measured_displacement``. Eqs. (22)-(23) are
+applied as the paper writes them, output and setpoint of the same instant,
+so the loop's delay counts as error.
 """
 
 import os
 
 from hvi_ros.core.bouc_wen import simulate_output
-from hvi_ros.core.metrics import summarize
+from hvi_ros.core.metrics import tracking_metrics
 from hvi_ros.core.presets import CALIBRATED_PLANT, PAPER_TEST
 from hvi_ros.experiment import plots
 from hvi_ros.experiment.design import (
-    IDENTIFICATION_DRIVE, PAPER_ROW_OF, PAPER_TABLE1, ROW_LABELS,
+    DELAY_REMOVAL, DELAY_RUN, EXPERIMENT_ROWS, IDENTIFICATION_DRIVE, PAPER_ROW_OF, PAPER_TABLE1,
+    ROW_LABELS,
 )
 from hvi_ros.files import write_json_atomically
 
 __all__ = ['format_table', 'table_row', 'write_outputs', 'write_table']
 
 
-def table_row(control, y_d, y_a, v, settle_samples):
+def table_row(control, y_d, y_a, y_m, settle_samples):
     """
     Return one row of the table from a run's series.
 
     Parameters
     ----------
     control : str
-        Run name, a key of ``ROW_LABELS``.
-    y_d, y_a : array_like
-        Setpoint and true output, aligned sample by sample [m].
-    v : array_like
-        Drive voltage of the same samples [V].
+        Run name, a key of ``EXPERIMENT_ROWS``.
+    y_d, y_a, y_m : array_like
+        Setpoint, true output and measured output, sample ``k`` of each of
+        the same instant [m].
     settle_samples : int
         Leading samples left out as settling.
 
     Returns
     -------
     dict
-        ``control``, ``max_error_m``, ``nonlinearity_pct``, ``rms_error_m``
-        and ``hysteresis_width_m``.
+        ``control``, ``delay_removal`` and, for ``true`` and ``measured``,
+        ``max_error_m``, ``nonlinearity_pct`` and ``rms_error_m``.
 
     """
     keep = slice(settle_samples, None)
-    metrics = summarize(y_d[keep], y_a[keep], v=v[keep])
-    return {'control': control, **{key: float(value) for key, value in metrics.items()}}
+    metrics = tracking_metrics(y_d[keep], y_a[keep], y_m[keep])
+    return {'control': control, 'delay_removal': EXPERIMENT_ROWS[control][2],
+            **{output: {key: float(value) for key, value in values.items()}
+               for output, values in metrics.items()}}
 
 
 def format_table(rows):
@@ -59,19 +65,26 @@ def format_table(rows):
     Returns
     -------
     str
-        Markdown, errors in micrometres.
+        Markdown: for the true and the measured output the maximum error
+        (eq. 22) [um], the non-linearity (eq. 23) [%] and the RMS error
+        [um], then the paper's.
 
     """
-    lines = ['| control | max error [um] | non-linearity [%] | RMS error [um] '
+    lines = ['| control | loop delay removed by | true: max error [um] '
+             '| true: non-linearity [%] | true: RMS [um] | measured: max error [um] '
+             '| measured: non-linearity [%] | measured: RMS [um] '
              '| paper: max error [um] | paper: non-linearity [%] |',
-             '| --- | ---: | ---: | ---: | ---: | ---: |']
+             '| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
     for row in rows:
         paper = PAPER_TABLE1.get(PAPER_ROW_OF.get(row['control'], ''))
         paper_cells = (f'{paper["max_error_m"] * 1e6:.4g} | {paper["nonlinearity_pct"]:.4g}'
                        if paper else '- | -')
+        cells = ' | '.join(f'{row[output]["max_error_m"] * 1e6:.4f} '
+                           f'| {row[output]["nonlinearity_pct"]:.3f} '
+                           f'| {row[output]["rms_error_m"] * 1e6:.4f}'
+                           for output in ('true', 'measured'))
         lines.append(f'| {ROW_LABELS.get(row["control"], row["control"])} '
-                     f'| {row["max_error_m"] * 1e6:.4f} | {row["nonlinearity_pct"]:.3f} '
-                     f'| {row["rms_error_m"] * 1e6:.4f} | {paper_cells} |')
+                     f'| {DELAY_REMOVAL[row["delay_removal"]]} | {cells} | {paper_cells} |')
     return '\n'.join(lines) + '\n'
 
 
@@ -100,8 +113,7 @@ def write_table(folder, rows, identified, plant, extra=None):
     """
     json_path = os.path.join(folder, 'table1.json')
     md_path = os.path.join(folder, 'table1.md')
-    units = {'max_error_m': 'm', 'rms_error_m': 'm', 'hysteresis_width_m': 'm',
-             'nonlinearity_pct': '%'}
+    units = {'max_error_m': 'm', 'rms_error_m': 'm', 'nonlinearity_pct': '%'}
     write_json_atomically(json_path, {'rows': rows, 'identified': identified, 'plant': plant,
                                       'units': units, **(extra or {})})
     with open(md_path, 'w') as stream:
@@ -132,8 +144,12 @@ def write_outputs(output, results, source):
     """
     model = results['model']
     extra = {'source': source, 'identification': results['identification'],
+             'loop_delay_samples': results['loop_delay'],
              'settle': 'the first half of each run is left out',
-             'paper_test': PAPER_TEST, 'identification_drive': IDENTIFICATION_DRIVE}
+             'metrics': 'eqs. (22)-(23) and the RMS error, output and setpoint of the same '
+                        'instant, of the true output and of the sensor reading',
+             'paper_test': PAPER_TEST, 'identification_drive': IDENTIFICATION_DRIVE,
+             'delay_run': DELAY_RUN}
     if 'lockstep_vs_offline' in results:
         extra['lockstep_vs_offline_max_relative_difference'] = results['lockstep_vs_offline']
     paths = write_table(output, results['rows'], model.to_dict(),
@@ -144,6 +160,8 @@ def write_outputs(output, results, source):
     plots.plot_identification(v_id, y_id, simulate_output(v_id, model, v0=v_id[0]),
                               model.k_v, model.y0, os.path.join(folder, 'identification.png'))
     for name, run in results['series'].items():
-        plots.plot_run(run['t'], run['y_d'], run['y_a'], run['v'], ROW_LABELS[name],
+        removal = DELAY_REMOVAL[EXPERIMENT_ROWS[name][2]]
+        plots.plot_run(run['t'], run['y_d'], run['y_a'], run['y_m'], run['v'],
+                       f'{ROW_LABELS[name]}; loop delay removed by {removal}',
                        os.path.join(folder, f'{name}.png'))
     return paths

@@ -12,6 +12,8 @@ from hvi_ros.experiment.design import EXPERIMENT_ROWS
 import numpy as np
 import pytest
 
+# The experiment's six controls (feedforward, mode); the delay is set here.
+CONTROLS = {name: row[:2] for name, row in EXPERIMENT_ROWS.items() if row[2] == 'none'}
 DT = CALIBRATED_PLANT.dt
 T = np.arange(int(PAPER_TEST['cycles'] / PAPER_TEST['frequency_hz'] / DT)) * DT
 V_START = PAPER_TEST['v_mean'] - PAPER_TEST['v_amplitude']
@@ -31,7 +33,7 @@ LOOP_DELAY = float(-np.angle(np.linalg.solve(_Z * np.eye(3) - AD, BD)[1])
 
 def _run(row, model=MODEL, sensor=DEFAULT_SENSOR, preview=None, plant=CALIBRATED_PLANT,
          **kwargs):
-    feedforward, mode = EXPERIMENT_ROWS[row]
+    feedforward, mode = CONTROLS[row]
     loop = build_loop(plant, sensor, model, DEFAULT_PI, feedforward, mode,
                       v_start=V_START, **kwargs)
     if preview is not None:
@@ -47,7 +49,7 @@ def _true_metrics(result):
 @pytest.fixture(scope='module')
 def rows():
     return {row: _true_metrics(_run(row, prediction_samples=LOOP_DELAY))
-            for row in EXPERIMENT_ROWS}
+            for row in CONTROLS}
 
 
 def test_the_loop_delay_is_that_of_the_mode_and_the_hold():
@@ -77,14 +79,14 @@ def test_ordering_open_loop_feedforward_hybrid(rows):
 
 
 def test_drive_stays_within_the_amplifier_limits():
-    for row in EXPERIMENT_ROWS:
+    for row in CONTROLS:
         v = _run(row).v
         assert v.min() >= CALIBRATED_PLANT.v_min and v.max() <= CALIBRATED_PLANT.v_max
 
 
 @pytest.mark.parametrize('with_preview', [False, True])
 def test_stepping_the_objects_equals_the_compiled_loop(with_preview):
-    feedforward, mode = EXPERIMENT_ROWS['hybrid']
+    feedforward, mode = CONTROLS['hybrid']
     y_d = paper_test_setpoint(T[:400], MODEL.k_v)
     preview = paper_test_setpoint(T[:400] + 0.5 * DT, MODEL.k_v) if with_preview else None
     settings = {'v_start': V_START, 'prediction_samples': 0.5}

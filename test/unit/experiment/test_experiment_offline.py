@@ -1,12 +1,51 @@
-"""The offline experiment writes Table 1 with the paper's ordering."""
+"""
+The offline experiment: Table 1 at the same instant, its goals, and a pin of every row.
+
+The pins are what ``hvi-experiment --offline`` prints (true and measured
+output: max error [um], non-linearity [%], RMS error [um]); the runs are
+deterministic. A row 5 % off its pin fails, so a regression of 10 % cannot
+pass unseen; an improvement fails too, and then the pins, the README's
+table and the claims around it are brought up to date together.
+"""
 
 import json
 
-from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
+from hvi_ros.core.plant import linear_discretization
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, PAPER_TEST
 from hvi_ros.experiment.cli import main
 from hvi_ros.experiment.design import EXPERIMENT_ROWS, PAPER_TABLE1
 from hvi_ros.experiment.report import format_table
+import numpy as np
 import pytest
+
+PINNED = {
+    'open_loop': {
+        'true': (2.816, 11.21, 2.133), 'measured': (2.818, 11.22, 2.133)},
+    'feedforward_paper': {
+        'true': (1.055, 3.819, 0.6765), 'measured': (1.057, 3.825, 0.6761)},
+    'feedforward_paper_predicted': {
+        'true': (0.7396, 2.677, 0.4523), 'measured': (0.7395, 2.676, 0.4519)},
+    'feedforward_inverse': {
+        'true': (0.3725, 1.338, 0.2491), 'measured': (0.3755, 1.349, 0.2488)},
+    'feedforward_inverse_predicted': {
+        'true': (0.04865, 0.1748, 0.02316), 'measured': (0.05288, 0.19, 0.02317)},
+    'pi_only': {
+        'true': (1.106, 3.974, 0.7877), 'measured': (1.112, 3.995, 0.7873)},
+    'hybrid_paper': {
+        'true': (0.212, 0.7608, 0.08095), 'measured': (0.2118, 0.7602, 0.08085)},
+    'hybrid_paper_predicted': {
+        'true': (0.1739, 0.6248, 0.0627), 'measured': (0.1738, 0.6244, 0.06265)},
+    'hybrid': {
+        'true': (0.06677, 0.2396, 0.02515), 'measured': (0.0703, 0.2523, 0.02541)},
+    'hybrid_predicted': {
+        'true': (0.01596, 0.05732, 0.004931), 'measured': (0.0213, 0.0765, 0.006811)},
+    'hybrid_previewed': {
+        'true': (0.01599, 0.05745, 0.004951), 'measured': (0.0213, 0.0765, 0.006813)},
+}
+"""Every row of the offline experiment: (max error [um], non-linearity [%], RMS [um])."""
+
+_METRICS = ('max_error_m', 'nonlinearity_pct', 'rms_error_m')
+_SCALE = (1e6, 1.0, 1e6)
 
 
 @pytest.fixture(scope='module')
@@ -16,22 +55,64 @@ def table(tmp_path_factory):
     return folder, json.loads((folder / 'table1.json').read_text())
 
 
-def test_every_run_has_a_row_with_the_paper_metrics(table):
+@pytest.fixture(scope='module')
+def rows(table):
+    return {row['control']: row for row in table[1]['rows']}
+
+
+def test_every_run_has_a_row_of_true_and_measured_metrics(table):
     _, document = table
     assert [row['control'] for row in document['rows']] == list(EXPERIMENT_ROWS)
     for row in document['rows']:
-        assert set(row) >= {'control', 'max_error_m', 'nonlinearity_pct', 'rms_error_m'}
-        assert row['nonlinearity_pct'] > 0
+        assert row['delay_removal'] == EXPERIMENT_ROWS[row['control']][2]
+        for output in ('true', 'measured'):
+            assert set(row[output]) == set(_METRICS)
+            assert row[output]['nonlinearity_pct'] > 0
 
 
-def test_targets_of_the_paper_are_met(table):
+@pytest.mark.parametrize('control', list(PINNED))
+def test_every_row_stays_at_its_pin(rows, control):
+    for output in ('true', 'measured'):
+        found = tuple(rows[control][output][name] * scale
+                      for name, scale in zip(_METRICS, _SCALE))
+        assert found == pytest.approx(PINNED[control][output], rel=0.05), output
+
+
+def test_every_row_is_pinned():
+    assert list(PINNED) == list(EXPERIMENT_ROWS)
+
+
+def test_goals_at_the_same_instant_on_the_true_output(rows):
+    # Hybrid with prediction alone (no preview): <= 0.10 %, the paper 0.26 %.
+    assert rows['hybrid_predicted']['true']['nonlinearity_pct'] <= 0.10
+    assert rows['feedforward_inverse_predicted']['true']['nonlinearity_pct'] <= 1.0
+    # The uncompensated row is the paper's first row, which the plant is
+    # calibrated to.
+    assert rows['open_loop']['true']['nonlinearity_pct'] == pytest.approx(
+        PAPER_TABLE1['open_loop']['nonlinearity_pct'], rel=0.02)
+
+
+def test_prediction_is_what_removes_the_loop_delay(rows):
+    for without, predicted in (('feedforward_inverse', 'feedforward_inverse_predicted'),
+                               ('hybrid', 'hybrid_predicted')):
+        assert (rows[predicted]['true']['max_error_m']
+                < 0.5 * rows[without]['true']['max_error_m'])
+    # Preview of the known trajectory does no better than prediction here.
+    assert rows['hybrid_previewed']['true']['max_error_m'] == pytest.approx(
+        rows['hybrid_predicted']['true']['max_error_m'], rel=0.05)
+
+
+def test_identified_loop_delay_is_that_of_the_plant(table):
+    # Independent reference: the delay of the plant's linear part (mode,
+    # hold, creep) at 60 Hz, from its discrete state space.
     _, document = table
-    rows = {row['control']: row for row in document['rows']}
-    assert rows['open_loop']['nonlinearity_pct'] == pytest.approx(
-        PAPER_TABLE1['open_loop']['nonlinearity_pct'], rel=0.05)
-    assert rows['feedforward_inverse']['nonlinearity_pct'] <= (
-        PAPER_TABLE1['feedforward']['nonlinearity_pct'])
-    assert rows['hybrid']['nonlinearity_pct'] <= PAPER_TABLE1['hybrid']['nonlinearity_pct']
+    plant, dt = CALIBRATED_PLANT, CALIBRATED_PLANT.dt
+    ad, bd = linear_discretization(plant.natural_frequency_hz, plant.damping_ratio,
+                                   plant.creep_gain, plant.creep_time_constant_s, dt)
+    w = 2 * np.pi * PAPER_TEST['frequency_hz'] * dt
+    response = np.linalg.solve(np.exp(1j * w) * np.eye(3) - ad, bd)[1]
+    assert document['loop_delay_samples']['samples'] == pytest.approx(
+        -np.angle(response) / w, abs=0.01)
 
 
 def test_identified_model_is_not_the_truth_but_close(table):
