@@ -45,7 +45,7 @@ from hvi_ros.ros.timing import TIME_MODES
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult,
 )
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.parameter import Parameter
 
 __all__ = [
@@ -328,7 +328,7 @@ class NodeParameters:
 
         """
         try:
-            values = {name: spec.check(self._node.get_parameter(name).value)
+            values = {name: spec.check(self._value(name))
                       for name, spec in self._specs.items()}
             candidate = self._build(dict(values))
             if self._check_start is not None:
@@ -337,6 +337,13 @@ class NodeParameters:
             raise ParameterError(error, self._logger_name) from None
         self.values, self.candidate, self.loaded = values, candidate, True
         return candidate
+
+    def _value(self, name):
+        try:
+            return self._node.get_parameter(name).value
+        except ParameterUninitializedException:
+            # A read-only empty string array, declared by type, has no value.
+            return None
 
     def current(self, name):
         """
@@ -359,7 +366,7 @@ class NodeParameters:
 
         """
         try:
-            return self._specs[name].check(self._node.get_parameter(name).value)
+            return self._specs[name].check(self._value(name))
         except ValueError as error:
             raise ParameterError(error, self._logger_name) from None
 
