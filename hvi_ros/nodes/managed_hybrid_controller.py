@@ -13,10 +13,14 @@ the drive at most ``max_slew_rate`` per second.
 
 Parameters beyond the unmanaged node's: ``rest_voltage`` [V] and
 ``fault_timeout_s`` [s]: while active in ``pi`` or ``hybrid``, a
-measurement that stays absent or stale for longer than that (the
-unmanaged node rides it out on feedforward plus the frozen integral) is a
-fault: the node parks the drive at ``rest_voltage`` through error
-processing and ends unconfigured. ``time_mode`` must be ``realtime``.
+measurement that has been received and then stays away (or is rejected)
+for longer than that, counted from the activation at the earliest, is a
+fault (the unmanaged node rides it out on feedforward plus the frozen
+integral): the node parks the drive at ``rest_voltage`` through error
+processing and ends unconfigured. A sensor that has not published yet (a
+graph still starting) is not a fault: the node runs stale, as the
+unmanaged one does, and says so on ``/diagnostics``. ``time_mode`` must be
+``realtime``.
 """
 
 import sys
@@ -98,10 +102,11 @@ class ManagedHybridController(ManagedDrive, HybridController):
         if timeout_s <= 0.0 or not self._needs_measurement:
             return
         received = self._received_ns[_MEASUREMENT]
-        now_ns = self.get_clock().now().nanoseconds
+        if received is None:
+            return  # no sensor yet (still starting): stale mode, reported, not a fault
         # Counted from the activation at the earliest.
-        since = max(received or 0, self._active_since_ns)
-        if now_ns - since > timeout_s * 1e9:
+        since = max(received, self._active_since_ns)
+        if self.get_clock().now().nanoseconds - since > timeout_s * 1e9:
             self._fail(f'no fresh measured_displacement for more than {timeout_s:g} s')
 
 

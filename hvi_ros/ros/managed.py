@@ -29,7 +29,7 @@ publisher, so no drive leaves the node outside the active state.
   sample if ``max_slew_rate`` is 0), answers the service after the last
   sample, then stops publishing. ``rest_voltage`` is then the held drive.
 * **error processing** (a transition that fails with an error, or a fault
-  while active: an input lost or rejected for longer than
+  while active: an input that was there lost or rejected for longer than
   ``fault_timeout_s``, after which the node deactivates itself with an
   error): the same ramp if the output was live, then the topics and core
   objects go and the node is unconfigured, ready to be configured again.
