@@ -143,18 +143,22 @@ class NodeProcess:
         As for :func:`node_command`.
     parameters : mapping, optional
         Parameter values by name; they override the files.
+    node_name : str, optional
+        Name of the node the module runs, if not the module's (the managed
+        variants run ``hybrid_controller`` from ``managed_hybrid_controller``),
+        for the entries that make ``parameters`` override the files.
 
     """
 
     def __init__(self, node, env, namespace='', parameters=None, params_files=(), remaps=(),
-                 python_options=(), executor=None):
+                 python_options=(), executor=None, node_name=None):
         self.node = node
         self._folder = tempfile.TemporaryDirectory()
         params_files = list(params_files)
         if params_files and parameters:
             path = os.path.join(self._folder.name, 'parameters.yaml')
             with open(path, 'w') as stream:
-                stream.write(f'/**/{node}:\n  ros__parameters:\n' + ''.join(
+                stream.write(f'/**/{node_name or node}:\n  ros__parameters:\n' + ''.join(
                     f'    {name}: {format_value(value)}\n' for name, value in parameters.items()))
             params_files.append(path)
             parameters = None

@@ -1,0 +1,124 @@
+"""
+Tests of the platform description: reading, checking, and the parameters each leg's nodes get.
+
+The leg nodes are built in this process with the command line that the
+launch file and :func:`hvi_ros.ros.platform.start_platform` give them
+(the common file, then the leg's file, in the leg's namespace), in this
+module's own ROS domain.
+"""
+
+from pathlib import Path
+
+from hvi_ros.nodes.managed_feedforward_compensator import ManagedFeedforwardCompensator
+from hvi_ros.nodes.managed_hybrid_controller import ManagedHybridController
+from hvi_ros.ros.platform import (
+    LEG_EXECUTABLES, LEG_TOPICS, load_platform, OUTER_LOOP_TOPICS,
+)
+import pytest
+import rclpy
+from rclpy.lifecycle import TransitionCallbackReturn
+from ros_test_env import module_domain_id
+import yaml
+
+DOMAIN_ID = module_domain_id(__file__)
+CONFIG = Path(__file__).resolve().parents[3] / 'config'
+PLATFORM = load_platform(CONFIG / 'hvi_platform.yaml')
+
+
+def test_the_example_platform_has_three_legs_with_their_own_files():
+    assert [leg.name for leg in PLATFORM.legs] == ['leg_a', 'leg_b', 'leg_c']
+    assert [leg.namespace for leg in PLATFORM.legs] == ['/leg_a', '/leg_b', '/leg_c']
+    assert PLATFORM.namespace == '/platform'
+    assert PLATFORM.params_file == CONFIG / 'platform' / 'common.yaml'
+    assert [leg.params_file.name for leg in PLATFORM.legs] == [
+        'leg_a.yaml', 'leg_b.yaml', 'leg_c.yaml']
+
+
+def test_bring_up_order_puts_each_compensator_before_its_controller():
+    assert PLATFORM.managed_nodes() == [
+        '/leg_a/feedforward_compensator', '/leg_a/hybrid_controller',
+        '/leg_b/feedforward_compensator', '/leg_b/hybrid_controller',
+        '/leg_c/feedforward_compensator', '/leg_c/hybrid_controller']
+
+
+def test_the_recorder_records_every_leg_and_the_outer_loop():
+    topics = PLATFORM.recorder_topics('reference')
+    assert len(topics) == 3 * len(LEG_TOPICS) and '/leg_b/drive_voltage' in topics
+    outer = PLATFORM.recorder_topics('outer_loop')
+    assert outer[len(topics):] == [f'/platform/{name}' for name in OUTER_LOOP_TOPICS]
+
+
+def test_only_reference_setpoints_run_a_reference_per_leg():
+    assert PLATFORM.leg_executables('reference') == LEG_EXECUTABLES + ('reference_generator',)
+    assert PLATFORM.leg_executables('outer_loop') == LEG_EXECUTABLES
+    with pytest.raises(ValueError, match='setpoints must be one of'):
+        PLATFORM.leg_executables('joystick')
+
+
+def _write(tmp_path, platform):
+    (tmp_path / 'common.yaml').write_text('/**:\n  ros__parameters:\n    time_mode: realtime\n')
+    path = tmp_path / 'platform.yaml'
+    path.write_text(yaml.safe_dump({'platform': platform}))
+    return path
+
+
+LEG = {'name': 'leg_a', 'namespace': '/leg_a', 'params_file': 'common.yaml'}
+
+
+@pytest.mark.parametrize('platform, words', [
+    ({'namespace': '/p', 'params_file': 'common.yaml', 'legs': []}, 'at least one leg'),
+    ({'namespace': 'p', 'params_file': 'common.yaml', 'legs': [LEG]}, 'absolute namespace'),
+    ({'namespace': '/p', 'params_file': 'missing.yaml', 'legs': [LEG]}, 'no such file'),
+    ({'namespace': '/p', 'params_file': 'common.yaml', 'legs': [LEG, LEG]}, 'must be unique'),
+    ({'namespace': '/leg_a', 'params_file': 'common.yaml', 'legs': [LEG]}, 'must be unique'),
+    ({'namespace': '/p', 'params_file': 'common.yaml', 'legs': [{'name': 'x'}]},
+     'absolute namespace'),
+    ({'namespace': '/p', 'params_file': 'common.yaml', 'legs': [{'namespace': '/x'}]},
+     'needs a name'),
+])
+def test_bad_descriptions_are_refused_with_the_reason(tmp_path, platform, words):
+    with pytest.raises(ValueError, match=words):
+        load_platform(_write(tmp_path, platform))
+
+
+def test_a_file_without_the_platform_key_is_refused(tmp_path):
+    path = tmp_path / 'platform.yaml'
+    path.write_text('legs: []\n')
+    with pytest.raises(ValueError, match='top-level key must be platform'):
+        load_platform(path)
+
+
+@pytest.fixture
+def leg_node(monkeypatch):
+    """Build a leg's managed node with the files the platform gives it."""
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    built = []
+
+    def build(node_class, leg):
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=DOMAIN_ID, args=[
+            '--ros-args', '--params-file', str(PLATFORM.params_file),
+            '--params-file', str(leg.params_file)])
+        node = node_class(context=context, namespace=leg.namespace)
+        built.append((node, context))
+        return node
+
+    yield build
+    for node, context in built:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize('leg', PLATFORM.legs, ids=lambda leg: leg.name)
+def test_each_legs_managed_nodes_get_its_own_model_and_configure(leg_node, leg):
+    document = yaml.safe_load(leg.params_file.read_text())
+    model = document['/**/feedforward_compensator']['ros__parameters']
+    compensator = leg_node(ManagedFeedforwardCompensator, leg)
+    controller = leg_node(ManagedHybridController, leg)
+    for node in (compensator, controller):
+        assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+        assert node._node_parameters.values['time_mode'] == 'realtime'
+        assert node._node_parameters.values['rest_voltage'] == 75.0
+    assert {key: compensator._node_parameters.values[key] for key in model} == model
+    assert controller._node_parameters.values['k_v'] == model['k_v']
+    assert controller._node_parameters.values['sample_rate_hz'] == 100.0
