@@ -28,6 +28,7 @@ setup(
         ('share/' + PACKAGE_NAME, ['package.xml']),
         ('share/' + PACKAGE_NAME + '/launch', glob('launch/*.launch.py')),
         ('share/' + PACKAGE_NAME + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE_NAME + '/config/platform', glob('config/platform/*.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

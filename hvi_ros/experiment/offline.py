@@ -18,7 +18,8 @@ from hvi_ros.experiment.design import (
 from hvi_ros.experiment.report import table_row
 import numpy as np
 
-__all__ = ['TEST_START_VOLTAGE', 'paper_test_run', 'paper_test_times', 'run_offline']
+__all__ = ['TEST_START_VOLTAGE', 'identify_plant', 'paper_test_run', 'paper_test_times',
+           'run_offline']
 
 TEST_START_VOLTAGE = PAPER_TEST['v_mean'] - PAPER_TEST['v_amplitude']
 """Voltage the loop rests at before the paper's test, where its drive starts [V]."""
@@ -26,6 +27,37 @@ TEST_START_VOLTAGE = PAPER_TEST['v_mean'] - PAPER_TEST['v_amplitude']
 
 def _times(frequency_hz, cycles, dt):
     return np.arange(int(round(cycles / frequency_hz / dt))) * dt
+
+
+def identify_plant(plant, sensor=DEFAULT_SENSOR):
+    """
+    Run the identification drive on a simulated plant, open loop, and identify it.
+
+    Parameters
+    ----------
+    plant : hvi_ros.core.plant.PlantParams
+        The plant (its hysteresis is the truth).
+    sensor : hvi_ros.core.sensor.SensorParams, optional
+        The sensor that measures it.
+
+    Returns
+    -------
+    v, y : numpy.ndarray
+        The voltage held over each sample and the displacement measured at
+        its end [V], [m].
+    report : hvi_ros.core.identification.IdentificationReport
+        Both methods' results and the choice.
+
+    """
+    drive = IDENTIFICATION_DRIVE
+    nominal = plant.hysteresis.replace(k_v=drive['nominal_k_v'])
+    t_id = _times(drive['frequency_hz'], drive['cycles'], plant.dt)
+    loop = build_loop(plant, sensor, nominal, DEFAULT_PI, 'none', 'open_loop',
+                      v_start=drive['v_low'])
+    record = run_closed_loop(loop, identification_setpoint(t_id), plant.dt)
+    # The measurement at sample k + 1 shows the voltage held since sample k.
+    v_id, y_id = record.v[:-1], record.y_m[1:]
+    return v_id, y_id, identify(v_id, y_id, method='nls')
 
 
 def paper_test_times(dt=CALIBRATED_PLANT.dt):
@@ -99,13 +131,8 @@ def run_offline(say):
     nominal = plant.hysteresis.replace(k_v=drive['nominal_k_v'])
     t_id = _times(drive['frequency_hz'], drive['cycles'], dt)
     say(f'[1/4] identification run with the offline loop: {t_id.size} samples, open loop')
-    loop = build_loop(plant, DEFAULT_SENSOR, nominal, DEFAULT_PI, 'none', 'open_loop',
-                      v_start=drive['v_low'])
-    record = run_closed_loop(loop, identification_setpoint(t_id), dt)
-    # The measurement at sample k + 1 shows the voltage held since sample k.
-    v_id, y_id = record.v[:-1], record.y_m[1:]
     say('[2/4] identifying the Bouc-Wen parameters')
-    report = identify(v_id, y_id, method='nls')
+    v_id, y_id, report = identify_plant(plant)
     model = report.result.params
     say(f'      {report.chosen}: fit RMS {report.result.rms_error_m * 1e6:.4f} um')
     t_delay = np.arange(delay_run_samples(DELAY_RUN, dt)) * dt

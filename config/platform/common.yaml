@@ -1,0 +1,43 @@
+# Parameters every node of the example platform gets before its leg's file, SI units.
+#
+# Real time at 100 Hz: a leg is four rclpy processes, and on a 2-core machine
+# twelve of them (three legs) plus the outer loop use about a core and a half at
+# that rate (rclpy spends a few tenths of a millisecond of CPU per callback).
+# The PI gains are set for that rate (the defaults are for 10 kHz). Every leg
+# rests at 75 V, mid-stroke, and its managed nodes park there.
+
+/**:
+  ros__parameters:
+    # Managed nodes run in real time only [-]
+    time_mode: realtime
+    # Sample rate of every leg and of the outer loop [Hz]
+    sample_rate_hz: 100.0
+    # Voltage the legs rest at before the first sample [V]
+    initial_voltage: 75.0
+    # Period of the health reports on /diagnostics [s]
+    diagnostics_period_s: 1.0
+
+/**/hybrid_controller:
+  ros__parameters:
+    # Proportional gain on the error in volts [-]
+    p: 0.2
+    # Integral gain [1/s]: 0.2 per sample at 100 Hz
+    i: 20.0
+    # Samples between a drive and the measurement that shows it: in real time
+    # here the measurement comes about two samples after the drive [-]
+    setpoint_delay: 2
+    # Largest rate of change of the drive, also the parking ramp [V/s]
+    max_slew_rate: 1000.0
+    # Voltage of the parking ramp and while inactive [V]
+    rest_voltage: 75.0
+    # Age beyond which an input is stale: five samples [s]
+    sensor_timeout_s: 0.05
+    # Time the measurement may stay lost before the leg parks [s]
+    fault_timeout_s: 0.5
+
+/**/feedforward_compensator:
+  ros__parameters:
+    # Rate of the parking ramp [V/s]
+    max_slew_rate: 1000.0
+    # Voltage of the parking ramp and while inactive [V]
+    rest_voltage: 75.0
