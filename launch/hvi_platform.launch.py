@@ -1,0 +1,127 @@
+"""
+Launch a platform of several hvi_ros legs, each in its own namespace, in real time.
+
+The legs, their namespaces and their parameter files come from a platform
+file (``platform_file``, default the package's ``config/hvi_platform.yaml``,
+three legs; its format is described in :mod:`hvi_ros.ros.platform`). Each
+leg runs ``plant_simulator`` and ``displacement_sensor`` (the simulated
+hardware, each leg its own stack and sensor), the managed
+``feedforward_compensator`` and ``hybrid_controller``, and, without the
+outer loop, a ``reference_generator``. Every node of a leg gets the
+platform's common parameter file, then the leg's own (its stack and its
+identified model).
+
+The managed nodes are brought to active by lifecycle events, leg by leg:
+the compensator is configured at start and activated once inactive; the
+controller is configured once its compensator is active, then activated.
+So a controller never runs without its feedforward.
+
+Launch arguments:
+
+* ``platform_file``: the platform description;
+* ``outer_loop`` (``false``): ``true`` drives the legs' setpoints from the
+  example outer isolation loop (``payload_simulator`` and
+  ``isolation_controller`` in the platform namespace) instead of one
+  reference per leg;
+* ``record`` (``true``): one ``bag_recorder`` for the whole platform, in
+  the platform namespace, recording every leg's loop topics (and the outer
+  loop's);
+* ``bag`` (``''``): the recorder's output folder; empty = its default name.
+
+Every node reports on the one ``/diagnostics`` topic under its fully
+qualified name (``/leg_a/hybrid_controller``).
+
+Example: ``ros2 launch hvi_ros hvi_platform.launch.py outer_loop:=true``.
+"""
+
+from hvi_ros.ros.platform import load_platform, NODE_NAMES
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
+from launch.events import matches_action
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import LifecycleNode, Node
+from launch_ros.event_handlers import OnStateTransition
+from launch_ros.events.lifecycle import ChangeState
+from launch_ros.substitutions import FindPackageShare
+from lifecycle_msgs.msg import Transition
+
+OUTPUT = {'output': 'screen', 'emulate_tty': True}
+
+
+def _change(node, transition):
+    return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(node),
+                                       transition_id=transition))
+
+
+def _when(node, goal_state, *entities):
+    return RegisterEventHandler(OnStateTransition(target_lifecycle_node=node,
+                                                  goal_state=goal_state, entities=list(entities)))
+
+
+def _leg(platform, leg, setpoints):
+    files = [str(platform.params_file), str(leg.params_file)]
+    actions, managed = [], {}
+    for executable in platform.leg_executables(setpoints):
+        name = NODE_NAMES.get(executable, executable)
+        node_class = LifecycleNode if executable in NODE_NAMES else Node
+        node = node_class(package='hvi_ros', executable=executable, name=name,
+                          namespace=leg.namespace, parameters=files, **OUTPUT)
+        managed[name] = node
+        actions.append(node)
+    compensator, controller = managed['feedforward_compensator'], managed['hybrid_controller']
+    return actions + [
+        _when(compensator, 'inactive', _change(compensator, Transition.TRANSITION_ACTIVATE)),
+        _when(compensator, 'active', _change(controller, Transition.TRANSITION_CONFIGURE)),
+        _when(controller, 'inactive', _change(controller, Transition.TRANSITION_ACTIVATE)),
+        _change(compensator, Transition.TRANSITION_CONFIGURE),
+    ]
+
+
+def _platform(context):
+    platform = load_platform(LaunchConfiguration('platform_file').perform(context))
+    outer_loop = LaunchConfiguration('outer_loop').perform(context).lower() == 'true'
+    setpoints = 'outer_loop' if outer_loop else 'reference'
+    actions = []
+    for leg in platform.legs:
+        actions += _leg(platform, leg, setpoints)
+    if outer_loop:
+        actions += [Node(package='hvi_ros', executable=executable, name=executable,
+                         namespace=platform.namespace, parameters=[str(platform.params_file)],
+                         **OUTPUT)
+                    for executable in ('payload_simulator', 'isolation_controller')]
+    if LaunchConfiguration('record').perform(context).lower() == 'true':
+        actions.append(Node(
+            package='hvi_ros', executable='bag_recorder', name='bag_recorder',
+            namespace=platform.namespace,
+            parameters=[{'topics': platform.recorder_topics(setpoints),
+                         'output': LaunchConfiguration('bag').perform(context)}], **OUTPUT))
+    return actions
+
+
+def generate_launch_description():
+    """
+    Return the launch description of the platform.
+
+    Returns
+    -------
+    launch.LaunchDescription
+        The arguments, then the nodes of the platform file (read when the
+        launch runs, so the file may be given on the command line).
+
+    """
+    return LaunchDescription([
+        DeclareLaunchArgument(
+            'platform_file',
+            default_value=PathJoinSubstitution(
+                [FindPackageShare('hvi_ros'), 'config', 'hvi_platform.yaml']),
+            description='Platform description: legs, namespaces, parameter files'),
+        DeclareLaunchArgument(
+            'outer_loop', default_value='false', choices=['true', 'false'],
+            description='Drive the legs from the example outer isolation loop'),
+        DeclareLaunchArgument(
+            'record', default_value='true', choices=['true', 'false'],
+            description='Record every leg with one bag_recorder'),
+        DeclareLaunchArgument(
+            'bag', default_value='', description='Output folder of the recorder'),
+        OpaqueFunction(function=_platform),
+    ])
