@@ -1,6 +1,6 @@
 # A simulated isolation platform with three piezo legs (a model: see the README,
 # "Several actuators" and "An outer isolation loop"). Read by
-# launch/hvi_platform.launch.py and hvi_ros.ros.platform.load_platform.
+# launch/hvi_platform.launch.py and hvi_ros.ros.platform_description.load_platform.
 #
 # Each leg runs its own chain in its own namespace, in real time: plant_simulator
 # and displacement_sensor (the simulated hardware: on a real platform, the leg's

@@ -3,7 +3,8 @@ Launch a platform of several hvi_ros legs, each in its own namespace, in real ti
 
 The legs, their namespaces and their parameter files come from a platform
 file (``platform_file``, default the package's ``config/hvi_platform.yaml``,
-three legs; its format is described in :mod:`hvi_ros.ros.platform`). Each
+three legs; its format is described in
+:mod:`hvi_ros.ros.platform_description`). Each
 leg runs ``plant_simulator`` and ``displacement_sensor`` (the simulated
 hardware, each leg its own stack and sensor), the managed
 ``feedforward_compensator`` and ``hybrid_controller``, and, without the
@@ -34,7 +35,7 @@ qualified name (``/leg_a/hybrid_controller``).
 Example: ``ros2 launch hvi_ros hvi_platform.launch.py outer_loop:=true``.
 """
 
-from hvi_ros.ros.platform import load_platform, NODE_NAMES
+from hvi_ros.ros.platform_description import load_platform, NODE_NAMES
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
 from launch.events import matches_action

@@ -1,17 +1,18 @@
 """
 Three legs of the example platform together, as processes, without ``ros2 launch``.
 
-The nodes of ``config/hvi_platform.yaml`` start as ``launch/hvi_platform.launch.py``
-starts them (:func:`hvi_ros.ros.platform.start_platform`: every leg's
-plant, sensor, reference and managed compensator and controller in its
-namespace, in real time at 100 Hz, and one recorder for the platform), and
-this process brings the managed nodes up through their lifecycle services.
-Each leg follows a sine of its own frequency. The tests check that the legs
-do not cross-talk:
+The nodes of ``config/hvi_platform.yaml`` start as
+``launch/hvi_platform.launch.py`` starts them
+(:func:`hvi_ros.ros.platform_description.start_platform`: every leg's plant,
+sensor, reference and managed compensator and controller in its namespace,
+in real time at 100 Hz, and one recorder for the platform), and this
+process brings the managed nodes up through their lifecycle services. Each
+leg follows a sine of its own frequency. The tests check that the legs do
+not cross-talk:
 
 * each leg's displacement carries its own tone and, of the others' tones,
-  less than 1 % of its own amplitude; each rests where its own identified
-  model puts it;
+  less than a tenth of its own amplitude (a leg wired to another's topics
+  would carry it whole); each rests where its own identified model puts it;
 * deactivating one leg's controller parks that leg's drive at rest and
   leaves the other legs' motion as it was;
 * one ``/diagnostics`` stream names every node of every leg;
@@ -27,7 +28,9 @@ from hvi_ros.core.isolation import fit_tones
 from hvi_ros.experiment.platform_legs import LEG_REFERENCES
 from hvi_ros.ros.graph_processes import ros_environment
 from hvi_ros.ros.lifecycle_client import bring_up, LifecycleClient
-from hvi_ros.ros.platform import LEG_TOPICS, load_platform, NODE_NAMES, start_platform
+from hvi_ros.ros.platform_description import (
+    LEG_TOPICS, load_platform, NODE_NAMES, start_platform,
+)
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
 from hvi_ros.ros.topic_capture import spin_until
 import numpy as np

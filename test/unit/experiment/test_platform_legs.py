@@ -3,7 +3,7 @@
 from pathlib import Path
 
 from hvi_ros.core.bouc_wen import BoucWenParams, monotonicity
-from hvi_ros.experiment.platform_legs import LEG_STACKS, leg_file, leg_stack, REST_VOLTAGE
+from hvi_ros.experiment.platform_legs import leg_file, leg_stack, LEG_STACKS, REST_VOLTAGE
 import pytest
 import yaml
 

@@ -2,7 +2,8 @@
 Tests of the platform description: reading, checking, and the parameters each leg's nodes get.
 
 The leg nodes are built in this process with the command line that the
-launch file and :func:`hvi_ros.ros.platform.start_platform` give them
+launch file and :func:`hvi_ros.ros.platform_description.start_platform` give
+them
 (the common file, then the leg's file, in the leg's namespace), in this
 module's own ROS domain.
 """
@@ -11,7 +12,7 @@ from pathlib import Path
 
 from hvi_ros.nodes.managed_feedforward_compensator import ManagedFeedforwardCompensator
 from hvi_ros.nodes.managed_hybrid_controller import ManagedHybridController
-from hvi_ros.ros.platform import (
+from hvi_ros.ros.platform_description import (
     LEG_EXECUTABLES, LEG_TOPICS, load_platform, OUTER_LOOP_TOPICS,
 )
 import pytest

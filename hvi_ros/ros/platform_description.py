@@ -37,8 +37,9 @@ from hvi_ros.ros.graph_processes import NodeProcess
 import yaml
 
 __all__ = [
-    'LEG_EXECUTABLES', 'LEG_TOPICS', 'Leg', 'MANAGED_NODES', 'NODE_NAMES', 'OUTER_LOOP_EXECUTABLES',
-    'OUTER_LOOP_TOPICS', 'Platform', 'SETPOINT_SOURCES', 'load_platform', 'start_platform',
+    'LEG_EXECUTABLES', 'LEG_TOPICS', 'Leg', 'MANAGED_NODES', 'NODE_NAMES',
+    'OUTER_LOOP_EXECUTABLES', 'OUTER_LOOP_TOPICS', 'Platform', 'SETPOINT_SOURCES',
+    'load_platform', 'start_platform',
 ]
 
 SETPOINT_SOURCES = ('reference', 'outer_loop')
