@@ -23,9 +23,9 @@
     p: 0.2
     # Integral gain [1/s]: 0.2 per sample at 100 Hz
     i: 20.0
-    # Samples between a drive and the measurement that shows it: in real time
-    # here the measurement comes about two samples after the drive [-]
-    setpoint_delay: 2
+    # Age of the measurement against the newest setpoint: about a sample in
+    # real time here [s]
+    measurement_delay_s: 0.01
     # Largest rate of change of the drive, also the parking ramp [V/s]
     max_slew_rate: 1000.0
     # Voltage of the parking ramp and while inactive [V]
@@ -37,6 +37,10 @@
 
 /**/feedforward_compensator:
   ros__parameters:
+    # No setpoint prediction: in real time here the plant shows a drive within
+    # a sample, and predicting from jittered setpoints adds more error than it
+    # removes [s]
+    prediction_horizon_s: 0.0
     # Rate of the parking ramp [V/s]
     max_slew_rate: 1000.0
     # Voltage of the parking ramp and while inactive [V]

@@ -18,11 +18,7 @@ import sys
 
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_SENSOR
 from hvi_ros.experiment.offline import identify_plant
-from hvi_ros.nodes import (
-    displacement_sensor, feedforward_compensator, hybrid_controller, plant_simulator,
-    reference_generator,
-)
-from hvi_ros.ros.config_file import format_parameter_file
+from hvi_ros.ros.config_file import format_parameter_file, graph_specs
 
 __all__ = ['LEG_REFERENCES', 'LEG_STACKS', 'REST_VOLTAGE', 'leg_file', 'leg_stack', 'main']
 
@@ -66,8 +62,8 @@ def leg_stack(name):
     return replace(CALIBRATED_PLANT, hysteresis=truth)
 
 
-def _specs(module, values):
-    specs = {spec.name: spec for spec in module.PARAMETERS}
+def _specs(node, values):
+    specs = {spec.name: spec for spec in graph_specs()[f'/**/{node}']}
     return [replace(specs[name], default=value) for name, value in values.items()]
 
 
@@ -101,14 +97,14 @@ def leg_file(name):
         'reference is a sine about\n'
         f"the leg's rest position ({REST_VOLTAGE:g} V), for runs without the outer loop.\n")
     sections = {
-        '/**/plant_simulator': _specs(plant_simulator, {
+        '/**/plant_simulator': _specs('plant_simulator', {
             key: float(getattr(truth, key)) for key in _MODEL}),
-        '/**/displacement_sensor': _specs(displacement_sensor, {'seed': seed}),
-        '/**/feedforward_compensator': _specs(feedforward_compensator, {
+        '/**/displacement_sensor': _specs('displacement_sensor', {'seed': seed}),
+        '/**/feedforward_compensator': _specs('feedforward_compensator', {
             key: float(getattr(model, key)) for key in _MODEL}),
-        '/**/hybrid_controller': _specs(hybrid_controller, {
+        '/**/hybrid_controller': _specs('hybrid_controller', {
             'k_v': float(model.k_v), 'y0': float(model.y0)}),
-        '/**/reference_generator': _specs(reference_generator, {
+        '/**/reference_generator': _specs('reference_generator', {
             'kind': 'sine', 'amplitude_m': amplitude,
             'offset_m': float(model.k_v * REST_VOLTAGE + model.y0),
             'frequency_hz': frequency, 'phase_rad': 0.0}),
