@@ -11,7 +11,9 @@ Messages are not deserialized one by one: a Float64 CDR payload is a
 4-byte encapsulation header (``00 01`` little-endian, ``00 00`` big-endian,
 then two option bytes) and one 8-byte double, and a ROS 1 payload is the
 bare little-endian double, so the raw payloads of a topic are joined and
-decoded in bulk with numpy. Anything else falls back to the rosbags
+decoded in bulk with numpy, a chunk of 4096 messages at a time as they are
+read: what stays is 16 bytes per message (stamp and value), not the
+messages' Python objects. Anything else falls back to the rosbags
 deserializer for those messages.
 
 Time stamps are the bag's receive (log) times in nanoseconds; Float64 has no
@@ -45,6 +47,7 @@ _CDR_SIZE = 12
 _ROS1_SIZE = 8
 _STORAGE_SUFFIXES = ('.mcap', '.db3')
 _PROGRESS_EVERY = 65536
+_CHUNK = 4096
 _ROSBAGS_ERRORS = (AnyReaderError, Ros1ReaderError, Ros2ReaderError)
 
 
@@ -247,9 +250,13 @@ def bag_topics(path):
         reader.close()
 
 
-def read_float64_topics(path, topics, progress=None):
+def read_float64_topics(path, topics, progress=None, roles=None):
     """
     Read Float64 topics of a bag.
+
+    The messages are decoded in chunks as they are read, so the memory
+    held is that of the result: 16 bytes per message (its int64 stamp and
+    float64 value), twice that for one topic while its chunks are joined.
 
     Parameters
     ----------
@@ -260,6 +267,9 @@ def read_float64_topics(path, topics, progress=None):
     progress : callable, optional
         Called as ``progress(done, total)`` with message counts while
         reading, and once at the end.
+    roles : sequence of str, optional
+        What each topic is (e.g. ``'voltage'``), for the messages. When
+        given, the topics must be different ones.
 
     Returns
     -------
@@ -270,23 +280,103 @@ def read_float64_topics(path, topics, progress=None):
     ------
     BagError
         If the path is missing or not a bag, the bag is corrupt, truncated
-        or empty, a topic is missing or ambiguous, has no messages, or is
-        not ``std_msgs/msg/Float64``.
+        or empty, a topic is missing (every missing one is named) or
+        ambiguous, has no messages, or is not ``std_msgs/msg/Float64``, or
+        two topics of different roles are the same topic.
 
     """
     path = Path(path)
+    requested = list(topics)
+    if roles is not None and len(roles) != len(requested):
+        raise ValueError('give one role per topic')
     reader = _open(path)
     try:
-        return _read(reader, path, list(topics), progress)
+        return _read(reader, path, requested, progress, roles)
     finally:
         reader.close()
 
 
-def _read(reader, path, requested, progress):
+def _described(wanted, role):
+    return f'the {role} topic {wanted!r}' if role else f'topic {wanted!r}'
+
+
+def _resolve_all(requested, roles, available):
+    """Resolve every requested name; one error names all missing ones."""
+    roles = roles or [None] * len(requested)
+    names, missing = {}, []
+    for wanted, role in zip(requested, roles):
+        try:
+            names[wanted] = resolve_topic(wanted, available)
+        except BagError as error:
+            if 'ambiguous' in str(error):
+                raise
+            missing.append(_described(wanted, role))
+    if missing:
+        listed = ', '.join(sorted(available)) if available else 'no topics'
+        verb = 'is' if len(missing) == 1 else 'are'
+        raise BagError(f'{" and ".join(missing)} {verb} not in the bag; it has {listed}')
+    if roles[0] is not None:
+        seen = {}
+        for wanted, role in zip(requested, roles):
+            other = seen.setdefault(names[wanted], (wanted, role))
+            if other[1] != role:
+                raise BagError(
+                    f'the {other[1]} topic {other[0]!r} and the {role} topic {wanted!r} are '
+                    f'the same topic, {names[wanted]}: give two different topics')
+    return names
+
+
+class _TopicChunks:
+    """Stamps and raw payloads of one topic, decoded to arrays a chunk at a time."""
+
+    def __init__(self, topic, reader):
+        self.topic = topic
+        self._reader = reader
+        self._stamps = []
+        self._payloads = []
+        self._decoded = []
+        self.count = 0
+
+    def add(self, stamp, payload):
+        self._stamps.append(stamp)
+        self._payloads.append(payload)
+        if len(self._payloads) == _CHUNK:
+            self._decode()
+
+    def _decode(self):
+        if not self._payloads:
+            return
+        values, fallback = decode_float64(self._payloads, ros1=not self._reader.is2)
+        for index in np.flatnonzero(fallback):
+            try:
+                values[index] = self._reader.deserialize(self._payloads[index],
+                                                         FLOAT64_TYPE).data
+            except Exception as error:  # The payload is corrupt.
+                raise BagError(f'topic {self.topic!r}: message {self.count + index} cannot '
+                               f'be decoded: {error}') from None
+        self._decoded.append((np.array(self._stamps, dtype=np.int64), values))
+        self.count += len(self._payloads)
+        self._stamps, self._payloads = [], []
+
+    def series(self):
+        """Return the topic's ``TopicSeries``, in receive-time order."""
+        self._decode()
+        if not self.count:
+            raise BagError(f'topic {self.topic!r} has no readable messages')
+        t_ns = np.concatenate([stamps for stamps, _ in self._decoded])
+        values = np.concatenate([chunk for _, chunk in self._decoded])
+        self._decoded = []
+        if np.any(t_ns[1:] < t_ns[:-1]):
+            order = np.argsort(t_ns, kind='stable')
+            t_ns, values = t_ns[order], values[order]
+        return TopicSeries(topic=self.topic, t_ns=t_ns, values=values)
+
+
+def _read(reader, path, requested, progress, roles):
     infos = reader.topics
     if not reader.message_count:
         raise BagError(f'bag {path} is empty (no messages)')
-    names = {wanted: resolve_topic(wanted, infos) for wanted in requested}
+    names = _resolve_all(requested, roles, infos)
     for name in set(names.values()):
         msgtype = infos[name].msgtype
         if msgtype != FLOAT64_TYPE:
@@ -295,36 +385,20 @@ def _read(reader, path, requested, progress):
             raise BagError(f'topic {name!r} has no messages')
     connections = [c for name in set(names.values()) for c in infos[name].connections]
     total = sum(infos[name].msgcount for name in set(names.values()))
-    stamps = {name: [] for name in names.values()}
-    payloads = {name: [] for name in names.values()}
+    chunks = {name: _TopicChunks(name, reader) for name in names.values()}
     done = 0
     try:
         for done, (connection, stamp, data) in enumerate(reader.messages(connections), 1):
-            stamps[connection.topic].append(stamp)
-            payloads[connection.topic].append(data)
+            chunks[connection.topic].add(stamp, data)
             if progress is not None and done % _PROGRESS_EVERY == 0:
                 progress(done, total)
+    except BagError:
+        raise
     except Exception as error:  # Any parser failure means an unreadable bag.
         raise _unreadable(path, error) from None
     if progress is not None:
         progress(done, total)
-    series = {name: _series(reader, name, stamps[name], payloads[name])
-              for name in stamps}
+    series = {}
+    for name in list(chunks):
+        series[name] = chunks.pop(name).series()
     return {wanted: series[name] for wanted, name in names.items()}
-
-
-def _series(reader, topic, stamps, payloads):
-    if not payloads:
-        raise BagError(f'topic {topic!r} has no readable messages')
-    values, fallback = decode_float64(payloads, ros1=not reader.is2)
-    for index in np.flatnonzero(fallback):
-        try:
-            values[index] = reader.deserialize(payloads[index], FLOAT64_TYPE).data
-        except Exception as error:  # The payload is corrupt.
-            raise BagError(f'topic {topic!r}: message {index} cannot be decoded: '
-                           f'{error}') from None
-    t_ns = np.array(stamps, dtype=np.int64)
-    if np.any(np.diff(t_ns) < 0):
-        order = np.argsort(t_ns, kind='stable')
-        t_ns, values = t_ns[order], values[order]
-    return TopicSeries(topic=topic, t_ns=t_ns, values=values)

@@ -4,6 +4,7 @@ from pathlib import Path
 import subprocess
 import sys
 import textwrap
+import tracemalloc
 
 from hvi_ros.bags import (
     BagError, Float64BagWriter, read_float64_topics, resolve_topic, serialize_float64,
@@ -277,6 +278,56 @@ def test_missing_topic_names_the_existing_ones(tmp_path):
     write_bag(tmp_path / 'bag', size=5)
     with pytest.raises(BagError, match="'voltage'.*/drive_voltage, /measured_displacement"):
         read_float64_topics(tmp_path / 'bag', ['voltage'])
+
+
+def test_every_missing_topic_is_named(tmp_path):
+    """Two mistyped topics: one error names both, with their roles."""
+    write_bag(tmp_path / 'bag', size=5)
+    with pytest.raises(BagError, match="^the voltage topic 'volts' and the displacement topic "
+                       "'disp' are not in the bag; it has /drive_voltage, /measured_"):
+        read_float64_topics(tmp_path / 'bag', ['volts', 'disp'],
+                            roles=['voltage', 'displacement'])
+    with pytest.raises(BagError, match="^topic 'volts' and topic 'disp' are not in the bag"):
+        read_float64_topics(tmp_path / 'bag', ['volts', 'disp'])
+
+
+def test_roles_must_name_different_topics(tmp_path):
+    """The same topic given twice, under two spellings, is refused before reading."""
+    write_bag(tmp_path / 'bag', size=5)
+    with pytest.raises(BagError, match="voltage topic 'measured_displacement' and the "
+                       "displacement topic '/measured_displacement' are the same topic"):
+        read_float64_topics(tmp_path / 'bag', ['measured_displacement',
+                                               '/measured_displacement'],
+                            roles=['voltage', 'displacement'])
+    # Without roles, one topic may be asked for under two names.
+    series = read_float64_topics(tmp_path / 'bag', ['measured_displacement',
+                                                    '/measured_displacement'])
+    assert len(series['measured_displacement']) == 5
+
+
+def _traced_peak_of_read(path):
+    tracemalloc.start()
+    try:
+        read_float64_topics(path, TOPICS)
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def test_memory_grows_by_at_most_40_bytes_per_message(tmp_path):
+    """
+    The reader keeps arrays, not the messages' Python objects.
+
+    The peak of the allocations grows with the message count by the slope
+    between two bag sizes (the reader's fixed buffers, a storage chunk
+    included, cancel out): at most 40 bytes per message.
+    """
+    peaks = {}
+    for size in (40000, 80000):
+        write_bag(tmp_path / f'bag{size}', size=size)
+        peaks[size] = _traced_peak_of_read(tmp_path / f'bag{size}')
+    per_message = (peaks[80000] - peaks[40000]) / (2 * 40000)
+    assert 0.0 < per_message <= 40.0, per_message
 
 
 def test_wrong_message_type(tmp_path):
