@@ -13,26 +13,40 @@ Two methods:
   and the unknown initial hysteretic state, started from the analytical
   estimate. This is the robust method.
 
-:func:`identify` (:mod:`.selection`) runs both and chooses.
+:func:`identify` (:mod:`.selection`) runs both and chooses, and
+:func:`judge` (:mod:`.verdict`) says what the chosen result is worth:
+accepted, linear (only ``k_v`` and ``y0`` resolved) or refused, with the
+reasons; it draws on :mod:`.identifiability` (confidence intervals, bounds,
+correlations), :mod:`.noise` (the noise floor of a record) and :mod:`.units`
+(unit sanity).
 :func:`align_zero_order_hold` and :func:`align_sequence` (:mod:`.alignment`)
 pair displacement samples with the voltage that produced them;
-:mod:`.excitation` finds what a record excites; :mod:`.results` holds the
-result types.
+:mod:`.excitation` finds what a record excites (reversals, rests);
+:mod:`.scoring` scores a parameter set against a record; :mod:`.results`
+holds the result types.
 """
 
 from hvi_ros.core.identification.alignment import align_sequence, align_zero_order_hold
-from hvi_ros.core.identification.excitation import reduce_path, turning_points
+from hvi_ros.core.identification.excitation import reduce_path, rest_segments, turning_points
+from hvi_ros.core.identification.identifiability import assess_identifiability, Identifiability
 from hvi_ros.core.identification.nls import identify_nls
+from hvi_ros.core.identification.noise import noise_floor
 from hvi_ros.core.identification.output_fit import DEFAULT_MAX_POINTS, DEFAULT_MAX_SWEEPS
 from hvi_ros.core.identification.paper_method import identify_paper
 from hvi_ros.core.identification.results import (
     IdentificationError, IdentificationReport, IdentificationResult, MIN_SAMPLES,
 )
 from hvi_ros.core.identification.selection import identify
+from hvi_ros.core.identification.units import check_units, UnitCheck
+from hvi_ros.core.identification.verdict import (
+    ACCEPTED, data_refusals, fit_line, judge, LINEAR, LineFit, REFUSED, Verdict,
+)
 
 __all__ = [
-    'DEFAULT_MAX_POINTS', 'DEFAULT_MAX_SWEEPS', 'IdentificationError',
-    'IdentificationReport', 'IdentificationResult', 'MIN_SAMPLES', 'align_sequence',
-    'align_zero_order_hold', 'identify', 'identify_nls', 'identify_paper', 'reduce_path',
-    'turning_points',
+    'ACCEPTED', 'DEFAULT_MAX_POINTS', 'DEFAULT_MAX_SWEEPS', 'IdentificationError',
+    'IdentificationReport', 'IdentificationResult', 'Identifiability', 'LINEAR', 'LineFit',
+    'MIN_SAMPLES', 'REFUSED', 'UnitCheck', 'Verdict', 'align_sequence',
+    'align_zero_order_hold', 'assess_identifiability', 'check_units', 'data_refusals',
+    'fit_line', 'identify', 'identify_nls', 'identify_paper', 'judge', 'noise_floor',
+    'reduce_path', 'rest_segments', 'turning_points',
 ]

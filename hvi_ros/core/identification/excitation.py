@@ -5,7 +5,12 @@ import math
 from hvi_ros.core.identification.results import IdentificationError, MIN_SAMPLES
 import numpy as np
 
-__all__ = ['reduce_path', 'turning_points']
+__all__ = ['REST_MIN_SAMPLES', 'reduce_path', 'rest_segments', 'turning_points']
+
+REST_MIN_SAMPLES = 50
+"""Fewest samples of a held voltage that count as a rest."""
+
+_REST_TOLERANCE = 1e-6
 
 
 def turning_points(v):
@@ -33,6 +38,42 @@ def turning_points(v):
     direction = np.sign(dv[moving])
     change = np.flatnonzero(direction[1:] != direction[:-1])
     return moving[change] + 1
+
+
+def rest_segments(v, min_samples=REST_MIN_SAMPLES):
+    """
+    Return the stretches of a record where the drive rests.
+
+    A rest is a run of at least ``min_samples`` samples over which the
+    voltage stays within 1e-6 of the record's voltage span: a held drive,
+    such as a quiet lead-in before the excitation.
+
+    Parameters
+    ----------
+    v : array_like
+        Voltage samples [V].
+    min_samples : int, optional
+        Fewest samples of a rest.
+
+    Returns
+    -------
+    list of tuple
+        ``(start, stop)`` sample slices of the rests, in order.
+
+    """
+    v = np.asarray(v, dtype=float)
+    if v.size < 2:
+        return []
+    tolerance = _REST_TOLERANCE * float(np.ptp(v))
+    held = np.concatenate([[False], np.abs(np.diff(v)) <= tolerance, [False]])
+    edges = np.flatnonzero(held[1:] != held[:-1])
+    # Steps first..last-1 are held, so samples first..last rest.
+    rests = []
+    for first, last in zip(edges[::2], edges[1::2]):
+        stop = int(last) + 1
+        if stop - first >= min_samples and np.ptp(v[first:stop]) <= tolerance:
+            rests.append((int(first), stop))
+    return rests
 
 
 def reduce_path(v, max_points):

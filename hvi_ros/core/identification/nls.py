@@ -8,10 +8,11 @@ state; this is the robust method.
 from hvi_ros.core.bouc_wen import DEFAULT_MAX_DV, simulate_hysteresis
 from hvi_ros.core.identification.excitation import _check_record, _fit_windows
 from hvi_ros.core.identification.output_fit import (
-    _OutputFit, DEFAULT_MAX_POINTS, DEFAULT_MAX_SWEEPS,
+    _OutputFit, DEFAULT_MAX_POINTS, DEFAULT_MAX_SWEEPS, K_V_FLOOR, N_BOUNDS,
 )
 from hvi_ros.core.identification.paper_method import identify_paper
-from hvi_ros.core.identification.results import _result, IdentificationError
+from hvi_ros.core.identification.results import IdentificationError
+from hvi_ros.core.identification.scoring import score
 import numpy as np
 from scipy.optimize import least_squares
 
@@ -92,7 +93,8 @@ def identify_nls(v, y, initial=None, *, z0=None, offset_run=None,
     x0 = fit.to_x(initial, z_path[fit.starts])
     lower = np.full(x0.size, -np.inf)
     upper = np.full(x0.size, np.inf)
-    lower[0], lower[4], upper[4] = 1e-9, 0.05, 20.0
+    lower[0] = K_V_FLOOR
+    lower[4], upper[4] = N_BOUNDS
     x0 = np.clip(x0, lower + 1e-9, upper - 1e-9)
     try:
         solution = least_squares(fit.residuals, x0, jac=fit.jacobian, bounds=(lower, upper),
@@ -102,4 +104,4 @@ def identify_nls(v, y, initial=None, *, z0=None, offset_run=None,
     if solution.status < 0 or not np.all(np.isfinite(solution.x)):
         raise IdentificationError(f'the nonlinear fit failed: {solution.message}')
     params, z_first = fit.from_x(solution.x)
-    return _result(v, y, params, z_first, 'nls', max_dv)
+    return score(v, y, params, z_first, 'nls', max_dv)

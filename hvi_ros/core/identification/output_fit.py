@@ -5,7 +5,7 @@ from hvi_ros.core.identification.excitation import reduce_path
 from hvi_ros.core.identification.results import _make_params
 import numpy as np
 
-__all__ = ['DEFAULT_MAX_POINTS', 'DEFAULT_MAX_SWEEPS']
+__all__ = ['DEFAULT_MAX_POINTS', 'DEFAULT_MAX_SWEEPS', 'K_V_FLOOR', 'N_BOUNDS']
 
 
 DEFAULT_MAX_POINTS = 10000
@@ -14,6 +14,14 @@ DEFAULT_MAX_POINTS = 10000
 
 DEFAULT_MAX_SWEEPS = 100
 """Voltage travel budget of the output fit, in traversals of the span."""
+
+
+N_BOUNDS = (0.05, 20.0)
+"""Bounds of the exponent ``n`` in the output fit."""
+
+
+K_V_FLOOR = 1e-9
+"""Lower bound of ``k_v`` in the output fit, in units of the data's slope scale."""
 
 
 class _OutputFit:
@@ -73,8 +81,9 @@ class _OutputFit:
 
     def residuals(self, x):
         """Return the scaled output errors at the kept samples."""
-        model = x[0] * self.slope_scale * self.v / self.y_scale + x[5] + self._z(x)
-        r = model - self.data / self.y_scale
+        with np.errstate(over='ignore', invalid='ignore'):
+            model = x[0] * self.slope_scale * self.v / self.y_scale + x[5] + self._z(x)
+            r = model - self.data / self.y_scale
         # A diverging trial (a shape coefficient of the wrong sign) gives
         # huge or non-finite errors; bounded ones make the solver step back.
         return np.clip(np.nan_to_num(r, nan=1e3), -1e3, 1e3)
@@ -85,16 +94,18 @@ class _OutputFit:
         jac[:, 0] = self.slope_scale * self.v / self.y_scale
         jac[:, 5] = 1.0
         base = self._z(x)
-        for column in (1, 2, 3, 4):
-            step = 1e-7 * max(abs(x[column]), 0.1)
+        # Differences of diverging trials are not finite; they are zeroed below.
+        with np.errstate(over='ignore', invalid='ignore'):
+            for column in (1, 2, 3, 4):
+                step = 1e-7 * max(abs(x[column]), 0.1)
+                trial = x.copy()
+                trial[column] += step
+                jac[:, column] = (self._z(trial) - base) / step
+            # The windows are independent: one trial moves every initial state.
+            step = 1e-7 * max(float(np.max(np.abs(x[6:]))), 0.1)
             trial = x.copy()
-            trial[column] += step
-            jac[:, column] = (self._z(trial) - base) / step
-        # The windows are independent: one trial moves every initial state.
-        step = 1e-7 * max(float(np.max(np.abs(x[6:]))), 0.1)
-        trial = x.copy()
-        trial[6:] += step
-        shifted = (self._z(trial) - base) / step
+            trial[6:] += step
+            shifted = (self._z(trial) - base) / step
         for k in range(x.size - 6):
             rows = slice(self.rows[k], self.rows[k + 1])
             jac[rows, 6 + k] = shifted[rows]

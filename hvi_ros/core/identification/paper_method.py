@@ -15,7 +15,8 @@ from hvi_ros.core.identification.excitation import (
 from hvi_ros.core.identification.output_fit import (
     _OutputFit, DEFAULT_MAX_POINTS, DEFAULT_MAX_SWEEPS,
 )
-from hvi_ros.core.identification.results import _make_params, _result, IdentificationError
+from hvi_ros.core.identification.results import _make_params, IdentificationError
+from hvi_ros.core.identification.scoring import score
 import numpy as np
 from scipy.optimize import minimize_scalar
 
@@ -286,4 +287,4 @@ def identify_paper(v, y, *, offset_run=None, k_v=None, scan_k_v=True, window=Non
             k_v = _scan_k_v(v, y, k_v, fit, window, bins, zero_band)
     params, z0 = _paper_estimate(v, y, float(k_v), _offset_for(v, y, float(k_v)), window,
                                  bins, zero_band)
-    return _result(v, y, params, z0, 'paper', max_dv)
+    return score(v, y, params, z0, 'paper', max_dv)

@@ -1,10 +1,8 @@
-"""Results of an identification, and the checks every method makes of its record."""
+"""Results of an identification and the error type of the identification."""
 
 from dataclasses import dataclass
-import math
 
-from hvi_ros.core.bouc_wen import BoucWenParams, monotonicity, simulate_output
-import numpy as np
+from hvi_ros.core.bouc_wen import BoucWenParams
 
 __all__ = ['IdentificationError', 'IdentificationReport', 'IdentificationResult', 'MIN_SAMPLES']
 
@@ -38,6 +36,16 @@ class IdentificationResult:
         ``'paper'`` or ``'nls'``.
     monotone : bool
         Whether the identified loop is monotone over the data's voltage span.
+    min_slope : float
+        Smallest ``dy/dv`` of the loop over that span [m/V]; <= 0 where it
+        is not monotone.
+    steady_rms_error_m : float
+        RMS of the output error over the record's settled whole loops (the
+        whole record if it has none) [m].
+    noise_floor_m : float
+        RMS of the white noise in the output error, estimated from the
+        error itself (see :func:`~hvi_ros.core.identification.noise.noise_floor`)
+        [m].
 
     """
 
@@ -48,6 +56,9 @@ class IdentificationResult:
     n_samples: int
     method: str
     monotone: bool
+    min_slope: float
+    steady_rms_error_m: float
+    noise_floor_m: float
 
     def to_dict(self):
         """
@@ -57,14 +68,17 @@ class IdentificationResult:
         -------
         dict
             ``params`` (dict), ``z0``, ``rms_error_m``, ``max_error_m``,
-            ``n_samples``, ``method``, ``monotone``.
+            ``n_samples``, ``method``, ``monotone``, ``min_slope``,
+            ``steady_rms_error_m``, ``noise_floor_m``.
 
         """
         return {
             'params': self.params.to_dict(), 'z0': float(self.z0),
             'rms_error_m': float(self.rms_error_m), 'max_error_m': float(self.max_error_m),
             'n_samples': int(self.n_samples), 'method': self.method,
-            'monotone': bool(self.monotone),
+            'monotone': bool(self.monotone), 'min_slope': float(self.min_slope),
+            'steady_rms_error_m': float(self.steady_rms_error_m),
+            'noise_floor_m': float(self.noise_floor_m),
         }
 
 
@@ -103,14 +117,3 @@ def _make_params(k_v, a, beta, gamma, n, y0):
                              n=float(n), y0=float(y0))
     except ValueError as error:
         raise IdentificationError(f'identified parameters are invalid: {error}') from None
-
-
-def _result(v, y, params, z0, method, max_dv):
-    error = simulate_output(v, params, z0=z0, max_dv=max_dv) - y
-    finite = np.all(np.isfinite(error))
-    rms = float(np.sqrt(np.mean(error ** 2))) if finite else math.inf
-    worst = float(np.max(np.abs(error))) if finite else math.inf
-    check = monotonicity(params, float(v.min()), float(v.max()), max_dv)
-    return IdentificationResult(params=params, z0=float(z0), rms_error_m=rms,
-                                max_error_m=worst, n_samples=int(v.size), method=method,
-                                monotone=bool(check.is_monotone))

@@ -237,7 +237,8 @@ def test_result_is_json_ready(clean_record):
     v, y = clean_record
     data = json.loads(json.dumps(identify(v, y).result.to_dict()))
     assert set(data) == {'params', 'z0', 'rms_error_m', 'max_error_m', 'n_samples',
-                         'method', 'monotone'}
+                         'method', 'monotone', 'min_slope', 'steady_rms_error_m',
+                         'noise_floor_m'}
     assert data['params']['k_v'] == pytest.approx(STACK.k_v, rel=1e-3)
 
 

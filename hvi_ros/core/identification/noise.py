@@ -1,0 +1,47 @@
+"""The noise floor of a sampled signal, estimated from the signal itself."""
+
+import math
+
+import numpy as np
+
+__all__ = ['noise_floor']
+
+# Quadratic Savitzky-Golay smoother over 7 samples. For white noise of RMS
+# sigma its residual has the variance sigma^2 (1 - 2 h0 + sum(h^2)) = 2/3
+# sigma^2 (h0 = sum(h^2) = 1/3), whatever the smooth part of the signal.
+_SMOOTHER = np.array([-2.0, 3.0, 6.0, 7.0, 6.0, 3.0, -2.0]) / 21.0
+_RESIDUAL_GAIN = math.sqrt(2.0 / 3.0)
+_MAD_TO_RMS = 1.4826
+
+
+def noise_floor(signal):
+    """
+    Estimate the RMS of the white noise in a sampled signal.
+
+    The signal, in its sample order, is smoothed by a local quadratic over
+    7 samples; what the smoother leaves is the noise (a smooth signal, well
+    sampled, passes it almost unchanged). Its scale is the median absolute
+    deviation, so that the few samples where the signal has a kink (a
+    voltage reversal) do not count; if that is zero (a quantized signal
+    that mostly repeats), the RMS of the residual is used instead.
+
+    Parameters
+    ----------
+    signal : array_like
+        Samples in time order, e.g. the output error of a fitted model [m].
+
+    Returns
+    -------
+    float
+        Estimated noise RMS, same unit; NaN for fewer than 7 samples.
+
+    """
+    signal = np.asarray(signal, dtype=float)
+    if signal.size < _SMOOTHER.size:
+        return math.nan
+    residual = signal[3:-3] - np.convolve(signal, _SMOOTHER, mode='valid')
+    deviation = np.abs(residual - np.median(residual))
+    scale = _MAD_TO_RMS * float(np.median(deviation))
+    if not scale > 0.0:
+        scale = float(np.sqrt(np.mean(residual ** 2)))
+    return scale / _RESIDUAL_GAIN

@@ -1,0 +1,55 @@
+"""How well a parameter set reproduces a record: its output errors and its loop."""
+
+import math
+
+from hvi_ros.core.bouc_wen import monotonicity, simulate_output
+from hvi_ros.core.identification.excitation import _settled_loops
+from hvi_ros.core.identification.noise import noise_floor
+from hvi_ros.core.identification.results import IdentificationResult
+import numpy as np
+
+__all__ = ['score']
+
+
+def _rms(error):
+    return float(math.sqrt(np.dot(error, error) / error.size))
+
+
+def score(v, y, params, z0, method, max_dv):
+    """
+    Simulate a parameter set over a record and return it as a result.
+
+    Parameters
+    ----------
+    v, y : numpy.ndarray
+        Voltage [V] and measured displacement [m] of the record.
+    params : BoucWenParams
+        The parameters.
+    z0 : float
+        Hysteretic displacement at the first sample [m].
+    method : str
+        Name of the method that found them.
+    max_dv : float
+        Integration sub-step [V].
+
+    Returns
+    -------
+    IdentificationResult
+        The parameters with their output errors (over all samples and over
+        the settled loops), the noise floor of the error, and their loop's
+        monotonicity over the record's voltage span.
+
+    """
+    error = simulate_output(v, params, z0=z0, max_dv=max_dv)
+    error -= y
+    if np.all(np.isfinite(error)):
+        rms, worst = _rms(error), float(np.max(np.abs(error)))
+        steady, noise = _rms(error[_settled_loops(v)]), noise_floor(error)
+    else:
+        rms = worst = steady = math.inf
+        noise = math.nan
+    check = monotonicity(params, float(v.min()), float(v.max()), max_dv)
+    return IdentificationResult(params=params, z0=float(z0), rms_error_m=rms,
+                                max_error_m=worst, n_samples=int(v.size), method=method,
+                                monotone=bool(check.is_monotone), min_slope=check.min_slope,
+                                steady_rms_error_m=steady, noise_floor_m=noise)

@@ -1,0 +1,429 @@
+"""
+The verdict on an identification: accept it, offer its linear part, or refuse it.
+
+:func:`judge` looks at the record and the chosen result together:
+
+* the fit: RMS error relative to the output span and to a noise floor
+  estimated from the data (:func:`~hvi_ros.core.identification.noise.noise_floor`
+  of the fit's error);
+* identifiability (:mod:`.identifiability`): parameters on a bound of the
+  fit, confidence intervals, strong correlations, the Jacobian's condition;
+* monotonicity of the loop over the recorded voltage span;
+* the excitation: voltage span, reversals, the fraction of the record in
+  which both signals exist, and the rests of the drive;
+* unit sanity (:mod:`.units`).
+
+A model that is implausible (units), fed by too little of the record, fitted
+to a displacement that does not follow the voltage, not monotone, or not
+determined by the data is **refused**. When a straight line fits the record
+as well as the hysteresis model does, the data resolve no hysteresis: the
+verdict is **linear** and offers ``k_v`` and ``y0`` alone, with ``z = 0``
+(``A = beta = gamma = 0``, ``n = 1``). Otherwise the model is **accepted**.
+"""
+
+from dataclasses import dataclass
+import math
+
+from hvi_ros.core.bouc_wen import BoucWenParams, DEFAULT_MAX_DV
+from hvi_ros.core.identification.excitation import rest_segments, turning_points
+from hvi_ros.core.identification.identifiability import assess_identifiability
+from hvi_ros.core.identification.noise import noise_floor
+from hvi_ros.core.identification.output_fit import N_BOUNDS
+from hvi_ros.core.identification.units import check_units
+import numpy as np
+
+__all__ = [
+    'ACCEPTED', 'LINEAR', 'LINEAR_RATIO', 'LineFit', 'MAX_RMS_OF_SPAN', 'MIN_OVERLAP',
+    'MIN_REVERSALS', 'MIN_SIGNAL_TO_NOISE', 'NOISE_WARNING', 'REFUSED', 'Verdict',
+    'data_refusals', 'fit_line', 'judge',
+]
+
+ACCEPTED, LINEAR, REFUSED = 'accepted', 'linear', 'refused'
+"""The three verdicts."""
+
+MIN_OVERLAP = 0.5
+"""Smallest fraction of the record in which both signals must exist."""
+
+MIN_REVERSALS = 2
+"""Fewest voltage reversals: less than that is not a whole loop."""
+
+MIN_SIGNAL_TO_NOISE = 3.0
+"""Smallest ratio of the displacement's RMS spread to its noise floor."""
+
+MAX_RMS_OF_SPAN = 0.1
+"""Largest fit RMS error as a fraction of the output span."""
+
+LINEAR_RATIO = 1.05
+"""A line whose RMS error is within this factor of the model's resolves all there is."""
+
+NOISE_WARNING = 2.0
+"""Fit RMS error above this many noise floors draws a warning."""
+
+OVERLAP_WARNING = 0.95
+"""Both signals over less of the record than this draws a warning."""
+
+_Z95 = 1.959964
+
+
+def _um(value):
+    return f'{value * 1e6:.4g} um'
+
+
+@dataclass(frozen=True)
+class LineFit:
+    """
+    The least-squares straight line ``y = k_v v + y0`` through a record.
+
+    Parameters
+    ----------
+    k_v : float
+        Slope [m/V].
+    y0 : float
+        Intercept [m].
+    rms_error_m : float
+        RMS of the line minus the data [m].
+    ci95_k_v, ci95_y0 : float
+        95 % half-widths of slope and intercept [m/V, m].
+
+    """
+
+    k_v: float
+    y0: float
+    rms_error_m: float
+    ci95_k_v: float
+    ci95_y0: float
+
+    def to_dict(self):
+        """
+        Return the line as plain JSON-ready values (SI units).
+
+        Returns
+        -------
+        dict
+            ``k_v``, ``y0``, ``rms_error_m``, ``ci95_k_v``, ``ci95_y0``.
+
+        """
+        return {name: float(getattr(self, name))
+                for name in ('k_v', 'y0', 'rms_error_m', 'ci95_k_v', 'ci95_y0')}
+
+
+def fit_line(v, y):
+    """
+    Fit the least-squares straight line through a record.
+
+    Parameters
+    ----------
+    v, y : array_like
+        Voltage [V] and displacement [m], at least 3 samples.
+
+    Returns
+    -------
+    LineFit
+        Slope, intercept, RMS error and 95 % half-widths.
+
+    """
+    v = np.asarray(v, dtype=float)
+    y = np.asarray(y, dtype=float)
+    v_mean, y_mean = float(np.mean(v)), float(np.mean(y))
+    dv = v - v_mean
+    spread = float(np.dot(dv, dv))
+    slope = float(np.dot(dv, y - y_mean)) / spread
+    intercept = y_mean - slope * v_mean
+    dv *= slope
+    residual = y - y_mean - dv
+    squares = float(np.dot(residual, residual))
+    variance = squares / max(v.size - 2, 1)
+    return LineFit(k_v=slope, y0=intercept, rms_error_m=math.sqrt(squares / v.size),
+                   ci95_k_v=_Z95 * math.sqrt(variance / spread),
+                   ci95_y0=_Z95 * math.sqrt(variance * (1.0 / v.size + v_mean ** 2 / spread)))
+
+
+def _excitation(v, t, overlap):
+    """Return the voltage span, reversals, overlap and rests of a record."""
+    rests = []
+    for start, stop in rest_segments(v):
+        begin = float(t[start]) if t is not None else None
+        rests.append({
+            'start_sample': start, 'samples': stop - start, 'voltage': float(v[start]),
+            'start_s': begin,
+            'duration_s': float(t[stop - 1] - t[start]) if t is not None else None,
+        })
+    return {'voltage_min': float(np.min(v)), 'voltage_max': float(np.max(v)),
+            'reversals': int(turning_points(v).size), 'overlap_fraction': float(overlap),
+            'rests': rests,
+            'lead_in_s': rests[0]['duration_s'] if rests and rests[0]['start_sample'] == 0
+            else 0.0}
+
+
+def _coverage_reasons(excitation):
+    reasons = []
+    if excitation['overlap_fraction'] < MIN_OVERLAP:
+        reasons.append(
+            f'the voltage and the displacement both exist over only '
+            f'{excitation["overlap_fraction"]:.0%} of the record (at least '
+            f'{MIN_OVERLAP:.0%} needed): record both topics over the whole run')
+    if excitation['reversals'] < MIN_REVERSALS:
+        reasons.append(f'the voltage reverses only {excitation["reversals"]} time(s): less '
+                       f'than a whole loop ({MIN_REVERSALS} reversals at least)')
+    return reasons
+
+
+def _response_reason(y):
+    """Return why the displacement does not follow the voltage, or None."""
+    spread = float(np.std(y))
+    noise = noise_floor(y)
+    if spread >= MIN_SIGNAL_TO_NOISE * noise:
+        return None
+    return (f'the displacement does not follow the voltage: its spread ({_um(spread)} RMS) '
+            f'is within {MIN_SIGNAL_TO_NOISE:g} times its noise floor ({_um(noise)}), so it '
+            f'is mostly noise: is it the right topic, and was the sensor on?')
+
+
+def _unit_reasons(units):
+    if units.plausible:
+        return []
+    text = ' and '.join(units.problems)
+    hint = f': {units.likely}' if units.likely else ''
+    return [f'{text}, almost certainly a unit mistake{hint}']
+
+
+def data_refusals(v, y, overlap=1.0):
+    """
+    Return the reasons to refuse a record that need no model.
+
+    For a record on which the identification itself failed: units (with the
+    line's slope as ``k_v``), coverage of the excitation, and a displacement
+    that is mostly noise (then ``k_v`` means nothing and only the span's
+    unit is checked).
+
+    Parameters
+    ----------
+    v, y : array_like
+        Voltage [V] and displacement [m] of the aligned record.
+    overlap : float, optional
+        Fraction of the record in which both signals exist.
+
+    Returns
+    -------
+    list of str
+        The reasons, most basic first; empty if none.
+
+    """
+    v = np.asarray(v, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if v.size < 3 or not np.ptp(v) > 0.0:
+        return []
+    response = _response_reason(y)
+    slope = fit_line(v, y).k_v
+    units = check_units(np.ptp(y), slope if slope > 0.0 and not response else None)
+    return (_unit_reasons(units) + _coverage_reasons(_excitation(v, None, overlap))
+            + ([response] if response else []))
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """
+    What an identification is worth, and the model it offers.
+
+    Parameters
+    ----------
+    status : str
+        :data:`ACCEPTED`, :data:`LINEAR` or :data:`REFUSED`.
+    reasons : tuple of str
+        Why it was refused (or, for linear, why only the line is offered).
+    warnings : tuple of str
+        What is doubtful without being a reason to refuse.
+    params : BoucWenParams
+        The model offered: the chosen result's, or the line's for a linear
+        verdict; for a refused one, the refused model.
+    z0 : float
+        Its hysteretic displacement at the record's first sample [m].
+    v_start : float
+        The record's first voltage, where ``z0`` holds [V].
+    fit : dict
+        ``rms_error_m``, ``steady_rms_error_m``, ``span_m``,
+        ``rms_of_span``, ``noise_floor_m``, ``rms_over_noise``.
+    identifiability : Identifiability
+        Of the chosen result.
+    monotonicity : dict
+        ``monotone``, ``min_slope`` [m/V], ``voltage_min``,
+        ``voltage_max`` [V].
+    excitation : dict
+        ``voltage_min``, ``voltage_max`` [V], ``reversals``,
+        ``overlap_fraction``, ``rests`` (start sample, samples, voltage,
+        start and duration [s]) and ``lead_in_s``.
+    units : UnitCheck
+        Unit sanity with the chosen ``k_v``.
+    line : LineFit
+        The straight line through the record.
+
+    """
+
+    status: str
+    reasons: tuple
+    warnings: tuple
+    params: BoucWenParams
+    z0: float
+    v_start: float
+    fit: dict
+    identifiability: object
+    monotonicity: dict
+    excitation: dict
+    units: object
+    line: LineFit
+
+    @property
+    def accepted(self):
+        """Tell whether the offered model may be used (accepted or linear)."""
+        return self.status != REFUSED
+
+    def summary(self):
+        """
+        Return the verdict in one line.
+
+        Returns
+        -------
+        str
+            ``accepted (...)``, ``linear: ...`` or ``refused: reason; ...``.
+
+        """
+        fit = self.fit
+        if self.status == REFUSED:
+            return 'refused: ' + '; '.join(self.reasons)
+        if self.status == LINEAR:
+            return (f'linear: {self.reasons[0]}; offered: k_v = {self.params.k_v * 1e6:.4g} '
+                    f'um/V, y0 = {_um(self.params.y0)}, z = 0')
+        return (f'accepted (fit RMS {_um(fit["rms_error_m"])} = {fit["rms_of_span"]:.2%} of '
+                f'the {_um(fit["span_m"])} span, {fit["rms_over_noise"]:.2f} times the noise '
+                f'floor; monotone over {self.monotonicity["voltage_min"]:.4g} to '
+                f'{self.monotonicity["voltage_max"]:.4g} V; every parameter determined)')
+
+    def to_dict(self):
+        """
+        Return the verdict as plain JSON-ready values (SI units).
+
+        Returns
+        -------
+        dict
+            ``status``, ``accepted``, ``summary``, ``reasons``,
+            ``warnings``, ``offered`` (``params``, ``z0``, ``v_start``),
+            ``fit``, ``identifiability``, ``monotonicity``, ``excitation``,
+            ``units`` and ``line``.
+
+        """
+        return {
+            'status': self.status, 'accepted': self.accepted, 'summary': self.summary(),
+            'reasons': list(self.reasons), 'warnings': list(self.warnings),
+            'offered': {'params': self.params.to_dict(), 'z0': float(self.z0),
+                        'v_start': float(self.v_start)},
+            'fit': {name: float(value) for name, value in self.fit.items()},
+            'identifiability': self.identifiability.to_dict(),
+            'monotonicity': dict(self.monotonicity),
+            'excitation': dict(self.excitation),
+            'units': self.units.to_dict(),
+            'line': self.line.to_dict(),
+        }
+
+
+def _identifiability_reasons(identifiability):
+    reasons = []
+    for name, bound in identifiability.at_bounds.items():
+        side = 'lower' if name == 'k_v' or bound == min(N_BOUNDS) else 'upper'
+        reasons.append(f'{name} sits on its {side} bound {bound:.3g}: the fit wants it '
+                       f"beyond the model's range")
+    undetermined = [name for name in identifiability.undetermined
+                    if name not in identifiability.at_bounds]
+    if undetermined:
+        names = ', '.join(undetermined)
+        verb = 'is' if len(undetermined) == 1 else 'are'
+        reasons.append(f'{names} {verb} not determined by the data (95 % intervals too wide; '
+                       f'Jacobian condition {identifiability.condition:.3g})')
+    return reasons
+
+
+def judge(v, y, report, *, t=None, overlap=1.0, max_dv=DEFAULT_MAX_DV):
+    """
+    Judge an identification and choose the model it offers.
+
+    Parameters
+    ----------
+    v, y : array_like
+        Voltage [V] and displacement [m] of the aligned record.
+    report : IdentificationReport
+        The identification of that record.
+    t : array_like, optional
+        Time of each sample [s], for the durations of the rests.
+    overlap : float, optional
+        Fraction of the record's time in which both signals exist (the bag
+        layer knows it; 1 for a record given as pairs).
+    max_dv : float, optional
+        Integration sub-step [V].
+
+    Returns
+    -------
+    Verdict
+        Status, reasons, warnings, the offered model and every measure.
+
+    """
+    v = np.asarray(v, dtype=float)
+    y = np.asarray(y, dtype=float)
+    result = report.result
+    params = result.params
+    span = float(np.ptp(y))
+    excitation = _excitation(v, t, overlap)
+    line = fit_line(v, y)
+    response = _response_reason(y)
+    # The gain of a fit to noise says nothing about units.
+    units = check_units(span, None if response else params.k_v)
+    identifiability = assess_identifiability(v, y, params, result.z0, max_dv)
+    fit = {'rms_error_m': result.rms_error_m, 'steady_rms_error_m': result.steady_rms_error_m,
+           'span_m': span, 'rms_of_span': result.rms_error_m / span,
+           'noise_floor_m': result.noise_floor_m,
+           'rms_over_noise': result.rms_error_m / result.noise_floor_m
+           if result.noise_floor_m > 0.0 else math.inf}
+    monotonicity = {'monotone': result.monotone, 'min_slope': result.min_slope,
+                    'voltage_min': excitation['voltage_min'],
+                    'voltage_max': excitation['voltage_max']}
+
+    reasons = _unit_reasons(units) + _coverage_reasons(excitation)
+    is_linear = line.k_v > 0.0 and line.rms_error_m <= LINEAR_RATIO * result.rms_error_m
+    if response:
+        # A model of noise has no properties worth listing.
+        reasons.append(response)
+    elif fit['rms_of_span'] > MAX_RMS_OF_SPAN:
+        reasons.append(f'the model misses the output by {fit["rms_of_span"]:.0%} of its span '
+                       f'(fit RMS {_um(result.rms_error_m)} of {_um(span)})')
+    elif not is_linear:
+        if not result.monotone:
+            reasons.append(
+                f'the model is not monotone over the recorded {excitation["voltage_min"]:.4g} '
+                f'to {excitation["voltage_max"]:.4g} V (its slope falls to '
+                f'{result.min_slope * 1e6:.3g} um/V): it has no inverse, and the inverse '
+                f'compensator refuses it')
+        reasons += _identifiability_reasons(identifiability)
+
+    offered, z0 = params, result.z0
+    if reasons:
+        status = REFUSED
+    elif is_linear:
+        status = LINEAR
+        reasons = [f'no hysteresis is resolved: a straight line fits as well (RMS '
+                   f'{_um(line.rms_error_m)} against {_um(result.rms_error_m)} for the '
+                   f'hysteresis model)']
+        offered = BoucWenParams(k_v=line.k_v, A=0.0, beta=0.0, gamma=0.0, n=1.0, y0=line.y0)
+        z0 = 0.0
+    else:
+        status = ACCEPTED
+
+    warnings = []
+    if not response and fit['rms_over_noise'] > NOISE_WARNING:
+        warnings.append(f'the fit error is {fit["rms_over_noise"]:.3g} times the noise floor: '
+                        f'the record holds something the model lacks (dynamics, creep, a '
+                        f'delay)')
+    if MIN_OVERLAP <= overlap < OVERLAP_WARNING:
+        warnings.append(f'the voltage and the displacement both exist over {overlap:.0%} of '
+                        f'the record only')
+    return Verdict(status=status, reasons=tuple(reasons), warnings=tuple(warnings),
+                   params=offered, z0=float(z0), v_start=float(v[0]), fit=fit,
+                   identifiability=identifiability, monotonicity=monotonicity,
+                   excitation=excitation, units=units, line=line)
