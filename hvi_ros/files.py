@@ -5,7 +5,34 @@ import os
 from pathlib import Path
 import tempfile
 
-__all__ = ['write_files_atomically', 'write_json_atomically']
+__all__ = ['unwritable_reason', 'write_files_atomically', 'write_json_atomically']
+
+
+def unwritable_reason(path):
+    """
+    Tell why a file could not be written at a path, before any work is done.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Where a file is to be written (created or replaced).
+
+    Returns
+    -------
+    str or None
+        The reason, in one line; None if the folder exists, is writable
+        and the path is not a directory.
+
+    """
+    path = Path(path)
+    if path.is_dir():
+        return f'{path} is a directory'
+    folder = path.parent
+    if not folder.is_dir():
+        return f'{folder} is not a directory'
+    if not os.access(folder, os.W_OK):
+        return f'{folder} is not writable'
+    return None
 
 
 def write_files_atomically(contents):

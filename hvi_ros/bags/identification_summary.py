@@ -1,19 +1,101 @@
 """
 A short human summary of a bag identification, for the terminal and the log.
 
-Shared by ``hvi-identify`` and the identification node.
+Shared by ``hvi-identify`` and the identification node. The verdict comes
+last but one, in one line (``verdict: accepted (...)``, ``verdict: linear:
+...`` or ``verdict: refused: ...``), followed by its measures, one line each.
 """
 
-__all__ = ['format_summary']
+__all__ = ['format_summary', 'format_verdict']
 
 _ROWS = (('k_v', 'um/V'), ('A', 'um/V'), ('beta', 'um^(1-n)/V'), ('gamma', 'um^(1-n)/V'),
          ('n', '-'), ('y0', 'um'))
+_UNITS = dict(_ROWS, z0='um')
 
 
 def _micrometre_units(params):
     shape = 1e-6 ** (params.n - 1.0)
     return {'k_v': params.k_v * 1e6, 'A': params.A * 1e6, 'beta': params.beta * shape,
             'gamma': params.gamma * shape, 'n': params.n, 'y0': params.y0 * 1e6}
+
+
+def _um(value):
+    return f'{value * 1e6:.4g} um'
+
+
+def _intervals(check, params):
+    """Return the 95 % half-widths in micrometre units, as text."""
+    shape = 1e-6 ** (params.n - 1.0)
+    scale = {'k_v': 1e6, 'A': 1e6, 'beta': shape, 'gamma': shape, 'n': 1.0, 'y0': 1e6,
+             'z0': 1e6}
+    return ', '.join(f'{name} +-{width * scale[name]:.2g} {_UNITS[name]}'.rstrip(' -')
+                     for name, width in check.ci95.items())
+
+
+def _rests(excitation):
+    rests = excitation['rests']
+    if not rests:
+        return 'none'
+    shown = [f'{rest["duration_s"]:.3f} s at {rest["voltage"]:.4g} V from '
+             f'{rest["start_s"]:.3f} s' for rest in rests[:3]]
+    more = f' and {len(rests) - 3} more' if len(rests) > 3 else ''
+    lead = (f' (a lead-in of {excitation["lead_in_s"]:.3f} s)'
+            if excitation['lead_in_s'] else '')
+    return '; '.join(shown) + more + lead
+
+
+def format_verdict(verdict, judged):
+    """
+    Return the verdict and its measures as lines of text.
+
+    Parameters
+    ----------
+    verdict : hvi_ros.core.identification.Verdict
+        The verdict of an identification.
+    judged : BoucWenParams
+        The parameters it judged (the chosen result's), whose ``n`` the
+        units of the intervals of ``beta`` and ``gamma`` depend on.
+
+    Returns
+    -------
+    list of str
+        ``verdict: ...`` in one line, then the fit, identifiability, the
+        intervals, monotonicity, excitation, rests, the straight line,
+        initial state, units and warnings, one line each.
+
+    """
+    fit, check = verdict.fit, verdict.identifiability
+    correlated = ', '.join(f'{a}~{b} {r:+.3f}' for a, b, r in check.correlations) or 'none'
+    monotone = verdict.monotonicity
+    excitation = verdict.excitation
+    units, line = verdict.units, verdict.line
+    bounds = ', '.join(f'{name} on {bound:g}' for name, bound in check.at_bounds.items())
+    lines = [
+        f'verdict: {verdict.summary()}',
+        f'  fit: RMS {_um(fit["rms_error_m"])} (settled loops {_um(fit["steady_rms_error_m"])})'
+        f' = {fit["rms_of_span"]:.2%} of the {_um(fit["span_m"])} span; noise floor '
+        f'{_um(fit["noise_floor_m"])}, RMS / noise {fit["rms_over_noise"]:.3g}',
+        f'  identifiability of the fitted model: {"yes" if check.identifiable else "NO"}; '
+        f'undetermined: {", ".join(check.undetermined) or "none"}; on bounds: '
+        f'{bounds or "none"}; Jacobian condition {check.condition:.3g}; correlated '
+        f'(|r| >= 0.99): {correlated}',
+        f'  95 % intervals: {_intervals(check, judged)}',
+        f'  monotone: {"yes" if monotone["monotone"] else "NO"}, smallest slope '
+        f'{monotone["min_slope"] * 1e6:.4g} um/V over {monotone["voltage_min"]:.4g} to '
+        f'{monotone["voltage_max"]:.4g} V',
+        f'  excitation: {excitation["voltage_min"]:.4g} to {excitation["voltage_max"]:.4g} V, '
+        f'{excitation["reversals"]} reversals, both signals over '
+        f'{excitation["overlap_fraction"]:.0%} of the record',
+        f'  rests: {_rests(excitation)}',
+        f'  straight line: k_v = {line.k_v * 1e6:.5g} +-{line.ci95_k_v * 1e6:.2g} um/V, y0 = '
+        f'{_um(line.y0)} +-{_um(line.ci95_y0)}, RMS {_um(line.rms_error_m)}',
+        f'  initial state: z0 = {_um(verdict.z0)} at {verdict.v_start:.4g} V',
+        '  units: ' + ('plausible' if units.plausible else 'NOT plausible: '
+                       + '; '.join(units.problems) + (f'; {units.likely}' if units.likely
+                                                      else '')),
+    ]
+    lines += [f'  warning: {warning}' for warning in verdict.warnings]
+    return lines
 
 
 def format_summary(identification, written=()):
@@ -31,8 +113,9 @@ def format_summary(identification, written=()):
     -------
     str
         Lines of text: the data used, both methods' parameters in
-        micrometre units with their fit errors, the chosen parameters in SI
-        units, and the files written.
+        micrometre units with their fit errors, the chosen method, the
+        offered parameters in SI units, the verdict with its measures, and
+        the files written.
 
     """
     report = identification.report
@@ -57,9 +140,12 @@ def format_summary(identification, written=()):
     lines.append(f'{"monotone":20}' + ''.join(
         f'{("yes" if result.monotone else "NO") if result else "-":>16}'
         for _, result in results))
-    chosen = report.result.params
+    verdict = identification.verdict
     lines.append(f'chosen: {report.chosen} ({report.reason})')
-    lines.append('SI: ' + ', '.join(f'{name}={value!r}'
-                                    for name, value in chosen.to_dict().items()))
+    offered = 'offered' if verdict.accepted else 'refused'
+    lines.append(f'SI ({offered}): ' + ', '.join(
+        f'{name}={value!r}' for name, value in verdict.params.to_dict().items())
+        + f', z0={verdict.z0!r}')
+    lines += format_verdict(verdict, report.result.params)
     lines += [f'wrote {path}' for path in written]
     return '\n'.join(lines)

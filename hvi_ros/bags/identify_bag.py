@@ -5,21 +5,28 @@ This is the one place that turns a recording into an identification, shared
 by the ``hvi-identify`` command and the identification node: read the two
 Float64 topics, drop non-finite samples, pair each displacement sample with
 the voltage held when it was measured (``align_zero_order_hold``), identify,
-and format the results (a ROS 2 parameter file and a JSON report); the
-callers write them with :func:`hvi_ros.files.write_files_atomically`.
+judge the result (:func:`hvi_ros.core.identification.judge`: accepted,
+linear or refused) and format the results (a ROS 2 parameter file and a JSON
+report); the callers write them with
+:func:`hvi_ros.files.write_files_atomically`.
+
+Memory: the reader keeps 16 bytes per message; once the samples are paired
+the topics' arrays are let go, so the identification holds the 16 bytes per
+pair of voltage and displacement and its own working arrays.
 """
 
 from dataclasses import dataclass
 import os
 
 from hvi_ros.bags.reader import read_float64_topics
-from hvi_ros.core.identification import align_sequence, align_zero_order_hold, identify
+from hvi_ros.core.identification import (
+    align_sequence, align_zero_order_hold, data_refusals, IdentificationError, identify, judge,
+)
 import numpy as np
 
 __all__ = [
     'ALIGNMENTS', 'BagIdentification', 'DEFAULT_DISPLACEMENT_TOPIC', 'DEFAULT_VOLTAGE_TOPIC',
-    'PARAM_UNITS',
-    'identify_bag', 'params_yaml',
+    'INITIAL_STATE_KEY', 'PARAM_UNITS', 'identify_bag', 'params_yaml',
 ]
 
 ALIGNMENTS = ('stamps', 'sequence')
@@ -33,9 +40,12 @@ DEFAULT_DISPLACEMENT_TOPIC = 'measured_displacement'
 
 PARAM_UNITS = {
     'k_v': 'm/V', 'A': 'm/V', 'beta': 'm^(1-n)/V', 'gamma': 'm^(1-n)/V', 'n': '1', 'y0': 'm',
-    'z0': 'm', 'rms_error_m': 'm', 'max_error_m': 'm',
+    'z0': 'm', 'v_start': 'V', 'rms_error_m': 'm', 'max_error_m': 'm',
 }
 """Units of the reported quantities (SI)."""
+
+INITIAL_STATE_KEY = 'z0'
+"""Key of the model's initial hysteretic state in the parameter file [m]."""
 
 
 @dataclass(frozen=True)
@@ -47,6 +57,8 @@ class BagIdentification:
     ----------
     report : IdentificationReport
         Results of both methods and the choice.
+    verdict : Verdict
+        What the chosen result is worth, and the model offered.
     source : str
         The bag's path.
     voltage_topic, displacement_topic : str
@@ -61,6 +73,7 @@ class BagIdentification:
     """
 
     report: object
+    verdict: object
     source: str
     voltage_topic: str
     displacement_topic: str
@@ -77,11 +90,12 @@ class BagIdentification:
         -------
         dict
             Source and topics, sample count, time span, dropped samples,
-            chosen method and why, the chosen parameters, both methods'
+            chosen method and why, the verdict, the offered parameters and
+            initial state (what the parameter file holds), both methods'
             results (SI) and the units.
 
         """
-        report = self.report
+        report, verdict = self.report, self.verdict
         return {
             'source': self.source,
             'topics': {'voltage': self.voltage_topic, 'displacement': self.displacement_topic},
@@ -91,25 +105,55 @@ class BagIdentification:
                                   'displacement': self.dropped_displacement},
             'method': report.chosen,
             'reason': report.reason,
-            'params': report.result.params.to_dict(),
+            'verdict': verdict.to_dict(),
+            'params': verdict.params.to_dict(),
+            'z0': verdict.z0,
+            'v_start': verdict.v_start,
             'results': {'paper': report.paper.to_dict(),
                         'nls': None if report.nls is None else report.nls.to_dict()},
             'units': dict(PARAM_UNITS),
         }
 
 
+def _require_finite(series, keep, role):
+    if not np.any(keep):
+        raise IdentificationError(
+            f'all {len(series)} {role} samples on {series.topic} are non-finite (NaN or '
+            f'inf): there is nothing to identify from')
+
+
+def _check_sequence_counts(voltage, displacement):
+    """Refuse pairing by sequence when the topics do not have one message per sample."""
+    extra = len(displacement) - len(voltage)
+    if extra not in (0, 1):
+        raise IdentificationError(
+            f'pairing by sequence needs one displacement message per voltage message (or '
+            f'one more, the output before the first drive), but {voltage.topic} has '
+            f'{len(voltage)} and {displacement.topic} has {len(displacement)}: pair by stamps '
+            f'(align stamps), or record both topics over the whole run')
+
+
+def _overlap(t_voltage, t_displacement):
+    """Return the fraction of the record's time in which both topics have samples."""
+    first = min(t_voltage[0], t_displacement[0])
+    last = max(t_voltage[-1], t_displacement[-1])
+    common = min(t_voltage[-1], t_displacement[-1]) - max(t_voltage[0], t_displacement[0])
+    return 1.0 if last == first else max(0.0, float(common)) / float(last - first)
+
+
 def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
                  displacement_topic=DEFAULT_DISPLACEMENT_TOPIC, method='nls', progress=None,
                  align='stamps'):
     """
-    Read a bag and identify the Bouc-Wen parameters of its drive.
+    Read a bag, identify the Bouc-Wen parameters of its drive and judge them.
 
     Parameters
     ----------
     path : str or os.PathLike
         Bag directory or storage file.
     voltage_topic, displacement_topic : str
-        Float64 topics of the voltage [V] and the displacement [m].
+        Float64 topics of the voltage [V] and the displacement [m]; two
+        different topics.
     method : {'nls', 'paper'}, optional
         Preferred identification method (see ``identify``).
     progress : callable, optional
@@ -120,19 +164,22 @@ def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
         and bags stamped with exact simulated time).
         ``'sequence'``: the k-th voltage with the (k+1)-th displacement, for
         bags of a lockstep simulation, where every sample has one message on
-        each topic but receipt stamps across topics are not reliable.
+        each topic but receipt stamps across topics are not reliable; the
+        displacement must have as many messages as the voltage, or one more.
 
     Returns
     -------
     BagIdentification
-        The identification and its provenance.
+        The identification, its verdict and its provenance. A refused
+        model is returned too: the verdict says so and why.
 
     Raises
     ------
     BagError
-        If the bag or a topic cannot be read.
+        If the bag or a topic cannot be read, or both topics are one.
     IdentificationError
-        If the data cannot support an identification.
+        If the data cannot support an identification; the message adds
+        what the data alone show (units, coverage, noise).
     ValueError
         If the method or the alignment is unknown.
 
@@ -147,24 +194,39 @@ def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
     def reading(done, total):
         say(f'reading {path}: {done}/{total} messages ({100 * done // max(total, 1)} %)')
 
-    series = read_float64_topics(path, [voltage_topic, displacement_topic], reading)
-    voltage, displacement = series[voltage_topic], series[displacement_topic]
+    series = read_float64_topics(path, [voltage_topic, displacement_topic], reading,
+                                 roles=('voltage', 'displacement'))
+    voltage, displacement = series.pop(voltage_topic), series.pop(displacement_topic)
     keep_v = np.isfinite(voltage.values)
     keep_y = np.isfinite(displacement.values)
+    _require_finite(voltage, keep_v, 'voltage')
+    _require_finite(displacement, keep_y, 'displacement')
+    overlap = _overlap(voltage.t_ns[keep_v], displacement.t_ns[keep_y])
     if align == 'stamps':
         t, v, y = align_zero_order_hold(voltage.t_ns[keep_v], voltage.values[keep_v],
                                         displacement.t_ns[keep_y],
                                         displacement.values[keep_y])
     else:
+        _check_sequence_counts(voltage, displacement)
         t, v, y = align_sequence(displacement.t_ns, voltage.values, displacement.values)
+    provenance = {
+        'source': os.path.abspath(path), 'voltage_topic': voltage.topic,
+        'displacement_topic': displacement.topic, 'n_samples': int(t.size),
+        'time_span_s': float(t[-1] - t[0]) * 1e-9,
+        'dropped_voltage': int(np.count_nonzero(~keep_v)),
+        'dropped_displacement': int(np.count_nonzero(~keep_y))}
+    # The pairs are all that is needed from here on.
+    del voltage, displacement, keep_v, keep_y
     say(f'identifying from {t.size} samples ({method})')
-    report = identify(v, y, method=method)
-    return BagIdentification(
-        report=report, source=os.path.abspath(path), voltage_topic=voltage.topic,
-        displacement_topic=displacement.topic, n_samples=int(t.size),
-        time_span_s=float(t[-1] - t[0]) * 1e-9,
-        dropped_voltage=int(np.count_nonzero(~keep_v)),
-        dropped_displacement=int(np.count_nonzero(~keep_y)))
+    try:
+        report = identify(v, y, method=method)
+    except IdentificationError as error:
+        reasons = data_refusals(v, y, overlap)
+        if not reasons:
+            raise
+        raise IdentificationError(f'{error}; and the data: {"; ".join(reasons)}') from None
+    verdict = judge(v, y, report, t=(t - t[0]) * 1e-9, overlap=overlap)
+    return BagIdentification(report=report, verdict=verdict, **provenance)
 
 
 def _yaml_float(value):
@@ -177,7 +239,7 @@ def _yaml_float(value):
     return text
 
 
-def params_yaml(params, node='/**'):
+def params_yaml(params, node='/**', z0=None, v_start=None):
     """
     Return a ROS 2 parameter file that sets the Bouc-Wen parameters.
 
@@ -187,14 +249,25 @@ def params_yaml(params, node='/**'):
         Parameters (SI).
     node : str, optional
         Node name the file applies to; ``/**`` is every node.
+    z0 : float, optional
+        The model's initial hysteretic state [m], written as
+        :data:`INITIAL_STATE_KEY`: the plant simulator and the feedforward
+        compensator start from it at their ``initial_voltage``.
+    v_start : float, optional
+        Voltage at which ``z0`` was identified [V], for a comment.
 
     Returns
     -------
     str
         ``--params-file`` text with ``k_v``, ``A``, ``beta``, ``gamma``,
-        ``n`` and ``y0`` at full precision.
+        ``n``, ``y0`` and, if given, ``z0`` at full precision.
 
     """
     lines = [f'{node}:', '  ros__parameters:']
     lines += [f'    {name}: {_yaml_float(value)}' for name, value in params.to_dict().items()]
+    if z0 is not None:
+        if v_start is not None:
+            lines.append(f'    # {INITIAL_STATE_KEY}: hysteretic state at rest at initial_voltage '
+                         f'[m]; identified at {float(v_start):.6g} V, the first voltage')
+        lines.append(f'    {INITIAL_STATE_KEY}: {_yaml_float(z0)}')
     return '\n'.join(lines) + '\n'

@@ -4,25 +4,33 @@
 ::
 
     hvi-identify BAG [--voltage-topic T] [--displacement-topic T]
-                 [--method paper|nls] [--output PARAMS.yaml]
-                 [--report REPORT.json] [--quiet]
+                 [--method paper|nls] [--align stamps|sequence]
+                 [--output PARAMS.yaml] [--report REPORT.json] [--force]
+                 [--quiet]
 
 Reads the drive voltage and measured displacement (``std_msgs/msg/Float64``)
 from a rosbag2 directory, ``.mcap``, ``.db3`` or ROS 1 ``.bag``, identifies
-the parameters (``hvi_ros.bags.identify_bag``), prints a summary, and
-writes a ROS 2 parameter file that every node of the package loads with
-``--params-file`` and a JSON report; both atomically, and nothing when the
-identification fails.
+the parameters and judges them (``hvi_ros.bags.identify_bag``), prints a
+summary ending in the verdict, and writes a ROS 2 parameter file that every
+node of the package loads with ``--params-file`` and a JSON report; both
+atomically, and nothing when the identification fails.
 
-Exit status: 0 on success, 2 for a usage error or a bag that cannot be read
-as asked (missing, corrupt, missing topic, wrong type), 1 when the data
-cannot support an identification or the output cannot be written. Errors
-are one line, ``hvi-identify: error: ...``, on stderr.
+Verdict. An accepted model is written. A linear one (no hysteresis
+resolved) is written as ``k_v`` and ``y0`` with ``z = 0``. A refused one
+(implausible units, too little of the record, a displacement that does not
+follow the voltage, not monotone, not identifiable) exits with status 1 and
+the reasons; it writes the report but no parameter file, unless ``--force``
+is given, and even then never over an existing file.
+
+Exit status: 0 for an accepted or linear model, 2 for a usage error or a
+bag that cannot be read as asked (missing, corrupt, missing topic, wrong
+type, one topic for both signals), 1 when the data cannot support an
+identification, the model is refused or the output cannot be written.
+Errors are one line, ``hvi-identify: error: ...``, on stderr.
 """
 
 import argparse
 import json
-import os
 from pathlib import Path
 import sys
 
@@ -32,7 +40,7 @@ from hvi_ros.bags.identify_bag import (
 )
 from hvi_ros.bags.reader import BagError
 from hvi_ros.core.identification import IdentificationError
-from hvi_ros.files import write_files_atomically
+from hvi_ros.files import unwritable_reason, write_files_atomically
 
 __all__ = ['PROG', 'build_parser', 'main']
 
@@ -44,6 +52,10 @@ EXIT_USAGE_ERROR = 2
 
 class _UsageError(Exception):
     """A command-line mistake, reported in one line with status 2."""
+
+
+class _Refused(Exception):
+    """A model the verdict refused, reported in one line with status 1."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -81,7 +93,11 @@ def build_parser():
     parser.add_argument('--output', metavar='PARAMS.yaml', type=Path,
                         help='write the chosen parameters as a ROS 2 parameter file')
     parser.add_argument('--report', metavar='REPORT.json', type=Path,
-                        help='write a JSON report of both methods')
+                        help='write a JSON report of both methods and the verdict (also '
+                        'for a refused model)')
+    parser.add_argument('--force', action='store_true',
+                        help='write the parameter file even for a refused model, but never '
+                        'over an existing file (the exit status stays 1)')
     parser.add_argument('--quiet', action='store_true',
                         help='print nothing but errors')
     return parser
@@ -89,15 +105,21 @@ def build_parser():
 
 def _check_writable(path):
     """Refuse an output path before the work, rather than after it."""
-    if path is None:
-        return
-    if path.is_dir():
-        raise _UsageError(f'{path} is a directory')
-    folder = path.parent
-    if not folder.is_dir():
-        raise _UsageError(f'{folder} is not a directory')
-    if not os.access(folder, os.W_OK):
-        raise _UsageError(f'{folder} is not writable')
+    reason = None if path is None else unwritable_reason(path)
+    if reason:
+        raise _UsageError(reason)
+
+
+def _params_file(args, verdict):
+    """Return the parameter file to write, if any, and what was not written and why."""
+    text = params_yaml(verdict.params, z0=verdict.z0, v_start=verdict.v_start)
+    if args.output is None or verdict.accepted:
+        return text, None
+    if not args.force:
+        return None, 'no parameter file written (--force writes a refused model)'
+    if args.output.exists():
+        return None, f'{args.output} exists and is not overwritten with a refused model'
+    return text, f'the refused model was written to {args.output} (--force)'
 
 
 def _run(args):
@@ -112,14 +134,19 @@ def _run(args):
 
     identification = identify_bag(args.bag, args.voltage_topic, args.displacement_topic,
                                   args.method, progress, args.align)
+    verdict = identification.verdict
+    params_text, withheld = _params_file(args, verdict)
     contents = {}
-    if args.output is not None:
-        contents[args.output] = params_yaml(identification.report.result.params)
+    if args.output is not None and params_text is not None:
+        contents[args.output] = params_text
     if args.report is not None:
         contents[args.report] = json.dumps(identification.to_dict(), indent=2) + '\n'
     write_files_atomically(contents)
     if not args.quiet:
         print(format_summary(identification, list(contents)))
+    if not verdict.accepted:
+        raise _Refused('model refused: ' + '; '.join(verdict.reasons)
+                       + (f'; {withheld}' if withheld else ''))
 
 
 def _say_error(error):
@@ -139,7 +166,8 @@ def main(argv=None):
     Returns
     -------
     int
-        Exit status: 0 success, 1 data or output error, 2 usage or bag error.
+        Exit status: 0 success (accepted or linear model), 1 data or output
+        error or a refused model, 2 usage or bag error.
 
     """
     parser = build_parser()
@@ -152,7 +180,7 @@ def main(argv=None):
     except (_UsageError, BagError) as error:
         _say_error(error)
         return EXIT_USAGE_ERROR
-    except (IdentificationError, OSError) as error:
+    except (IdentificationError, _Refused, OSError) as error:
         _say_error(error)
         return EXIT_DATA_ERROR
     except KeyboardInterrupt:

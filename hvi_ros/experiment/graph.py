@@ -236,9 +236,13 @@ def run_graph(output, identification, say, domain_id):
     say(f'[2/4] identifying from {id_bag} (drive_voltage, measured_displacement, '
         'paired by sequence)')
     found = identify_bag(id_bag, method='nls', align='sequence')
-    model = found.report.result.params
-    write_files_atomically({os.path.join(output, 'identified_params.yaml'): params_yaml(model)})
+    verdict = found.verdict
     write_json_atomically(os.path.join(output, 'identification_report.json'), found.to_dict())
+    if not verdict.accepted:
+        raise RuntimeError(f'{id_bag}: the identified model is {verdict.summary()}')
+    model = verdict.params
+    write_files_atomically({os.path.join(output, 'identified_params.yaml'): params_yaml(
+        model, z0=verdict.z0, v_start=verdict.v_start)})
     say(f'      {found.report.chosen}: fit RMS {found.report.result.rms_error_m * 1e6:.4f} um '
         f'over {found.n_samples} samples')
     delay_steps = delay_run_samples(DELAY_RUN, dt)

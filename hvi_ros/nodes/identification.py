@@ -6,18 +6,25 @@ service (std_srvs/srv/Trigger), the node reads the Float64 topics
 ``voltage_topic`` [V] and ``displacement_topic`` [m] of ``bag_path`` and
 identifies the parameters with :func:`hvi_ros.bags.identify_bag`, the same
 function ``hvi-identify`` runs, with the same ``method`` and ``align``
-(``sequence`` for bags of a lockstep simulation). Then it:
+(``sequence`` for bags of a lockstep simulation). Before reading the bag it
+checks that ``output_params`` and ``output_report`` can be written. Then
+it judges the model (the verdict of :func:`hvi_ros.core.identification.judge`:
+accepted, linear or refused) and:
 
-1. writes, if asked, the ROS 2 parameter file ``output_params`` and the
-   JSON report ``output_report`` (both atomically, as ``hvi-identify``
-   writes them);
-2. serves the identified ``k_v``, ``A``, ``beta``, ``gamma``, ``n`` and
-   ``y0`` (SI) as its own parameters, declared after the first success.
-   They are results, not settings: a change from outside is refused with
-   the reason. (They cannot carry ``read_only`` in their descriptor,
-   because rclpy then refuses the node itself the update after a new
-   identification.);
-3. sets them on every node of ``target_nodes`` (names such as
+1. writes, if asked, the JSON report ``output_report`` and, unless the
+   model is refused, the ROS 2 parameter file ``output_params`` with the
+   offered model and its initial state ``z0`` (both atomically, as
+   ``hvi-identify`` writes them);
+2. unless the model is refused, serves the offered ``k_v``, ``A``,
+   ``beta``, ``gamma``, ``n``, ``y0`` and ``z0`` (SI; a linear model has
+   ``A = beta = gamma = 0``, ``n = 1``, ``z0 = 0``) as its own parameters,
+   declared after the first success. They are results, not settings: a
+   change from outside is refused with the reason. (They cannot carry
+   ``read_only`` in their descriptor, because rclpy then refuses the node
+   itself the update after a new identification.);
+3. unless the model is refused, sets the six model parameters (not
+   ``z0``, a start-up value of the nodes that take it) on every node of
+   ``target_nodes`` (names such as
    ``/feedforward_compensator``) through its
    ``set_parameters_atomically`` service, so that a model is replaced as a
    whole and never checked half-changed, and only the names that node
@@ -25,11 +32,13 @@ function ``hvi-identify`` runs, with the same ``method`` and ``align``
    node's answer is logged, with the reason of a refusal.
 
 The Trigger response says whether the identification and every target
-succeeded, and why not.
+succeeded, and why not: a refused model gives ``success=False`` with the
+verdict's reasons, and no target is touched.
 
-Failures. If the identification at start fails (no bag, corrupt bag,
-missing topic, data that cannot support an identification), the node logs
-one error line and exits with status 1. Otherwise it stays up, serving the
+Failures. If the identification at start fails (an output that cannot be
+written, no bag, corrupt bag, missing topic, data that cannot support an
+identification, a refused model), the node logs one error line and exits
+with status 1. Otherwise it stays up, serving the
 parameters and the service, until Ctrl-C or SIGTERM (status 0); with
 ``exit_when_done`` it exits after the start identification instead,
 with status 0 if it and every target succeeded and 1 if not.
@@ -43,11 +52,11 @@ import time
 from hvi_ros.bags import BagError
 from hvi_ros.bags.identification_summary import format_summary
 from hvi_ros.bags.identify_bag import (
-    ALIGNMENTS, DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, identify_bag, PARAM_UNITS,
-    params_yaml,
+    ALIGNMENTS, DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, identify_bag,
+    INITIAL_STATE_KEY, PARAM_UNITS, params_yaml,
 )
 from hvi_ros.core.identification import IdentificationError
-from hvi_ros.files import write_files_atomically
+from hvi_ros.files import unwritable_reason, write_files_atomically
 from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
 from hvi_ros.ros.timing import steady_clock
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -60,12 +69,18 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
-__all__ = ['IDENTIFIED_PARAMETERS', 'BagIdentifier', 'NODE_NAME', 'PARAMETERS', 'main']
+__all__ = [
+    'BagIdentifier', 'IDENTIFIED_PARAMETERS', 'NODE_NAME', 'PARAMETERS', 'SERVED_PARAMETERS',
+    'main',
+]
 
 NODE_NAME = 'identification'
 
 IDENTIFIED_PARAMETERS = ('k_v', 'A', 'beta', 'gamma', 'n', 'y0')
 """The parameters the node identifies, serves and sets on its targets."""
+
+SERVED_PARAMETERS = IDENTIFIED_PARAMETERS + (INITIAL_STATE_KEY,)
+"""The results the node serves as its own parameters: the model and its initial state."""
 
 PARAMETERS = (
     ParamSpec('bag_path', '', 'Bag of the identification run: rosbag2 directory, .mcap, '
@@ -152,7 +167,7 @@ class BagIdentifier(Node):
         if self._updating:
             return SetParametersResult(successful=True)
         for parameter in parameters:
-            if parameter.name in IDENTIFIED_PARAMETERS:
+            if parameter.name in SERVED_PARAMETERS:
                 return SetParametersResult(
                     successful=False, reason=f'{parameter.name} is an identification result; '
                     'call ~/identify to identify it again')
@@ -181,7 +196,8 @@ class BagIdentifier(Node):
         Returns
         -------
         identified : bool
-            Whether the identification succeeded (and the files were written).
+            Whether the identification succeeded with a model that is not
+            refused (and the files were written).
         succeeded : bool
             Whether, in addition, every target node took the values.
         message : str
@@ -192,18 +208,28 @@ class BagIdentifier(Node):
             return False, False, 'an identification is running already'
         try:
             values = dict(self._node_parameters.values)
+            unwritable = [reason for reason in (
+                unwritable_reason(values[name]) for name in ('output_params', 'output_report')
+                if values[name]) if reason]
+            if unwritable:
+                return self._failure(f'cannot write the results: {"; ".join(unwritable)}')
             try:
                 identification = self._identify(values)
             except (BagError, IdentificationError, ValueError) as error:
                 return self._failure(f'identification failed: {_one_line(error)}')
+            verdict = identification.verdict
             try:
                 written = self._write(identification, values)
             except OSError as error:
                 return self._failure(f'cannot write the results: {_one_line(error)}')
             for line in format_summary(identification, written).splitlines():
                 self.get_logger().info(line)
-            params = identification.report.result.params
-            self._serve(params)
+            if not verdict.accepted:
+                return self._failure(
+                    f'model refused: {_one_line("; ".join(verdict.reasons))}; nothing was set'
+                    + (' and no parameter file written' if values['output_params'] else ''))
+            params = verdict.params
+            self._serve(params, verdict.z0)
             targets = values['target_nodes']
             failures = [f'{target}: {reason}' for target, reason in
                         ((target, self._set_on(target, params, values['target_timeout_s']))
@@ -229,29 +255,31 @@ class BagIdentifier(Node):
                             progress=self.get_logger().debug, align=values['align'])
 
     def _write(self, identification, values):
-        """Write the parameter file and the report that are asked for; return their paths."""
+        """Write the parameter file (not of a refused model) and the report; return the paths."""
         contents = {}
-        if values['output_params']:
-            contents[values['output_params']] = params_yaml(identification.report.result.params)
+        verdict = identification.verdict
+        if values['output_params'] and verdict.accepted:
+            contents[values['output_params']] = params_yaml(verdict.params, z0=verdict.z0,
+                                                            v_start=verdict.v_start)
         if values['output_report']:
             contents[values['output_report']] = json.dumps(identification.to_dict(),
                                                            indent=2) + '\n'
         write_files_atomically(contents)
         return list(contents)
 
-    def _serve(self, params):
-        values = params.to_dict()
+    def _serve(self, params, z0):
+        values = {**params.to_dict(), INITIAL_STATE_KEY: z0}
         self._updating = True
         try:
             if self._serving:
                 self.set_parameters([Parameter(name, Parameter.Type.DOUBLE, float(values[name]))
-                                     for name in IDENTIFIED_PARAMETERS])
+                                     for name in SERVED_PARAMETERS])
             else:
                 self.declare_parameters('', [
                     (name, float(values[name]), ParameterDescriptor(
                         description=f'Identified {name} [{PARAM_UNITS[name]}]; a result, '
                         'set only by the identification'))
-                    for name in IDENTIFIED_PARAMETERS])
+                    for name in SERVED_PARAMETERS])
                 self._serving = True
         finally:
             self._updating = False

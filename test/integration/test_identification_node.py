@@ -22,7 +22,7 @@ from hvi_ros.ros.topic_capture import spin_until
 import numpy as np
 import pytest
 from rcl_interfaces.msg import SetParametersResult
-from rcl_interfaces.srv import GetParameters, SetParameters
+from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -178,7 +178,52 @@ def test_start_identification_writes_files_and_reports_a_refusal(tmp_path, locks
         in log
     written = yaml.safe_load(output_params.read_text())['/**']['ros__parameters']
     assert_close_to_truth(written)
+    # The record starts at rest from z = 0; the fitted initial state is written.
+    assert abs(written['z0']) < 0.01e-6
     assert output_report.is_file()
+
+
+@pytest.fixture(scope='module')
+def micrometre_bag(tmp_path_factory, run):
+    """Write the recording with the displacement in micrometres instead of metres."""
+    v, y = run
+    return write_bag(tmp_path_factory.mktemp('identification') / 'micrometres',
+                     (STAMPS[:-1], v), (STAMPS[:-1] + 500_000, 1e6 * y))
+
+
+def test_refused_model_sets_nothing_and_says_why(tmp_path, micrometre_bag, env, rig,
+                                                 start_process):
+    """A unit mistake: success=False with the reason, no target touched, no params file."""
+    target = rig.target('hvi_test_target', NAMES)
+    output_params, output_report = tmp_path / 'params.yaml', tmp_path / 'report.json'
+    start_process('identification', env, parameters={
+        'bag_path': str(micrometre_bag), 'identify_on_start': False,
+        'output_params': str(output_params), 'output_report': str(output_report),
+        'target_nodes': ['/hvi_test_target']})
+
+    answer = rig.call(Trigger, '/identification/identify', Trigger.Request())
+    assert not answer.success
+    assert answer.message.startswith('model refused: the displacement spans ')
+    assert 'the displacement looks like micrometres' in answer.message
+    assert answer.message.endswith('nothing was set and no parameter file written')
+    assert {name: target.get_parameter(name).value for name in NAMES} == dict.fromkeys(
+        NAMES, -1.0)
+    assert not output_params.exists()
+    assert yaml.safe_load(output_report.read_text())['verdict']['status'] == 'refused'
+    listed = rig.call(ListParameters, '/identification/list_parameters',
+                      ListParameters.Request())
+    assert not set(NAMES) & set(listed.result.names)
+
+
+def test_output_location_is_checked_before_the_bag(tmp_path, env, start_process):
+    """An output in a missing folder is the error, whatever the bag (here: none)."""
+    node = start_process('identification', env, parameters={
+        'bag_path': str(tmp_path / 'missing'),
+        'output_report': str(tmp_path / 'no_folder' / 'report.json')})
+    assert node.wait(TIMEOUT) == 1, node.stderr()
+    log = node.stderr()
+    assert f'cannot write the results: {tmp_path / "no_folder"} is not a directory' in log
+    assert 'no such file or directory' not in log
 
 
 def test_bad_bag_is_a_clear_error(tmp_path, env, start_process):

@@ -3,6 +3,7 @@
 import json
 import os
 from pathlib import Path
+import re
 import subprocess
 import sys
 
@@ -27,19 +28,47 @@ SAMPLES = 5000
 """Half a second at 10 kHz: 30 loops of the 60 Hz drive."""
 
 
-def write_recording(path, voltage=None, storage='mcap'):
-    """Write a simulated drive and its noisy response; NaN at two samples."""
-    t_ns = 1_700_000_000_000_000_000 + np.arange(SAMPLES, dtype=np.int64) * 100_000
-    if voltage is None:
-        voltage = 45.0 - 45.0 * np.cos(2.0 * np.pi * 60.0 * np.arange(SAMPLES) * 1e-4)
-    rng = np.random.default_rng(0)
-    displacement = simulate_output(voltage, TRUTH) + NOISE * rng.standard_normal(SAMPLES)
-    displacement[[100, 2000]] = np.nan
+PRINTED = BoucWenParams.from_micrometres(k_v=0.148, A=-0.774, beta=0.1583, gamma=0.042, n=1.51)
+"""The paper's printed parameters: a loop that is not monotone."""
+
+
+def stamps(count=SAMPLES):
+    """Return the voltage stamps of a 10 kHz recording [ns]."""
+    return 1_700_000_000_000_000_000 + np.arange(count, dtype=np.int64) * 100_000
+
+
+def drive(count=SAMPLES):
+    """Return the 60 Hz, 0-90 V test drive at 10 kHz [V]."""
+    return 45.0 - 45.0 * np.cos(2.0 * np.pi * 60.0 * np.arange(count) * 1e-4)
+
+
+def noise(count=SAMPLES, seed=0):
+    """Return white noise of RMS ``NOISE``."""
+    return NOISE * np.random.default_rng(seed).standard_normal(count)
+
+
+def write_bag(path, voltage, displacement, storage='mcap'):
+    """Write ``(stamps, values)`` of the voltage and the displacement topics."""
     with Float64BagWriter(path, ['drive_voltage', 'measured_displacement'],
                           storage=storage) as writer:
-        writer.write_many('drive_voltage', t_ns, voltage)
-        # The sensor's sample of an instant follows the command by 50 us.
-        writer.write_many('measured_displacement', t_ns + 50_000, displacement)
+        writer.write_many('drive_voltage', *voltage)
+        writer.write_many('measured_displacement', *displacement)
+    return path
+
+
+def write_response(path, voltage, displacement):
+    """Write a drive and a displacement sampled 50 us after each of its samples."""
+    t_ns = stamps(voltage.size)
+    return write_bag(path, (t_ns, voltage), (t_ns[:displacement.size] + 50_000, displacement))
+
+
+def write_recording(path, voltage=None, storage='mcap'):
+    """Write a simulated drive and its noisy response; NaN at two samples."""
+    voltage = drive() if voltage is None else voltage
+    displacement = simulate_output(voltage, TRUTH) + noise()
+    displacement[[100, 2000]] = np.nan
+    # The sensor's sample of an instant follows the command by 50 us.
+    write_bag(path, (stamps(), voltage), (stamps() + 50_000, displacement), storage)
 
 
 @pytest.fixture(scope='module')
@@ -73,13 +102,21 @@ def test_writes_params_file_and_report(bag, tmp_path, capsys):
     loaded = yaml.safe_load(params_file.read_text())
     assert list(loaded) == ['/**']
     values = loaded['/**']['ros__parameters']
-    assert list(values) == ['k_v', 'A', 'beta', 'gamma', 'n', 'y0']
+    assert list(values) == ['k_v', 'A', 'beta', 'gamma', 'n', 'y0', 'z0']
     assert all(isinstance(value, float) for value in values.values())
     assert_near_truth(values)
+    # The goal on simulated bags: k_v within 1 %.
+    assert values['k_v'] == pytest.approx(TRUTH.k_v, rel=0.01)
+    # The record starts from z = 0; the fitted state is within the noise.
+    assert abs(values['z0']) < 3 * NOISE
 
     report = json.loads(report_file.read_text())
     assert report['method'] == 'nls'
-    assert report['params'] == values
+    assert {**report['params'], 'z0': report['z0']} == values
+    assert report['verdict']['status'] == 'accepted'
+    assert report['verdict']['reasons'] == [] and report['verdict']['warnings'] == []
+    assert report['verdict']['fit']['rms_over_noise'] == pytest.approx(1.0, abs=0.1)
+    assert report['verdict']['excitation']['overlap_fraction'] == pytest.approx(1.0, abs=1e-3)
     assert report['topics'] == {'voltage': '/drive_voltage',
                                 'displacement': '/measured_displacement'}
     assert report['nonfinite_dropped'] == {'voltage': 0, 'displacement': 2}
@@ -97,6 +134,7 @@ def test_writes_params_file_and_report(bag, tmp_path, capsys):
 
     out = capsys.readouterr()
     assert 'chosen: nls' in out.out and 'rms error [um]' in out.out
+    assert 'verdict: accepted (fit RMS 0.0' in out.out
     assert f'wrote {params_file}' in out.out
     assert 'reading' in out.err
 
@@ -151,8 +189,23 @@ def _truncated_bag(path):
     (write_recording, ['--method', 'magic'], 2, "invalid choice: 'magic'"),
     (lambda path: write_recording(path, voltage=np.full(SAMPLES, 10.0)), [], 1,
      'voltage is constant'),
+    (lambda path: write_response(path, drive(), np.full(SAMPLES, np.nan)), [], 1,
+     'all 5000 displacement samples on /measured_displacement are non-finite (NaN or inf)'),
+    (lambda path: write_response(path, drive(), np.zeros(100)), ['--align', 'sequence'], 1,
+     'pairing by sequence needs one displacement message per voltage message (or one more, '
+     'the output before the first drive), but /drive_voltage has 5000 and '
+     '/measured_displacement has 100'),
+    (write_recording, ['--voltage-topic', 'measured_displacement'], 2,
+     "the voltage topic 'measured_displacement' and the displacement topic "
+     "'measured_displacement' are the same topic, /measured_displacement"),
+    (write_recording, ['--voltage-topic', 'volts', '--displacement-topic', 'disp'], 2,
+     "the voltage topic 'volts' and the displacement topic 'disp' are not in the bag; it has "
+     '/drive_voltage, /measured_displacement'),
+    (lambda path: write_response(path, drive(), noise(seed=5)), [], 1,
+     'the displacement does not follow the voltage'),
 ], ids=['missing', 'not-a-bag', 'missing-topic', 'wrong-type', 'truncated', 'bad-option',
-        'constant-voltage'])
+        'constant-voltage', 'all-nan', 'sequence-counts', 'same-topic', 'two-missing-topics',
+        'noise-unidentifiable'])
 def test_errors_are_one_line_and_write_nothing(tmp_path, capsys, make, extra, status,
                                                message):
     """Each failure: its status, one error line on stderr, and no output files."""
@@ -171,6 +224,119 @@ def test_errors_are_one_line_and_write_nothing(tmp_path, capsys, make, extra, st
     assert all(line.startswith(('hvi-identify: reading ', 'hvi-identify: identifying '))
                for line in lines[:-1])
     assert list(out.iterdir()) == []
+
+
+def _micrometres(path):
+    write_response(path, drive(), 1e6 * (simulate_output(drive(), TRUTH) + noise()))
+
+
+def _kilovolts(path):
+    write_response(path, 1e-3 * drive(), simulate_output(drive(), TRUTH) + noise())
+
+
+def _too_small(path):
+    write_response(path, drive(), 1e-6 * (simulate_output(drive(), TRUTH) + noise()))
+
+
+def _noise(path):
+    # This noise fits a model (others make the fit itself fail, see above).
+    write_response(path, drive(), noise(seed=6))
+
+
+def _tenth(path):
+    write_response(path, drive(), (simulate_output(drive(), TRUTH) + noise())[:SAMPLES // 10])
+
+
+def _printed(path):
+    write_response(path, drive(), simulate_output(drive(), PRINTED) + noise())
+
+
+@pytest.mark.parametrize('make, message', [
+    (_micrometres, 'the displacement spans 25.2 m, above 1 mm and k_v = 0.31 m/V is outside '
+     '1e-10 to 1e-05 m/V, almost certainly a unit mistake: the displacement looks like '
+     'micrometres (k_v would be 0.31 um/V)'),
+    (_kilovolts, 'k_v = 0.00031 m/V is outside 1e-10 to 1e-05 m/V, almost certainly a unit '
+     'mistake: the voltage looks like kilovolts (k_v would be 0.31 um/V)'),
+    (_too_small, 'the displacement looks 1e6 times too small'),
+    (_noise, 'the displacement does not follow the voltage: its spread'),
+    (_tenth, 'the voltage and the displacement both exist over only 10% of the record'),
+    (_printed, 'the model is not monotone over the recorded 0 to 90 V'),
+], ids=['micrometres', 'kilovolts', 'too-small', 'noise', 'tenth-covered', 'not-monotone'])
+def test_refused_model_keeps_the_existing_output(tmp_path, capsys, make, message):
+    """
+    Exit 1 with the reason; the report says why; a good parameter file stays.
+
+    Each bag is one of the ways a recording misleads: units, a displacement
+    of noise, a displacement over a tenth of the drive, a loop with no
+    inverse.
+    """
+    make(tmp_path / 'bag')
+    params_file, report_file = tmp_path / 'params.yaml', tmp_path / 'report.json'
+    params_file.write_text('good: 1\n')
+    argv = [str(tmp_path / 'bag'), '--output', str(params_file), '--report', str(report_file)]
+    assert main(argv) == 1
+    out = capsys.readouterr()
+    error = out.err.splitlines()[-1]
+    assert error.startswith('hvi-identify: error: model refused: ')
+    assert message in error
+    assert error.endswith('; no parameter file written (--force writes a refused model)')
+    assert f'verdict: refused: {error.partition("model refused: ")[2]}'.startswith(
+        [line for line in out.out.splitlines() if line.startswith('verdict:')][0])
+    assert params_file.read_text() == 'good: 1\n'
+    verdict = json.loads(report_file.read_text())['verdict']
+    assert verdict['status'] == 'refused' and not verdict['accepted']
+    assert message in verdict['reasons'][0]
+    # --force does not overwrite either.
+    assert main(argv + ['--force', '--quiet']) == 1
+    assert 'exists and is not overwritten with a refused model' in capsys.readouterr().err
+    assert params_file.read_text() == 'good: 1\n'
+
+
+def test_force_writes_a_refused_model_to_a_new_file(tmp_path, capsys):
+    """--force: the refused model is written where no file was; the status stays 1."""
+    _printed(tmp_path / 'bag')
+    params_file = tmp_path / 'params.yaml'
+    assert main([str(tmp_path / 'bag'), '--output', str(params_file), '--force',
+                 '--quiet']) == 1
+    assert f'the refused model was written to {params_file} (--force)' in (
+        capsys.readouterr().err)
+    values = yaml.safe_load(params_file.read_text())['/**']['ros__parameters']
+    assert values['k_v'] == pytest.approx(PRINTED.k_v, rel=0.01)
+
+
+def test_linear_stack_writes_k_v_and_y0_with_z_zero(tmp_path, capsys):
+    """No hysteresis: exit 0, the line's k_v within 1 %, and z = 0."""
+    params_file = tmp_path / 'params.yaml'
+    write_response(tmp_path / 'bag', drive(), TRUTH.k_v * drive() + TRUTH.y0 + noise())
+    assert main([str(tmp_path / 'bag'), '--output', str(params_file)]) == 0
+    values = yaml.safe_load(params_file.read_text())['/**']['ros__parameters']
+    assert values['k_v'] == pytest.approx(TRUTH.k_v, rel=0.01)
+    assert values['y0'] == pytest.approx(TRUTH.y0, abs=0.05e-6)
+    assert (values['A'], values['beta'], values['gamma'], values['n'], values['z0']) == (
+        0.0, 0.0, 0.0, 1.0, 0.0)
+    verdict = [line for line in capsys.readouterr().out.splitlines()
+               if line.startswith('verdict:')]
+    assert verdict[0].startswith('verdict: linear: no hysteresis is resolved: a straight line '
+                                 'fits as well')
+    assert 'offered: k_v = 0.310' in verdict[0] and verdict[0].endswith(', z = 0')
+
+
+def test_lead_in_is_reported_and_the_initial_state_written(tmp_path, capsys):
+    """0.3 s of zero drive before the test drive, from z = -1 um: both come out."""
+    voltage = np.concatenate([np.zeros(3000), drive()])
+    displacement = simulate_output(voltage, TRUTH, z0=-1e-6) + noise(voltage.size)
+    write_response(tmp_path / 'bag', voltage, displacement)
+    params_file = tmp_path / 'params.yaml'
+    assert main([str(tmp_path / 'bag'), '--output', str(params_file)]) == 0
+    out = capsys.readouterr().out
+    assert '  rests: 0.300 s at 0 V from 0.000 s (a lead-in of 0.300 s)' in out
+    printed = re.search(r'^  initial state: z0 = (\S+) um at 0 V$', out, re.MULTILINE)
+    assert float(printed.group(1)) == pytest.approx(-1.0, abs=0.02)
+    text = params_file.read_text()
+    assert '    # z0: hysteretic state at rest at initial_voltage [m]; identified at 0 V' in text
+    values = yaml.safe_load(text)['/**']['ros__parameters']
+    assert values['z0'] == pytest.approx(-1e-6, abs=0.02e-6)
+    assert values['k_v'] == pytest.approx(TRUTH.k_v, rel=0.01)
 
 
 def test_unwritable_output_is_refused_before_reading(bag, tmp_path, capsys):
