@@ -91,7 +91,7 @@ class LoopElements:
 
 def build_loop(plant_params, sensor_params, model, pi_params, feedforward='inverse',
                mode='hybrid', v_start=None, measurement_delay=0.0, max_slew_rate=0.0,
-               prediction_samples=0.0, prediction_order=2):
+               prediction_samples=0.0, prediction_order=2, plant_z0=0.0, model_z0=0.0):
     """
     Build the step objects of a loop, at rest at a starting voltage.
 
@@ -121,6 +121,12 @@ def build_loop(plant_params, sensor_params, model, pi_params, feedforward='inver
         :mod:`hvi_ros.core.prediction`; 0 inverts each sample's setpoint.
     prediction_order : int, optional
         Degree of the extrapolating polynomial.
+    plant_z0 : float, optional
+        Hysteretic displacement of the plant at ``v_start``, its initial
+        state: the plant simulator's ``z0`` [m].
+    model_z0 : float, optional
+        Initial state of the compensator's model: the feedforward
+        compensator's ``z0`` [m].
 
     Returns
     -------
@@ -139,7 +145,7 @@ def build_loop(plant_params, sensor_params, model, pi_params, feedforward='inver
     v_min, v_max = plant_params.v_min, plant_params.v_max
     v_start = v_min if v_start is None else float(v_start)
     plant = PiezoPlant(plant_params)
-    plant.reset(v_start)
+    plant.reset(v_start, plant_z0)
     sensor = CapacitiveSensor(sensor_params)
     sensor.reset(plant.state[3])
     compensator = {'none': None, 'paper': PaperFeedforward,
@@ -147,7 +153,7 @@ def build_loop(plant_params, sensor_params, model, pi_params, feedforward='inver
     if compensator is not None:
         compensator = compensator(model, v_min, v_max, prediction_samples=prediction_samples,
                                   prediction_order=prediction_order)
-        compensator.reset(v=v_start)
+        compensator.reset(v=v_start, z=model_z0)
     law = HybridControlLaw(mode, model.k_v, pi_params, v_min, v_max, model.y0,
                            max_slew_rate=max_slew_rate,
                            measurement_delay=measurement_delay)

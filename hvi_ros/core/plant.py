@@ -231,25 +231,28 @@ class PiezoPlant:
         self.state = np.zeros(_STATE_SIZE)
         self.reset()
 
-    def reset(self, voltage=0.0):
+    def reset(self, voltage=0.0, z=0.0):
         """
         Put the plant at rest at a constant voltage.
 
         The voltage is clamped into the amplifier limits, the hysteretic
-        displacement is zero, the creep has settled and the mode rests at
+        displacement is ``z``, the creep has settled and the mode rests at
         the resulting static displacement.
 
         Parameters
         ----------
         voltage : float, optional
             Applied voltage [V].
+        z : float, optional
+            Hysteretic displacement of the stack there, its initial state
+            (the ``z0`` of an identification) [m].
 
         """
         p = self.params
         v = min(max(float(voltage), p.v_min), p.v_max)
-        y_s = p.hysteresis.k_v * v + p.hysteresis.y0
+        y_s = p.hysteresis.k_v * v + p.hysteresis.y0 + float(z)
         creep = p.creep_gain * y_s
-        self.state[:] = (v, 0.0, creep, y_s + creep, 0.0)
+        self.state[:] = (v, float(z), creep, y_s + creep, 0.0)
 
     @property
     def applied_voltage(self):

@@ -31,10 +31,13 @@ A change of the model, the limits, the method or the prediction while
 running rebuilds the compensator from the last voltage, hysteretic state
 and setpoint history, so the output does not restart from rest.
 
+The model starts at rest at ``initial_voltage`` with the hysteretic state
+``z0`` (0 unless a parameter file of ``hvi-identify`` gives it).
+
 Input checks (:class:`hvi_ros.ros.input_guard.InputGuard`, logged once
 per burst, counted in the health report on ``/diagnostics``): a
 non-finite setpoint is replaced by the last good one (the rest position
-``k_v * initial_voltage + y0`` at first), and an output is still published
+``k_v * initial_voltage + y0 + z0`` at first), and an output is still published
 for it. A setpoint outside the linear reach ``y0 + k_v [v_min, v_max]`` is
 used as it is and counted; the compensator's output stays within
 ``[v_min, v_max]`` (outputs at a limit are counted as saturated).
@@ -51,8 +54,8 @@ from hvi_ros.ros.health import HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
-    follow_clock_spec, horizon_samples, horizon_specs, initial_voltage_spec, NodeParameters,
-    ParamSpec, sample_rate_spec, time_mode_spec, voltage_limit_specs, with_check,
+    follow_clock_spec, horizon_samples, horizon_specs, initial_state_spec, initial_voltage_spec,
+    NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec, voltage_limit_specs, with_check,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.spin import run_node
@@ -82,6 +85,7 @@ PARAMETERS = (
               'source, instead of predicting it [-]', read_only=True),
     initial_voltage_spec(),
     sample_rate_spec(),
+    initial_state_spec('identified model'),
     time_mode_spec(),
     follow_clock_spec(),
     diagnostics_period_spec(),
@@ -137,7 +141,8 @@ class FeedforwardCompensator(Node):
         topic = 'displacement_setpoint_preview' if self._preview else 'displacement_setpoint'
         self._guard = InputGuard(
             topic, self.get_logger(),
-            initial=values['k_v'] * values['initial_voltage'] + values['y0'], out_of_range='pass')
+            initial=values['k_v'] * values['initial_voltage'] + values['y0'] + values['z0'],
+            out_of_range='pass')
         self._set_limits(values)
         self._samples = 0
         self._saturated = 0
@@ -148,8 +153,8 @@ class FeedforwardCompensator(Node):
             Float64, topic, self._on_setpoint, subscription_qos(values['time_mode']))
 
     def _rest(self, voltage):
-        """Put the compensator at rest at a voltage, with no hysteresis."""
-        self._compensator.reset(v=voltage)
+        """Put the compensator at rest at a voltage, in the initial state ``z0``."""
+        self._compensator.reset(v=voltage, z=self._node_parameters.values['z0'])
 
     def _set_limits(self, values):
         k_v, y0, v_min, v_max = values['k_v'], values['y0'], values['v_min'], values['v_max']

@@ -1,6 +1,9 @@
 """
 Simulated piezo plant node, and the time master of a lockstep graph.
 
+The plant starts at rest at ``initial_voltage`` with the hysteretic state
+``z0`` (0 unless a parameter file of ``hvi-identify`` gives it).
+
 Subscribes ``drive_voltage`` [V] (std_msgs/Float64) and, optionally,
 ``disturbance`` [m] (the latest value is added to the output, 0 until one
 arrives); publishes ``displacement`` [m], the true output of
@@ -43,7 +46,8 @@ from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.loop_monitor import LoopMonitor
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
-    initial_voltage_spec, NodeParameters, ParamSpec, sample_rate_spec, take_parameters,
+    initial_state_spec, initial_voltage_spec, NodeParameters, ParamSpec, sample_rate_spec,
+    take_parameters,
     time_mode_spec, voltage_limit_specs,
 )
 from hvi_ros.ros.qos import INPUT_QOS, LOOP_PUBLISHER_QOS, subscription_qos
@@ -72,6 +76,7 @@ PARAMETERS = (
               'Time constant of the creep [s], > 0', low=0.0),
     sample_rate_spec(),
     initial_voltage_spec(),
+    initial_state_spec('simulated stack'),
     time_mode_spec(),
     ParamSpec('steps', 0, 'Samples to simulate before stopping; 0 = no limit [-]',
               low=0, read_only=True),
@@ -122,7 +127,7 @@ class PlantSimulator(Node):
                                                check_start=check_initial_voltage)
         values = self._node_parameters.values
         self._plant = self._node_parameters.candidate
-        self._plant.reset(values['initial_voltage'])
+        self._plant.reset(values['initial_voltage'], values['z0'])
         self._rate = values['sample_rate_hz']
         self._steps = values['steps']
         self._step = 0

@@ -53,8 +53,9 @@ __all__ = [
     'SAMPLE_RATE_HZ',
     'bouc_wen_specs', 'check_initial_voltage', 'check_voltage_limits',
     'check_within_voltage_limits', 'diagnostics_period_spec', 'follow_clock_spec',
-    'horizon_samples', 'horizon_specs', 'initial_voltage_spec', 'sample_rate_spec',
-    'take_parameters', 'time_mode_spec', 'voltage_limit_specs', 'with_check',
+    'horizon_samples', 'horizon_specs', 'initial_state_spec', 'initial_voltage_spec',
+    'sample_rate_spec', 'take_parameters', 'time_mode_spec', 'voltage_limit_specs',
+    'with_check',
 ]
 
 SAMPLE_RATE_HZ = 10000.0
@@ -635,6 +636,28 @@ def initial_voltage_spec(default=INITIAL_VOLTAGE):
     return ParamSpec('initial_voltage', float(default),
                      'Voltage the loop rests at before the first sample, from v_min to '
                      'v_max [V]', read_only=True)
+
+
+def initial_state_spec(role):
+    """
+    Return the spec of ``z0``, the initial hysteretic state of a Bouc-Wen model.
+
+    ``hvi-identify`` and the identification node write it into their
+    parameter files (``hvi_ros.bags.identify_bag.INITIAL_STATE_KEY``).
+
+    Parameters
+    ----------
+    role : str
+        Whose state, for the description, e.g. ``'simulated stack'``.
+
+    Returns
+    -------
+    ParamSpec
+        Read-only state at ``initial_voltage``, default 0.
+
+    """
+    return ParamSpec('z0', 0.0, f'Hysteretic displacement z of the {role} at rest at '
+                     'initial_voltage: its initial state, as identified [m]', read_only=True)
 
 
 def check_voltage_limits(values):

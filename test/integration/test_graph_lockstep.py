@@ -9,8 +9,10 @@ handshake guarantees that no sample is missed: the recorder subscribes to
 publishers, and the plant waits for that subscription
 (``expected_displacement_subscribers: 2``) before sample 0. The processes
 are then stopped with SIGINT. The graph runs once on each executor a node
-process can choose, and once more with the reference generator's preview
-instead of the compensator's prediction.
+process can choose, once more with the reference generator's preview
+instead of the compensator's prediction, and once with the plant and the
+compensator's model starting from an initial hysteretic state ``z0``, as a
+parameter file of ``hvi-identify`` sets it.
 
 ROS domain: this module's own (see ``ros_test_env``); discovery stays on
 this host.
@@ -39,6 +41,8 @@ STEPS = 300
 DT = CALIBRATED_PLANT.dt
 TOPICS = ('drive_voltage', 'displacement_setpoint', 'feedforward_voltage',
           'measured_displacement')
+Z0 = -0.3e-6
+"""Initial hysteretic state of the plant and of the compensator's model [m]."""
 START_TIMEOUT = scaled(60.0)
 RUN_TIMEOUT = scaled(60.0)
 # The compensator's default horizon, and a preview horizon of its own.
@@ -48,9 +52,16 @@ PREVIEW = HORIZON - 0.25
 MODES = {'prediction': {},
          'preview': {'reference_generator': {'publish_preview': True,
                                              'preview_samples': PREVIEW},
-                     'feedforward_compensator': {'preview': True}}}
-# Prediction on every executor, preview on the default one.
-RUNS = [(executor, 'prediction') for executor in EXECUTORS] + [(EXECUTORS[0], 'preview')]
+                     'feedforward_compensator': {'preview': True}},
+         'initial_state': {'plant_simulator': {'z0': Z0}, 'feedforward_compensator': {'z0': Z0}}}
+# Prediction on every executor, preview and the initial state on the default one.
+RUNS = [(executor, 'prediction') for executor in EXECUTORS] + [
+    (EXECUTORS[0], 'preview'), (EXECUTORS[0], 'initial_state')]
+
+
+def _z0(case):
+    """Return the initial hysteretic state of a run [m]."""
+    return Z0 if case[1] == 'initial_state' else 0.0
 
 
 def _logs(processes):
@@ -81,8 +92,10 @@ def run(case):
         executor.add_node(recorder)
         values = {topic: recorder.record(topic) for topic in TOPICS}
         processes = start_graph(ros_environment(DOMAIN_ID), parameters={
-            'plant_simulator': {'steps': STEPS, 'expected_displacement_subscribers': 2},
-            **MODES[mode]}, executor=executor_name)
+            'plant_simulator': {'steps': STEPS, 'expected_displacement_subscribers': 2,
+                                **MODES[mode].get('plant_simulator', {})},
+            **{node: values for node, values in MODES[mode].items()
+               if node != 'plant_simulator'}}, executor=executor_name)
         try:
             def alive():
                 return all(process.returncode is None for process in processes.values())
@@ -116,7 +129,8 @@ def run(case):
 @pytest.fixture(scope='module')
 def offline(case):
     loop = build_loop(CALIBRATED_PLANT, DEFAULT_SENSOR, CALIBRATED_HYSTERESIS, DEFAULT_PI,
-                      'inverse', 'hybrid', v_start=INITIAL_VOLTAGE, prediction_samples=HORIZON)
+                      'inverse', 'hybrid', v_start=INITIAL_VOLTAGE, prediction_samples=HORIZON,
+                      plant_z0=_z0(case), model_z0=_z0(case))
     rest = loop.plant.displacement
     t = np.arange(STEPS) * DT
     model = CALIBRATED_HYSTERESIS
@@ -149,13 +163,17 @@ def test_graph_reproduces_the_offline_loop(run, offline):
                                rtol=1e-9, atol=0.0)
 
 
-def test_the_run_tracks_the_setpoint_at_the_same_instant(run):
+def test_the_run_tracks_the_setpoint_at_the_same_instant(run, case):
     # Independent of the offline loop: the hybrid loop follows the paper's
     # test within the error of Table 1's hybrid row (0.052 um), output and
-    # setpoint of the same instant, start-up included.
+    # setpoint of the same instant, start-up included; from an initial state
+    # z0 the setpoint starts 0.3 um off the rest position, which the loop
+    # takes up within 20 samples.
     values = run['values']
     error = values['displacement'][:STEPS] - values['displacement_setpoint']
-    assert np.max(np.abs(error)) < PAPER_TABLE1['hybrid']['max_error_m']
+    start = 20 if _z0(case) else 0
+    assert np.max(np.abs(error[start:])) < PAPER_TABLE1['hybrid']['max_error_m']
+    assert np.max(np.abs(error)) < abs(Z0) + PAPER_TABLE1['hybrid']['max_error_m']
 
 
 def test_sigint_ends_every_node_cleanly(run):

@@ -1,5 +1,7 @@
 """Tests of the offline closed loop on the calibrated plant."""
 
+from dataclasses import replace
+
 from hvi_ros.core.bouc_wen import simulate_hysteresis
 from hvi_ros.core.closed_loop import build_loop, run_closed_loop
 from hvi_ros.core.metrics import summarize
@@ -106,6 +108,26 @@ def test_stepping_the_objects_equals_the_compiled_loop(with_preview):
     np.testing.assert_array_equal(drive, compiled.v)
     np.testing.assert_array_equal(output, compiled.y_a)
     np.testing.assert_array_equal(measured, compiled.y_m)
+
+
+def test_initial_states_of_plant_and_model_enter_the_loop():
+    """z0 on both: the inverse compensates the stack from its first sample as from rest."""
+    z0 = -1.0e-6
+    fast = replace(CALIBRATED_PLANT, creep_gain=0.0, natural_frequency_hz=1e8,
+                   damping_ratio=1.0)
+    exact = replace(DEFAULT_SENSOR, noise_rms_m=0.0, resolution_m=0.0)
+    y_d = paper_test_setpoint(T[:600], CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0)
+    errors = {}
+    for model_z0 in (z0, 0.0):
+        loop = build_loop(fast, exact, CALIBRATED_HYSTERESIS, DEFAULT_PI, 'inverse',
+                          'feedforward', v_start=V_START, plant_z0=z0, model_z0=model_z0)
+        assert loop.plant.state[1] == z0 and loop.feedforward.state[1] == model_z0
+        run = run_closed_loop(loop, y_d, DT)
+        # y_a[k]: the output at the end of the interval that drive k is held over.
+        errors[model_z0] = np.max(np.abs(run.y_a - run.y_d)[:100])
+    # The model that knows the state meets the setpoint; the one that does not is off by z0.
+    assert errors[z0] < 0.01e-6
+    assert errors[0.0] > 0.5e-6
 
 
 def test_open_loop_error_is_the_hysteresis_of_the_plant():

@@ -98,6 +98,18 @@ def test_reset_puts_the_plant_at_rest():
     np.testing.assert_allclose(y, 1.1 * (LINEAR.k_v * 150.0 + LINEAR.y0), rtol=1e-12)
 
 
+def test_reset_to_an_initial_hysteretic_state():
+    """At rest with z0: the output holds k_v v + y0 + z0, and the loop goes on from z0."""
+    z0 = -1.5e-6
+    plant = PiezoPlant(PlantParams(STACK_LIKE, **FAST_MODE))
+    plant.reset(voltage=40.0, z=z0)
+    assert plant.displacement == pytest.approx(STACK_LIKE.k_v * 40.0 + STACK_LIKE.y0 + z0,
+                                               rel=1e-12)
+    v = 40.0 + 30.0 * np.sin(np.linspace(0.0, 6.0 * math.pi, 1200))
+    expected = simulate_output(v, STACK_LIKE, z0=z0, v0=40.0)
+    np.testing.assert_allclose(_run(plant, v), expected, rtol=0.0, atol=1e-9 * np.ptp(expected))
+
+
 def test_disturbance_adds_to_the_output_only():
     params = PlantParams(STACK_LIKE)
     v = np.linspace(0.0, 120.0, 500)

@@ -189,6 +189,39 @@ def test_inverse_feedforward_drives_the_model_onto_the_setpoint(rig):
     np.testing.assert_allclose(model_output[2:-1], y_d[3:], rtol=0.0, atol=1e-9)
 
 
+Z0 = -1.2e-6
+"""An initial hysteretic state, as an identification writes it [m]."""
+
+
+def test_plant_starts_from_the_initial_state_z0(rig):
+    """z0 given: the plant rests at k_v v + y0 + z0 and steps as the core plant from there."""
+    displacement = rig.probe.record('displacement')
+    rig.start(PlantSimulator, steps=3, wait_for_subscribers=False, z0=Z0)
+    assert rig.wait(displacement, 1) == [pytest.approx(
+        (REST + Z0) * (1.0 + CALIBRATED_PLANT.creep_gain), rel=1e-12)]
+    drives = [20.0, 30.0, 40.0]
+    for drive in drives:
+        rig.publish('drive_voltage', drive)
+    rig.wait(displacement, 4)
+    plant = PiezoPlant(CALIBRATED_PLANT)
+    plant.reset(INITIAL_VOLTAGE, Z0)
+    assert displacement == [plant.displacement] + [plant.step(drive) for drive in drives]
+
+
+def test_inverse_feedforward_starts_from_the_initial_state_z0(rig):
+    """The compensator's model starts at z0: its output is the core's, and inverts that model."""
+    voltages = rig.probe.record('feedforward_voltage')
+    rig.start(FeedforwardCompensator, z0=Z0)
+    y_d = paper_test_setpoint(np.arange(200) * 1e-4, K_V, Y0)
+    rig.feed('displacement_setpoint', y_d, voltages)
+    compensator = InverseFeedforward(CALIBRATED_HYSTERESIS, CALIBRATED_PLANT.v_min,
+                                     CALIBRATED_PLANT.v_max)
+    compensator.reset(v=INITIAL_VOLTAGE, z=Z0)
+    assert voltages == [compensator.step(value) for value in y_d]
+    model_output = simulate_output(voltages, CALIBRATED_HYSTERESIS, z0=Z0, v0=INITIAL_VOLTAGE)
+    np.testing.assert_allclose(model_output, y_d, rtol=0.0, atol=1e-6 * np.ptp(y_d))
+
+
 def test_controller_matches_the_law_whatever_the_arrival_order(rig):
     drive = rig.probe.record('drive_voltage')
     rig.start(HybridController)

@@ -7,6 +7,7 @@ module's domain, on this host only).
 
 import math
 
+from hvi_ros.bags.identify_bag import INITIAL_STATE_KEY, params_yaml
 from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.controller import MAX_MEASUREMENT_DELAY
 from hvi_ros.core.feedforward import InverseFeedforward, PaperFeedforward
@@ -19,12 +20,13 @@ from hvi_ros.nodes import (
     displacement_sensor, feedforward_compensator, hybrid_controller, plant_simulator,
     reference_generator,
 )
-from hvi_ros.ros.parameters import ParameterError, ParamSpec
+from hvi_ros.ros.parameters import initial_state_spec, ParameterError, ParamSpec
 import numpy as np
 import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
 from ros_test_env import module_domain_id
+import yaml
 
 DOMAIN_ID = module_domain_id(__file__)
 
@@ -273,6 +275,20 @@ def test_model_change_keeps_the_compensator_state(make_node):
     after = node._compensator
     assert after is not before
     np.testing.assert_array_equal(after.state, state)
+
+
+def test_initial_state_is_the_key_identification_writes(make_node):
+    """The nodes that hold a Bouc-Wen model take z0, read-only, under the written key."""
+    assert initial_state_spec('x').name == INITIAL_STATE_KEY
+    text = params_yaml(CALIBRATED_HYSTERESIS, z0=-1e-6, v_start=0.0)
+    written = yaml.safe_load(text)['/**']['ros__parameters']
+    for module in (plant_simulator, feedforward_compensator):
+        node = make_node(module, **written)
+        assert node.get_parameter('z0').value == -1e-6
+        descriptor = node.describe_parameter('z0')
+        assert descriptor.read_only and '[m]' in descriptor.description
+        (result,) = node.set_parameters([Parameter('z0', value=0.0)])
+        assert not result.successful
 
 
 def test_double_arrays_accept_integer_lists(make_node):
