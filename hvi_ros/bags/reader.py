@@ -10,11 +10,12 @@ storage file is read directly) and a ROS 1 ``.bag``; all through
 Messages are not deserialized one by one: a Float64 CDR payload is a
 4-byte encapsulation header (``00 01`` little-endian, ``00 00`` big-endian,
 then two option bytes) and one 8-byte double, and a ROS 1 payload is the
-bare little-endian double, so the raw payloads of a topic are joined and
-decoded in bulk with numpy, a chunk of 4096 messages at a time as they are
-read: what stays is 16 bytes per message (stamp and value), not the
-messages' Python objects. Anything else falls back to the rosbags
-deserializer for those messages.
+bare little-endian double, so the raw payloads of a topic are decoded in
+bulk with numpy as they are read: from MCAP storage a chunk of the file at a
+time (:mod:`hvi_ros.bags.mcap_chunks`, without a Python object per
+message), from other storage 4096 messages at a time as rosbags yields
+them. What stays is 16 bytes per message (stamp and value). Anything else
+falls back to the rosbags deserializer for those messages.
 
 Time stamps are the bag's receive (log) times in nanoseconds; Float64 has no
 header stamp.
@@ -23,6 +24,7 @@ header stamp.
 from dataclasses import dataclass
 from pathlib import Path
 
+from hvi_ros.bags.mcap_chunks import chunk_messages, mcap_storages
 import numpy as np
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.rosbag1 import ReaderError as Ros1ReaderError
@@ -31,7 +33,7 @@ from rosbags.typesys import get_typestore, Stores
 
 __all__ = [
     'BagError', 'CDR_BE', 'CDR_LE', 'FLOAT64_TYPE', 'TopicSeries', 'bag_topics',
-    'decode_float64', 'read_float64_topics', 'resolve_topic',
+    'decode_float64', 'decode_rows', 'read_float64_topics', 'resolve_topic',
 ]
 
 FLOAT64_TYPE = 'std_msgs/msg/Float64'
@@ -113,29 +115,54 @@ def decode_float64(payloads, ros1=False):
 
     """
     count = len(payloads)
-    values = np.full(count, np.nan)
     size = _ROS1_SIZE if ros1 else _CDR_SIZE
     lengths = np.fromiter(map(len, payloads), dtype=np.int64, count=count)
     regular = lengths == size
     if np.all(regular):
         rows = np.frombuffer(b''.join(payloads), dtype=np.uint8).reshape(count, size)
-    else:
-        rows = np.frombuffer(b''.join(p for p, ok in zip(payloads, regular) if ok),
-                             dtype=np.uint8).reshape(-1, size)
+        return decode_rows(rows, ros1)
+    rows = np.frombuffer(b''.join(p for p, ok in zip(payloads, regular) if ok),
+                         dtype=np.uint8).reshape(-1, size)
+    values = np.full(count, np.nan)
+    fallback = ~regular
+    values[regular], fallback[regular] = decode_rows(rows, ros1)
+    return values, fallback
+
+
+def decode_rows(rows, ros1=False):
+    """
+    Decode serialized Float64 messages stored as rows of bytes.
+
+    Parameters
+    ----------
+    rows : numpy.ndarray
+        One serialized message per row, uint8, shape ``(count, size)``.
+    ros1 : bool, optional
+        True for ROS 1 serialization (a bare little-endian double).
+
+    Returns
+    -------
+    values : numpy.ndarray
+        Decoded values, float64; NaN where ``fallback`` is True.
+    fallback : numpy.ndarray
+        Boolean mask of the rows that are not in the expected layout (a
+        size or an encapsulation other than plain CDR) and must be
+        deserialized the slow way.
+
+    """
+    count = rows.shape[0]
+    if rows.shape[1] != (_ROS1_SIZE if ros1 else _CDR_SIZE):
+        return np.full(count, np.nan), np.ones(count, dtype=bool)
     if ros1:
-        values[regular] = rows.copy().view('<f8').ravel()
-        return values, ~regular
+        return np.ascontiguousarray(rows).view('<f8').ravel().copy(), np.zeros(count, bool)
     kinds = rows[:, 0].astype(np.uint16) << 8 | rows[:, 1]
     data = np.ascontiguousarray(rows[:, 4:])
-    decoded = np.full(rows.shape[0], np.nan)
+    values = np.full(count, np.nan)
     little = kinds == int.from_bytes(CDR_LE, 'big')
     big = kinds == int.from_bytes(CDR_BE, 'big')
-    decoded[little] = data[little].view('<f8').ravel()
-    decoded[big] = data[big].view('>f8').ravel()
-    values[regular] = decoded
-    fallback = ~regular
-    fallback[np.flatnonzero(regular)[~(little | big)]] = True
-    return values, fallback
+    values[little] = data[little].view('<f8').ravel()
+    values[big] = data[big].view('>f8').ravel()
+    return values, ~(little | big)
 
 
 def resolve_topic(requested, available):
@@ -343,20 +370,29 @@ class _TopicChunks:
         if len(self._payloads) == _CHUNK:
             self._decode()
 
+    def add_rows(self, stamps, rows):
+        """Add messages given as arrays: stamps and serialized rows of bytes."""
+        values, fallback = decode_rows(rows, ros1=not self._reader.is2)
+        self._keep(stamps, values, fallback, lambda index: rows[index].tobytes())
+
     def _decode(self):
         if not self._payloads:
             return
         values, fallback = decode_float64(self._payloads, ros1=not self._reader.is2)
+        payloads = self._payloads
+        self._keep(np.array(self._stamps, dtype=np.int64), values, fallback,
+                   payloads.__getitem__)
+        self._stamps, self._payloads = [], []
+
+    def _keep(self, stamps, values, fallback, payload):
         for index in np.flatnonzero(fallback):
             try:
-                values[index] = self._reader.deserialize(self._payloads[index],
-                                                         FLOAT64_TYPE).data
+                values[index] = self._reader.deserialize(payload(index), FLOAT64_TYPE).data
             except Exception as error:  # The payload is corrupt.
                 raise BagError(f'topic {self.topic!r}: message {self.count + index} cannot '
                                f'be decoded: {error}') from None
-        self._decoded.append((np.array(self._stamps, dtype=np.int64), values))
-        self.count += len(self._payloads)
-        self._stamps, self._payloads = [], []
+        self._decoded.append((stamps, values))
+        self.count += values.size
 
     def series(self):
         """Return the topic's ``TopicSeries``, in receive-time order."""
@@ -386,12 +422,22 @@ def _read(reader, path, requested, progress, roles):
     connections = [c for name in set(names.values()) for c in infos[name].connections]
     total = sum(infos[name].msgcount for name in set(names.values()))
     chunks = {name: _TopicChunks(name, reader) for name in names.values()}
+    storages = mcap_storages(reader)
     done = 0
     try:
-        for done, (connection, stamp, data) in enumerate(reader.messages(connections), 1):
-            chunks[connection.topic].add(stamp, data)
-            if progress is not None and done % _PROGRESS_EVERY == 0:
-                progress(done, total)
+        if storages is not None:
+            reported = 0
+            for topic, stamps, rows in chunk_messages(storages, set(chunks)):
+                chunks[topic].add_rows(stamps, rows)
+                done += stamps.size
+                if progress is not None and done - reported >= _PROGRESS_EVERY:
+                    reported = done
+                    progress(done, total)
+        else:
+            for done, (connection, stamp, data) in enumerate(reader.messages(connections), 1):
+                chunks[connection.topic].add(stamp, data)
+                if progress is not None and done % _PROGRESS_EVERY == 0:
+                    progress(done, total)
     except BagError:
         raise
     except Exception as error:  # Any parser failure means an unreadable bag.

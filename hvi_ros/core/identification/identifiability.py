@@ -179,8 +179,11 @@ def assess_identifiability(v, y, params, z0, max_dv=DEFAULT_MAX_DV):
     fit = _OutputFit(v, y, _fit_windows(v, DEFAULT_MAX_SWEEPS), DEFAULT_MAX_POINTS, max_dv)
     z_path = simulate_hysteresis(v[:fit.starts[-1] + 1], params, z0=z0, max_dv=max_dv)
     x = fit.to_x(params, z_path[fit.starts])
-    jacobian = fit.jacobian(x)
-    residuals = fit.residuals(x)
+    return _from_jacobian(fit, x, fit.jacobian(x), fit.residuals(x), params)
+
+
+def _from_jacobian(fit, x, jacobian, residuals, params):
+    """Return the assessment from the output fit's Jacobian and residuals at ``x``."""
     rows, unknowns = jacobian.shape
     norms = np.linalg.norm(jacobian, axis=0)
     condition, covariance = math.inf, None

@@ -7,6 +7,7 @@ state; this is the robust method.
 
 from hvi_ros.core.bouc_wen import DEFAULT_MAX_DV, simulate_hysteresis
 from hvi_ros.core.identification.excitation import _check_record, _fit_windows
+from hvi_ros.core.identification.identifiability import _from_jacobian
 from hvi_ros.core.identification.output_fit import (
     _OutputFit, DEFAULT_MAX_POINTS, DEFAULT_MAX_SWEEPS, K_V_FLOOR, N_BOUNDS,
 )
@@ -104,4 +105,6 @@ def identify_nls(v, y, initial=None, *, z0=None, offset_run=None,
     if solution.status < 0 or not np.all(np.isfinite(solution.x)):
         raise IdentificationError(f'the nonlinear fit failed: {solution.message}')
     params, z_first = fit.from_x(solution.x)
-    return score(v, y, params, z_first, 'nls', max_dv)
+    # The solver's last Jacobian is the one at the solution: no new simulation.
+    identifiability = _from_jacobian(fit, solution.x, solution.jac, solution.fun, params)
+    return score(v, y, params, z_first, 'nls', max_dv, identifiability)

@@ -46,6 +46,9 @@ class IdentificationResult:
         RMS of the white noise in the output error, estimated from the
         error itself (see :func:`~hvi_ros.core.identification.noise.noise_floor`)
         [m].
+    identifiability : Identifiability or None, optional
+        What the record determines of these parameters, when the method
+        has it at hand (the nonlinear fit, from its solver's Jacobian).
 
     """
 
@@ -59,6 +62,7 @@ class IdentificationResult:
     min_slope: float
     steady_rms_error_m: float
     noise_floor_m: float
+    identifiability: object = None
 
     def to_dict(self):
         """

@@ -15,7 +15,7 @@ def _rms(error):
     return float(math.sqrt(np.dot(error, error) / error.size))
 
 
-def score(v, y, params, z0, method, max_dv):
+def score(v, y, params, z0, method, max_dv, identifiability=None):
     """
     Simulate a parameter set over a record and return it as a result.
 
@@ -31,6 +31,8 @@ def score(v, y, params, z0, method, max_dv):
         Name of the method that found them.
     max_dv : float
         Integration sub-step [V].
+    identifiability : Identifiability, optional
+        What the record determines of the parameters, if known.
 
     Returns
     -------
@@ -52,4 +54,5 @@ def score(v, y, params, z0, method, max_dv):
     return IdentificationResult(params=params, z0=float(z0), rms_error_m=rms,
                                 max_error_m=worst, n_samples=int(v.size), method=method,
                                 monotone=bool(check.is_monotone), min_slope=check.min_slope,
-                                steady_rms_error_m=steady, noise_floor_m=noise)
+                                steady_rms_error_m=steady, noise_floor_m=noise,
+                                identifiability=identifiability)

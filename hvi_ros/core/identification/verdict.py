@@ -375,7 +375,8 @@ def judge(v, y, report, *, t=None, overlap=1.0, max_dv=DEFAULT_MAX_DV):
     response = _response_reason(y)
     # The gain of a fit to noise says nothing about units.
     units = check_units(span, None if response else params.k_v)
-    identifiability = assess_identifiability(v, y, params, result.z0, max_dv)
+    identifiability = (result.identifiability
+                       or assess_identifiability(v, y, params, result.z0, max_dv))
     fit = {'rms_error_m': result.rms_error_m, 'steady_rms_error_m': result.steady_rms_error_m,
            'span_m': span, 'rms_of_span': result.rms_error_m / span,
            'noise_floor_m': result.noise_floor_m,

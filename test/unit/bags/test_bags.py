@@ -9,9 +9,11 @@ import tracemalloc
 from hvi_ros.bags import (
     BagError, Float64BagWriter, read_float64_topics, resolve_topic, serialize_float64,
 )
+from hvi_ros.bags.mcap_chunks import mcap_storages
 from hvi_ros.bags.reader import decode_float64
 import numpy as np
 import pytest
+from rosbags.highlevel import AnyReader
 from rosbags.rosbag1 import Writer as Ros1Writer
 from rosbags.rosbag2 import StoragePlugin, Writer as Ros2Writer
 from rosbags.typesys import get_typestore, Stores
@@ -127,6 +129,55 @@ def test_bulk_decoding_handles_both_endians_and_falls_back():
     np.testing.assert_array_equal(fallback, [False, False, False, True, True])
     ros1, ros1_fallback = decode_float64([np.float64(0.25).tobytes(), b'\x00'], ros1=True)
     assert ros1[0] == 0.25 and list(ros1_fallback) == [False, True]
+
+
+def _read_with_rosbags(path, topic):
+    """Read a topic message by message with rosbags' own deserializer: the reference."""
+    with AnyReader([path], default_typestore=JAZZY) as reader:
+        connections = [c for c in reader.connections if c.topic == topic]
+        pairs = [(stamp, reader.deserialize(data, c.msgtype).data)
+                 for c, stamp, data in reader.messages(connections)]
+    stamps, values = zip(*sorted(pairs, key=lambda pair: pair[0]))
+    return np.array(stamps), np.array(values)
+
+
+def test_mcap_chunks_with_interleaved_topics_and_other_types(tmp_path):
+    """
+    Chunks that mix topics, a String topic of varying sizes and big-endian payloads.
+
+    The chunk reader cuts runs of equal-size records out of each chunk; what
+    breaks a run (another size, a String) must be stepped over, and a
+    payload not in plain little-endian CDR decoded the slow way.
+    """
+    float64 = JAZZY.types['std_msgs/msg/Float64']
+    string = JAZZY.types['std_msgs/msg/String']
+    rng = np.random.default_rng(3)
+    with Ros2Writer(tmp_path / 'bag', version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {topic: writer.add_connection(topic, kind, typestore=JAZZY)
+                       for topic, kind in (('/a', 'std_msgs/msg/Float64'),
+                                           ('/b', 'std_msgs/msg/Float64'),
+                                           ('/text', 'std_msgs/msg/String'))}
+        for k in range(30000):
+            stamp = 1_000 + 7 * k
+            choice = rng.integers(0, 10)
+            if choice < 5:
+                writer.write(connections['/a'], stamp, JAZZY.serialize_cdr(
+                    float64(data=float(k)), 'std_msgs/msg/Float64'))
+            elif choice < 9:
+                data = JAZZY.serialize_cdr(float64(data=-0.5 * k), 'std_msgs/msg/Float64',
+                                           little_endian=bool(k % 97))
+                writer.write(connections['/b'], stamp, data)
+            else:
+                writer.write(connections['/text'], stamp, JAZZY.serialize_cdr(
+                    string(data='x' * int(rng.integers(0, 40))), 'std_msgs/msg/String'))
+    with AnyReader([tmp_path / 'bag'], default_typestore=JAZZY) as reader:
+        assert mcap_storages(reader) is not None
+    series = read_float64_topics(tmp_path / 'bag', ['a', 'b'])
+    for topic in ('a', 'b'):
+        stamps, values = _read_with_rosbags(tmp_path / 'bag', '/' + topic)
+        np.testing.assert_array_equal(series[topic].t_ns, stamps)
+        np.testing.assert_array_equal(series[topic].values, values)
+    assert len(series['a']) + len(series['b']) > 25000
 
 
 @pytest.mark.parametrize('storage, suffix', [('mcap', '.mcap'), ('sqlite3', '.db3')])
