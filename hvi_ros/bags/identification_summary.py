@@ -37,7 +37,9 @@ def _rests(excitation):
     if not rests:
         return 'none'
     shown = [f'{rest["duration_s"]:.3f} s at {rest["voltage"]:.4g} V from '
-             f'{rest["start_s"]:.3f} s' for rest in rests[:3]]
+             f'{rest["start_s"]:.3f} s' if rest['duration_s'] is not None else
+             f'{rest["samples"]} samples at {rest["voltage"]:.4g} V from sample '
+             f'{rest["start_sample"]}' for rest in rests[:3]]
     more = f' and {len(rests) - 3} more' if len(rests) > 3 else ''
     lead = (f' (a lead-in of {excitation["lead_in_s"]:.3f} s)'
             if excitation['lead_in_s'] else '')

@@ -20,7 +20,8 @@ import os
 
 from hvi_ros.bags.reader import read_float64_topics
 from hvi_ros.core.identification import (
-    align_sequence, align_zero_order_hold, data_refusals, IdentificationError, identify, judge,
+    align_sequence, align_zero_order_hold, data_refusals, describe_excitation,
+    IdentificationError, identify, judge,
 )
 import numpy as np
 
@@ -122,6 +123,11 @@ def _require_finite(series, keep, role):
             f'inf): there is nothing to identify from')
 
 
+def _finite(array, keep):
+    """Return the kept samples, without a copy when all are kept."""
+    return array if keep.all() else array[keep]
+
+
 def _check_sequence_counts(voltage, displacement):
     """Refuse pairing by sequence when the topics do not have one message per sample."""
     extra = len(displacement) - len(voltage)
@@ -201,11 +207,11 @@ def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
     keep_y = np.isfinite(displacement.values)
     _require_finite(voltage, keep_v, 'voltage')
     _require_finite(displacement, keep_y, 'displacement')
-    overlap = _overlap(voltage.t_ns[keep_v], displacement.t_ns[keep_y])
+    overlap = _overlap(_finite(voltage.t_ns, keep_v), _finite(displacement.t_ns, keep_y))
     if align == 'stamps':
-        t, v, y = align_zero_order_hold(voltage.t_ns[keep_v], voltage.values[keep_v],
-                                        displacement.t_ns[keep_y],
-                                        displacement.values[keep_y])
+        t, v, y = align_zero_order_hold(
+            _finite(voltage.t_ns, keep_v), _finite(voltage.values, keep_v),
+            _finite(displacement.t_ns, keep_y), _finite(displacement.values, keep_y))
     else:
         _check_sequence_counts(voltage, displacement)
         t, v, y = align_sequence(displacement.t_ns, voltage.values, displacement.values)
@@ -217,7 +223,10 @@ def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
         'dropped_displacement': int(np.count_nonzero(~keep_y))}
     # The pairs are all that is needed from here on.
     del voltage, displacement, keep_v, keep_y
-    say(f'identifying from {t.size} samples ({method})')
+    # The stamps serve only the rests: describe them now and let the stamps go.
+    excitation = describe_excitation(v, (t - t[0]) * 1e-9, overlap)
+    del t
+    say(f'identifying from {v.size} samples ({method})')
     try:
         report = identify(v, y, method=method)
     except IdentificationError as error:
@@ -225,7 +234,7 @@ def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
         if not reasons:
             raise
         raise IdentificationError(f'{error}; and the data: {"; ".join(reasons)}') from None
-    verdict = judge(v, y, report, t=(t - t[0]) * 1e-9, overlap=overlap)
+    verdict = judge(v, y, report, excitation=excitation)
     return BagIdentification(report=report, verdict=verdict, **provenance)
 
 

@@ -281,9 +281,9 @@ def read_float64_topics(path, topics, progress=None, roles=None):
     """
     Read Float64 topics of a bag.
 
-    The messages are decoded in chunks as they are read, so the memory
-    held is that of the result: 16 bytes per message (its int64 stamp and
-    float64 value), twice that for one topic while its chunks are joined.
+    The messages are decoded in chunks as they are read, into arrays sized
+    by the bag's message counts, so the memory held is that of the result:
+    16 bytes per message (its int64 stamp and float64 value).
 
     Parameters
     ----------
@@ -354,14 +354,21 @@ def _resolve_all(requested, roles, available):
 
 
 class _TopicChunks:
-    """Stamps and raw payloads of one topic, decoded to arrays a chunk at a time."""
+    """
+    Stamps and values of one topic, decoded into arrays a chunk at a time.
 
-    def __init__(self, topic, reader):
+    The arrays are sized for the message count the bag's index gives, so
+    they are filled in place (grown if the index was short); the raw
+    payloads of the generic path are held for one chunk of 4096 messages.
+    """
+
+    def __init__(self, topic, reader, expected):
         self.topic = topic
         self._reader = reader
         self._stamps = []
         self._payloads = []
-        self._decoded = []
+        self._t_ns = np.empty(max(int(expected), 1), dtype=np.int64)
+        self._values = np.empty(self._t_ns.size)
         self.count = 0
 
     def add(self, stamp, payload):
@@ -379,9 +386,8 @@ class _TopicChunks:
         if not self._payloads:
             return
         values, fallback = decode_float64(self._payloads, ros1=not self._reader.is2)
-        payloads = self._payloads
         self._keep(np.array(self._stamps, dtype=np.int64), values, fallback,
-                   payloads.__getitem__)
+                   self._payloads.__getitem__)
         self._stamps, self._payloads = [], []
 
     def _keep(self, stamps, values, fallback, payload):
@@ -391,17 +397,22 @@ class _TopicChunks:
             except Exception as error:  # The payload is corrupt.
                 raise BagError(f'topic {self.topic!r}: message {self.count + index} cannot '
                                f'be decoded: {error}') from None
-        self._decoded.append((stamps, values))
-        self.count += values.size
+        end = self.count + values.size
+        if end > self._values.size:
+            size = max(end, 2 * self._values.size)
+            self._t_ns = np.resize(self._t_ns, size)
+            self._values = np.resize(self._values, size)
+        self._t_ns[self.count:end] = stamps
+        self._values[self.count:end] = values
+        self.count = end
 
     def series(self):
         """Return the topic's ``TopicSeries``, in receive-time order."""
         self._decode()
         if not self.count:
             raise BagError(f'topic {self.topic!r} has no readable messages')
-        t_ns = np.concatenate([stamps for stamps, _ in self._decoded])
-        values = np.concatenate([chunk for _, chunk in self._decoded])
-        self._decoded = []
+        t_ns, values = self._t_ns[:self.count], self._values[:self.count]
+        self._t_ns = self._values = None
         if np.any(t_ns[1:] < t_ns[:-1]):
             order = np.argsort(t_ns, kind='stable')
             t_ns, values = t_ns[order], values[order]
@@ -421,7 +432,8 @@ def _read(reader, path, requested, progress, roles):
             raise BagError(f'topic {name!r} has no messages')
     connections = [c for name in set(names.values()) for c in infos[name].connections]
     total = sum(infos[name].msgcount for name in set(names.values()))
-    chunks = {name: _TopicChunks(name, reader) for name in names.values()}
+    chunks = {name: _TopicChunks(name, reader, infos[name].msgcount)
+              for name in names.values()}
     storages = mcap_storages(reader)
     done = 0
     try:

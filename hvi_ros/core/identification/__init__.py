@@ -29,6 +29,7 @@ holds the result types.
 from hvi_ros.core.identification.alignment import align_sequence, align_zero_order_hold
 from hvi_ros.core.identification.excitation import reduce_path, rest_segments, turning_points
 from hvi_ros.core.identification.identifiability import assess_identifiability, Identifiability
+from hvi_ros.core.identification.line import fit_line, LineFit
 from hvi_ros.core.identification.nls import identify_nls
 from hvi_ros.core.identification.noise import noise_floor
 from hvi_ros.core.identification.output_fit import DEFAULT_MAX_POINTS, DEFAULT_MAX_SWEEPS
@@ -39,7 +40,7 @@ from hvi_ros.core.identification.results import (
 from hvi_ros.core.identification.selection import identify
 from hvi_ros.core.identification.units import check_units, UnitCheck
 from hvi_ros.core.identification.verdict import (
-    ACCEPTED, data_refusals, fit_line, judge, LINEAR, LineFit, REFUSED, Verdict,
+    ACCEPTED, data_refusals, describe_excitation, judge, LINEAR, REFUSED, Verdict,
 )
 
 __all__ = [
@@ -47,6 +48,7 @@ __all__ = [
     'IdentificationReport', 'IdentificationResult', 'Identifiability', 'LINEAR', 'LineFit',
     'MIN_SAMPLES', 'REFUSED', 'UnitCheck', 'Verdict', 'align_sequence',
     'align_zero_order_hold', 'assess_identifiability', 'check_units', 'data_refusals',
+    'describe_excitation',
     'fit_line', 'identify', 'identify_nls', 'identify_paper', 'judge', 'noise_floor',
     'reduce_path', 'rest_segments', 'turning_points',
 ]

@@ -5,6 +5,8 @@ import numpy as np
 
 __all__ = ['align_sequence', 'align_zero_order_hold']
 
+_BLOCK = 1 << 16
+
 
 def align_sequence(t_displacement, voltage, displacement, lag=1):
     """
@@ -102,8 +104,21 @@ def align_zero_order_hold(t_voltage, voltage, t_displacement, displacement):
         raise IdentificationError('time stamps and samples must have the same length')
     if voltage.size == 0:
         raise IdentificationError('no voltage samples')
-    order = np.argsort(t_voltage, kind='stable')
-    t_voltage, voltage = t_voltage[order], voltage[order]
+    if np.any(t_voltage[1:] < t_voltage[:-1]):
+        order = np.argsort(t_voltage, kind='stable')
+        t_voltage, voltage = t_voltage[order], voltage[order]
+    if not np.any(t_displacement[1:] < t_displacement[:-1]):
+        # Sorted stamps: those up to the first voltage lead, and the rest
+        # are looked up a block at a time, without a full-size index array.
+        first = int(np.searchsorted(t_displacement, t_voltage[0], side='right'))
+        if first == t_displacement.size:
+            raise IdentificationError('no displacement sample after the first voltage')
+        held = np.empty(t_displacement.size - first)
+        for start in range(first, t_displacement.size, _BLOCK):
+            stamps = t_displacement[start:start + _BLOCK]
+            held[start - first:start - first + stamps.size] = voltage[
+                np.searchsorted(t_voltage, stamps, side='left') - 1]
+        return t_displacement[first:], held, displacement[first:]
     held = np.searchsorted(t_voltage, t_displacement, side='left') - 1
     keep = held >= 0
     if not np.any(keep):

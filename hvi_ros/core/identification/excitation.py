@@ -13,6 +13,12 @@ REST_MIN_SAMPLES = 50
 _REST_TOLERANCE = 1e-6
 
 
+def _steps(v):
+    """Return the sizes of the voltage steps, in one new array."""
+    steps = np.diff(v)
+    return np.abs(steps, out=steps)
+
+
 def turning_points(v):
     """
     Return the indices of the voltage reversals of a path.
@@ -34,8 +40,11 @@ def turning_points(v):
 
     """
     dv = np.diff(np.asarray(v, dtype=float))
-    moving = np.flatnonzero(dv)
-    direction = np.sign(dv[moving])
+    rising, falling = dv > 0.0, dv < 0.0
+    # Free the steps before the indices: a long record holds one array less.
+    del dv
+    moving = np.flatnonzero(rising | falling)
+    direction = rising[moving]
     change = np.flatnonzero(direction[1:] != direction[:-1])
     return moving[change] + 1
 
@@ -65,7 +74,8 @@ def rest_segments(v, min_samples=REST_MIN_SAMPLES):
     if v.size < 2:
         return []
     tolerance = _REST_TOLERANCE * float(np.ptp(v))
-    held = np.concatenate([[False], np.abs(np.diff(v)) <= tolerance, [False]])
+    held = np.zeros(v.size + 1, dtype=bool)
+    held[1:-1] = _steps(v) <= tolerance
     edges = np.flatnonzero(held[1:] != held[:-1])
     # Steps first..last-1 are held, so samples first..last rest.
     rests = []
@@ -117,7 +127,9 @@ def _fit_windows(v, max_sweeps):
     record, each starting at a reversal (the first at sample 0), so the fit
     sees every part of a changing drive at a bounded simulation cost.
     """
-    travel = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(v)))])
+    travel = np.empty(v.size)
+    travel[0] = 0.0
+    np.cumsum(_steps(v), out=travel[1:])
     budget = max_sweeps * np.ptp(v)
     if travel[-1] <= budget:
         return [(0, v.size)]
@@ -155,8 +167,10 @@ def _rising_samples(v):
     starts, stops = starts[up], stops[up]
     lengths = stops - starts + 1
     segment = np.repeat(np.arange(starts.size), lengths)
-    offsets = np.arange(segment.size) - np.repeat(np.cumsum(lengths) - lengths, lengths)
-    return np.repeat(starts, lengths) + offsets, segment
+    # Sample k of the rising samples is at starts[s] + (k - first k of s).
+    index = np.repeat(starts - (np.cumsum(lengths) - lengths), lengths)
+    index += np.arange(index.size)
+    return index, segment
 
 
 def _settled_loops(v):

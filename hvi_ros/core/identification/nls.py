@@ -92,6 +92,7 @@ def identify_nls(v, y, initial=None, *, z0=None, offset_run=None,
         z0 = y[0] - initial.k_v * v[0] - initial.y0
     z_path = simulate_hysteresis(v[:fit.starts[-1] + 1], initial, z0=z0, max_dv=max_dv)
     x0 = fit.to_x(initial, z_path[fit.starts])
+    del z_path
     lower = np.full(x0.size, -np.inf)
     upper = np.full(x0.size, np.inf)
     lower[0] = K_V_FLOOR

@@ -39,9 +39,21 @@ def noise_floor(signal):
     signal = np.asarray(signal, dtype=float)
     if signal.size < _SMOOTHER.size:
         return math.nan
-    residual = signal[3:-3] - np.convolve(signal, _SMOOTHER, mode='valid')
-    deviation = np.abs(residual - np.median(residual))
-    scale = _MAD_TO_RMS * float(np.median(deviation))
-    if not scale > 0.0:
-        scale = float(np.sqrt(np.mean(residual ** 2)))
-    return scale / _RESIDUAL_GAIN
+    # In place, so that a long record needs one array beside the signal.
+    residual = np.convolve(signal, _SMOOTHER, mode='valid')
+    np.subtract(signal[3:-3], residual, out=residual)
+    rms = float(np.sqrt(np.dot(residual, residual) / residual.size))
+    residual -= _median_in_place(residual)
+    np.abs(residual, out=residual)
+    scale = _MAD_TO_RMS * _median_in_place(residual)
+    return (scale if scale > 0.0 else rms) / _RESIDUAL_GAIN
+
+
+def _median_in_place(values):
+    """Return the median of an array, reordering it instead of copying it."""
+    middle = values.size // 2
+    if values.size % 2:
+        values.partition(middle)
+        return float(values[middle])
+    values.partition([middle - 1, middle])
+    return 0.5 * (float(values[middle - 1]) + float(values[middle]))

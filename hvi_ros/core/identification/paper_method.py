@@ -10,8 +10,9 @@ best.
 
 from hvi_ros.core.bouc_wen import DEFAULT_MAX_DV
 from hvi_ros.core.identification.excitation import (
-    _check_record, _fit_windows, _rising_samples, _settled_loops,
+    _check_record, _fit_windows, _rising_samples, _settled_loops, _steps,
 )
+from hvi_ros.core.identification.line import fit_line
 from hvi_ros.core.identification.output_fit import (
     _OutputFit, DEFAULT_MAX_POINTS, DEFAULT_MAX_SWEEPS,
 )
@@ -34,14 +35,27 @@ def _secant_slopes(v, z, segment, window):
     """
     # Offsetting each segment keeps a pair from reaching into another one.
     spacing = 2.0 * (np.ptp(v) + window) + 1.0
-    u = v + spacing * segment
+    u = segment * spacing
+    u += v
     partner = np.searchsorted(u, u + window, side='left')
-    valid = partner < v.size
-    i = np.flatnonzero(valid)
-    j = partner[valid]
+    # Each array is let go once used: a long record holds few at a time.
+    del u
+    i = np.flatnonzero(partner < v.size)
+    j = partner[i]
+    del partner
     same = segment[j] == segment[i]
     i, j = i[same], j[same]
-    return (z[j] - z[i]) / (v[j] - v[i]), 0.5 * (z[i] + z[j])
+    del same
+    slopes = z[j]
+    slopes -= z[i]
+    steps = v[j]
+    steps -= v[i]
+    slopes /= steps
+    del steps
+    middle = z[i]
+    middle += z[j]
+    middle *= 0.5
+    return slopes, middle
 
 
 def _bin_by_z(z, w, bins):
@@ -78,9 +92,9 @@ def _fit_slope_law(z, s, weights, n):
     return tuple(float(value) for value in solution)
 
 
-def _hysteresis_estimate(v, z, window, bins, zero_band, iterations=4):
+def _hysteresis_estimate(s_rise, z_rise, bins, zero_band, iterations=4):
     """
-    Return ``(A, beta, gamma, n)`` from the decomposed hysteresis, eqs. (6)-(14).
+    Return ``(A, beta, gamma, n)`` from rising-branch slopes ``s`` at ``z``, eqs. (6)-(14).
 
     ``A`` starts as the slope at ``z = 0`` (eq. 7). Then, alternately, ``n``
     comes from the log-linear fit with the current ``A`` and ``A``,
@@ -89,8 +103,6 @@ def _hysteresis_estimate(v, z, window, bins, zero_band, iterations=4):
     12 solved jointly, which removes the bias of reading ``A`` off a finite
     band around ``z = 0``).
     """
-    rising, segment = _rising_samples(v)
-    s_rise, z_rise = _secant_slopes(v[rising], z[rising], segment, window)
     positive, negative = z_rise > 0.0, z_rise < 0.0
     if np.count_nonzero(positive) < 3 or np.count_nonzero(negative) < 3:
         raise IdentificationError(
@@ -119,17 +131,25 @@ def _hysteresis_estimate(v, z, window, bins, zero_band, iterations=4):
 
 def _paper_estimate(v, y, k_v, y0, window, bins, zero_band):
     """Return the paper's parameters and ``z0`` for a given linear part."""
-    z = y - k_v * v - y0
+    z = v * -k_v
+    z += y
+    z -= y0
+    z_first = float(z[0])
+    rising, segment = _rising_samples(v)
+    v_rise, z_rise = v[rising], z[rising]
+    # Only the rising branches' slopes count from here: a long record holds less.
+    del z, rising
     window = np.ptp(v) / 60.0 if window is None else float(window)
-    a, beta, gamma, n = _hysteresis_estimate(v, z, window, bins, zero_band)
-    return _make_params(k_v, a, beta, gamma, n, y0), float(z[0])
+    slopes, z_mid = _secant_slopes(v_rise, z_rise, segment, window)
+    del v_rise, z_rise, segment
+    a, beta, gamma, n = _hysteresis_estimate(slopes, z_mid, bins, zero_band)
+    return _make_params(k_v, a, beta, gamma, n, y0), z_first
 
 
-def _first_k_v(v, y, offset_run):
+def _first_k_v(v, y, offset_run, loops):
     """Return ``k_v`` by eqs. (3)-(5) with an offset run, else the LS line's slope."""
     if offset_run is None:
-        loops = _settled_loops(v)
-        return float(np.polyfit(v[loops], y[loops], 1)[0])
+        return fit_line(v[loops], y[loops]).k_v
     v2, y2 = (np.asarray(a, dtype=float) for a in offset_run)
     if v2.shape != v.shape or y2.shape != y.shape:
         raise IdentificationError('the offset run must have as many samples as the record')
@@ -143,27 +163,29 @@ def _first_k_v(v, y, offset_run):
     return float(np.mean(y2 - y) / q)
 
 
-def _offset_for(v, y, k_v):
+def _offset_for(v, y, k_v, loops):
     """
     Return ``y0`` as the mean of ``y - k_v v`` over the settled loops.
 
     The mean is weighted by voltage travel: a Bouc-Wen loop is point
     symmetric about its centre (the slope law is unchanged by reversing
     both ``z`` and the direction), so ``z`` averages to zero over a loop in
-    voltage, whatever the drive's time course and sampling.
+    voltage, whatever the drive's time course and sampling. A sample's
+    travel is the sum of its steps to either neighbour.
     """
-    loops = _settled_loops(v)
     v, y = v[loops], y[loops]
-    steps = np.abs(np.diff(v))
-    travel = np.concatenate([steps, [0.0]]) + np.concatenate([[0.0], steps])
-    return float(np.sum(travel * (y - k_v * v)) / np.sum(travel))
+    steps = _steps(v)
+    linear_part = v * -k_v
+    linear_part += y
+    weighted = np.dot(steps, linear_part[:-1]) + np.dot(steps, linear_part[1:])
+    return float(weighted / (2.0 * np.sum(steps)))
 
 
 _K_V_GRID = np.linspace(-0.5, 0.5, 21)
 """Relative changes of the line-fit ``k_v`` scanned for a single run."""
 
 
-def _scan_k_v(v, y, k_line, fit, window, bins, zero_band):
+def _scan_k_v(v, y, k_line, fit, loops, window, bins, zero_band):
     """
     Return the ``k_v`` near ``k_line`` whose analytical estimate fits best.
 
@@ -182,7 +204,7 @@ def _scan_k_v(v, y, k_line, fit, window, bins, zero_band):
     failures = []
 
     def cost(k_v):
-        y0 = _offset_for(v, y, k_v)
+        y0 = _offset_for(v, y, k_v, loops)
         try:
             params, _ = _paper_estimate(v[first], y[first], k_v, y0, window, bins, zero_band)
         except IdentificationError as error:
@@ -279,12 +301,13 @@ def identify_paper(v, y, *, offset_run=None, k_v=None, scan_k_v=True, window=Non
     v, y = _check_record(v, y)
     if k_v is not None and offset_run is not None:
         raise ValueError('give either offset_run or k_v, not both')
+    loops = _settled_loops(v)
     if k_v is None:
-        k_v = _first_k_v(v, y, offset_run)
+        k_v = _first_k_v(v, y, offset_run, loops)
         if offset_run is None and scan_k_v:
             fit = _OutputFit(v, y, _fit_windows(v, DEFAULT_MAX_SWEEPS), DEFAULT_MAX_POINTS,
                              max_dv)
-            k_v = _scan_k_v(v, y, k_v, fit, window, bins, zero_band)
-    params, z0 = _paper_estimate(v, y, float(k_v), _offset_for(v, y, float(k_v)), window,
-                                 bins, zero_band)
+            k_v = _scan_k_v(v, y, k_v, fit, loops, window, bins, zero_band)
+    params, z0 = _paper_estimate(v, y, float(k_v), _offset_for(v, y, float(k_v), loops),
+                                 window, bins, zero_band)
     return score(v, y, params, z0, 'paper', max_dv)

@@ -2,13 +2,22 @@
 
 import math
 
-from hvi_ros.core.bouc_wen import monotonicity, simulate_output
+from hvi_ros.core.bouc_wen import monotonicity, simulate_hysteresis
 from hvi_ros.core.identification.excitation import _settled_loops
 from hvi_ros.core.identification.noise import noise_floor
 from hvi_ros.core.identification.results import IdentificationResult
 import numpy as np
 
 __all__ = ['score']
+
+
+_BLOCK = 1 << 16
+
+
+def _add_scaled(target, source, scale):
+    """Add ``scale * source`` to ``target`` a block at a time, without a full-size temporary."""
+    for start in range(0, target.size, _BLOCK):
+        target[start:start + _BLOCK] += scale * source[start:start + _BLOCK]
 
 
 def _rms(error):
@@ -42,10 +51,13 @@ def score(v, y, params, z0, method, max_dv, identifiability=None):
         monotonicity over the record's voltage span.
 
     """
-    error = simulate_output(v, params, z0=z0, max_dv=max_dv)
+    # The output error k_v v + y0 + z - y, built in place on z.
+    error = simulate_hysteresis(v, params, z0=z0, max_dv=max_dv)
+    error += params.y0
     error -= y
+    _add_scaled(error, v, params.k_v)
     if np.all(np.isfinite(error)):
-        rms, worst = _rms(error), float(np.max(np.abs(error)))
+        rms, worst = _rms(error), max(float(np.max(error)), -float(np.min(error)))
         steady, noise = _rms(error[_settled_loops(v)]), noise_floor(error)
     else:
         rms = worst = steady = math.inf

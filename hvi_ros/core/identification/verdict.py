@@ -27,15 +27,16 @@ import math
 from hvi_ros.core.bouc_wen import BoucWenParams, DEFAULT_MAX_DV
 from hvi_ros.core.identification.excitation import rest_segments, turning_points
 from hvi_ros.core.identification.identifiability import assess_identifiability
+from hvi_ros.core.identification.line import fit_line, LineFit
 from hvi_ros.core.identification.noise import noise_floor
 from hvi_ros.core.identification.output_fit import N_BOUNDS
 from hvi_ros.core.identification.units import check_units
 import numpy as np
 
 __all__ = [
-    'ACCEPTED', 'LINEAR', 'LINEAR_RATIO', 'LineFit', 'MAX_RMS_OF_SPAN', 'MIN_OVERLAP',
-    'MIN_REVERSALS', 'MIN_SIGNAL_TO_NOISE', 'NOISE_WARNING', 'REFUSED', 'Verdict',
-    'data_refusals', 'fit_line', 'judge',
+    'ACCEPTED', 'LINEAR', 'LINEAR_RATIO', 'MAX_RMS_OF_SPAN', 'MIN_OVERLAP', 'MIN_REVERSALS',
+    'MIN_SIGNAL_TO_NOISE', 'NOISE_WARNING', 'REFUSED', 'Verdict', 'data_refusals',
+    'describe_excitation', 'judge',
 ]
 
 ACCEPTED, LINEAR, REFUSED = 'accepted', 'linear', 'refused'
@@ -62,84 +63,35 @@ NOISE_WARNING = 2.0
 OVERLAP_WARNING = 0.95
 """Both signals over less of the record than this draws a warning."""
 
-_Z95 = 1.959964
-
 
 def _um(value):
     return f'{value * 1e6:.4g} um'
 
 
-@dataclass(frozen=True)
-class LineFit:
+def describe_excitation(v, t=None, overlap=1.0):
     """
-    The least-squares straight line ``y = k_v v + y0`` through a record.
+    Describe what a record's drive excites: span, reversals, overlap and rests.
 
     Parameters
     ----------
-    k_v : float
-        Slope [m/V].
-    y0 : float
-        Intercept [m].
-    rms_error_m : float
-        RMS of the line minus the data [m].
-    ci95_k_v, ci95_y0 : float
-        95 % half-widths of slope and intercept [m/V, m].
-
-    """
-
-    k_v: float
-    y0: float
-    rms_error_m: float
-    ci95_k_v: float
-    ci95_y0: float
-
-    def to_dict(self):
-        """
-        Return the line as plain JSON-ready values (SI units).
-
-        Returns
-        -------
-        dict
-            ``k_v``, ``y0``, ``rms_error_m``, ``ci95_k_v``, ``ci95_y0``.
-
-        """
-        return {name: float(getattr(self, name))
-                for name in ('k_v', 'y0', 'rms_error_m', 'ci95_k_v', 'ci95_y0')}
-
-
-def fit_line(v, y):
-    """
-    Fit the least-squares straight line through a record.
-
-    Parameters
-    ----------
-    v, y : array_like
-        Voltage [V] and displacement [m], at least 3 samples.
+    v : array_like
+        Voltage samples [V].
+    t : array_like, optional
+        Time of each sample [s], for the start and duration of the rests.
+    overlap : float, optional
+        Fraction of the record's time in which both signals exist.
 
     Returns
     -------
-    LineFit
-        Slope, intercept, RMS error and 95 % half-widths.
+    dict
+        ``voltage_min``, ``voltage_max`` [V], ``reversals``,
+        ``overlap_fraction``, ``rests`` (``start_sample``, ``samples``,
+        ``voltage``, ``start_s``, ``duration_s``; the times None without
+        ``t``) and ``lead_in_s``, the duration of a rest at the start (0 if
+        none, None without ``t``).
 
     """
     v = np.asarray(v, dtype=float)
-    y = np.asarray(y, dtype=float)
-    v_mean, y_mean = float(np.mean(v)), float(np.mean(y))
-    dv = v - v_mean
-    spread = float(np.dot(dv, dv))
-    slope = float(np.dot(dv, y - y_mean)) / spread
-    intercept = y_mean - slope * v_mean
-    dv *= slope
-    residual = y - y_mean - dv
-    squares = float(np.dot(residual, residual))
-    variance = squares / max(v.size - 2, 1)
-    return LineFit(k_v=slope, y0=intercept, rms_error_m=math.sqrt(squares / v.size),
-                   ci95_k_v=_Z95 * math.sqrt(variance / spread),
-                   ci95_y0=_Z95 * math.sqrt(variance * (1.0 / v.size + v_mean ** 2 / spread)))
-
-
-def _excitation(v, t, overlap):
-    """Return the voltage span, reversals, overlap and rests of a record."""
     rests = []
     for start, stop in rest_segments(v):
         begin = float(t[start]) if t is not None else None
@@ -152,7 +104,7 @@ def _excitation(v, t, overlap):
             'reversals': int(turning_points(v).size), 'overlap_fraction': float(overlap),
             'rests': rests,
             'lead_in_s': rests[0]['duration_s'] if rests and rests[0]['start_sample'] == 0
-            else 0.0}
+            else (0.0 if t is not None else None)}
 
 
 def _coverage_reasons(excitation):
@@ -216,7 +168,7 @@ def data_refusals(v, y, overlap=1.0):
     response = _response_reason(y)
     slope = fit_line(v, y).k_v
     units = check_units(np.ptp(y), slope if slope > 0.0 and not response else None)
-    return (_unit_reasons(units) + _coverage_reasons(_excitation(v, None, overlap))
+    return (_unit_reasons(units) + _coverage_reasons(describe_excitation(v, None, overlap))
             + ([response] if response else []))
 
 
@@ -341,7 +293,7 @@ def _identifiability_reasons(identifiability):
     return reasons
 
 
-def judge(v, y, report, *, t=None, overlap=1.0, max_dv=DEFAULT_MAX_DV):
+def judge(v, y, report, *, t=None, overlap=1.0, excitation=None, max_dv=DEFAULT_MAX_DV):
     """
     Judge an identification and choose the model it offers.
 
@@ -356,6 +308,10 @@ def judge(v, y, report, *, t=None, overlap=1.0, max_dv=DEFAULT_MAX_DV):
     overlap : float, optional
         Fraction of the record's time in which both signals exist (the bag
         layer knows it; 1 for a record given as pairs).
+    excitation : dict, optional
+        :func:`describe_excitation` of the record, made before (so that the
+        time stamps need not be kept); ``t`` and ``overlap`` are then
+        unused.
     max_dv : float, optional
         Integration sub-step [V].
 
@@ -370,7 +326,9 @@ def judge(v, y, report, *, t=None, overlap=1.0, max_dv=DEFAULT_MAX_DV):
     result = report.result
     params = result.params
     span = float(np.ptp(y))
-    excitation = _excitation(v, t, overlap)
+    if excitation is None:
+        excitation = describe_excitation(v, t, overlap)
+    overlap = excitation['overlap_fraction']
     line = fit_line(v, y)
     response = _response_reason(y)
     # The gain of a fit to noise says nothing about units.
