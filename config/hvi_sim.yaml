@@ -50,6 +50,9 @@
     creep_time_constant_s: 0.5
     # Voltage the loop rests at before the first sample, from v_min to v_max [V]; read-only
     initial_voltage: 15.0
+    # Hysteretic displacement z of the simulated stack at rest at initial_voltage: its initial
+    #   state, as identified [m]; read-only
+    z0: 0.0
     # Samples to simulate before stopping; 0 = no limit [-]; read-only
     steps: 0
     # Lockstep: hold sample 0 until the expected subscribers have matched [-]; read-only
@@ -153,6 +156,9 @@
     preview: false
     # Voltage the loop rests at before the first sample, from v_min to v_max [V]; read-only
     initial_voltage: 15.0
+    # Hysteretic displacement z of the identified model at rest at initial_voltage: its initial
+    #   state, as identified [m]; read-only
+    z0: 0.0
     # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
     diagnostics_period_s: 1.0
 

@@ -123,8 +123,8 @@ def test_initial_states_of_plant_and_model_enter_the_loop():
                           'feedforward', v_start=V_START, plant_z0=z0, model_z0=model_z0)
         assert loop.plant.state[1] == z0 and loop.feedforward.state[1] == model_z0
         run = run_closed_loop(loop, y_d, DT)
-        # y_a[k]: the output at the end of the interval that drive k is held over.
-        errors[model_z0] = np.max(np.abs(run.y_a - run.y_d)[:100])
+        # Without prediction the drive for setpoint k shows at sample k + 1.
+        errors[model_z0] = np.max(np.abs(run.y_a[1:] - run.y_d[:-1])[:100])
     # The model that knows the state meets the setpoint; the one that does not is off by z0.
     assert errors[z0] < 0.01e-6
     assert errors[0.0] > 0.5e-6

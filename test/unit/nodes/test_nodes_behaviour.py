@@ -211,13 +211,14 @@ def test_plant_starts_from_the_initial_state_z0(rig):
 def test_inverse_feedforward_starts_from_the_initial_state_z0(rig):
     """The compensator's model starts at z0: its output is the core's, and inverts that model."""
     voltages = rig.probe.record('feedforward_voltage')
-    rig.start(FeedforwardCompensator, z0=Z0)
+    rig.start(FeedforwardCompensator, z0=Z0, prediction_samples=0.0)
     y_d = paper_test_setpoint(np.arange(200) * 1e-4, K_V, Y0)
     rig.feed('displacement_setpoint', y_d, voltages)
     compensator = InverseFeedforward(CALIBRATED_HYSTERESIS, CALIBRATED_PLANT.v_min,
-                                     CALIBRATED_PLANT.v_max)
+                                     CALIBRATED_PLANT.v_max, prediction_samples=0.0)
     compensator.reset(v=INITIAL_VOLTAGE, z=Z0)
     assert voltages == [compensator.step(value) for value in y_d]
+    # Without prediction each voltage inverts its own setpoint, from z0.
     model_output = simulate_output(voltages, CALIBRATED_HYSTERESIS, z0=Z0, v0=INITIAL_VOLTAGE)
     np.testing.assert_allclose(model_output, y_d, rtol=0.0, atol=1e-6 * np.ptp(y_d))
 
