@@ -63,6 +63,10 @@
     expected_clock_subscribers: 1
     # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
     diagnostics_period_s: 1.0
+    # CPUs the process runs on, e.g. '1' or '0,2-3'; empty = all [-]; read-only
+    cpu_affinity: ''
+    # SCHED_FIFO priority of the process, 1-99; 0 = normal scheduler [-]; read-only
+    realtime_priority: 0
 
 /**/displacement_sensor:
   ros__parameters:
@@ -82,6 +86,10 @@
     seed: 0
     # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
     diagnostics_period_s: 1.0
+    # CPUs the process runs on, e.g. '1' or '0,2-3'; empty = all [-]; read-only
+    cpu_affinity: ''
+    # SCHED_FIFO priority of the process, 1-99; 0 = normal scheduler [-]; read-only
+    realtime_priority: 0
 
 /**/reference_generator:
   ros__parameters:
@@ -121,6 +129,10 @@
     preview_horizon_s: 0.0001
     # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
     diagnostics_period_s: 1.0
+    # CPUs the process runs on, e.g. '1' or '0,2-3'; empty = all [-]; read-only
+    cpu_affinity: ''
+    # SCHED_FIFO priority of the process, 1-99; 0 = normal scheduler [-]; read-only
+    realtime_priority: 0
 
 /**/feedforward_compensator:
   ros__parameters:
@@ -161,6 +173,10 @@
     z0: 0.0
     # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
     diagnostics_period_s: 1.0
+    # CPUs the process runs on, e.g. '1' or '0,2-3'; empty = all [-]; read-only
+    cpu_affinity: ''
+    # SCHED_FIFO priority of the process, 1-99; 0 = normal scheduler [-]; read-only
+    realtime_priority: 0
 
 /**/hybrid_controller:
   ros__parameters:
@@ -204,3 +220,7 @@
     measurement_qos: reliable
     # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
     diagnostics_period_s: 1.0
+    # CPUs the process runs on, e.g. '1' or '0,2-3'; empty = all [-]; read-only
+    cpu_affinity: ''
+    # SCHED_FIFO priority of the process, 1-99; 0 = normal scheduler [-]; read-only
+    realtime_priority: 0

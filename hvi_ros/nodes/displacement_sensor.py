@@ -29,12 +29,13 @@ from hvi_ros.core.presets import DEFAULT_SENSOR
 from hvi_ros.core.sensor import CapacitiveSensor, SensorParams
 from hvi_ros.ros.health import HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
-from hvi_ros.ros.loop_monitor import LoopMonitor
 from hvi_ros.ros.parameters import (
     diagnostics_period_spec, follow_clock_spec, NodeParameters, ParamSpec, sample_rate_spec,
     take_parameters, time_mode_spec,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.sample_loop import SampleLoop
+from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import follow_sim_time
 from rclpy.node import Node
@@ -63,6 +64,7 @@ PARAMETERS = (
     time_mode_spec(),
     follow_clock_spec(),
     diagnostics_period_spec(),
+    *scheduling_specs(),
 )
 """Parameters of the node, SI units."""
 
@@ -96,6 +98,7 @@ class DisplacementSensor(Node):
         super().__init__(NODE_NAME, **kwargs)
         self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply)
         values = self._node_parameters.values
+        schedule_node(self, values)
         self._sensor = self._node_parameters.candidate
         self._settled = False
         self._latest = math.nan
@@ -111,21 +114,20 @@ class DisplacementSensor(Node):
         self.create_subscription(
             Float64, 'displacement', self._on_displacement_lockstep if lockstep
             else self._on_displacement, subscription_qos(time_mode))
-        self._monitor = None if lockstep else LoopMonitor(1.0 / values['sample_rate_hz'])
-        if not lockstep:
-            self.create_timer(1.0 / values['sample_rate_hz'], self._on_timer)
+        self._sampling = (None if lockstep
+                          else SampleLoop(self, values['sample_rate_hz'], self._on_sample))
         self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
 
     def _apply(self, candidate, changed):
         take_parameters(self._sensor, candidate)
 
     def _health(self):
-        values = {'time_mode': 'realtime' if self._monitor else 'lockstep',
+        values = {'time_mode': 'realtime' if self._sampling else 'lockstep',
                   'samples': self._samples, **self._guard.items(),
                   'readings at the range limit': self._clamped,
                   'saturated fraction': self._clamped / max(self._samples, 1)}
-        if self._monitor is not None:
-            values['loop overruns'] = self._monitor.overruns
+        if self._sampling is not None:
+            values.update(self._sampling.grid.items())
         if self._guard.in_burst:
             return WARN, 'rejecting displacement', values
         return OK, 'running', values
@@ -145,8 +147,7 @@ class DisplacementSensor(Node):
     def _on_displacement(self, msg):
         self._latest = self._guard.check(msg.data)
 
-    def _on_timer(self):
-        self._monitor.tick()
+    def _on_sample(self, index, now_ns):
         if self._settled or math.isfinite(self._latest):
             self._measure(self._latest)
 

@@ -58,6 +58,7 @@ from hvi_ros.ros.parameters import (
     NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec, voltage_limit_specs, with_check,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import follow_sim_time
 from rclpy.node import Node
@@ -89,6 +90,7 @@ PARAMETERS = (
     time_mode_spec(),
     follow_clock_spec(),
     diagnostics_period_spec(),
+    *scheduling_specs(),
 )
 """Parameters of the node, SI units."""
 
@@ -136,6 +138,7 @@ class FeedforwardCompensator(Node):
     def _set_up(self, create_publisher):
         """Build the compensator, the input check and the topics from the loaded parameters."""
         values = self._node_parameters.values
+        schedule_node(self, values)
         self._compensator = self._node_parameters.candidate
         self._preview = values['preview']
         topic = 'displacement_setpoint_preview' if self._preview else 'displacement_setpoint'

@@ -22,8 +22,10 @@ in ``pi`` and ``hybrid``). An input the mode does not need is taken if it
 is there; if it comes later it is dropped, so the queues stay aligned
 sample for sample when the mode changes.
 
-Real time: a timer at ``sample_rate_hz`` uses the latest inputs, and the
-output is always within ``[v_min, v_max]``:
+Real time: each deadline of the sample clock at ``sample_rate_hz``
+(:mod:`hvi_ros.ros.sample_loop`) uses the latest inputs, whose ages are
+measured on the monotonic clock (a jump of the ROS clock cannot make a stale
+input fresh), and the output is always within ``[v_min, v_max]``:
 
 * no setpoint yet: the last drive voltage is held (``initial_voltage`` at
   first);
@@ -68,6 +70,7 @@ from collections import deque
 from functools import partial
 import math
 import sys
+import time
 
 from hvi_ros.core.bumpless import holding_integral, IntegralBleed
 from hvi_ros.core.controller import CONTROL_MODES, HybridControlLaw, MAX_MEASUREMENT_DELAY
@@ -75,13 +78,14 @@ from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI
 from hvi_ros.ros.health import HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
-from hvi_ros.ros.loop_monitor import LoopMonitor
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
     follow_clock_spec, initial_voltage_spec, NodeParameters, ParamSpec, sample_rate_spec,
     time_mode_spec, voltage_limit_specs, with_check,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, RELIABILITY_CHOICES, subscription_qos
+from hvi_ros.ros.sample_loop import SampleLoop
+from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import follow_sim_time
 from rclpy.node import Node
@@ -130,6 +134,7 @@ PARAMETERS = (
               'to sensor-data publishers (real time only) [-]',
               read_only=True, choices=RELIABILITY_CHOICES),
     diagnostics_period_spec(),
+    *scheduling_specs(),
 )
 """Parameters of the node, SI units."""
 
@@ -194,6 +199,7 @@ class HybridController(Node):
         self._bleed = IntegralBleed()
         # A drive voltage to take over at the next computed sample, or None.
         self._hold = None
+        self._sampling = None
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._start()
 
@@ -206,12 +212,13 @@ class HybridController(Node):
         self._set_up(self.create_publisher)
         self._rest(values['initial_voltage'])
         if not self._lockstep:
-            self._start_timer()
+            self._start_sampling()
         self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
 
     def _set_up(self, create_publisher):
         """Build the law, the input checks and the topics from the loaded parameters."""
         values = self._node_parameters.values
+        schedule_node(self, values)
         self._law = self._node_parameters.candidate
         self._last_feedforward = math.nan
         logger = self.get_logger()
@@ -240,15 +247,14 @@ class HybridController(Node):
         else:
             self._latest = [math.nan, math.nan, math.nan]
             self._received_ns = [None, None, None]
-            self._monitor = LoopMonitor(1.0 / values['sample_rate_hz'])
             callback = self._on_realtime
         self._subscriptions_of_loop = [
             self.create_subscription(Float64, topic, partial(callback, index), qos)
             for index, (topic, qos) in enumerate(topics)]
 
-    def _start_timer(self):
-        self._timer = self.create_timer(1.0 / self._node_parameters.values['sample_rate_hz'],
-                                        self._on_timer)
+    def _start_sampling(self):
+        self._sampling = SampleLoop(self, self._node_parameters.values['sample_rate_hz'],
+                                    self._on_sample)
 
     def _rest(self, voltage):
         """Put the law at rest at a drive voltage, as build_loop does."""
@@ -374,15 +380,14 @@ class HybridController(Node):
         if guard.in_burst:
             return  # not fresh: the last good value goes stale in time
         self._latest[index] = value
-        self._received_ns[index] = self.get_clock().now().nanoseconds
+        self._received_ns[index] = time.monotonic_ns()
 
     def _fresh(self, index, now_ns):
         received = self._received_ns[index]
         return received is not None and now_ns - received <= self._timeout_ns
 
-    def _on_timer(self):
-        self._monitor.tick()
-        self._realtime_step(self.get_clock().now().nanoseconds)
+    def _on_sample(self, index, now_ns):
+        self._realtime_step(now_ns)
 
     def _realtime_step(self, now_ns):
         law = self._law
@@ -426,8 +431,8 @@ class HybridController(Node):
                        'stale inputs': '; '.join(
                            text for bit, text in _CONDITIONS if self._status & bit) or 'none',
                        'stale measurement episodes': self._stale_episodes})
-        if not self._lockstep:
-            values['loop overruns'] = self._monitor.overruns
+        if self._sampling is not None:
+            values.update(self._sampling.grid.items())
         bursts = [guard.name for guard in self._input_guards if guard.in_burst]
         if self._status or bursts:
             problems = [text for bit, text in _CONDITIONS if self._status & bit]

@@ -21,6 +21,7 @@ the parking ramp, which runs at ``sample_rate_hz``. ``time_mode`` must be
 """
 
 import sys
+import time
 
 from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.bumpless import rested_hysteresis
@@ -96,7 +97,7 @@ class ManagedFeedforwardCompensator(ManagedDrive, FeedforwardCompensator):
         if not self._guard.in_burst or timeout_s <= 0.0:
             self._rejecting_since_ns = None
             return
-        now_ns = self.get_clock().now().nanoseconds
+        now_ns = time.monotonic_ns()
         if self._rejecting_since_ns is None:
             self._rejecting_since_ns = now_ns
         elif now_ns - self._rejecting_since_ns > timeout_s * 1e9:

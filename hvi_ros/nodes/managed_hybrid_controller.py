@@ -24,9 +24,9 @@ unmanaged one does, and says so on ``/diagnostics``. ``time_mode`` must be
 """
 
 import sys
+import time
 
 from hvi_ros.nodes.hybrid_controller import HybridController, PARAMETERS
-from hvi_ros.ros.loop_monitor import LoopMonitor
 from hvi_ros.ros.managed import managed_parameters, ManagedDrive
 from hvi_ros.ros.spin import run_node
 
@@ -61,7 +61,6 @@ class ManagedHybridController(ManagedDrive, HybridController):
     def __init__(self, **kwargs):
         HybridController.__init__(self, **kwargs)
         self._init_managed()
-        self._timer = None
 
     @property
     def _output_voltage(self):
@@ -69,14 +68,13 @@ class ManagedHybridController(ManagedDrive, HybridController):
 
     def _start_loop(self):
         self._hold = self._law.voltage
-        self._monitor = LoopMonitor(1.0 / self._node_parameters.values['sample_rate_hz'])
-        self._active_since_ns = self.get_clock().now().nanoseconds
-        self._start_timer()
+        self._active_since_ns = time.monotonic_ns()
+        self._start_sampling()
 
     def _stop_loop(self):
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-            self._timer = None
+        if self._sampling is not None:
+            self._sampling.destroy()
+            self._sampling = None
         self._hold = None
 
     def _park(self, voltage):
@@ -96,8 +94,8 @@ class ManagedHybridController(ManagedDrive, HybridController):
             return response
         return super()._on_reset(request, response)
 
-    def _on_timer(self):
-        super()._on_timer()
+    def _on_sample(self, index, now_ns):
+        super()._on_sample(index, now_ns)
         timeout_s = self._node_parameters.values['fault_timeout_s']
         if timeout_s <= 0.0 or not self._needs_measurement:
             return
@@ -106,7 +104,7 @@ class ManagedHybridController(ManagedDrive, HybridController):
             return  # no sensor yet (still starting): stale mode, reported, not a fault
         # Counted from the activation at the earliest.
         since = max(received, self._active_since_ns)
-        if self.get_clock().now().nanoseconds - since > timeout_s * 1e9:
+        if now_ns - since > timeout_s * 1e9:
             self._fail(f'no fresh measured_displacement for more than {timeout_s:g} s')
 
 

@@ -43,7 +43,6 @@ from hvi_ros.core.plant import PiezoPlant, PlantParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
 from hvi_ros.ros.health import HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
-from hvi_ros.ros.loop_monitor import LoopMonitor
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
     initial_state_spec, initial_voltage_spec, NodeParameters, ParamSpec, sample_rate_spec,
@@ -51,6 +50,8 @@ from hvi_ros.ros.parameters import (
     time_mode_spec, voltage_limit_specs,
 )
 from hvi_ros.ros.qos import INPUT_QOS, LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.sample_loop import SampleLoop
+from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock, step_time_ns
 from rclpy.node import Node
@@ -90,6 +91,7 @@ PARAMETERS = (
               'Lockstep start: matched subscriptions of /clock to wait for [-]',
               low=0, read_only=True),
     diagnostics_period_spec(),
+    *scheduling_specs(),
 )
 """Parameters of the node, SI units."""
 
@@ -126,6 +128,7 @@ class PlantSimulator(Node):
         self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply,
                                                check_start=check_initial_voltage)
         values = self._node_parameters.values
+        schedule_node(self, values)
         self._plant = self._node_parameters.candidate
         self._plant.reset(values['initial_voltage'], values['z0'])
         self._rate = values['sample_rate_hz']
@@ -143,7 +146,7 @@ class PlantSimulator(Node):
                                        low=values['v_min'], high=values['v_max'],
                                        out_of_range='clamp')
         self._disturbance_guard = InputGuard('disturbance', logger, initial=0.0)
-        self._monitor = None if lockstep else LoopMonitor(1.0 / self._rate)
+        self._sampling = None
         self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
         self._displacement_pub = self.create_publisher(Float64, 'displacement',
                                                        LOOP_PUBLISHER_QOS)
@@ -153,7 +156,7 @@ class PlantSimulator(Node):
         self.create_subscription(Float64, 'disturbance', self._on_disturbance, INPUT_QOS)
         if not lockstep:
             self._started_at = time.perf_counter()
-            self._timer = self.create_timer(1.0 / self._rate, self._on_timer)
+            self._sampling = SampleLoop(self, self._rate, self._on_sample)
             return
         self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, LOOP_PUBLISHER_QOS)
         self._expected = (values['expected_displacement_subscribers'],
@@ -174,13 +177,14 @@ class PlantSimulator(Node):
 
     def _health(self):
         guards = (self._drive_guard, self._disturbance_guard)
-        values = {'time_mode': 'realtime' if self._monitor else 'lockstep',
-                  'running': self._running or self._monitor is not None, 'samples': self._step}
+        realtime = self._sampling is not None
+        values = {'time_mode': 'realtime' if realtime else 'lockstep',
+                  'running': self._running or realtime, 'samples': self._step}
         for guard in guards:
             values.update(guard.items())
         values['saturated fraction'] = self._drive_guard.out_of_range / max(self._step, 1)
-        if self._monitor is not None:
-            values['loop overruns'] = self._monitor.overruns
+        if realtime:
+            values.update(self._sampling.grid.items())
         bursts = [f'rejecting {guard.name}' for guard in guards if guard.in_burst]
         return (WARN, '; '.join(bursts), values) if bursts else (OK, 'running', values)
 
@@ -227,13 +231,12 @@ class PlantSimulator(Node):
     def _on_drive(self, msg):
         self._drive = self._drive_guard.check(msg.data)
 
-    def _on_timer(self):
-        self._monitor.tick()
+    def _on_sample(self, index, now_ns):
         self._output.data = self._plant.step(self._drive, self._disturbance)
         self._displacement_pub.publish(self._output)
         self._step += 1
         if self._step == self._steps:
-            self.destroy_timer(self._timer)
+            self._sampling.destroy()
             self._finish()
 
     def _finish(self):

@@ -19,9 +19,12 @@ through the calibrated plant:
 ``phase_rad = -pi/2``.
 
 Lockstep: one setpoint per ``/clock`` message, at that message's time.
-Real time: a timer at ``sample_rate_hz``, with ``t`` the node-clock time
-since the first tick. The message of sample ``k`` is the setpoint of that
-sample's instant ``t_k``.
+
+Real time: one setpoint per deadline of the sample clock
+(:mod:`hvi_ros.ros.sample_loop`) at ``sample_rate_hz``, at ``t_k = k /
+sample_rate_hz`` for sample ``k``: the signal keeps its phase however late a
+sample runs. The message of sample ``k`` is the setpoint of that sample's
+instant ``t_k``.
 
 Preview: the generator knows its trajectory, so with ``publish_preview``
 true it also publishes ``displacement_setpoint_preview``, the setpoint
@@ -35,7 +38,7 @@ Every parameter except the time settings and ``publish_preview`` can
 change while the node runs; the new signal applies from the next sample.
 
 Its health report on ``/diagnostics`` gives the signal kind, the samples
-published and, in real time, the loop overruns.
+published and, in real time, the missed deadlines and late samples.
 """
 
 import math
@@ -44,12 +47,13 @@ import sys
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, PAPER_TEST
 from hvi_ros.core.references import CHIRP_METHODS, make_reference
 from hvi_ros.ros.health import HealthReporter, OK
-from hvi_ros.ros.loop_monitor import LoopMonitor
 from hvi_ros.ros.parameters import (
     diagnostics_period_spec, follow_clock_spec, horizon_samples, horizon_specs,
     NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.sample_loop import SampleLoop
+from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import clock_seconds, CLOCK_TOPIC, follow_sim_time
 from rclpy.node import Node
@@ -102,6 +106,7 @@ PARAMETERS = (
     time_mode_spec(),
     follow_clock_spec(),
     diagnostics_period_spec(),
+    *scheduling_specs(),
 )
 """Parameters of the node, SI units."""
 
@@ -160,9 +165,9 @@ class ReferenceGenerator(Node):
         super().__init__(NODE_NAME, **kwargs)
         self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply)
         values = self._node_parameters.values
+        schedule_node(self, values)
         self._apply(self._node_parameters.candidate, ())
         self._period = 1.0 / values['sample_rate_hz']
-        self._start_ns = None
         self._samples = 0
         self._output = Float64()
         time_mode = values['time_mode']
@@ -175,23 +180,23 @@ class ReferenceGenerator(Node):
             self._preview_publisher = self.create_publisher(
                 Float64, 'displacement_setpoint_preview', LOOP_PUBLISHER_QOS)
         lockstep = time_mode == 'lockstep'
-        self._monitor = None if lockstep else LoopMonitor(1.0 / values['sample_rate_hz'])
+        self._sampling = None
         self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
         if lockstep:
             self.create_subscription(Clock, CLOCK_TOPIC, self._on_clock,
                                      subscription_qos(time_mode))
         else:
-            self.create_timer(1.0 / values['sample_rate_hz'], self._on_timer)
+            self._sampling = SampleLoop(self, values['sample_rate_hz'], self._on_sample)
 
     def _apply(self, candidate, changed):
         self._reference, self._preview_samples = candidate
 
     def _health(self):
         values = {'kind': self._node_parameters.values['kind'],
-                  'time_mode': 'realtime' if self._monitor else 'lockstep',
+                  'time_mode': 'realtime' if self._sampling else 'lockstep',
                   'samples': self._samples}
-        if self._monitor is not None:
-            values['loop overruns'] = self._monitor.overruns
+        if self._sampling is not None:
+            values.update(self._sampling.grid.items())
         return OK, 'running', values
 
     def _publish(self, t):
@@ -207,12 +212,8 @@ class ReferenceGenerator(Node):
     def _on_clock(self, msg):
         self._publish(clock_seconds(msg.clock))
 
-    def _on_timer(self):
-        self._monitor.tick()
-        now_ns = self.get_clock().now().nanoseconds
-        if self._start_ns is None:
-            self._start_ns = now_ns
-        self._publish((now_ns - self._start_ns) * 1e-9)
+    def _on_sample(self, index, now_ns):
+        self._publish(index * self._sampling.grid.period_ns * 1e-9)
 
 
 def main(args=None):

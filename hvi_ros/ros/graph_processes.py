@@ -16,6 +16,8 @@ import subprocess
 import sys
 import tempfile
 
+import yaml
+
 __all__ = [
     'GRAPH_NODES', 'NodeProcess', 'format_value', 'node_command', 'ros_environment',
     'start_graph',
@@ -78,7 +80,18 @@ def format_value(value):
         return mantissa + ('e' + exponent if exponent else '')
     if isinstance(value, (list, tuple)):
         return '[' + ', '.join(format_value(item) for item in value) + ']'
-    return str(value)
+    text = str(value)
+    if isinstance(value, str) and not _reads_back(text):
+        # Text that YAML reads as something else ('', '1', 'true'): quoted.
+        return "'" + text.replace("'", "''") + "'"
+    return text
+
+
+def _reads_back(text):
+    try:
+        return yaml.safe_load(text) == text
+    except yaml.YAMLError:
+        return False
 
 
 def node_command(node, namespace='', parameters=None, params_files=(), remaps=(),

@@ -129,6 +129,9 @@ class ParamSpec:
         Accepted values of a string parameter.
     finite : bool, optional
         False if a double may be infinite.
+    parse : callable, optional
+        Further check of a string value: raises ``ValueError`` with the
+        reason if the text does not say what it must (a CPU list, ...).
 
     """
 
@@ -140,6 +143,7 @@ class ParamSpec:
     read_only: bool = False
     choices: tuple = ()
     finite: bool = True
+    parse: object = None
 
     @property
     def kind(self):
@@ -231,6 +235,8 @@ class ParamSpec:
         if self.choices and value not in self.choices:
             raise ValueError(f'{self.name} must be one of {", ".join(self.choices)}, '
                              f'got {value!r}')
+        if self.parse is not None:
+            self.parse(value)
         return value
 
     def _double(self, name, value):

@@ -17,9 +17,10 @@ into it, ``--ros-args -r __ns:=/a -r /clock:=clock`` on every node of the
 graph (the relative target expands to ``/a/clock``; the remapping also
 applies to the ``use_sim_time`` subscription of each node).
 
-In ``'realtime'`` every node runs on timers of the node clock (system time,
-or a bag's ``/clock`` if ``use_sim_time`` is set by the user) and no node
-publishes ``/clock``.
+In ``'realtime'`` every node samples on the absolute deadlines of
+:mod:`hvi_ros.ros.sample_loop` (the monotonic clock, whatever the node clock
+does: ``use_sim_time`` does not change the rate) and judges the age of its
+inputs on the same clock; no node publishes ``/clock``.
 """
 
 from rclpy.clock import Clock, ClockType

@@ -245,7 +245,8 @@ def test_flood_of_measurements_keeps_rate_and_latest_value(rig):
     settle(20)
     assert feeder.drive[-1] == pytest.approx(50.0 + DEFAULT_PI.p * error / K_V, abs=1e-9)
     assert controller.returncode is None
-    wait(lambda: _latest_report(feeder, 'loop overruns') is not None, 'overruns reported')
+    wait(lambda: _latest_report(feeder, 'missed deadlines') is not None,
+         'missed deadlines reported')
 
 
 def test_killed_feedforward_falls_back_to_linear_and_is_used_again(rig):

@@ -83,9 +83,11 @@ def _one_error_line(log):
     ('hybrid_controller: [unclosed\n', "Couldn't parse params file"),
     ('/**:\n  ros__parameters:\n    p: abc\n', 'p must be a number'),
     ('/**:\n  ros__parameters:\n    mode: turbo\n', 'mode must be one of'),
+    ("/**:\n  ros__parameters:\n    cpu_affinity: '1-'\n", 'cpu_affinity must be a CPU list'),
+    ('/**:\n  ros__parameters:\n    realtime_priority: 100\n', 'realtime_priority'),
 ])
 def test_bad_params_files_end_with_one_line_and_exit_1(tmp_path, text, words):
-    """Not YAML (rcl's error), a wrong type or an unknown mode: exit 1, no traceback."""
+    """Not YAML (rcl's error), a wrong type, an unknown choice or text: exit 1, no traceback."""
     path = tmp_path / 'bad.yaml'
     path.write_text(text)
     process = NodeProcess('hybrid_controller', ros_environment(DOMAIN_ID),

@@ -8,6 +8,7 @@ deterministic (the transitions over DDS, between processes, are in
 """
 
 import math
+import time
 from types import SimpleNamespace
 
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
@@ -112,7 +113,7 @@ def _controller(make_node, **overrides):
 def _sample(node, y_d, v_ff, y_m):
     for index, value in enumerate((y_d, v_ff, y_m)):
         node._on_realtime(index, Float64(data=value))
-    node._realtime_step(node.get_clock().now().nanoseconds)
+    node._realtime_step(time.monotonic_ns())
 
 
 def test_reset_bleeds_the_integral_out_without_a_jump(make_node):
@@ -150,11 +151,11 @@ def test_a_lost_measurement_faults_the_active_controller_into_unconfigured(make_
     node.trigger_activate()
     for index, value in enumerate((K_V * 50.0, 50.0, K_V * 50.0)):
         node._on_realtime(index, Float64(data=value))
-    node._on_timer()
+    node._on_sample(0, time.monotonic_ns())
     assert node.lifecycle_state == 'active'
     node._received_ns[2] -= 10 ** 9
     node._active_since_ns -= 10 ** 9
-    node._on_timer()
+    node._on_sample(0, time.monotonic_ns())
     assert node.lifecycle_state == 'unconfigured' and not node._node_parameters.loaded
     level, message, _ = node._health()
     assert 'after a fault: no fresh measured_displacement' in message

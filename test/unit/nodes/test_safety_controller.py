@@ -8,6 +8,7 @@ parameter values at the time of each sample.
 """
 
 import math
+import time
 
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, DEFAULT_PI
 from hvi_ros.nodes.hybrid_controller import HybridController
@@ -61,7 +62,7 @@ def _sample(node, lockstep, inputs, stale):
         else:
             node._on_realtime(index, Float64(data=value))
     if not lockstep:
-        now_ns = node.get_clock().now().nanoseconds
+        now_ns = time.monotonic_ns()
         node._realtime_step(now_ns + (10 ** 9 if stale else 0))
 
 

@@ -93,6 +93,11 @@ def test_formatted_floats_stay_floats_in_yaml(value):
     assert isinstance(parsed, float) and parsed == value
 
 
+@pytest.mark.parametrize('value', ['', '1', '0,2-3', 'true', 'null', 'hybrid', "it's", 'a: [b'])
+def test_formatted_texts_stay_the_same_texts_in_yaml(value):
+    assert yaml.safe_load(format_value(value)) == value
+
+
 def test_paper_printed_file_is_the_printed_set():
     sections = _load('paper_printed.yaml')
     printed = PAPER_PRINTED_HYSTERESIS.to_dict()

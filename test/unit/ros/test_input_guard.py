@@ -1,9 +1,8 @@
-"""Tests of the input checks and the loop-overrun count, without ROS."""
+"""Tests of the input checks, without ROS."""
 
 import math
 
 from hvi_ros.ros.input_guard import InputGuard
-from hvi_ros.ros.loop_monitor import LoopMonitor
 import pytest
 
 
@@ -62,14 +61,3 @@ def test_range_follows_a_parameter_change():
 def test_unknown_action_is_refused():
     with pytest.raises(ValueError, match='out_of_range'):
         InputGuard('x', Log(), out_of_range='ignore')
-
-
-def test_loop_overruns_count_callbacks_more_than_a_period_late():
-    """Period 1 ms: gaps of 1, 1.9 and 2 ms are on time, 2.1 and 5 ms are overruns."""
-    monitor = LoopMonitor(1e-3)
-    now = 0
-    for gap_ms in (0.0, 1.0, 1.9, 2.0, 2.1, 5.0, 1.0):
-        now += round(gap_ms * 1e6)
-        monitor.tick(now)
-    assert monitor.ticks == 7
-    assert monitor.overruns == 2

@@ -1,0 +1,89 @@
+"""
+Tests of the real-time sample clock: the grid with given times, the loop on each executor.
+
+The loop test runs a node in a ROS context of its own (this module's domain,
+on this host only); it checks how the samples relate to their deadlines,
+never how long anything took.
+"""
+
+import time
+
+from hvi_ros.ros.executors import EXECUTORS, make_executor
+from hvi_ros.ros.sample_loop import SampleGrid, SampleLoop
+from hvi_ros.ros.topic_capture import spin_until
+import pytest
+from rclpy.node import Node
+from ros_test_env import module_domain_id, scaled
+
+DOMAIN_ID = module_domain_id(__file__)
+MS = 1_000_000
+
+
+def test_on_time_wake_ups_run_each_sample_once():
+    grid = SampleGrid(1000.0, start_ns=5 * MS)
+    # Sample k is due at 6 ms + k ms; wake-ups a little after each deadline.
+    assert [grid.due(5 * MS + k * MS + 10_000) for k in range(1, 5)] == [0, 1, 2, 3]
+    assert (grid.samples, grid.missed, grid.late) == (4, 0, 0)
+    assert grid.max_lateness_ns == 10_000
+
+
+def test_early_and_repeated_wake_ups_run_nothing():
+    grid = SampleGrid(1000.0, start_ns=0)
+    assert grid.due(MS - 1) is None
+    assert grid.due(MS) == 0
+    assert grid.due(MS + MS // 2) is None
+    assert grid.due(2 * MS - 1) is None
+    assert grid.due(2 * MS) == 1
+    assert grid.samples == 2
+
+
+def test_a_late_wake_up_runs_the_latest_sample_and_counts_the_missed_ones():
+    grid = SampleGrid(1000.0, start_ns=0)
+    assert grid.due(MS) == 0
+    # 3.6 periods after sample 0's deadline: samples 1 and 2 are lost,
+    # sample 3 runs 0.6 of a period late.
+    assert grid.due(MS + 3 * MS + 600_000) == 3
+    assert (grid.missed, grid.late, grid.max_lateness_ns) == (2, 1, 600_000)
+    # The grid keeps its phase: sample 4 is due at its own deadline.
+    assert grid.due(5 * MS - 1) is None
+    assert grid.due(5 * MS) == 4
+    assert grid.items() == {'missed deadlines': 2, 'late samples': 1,
+                            'longest lateness [s]': 0.0006}
+
+
+def test_the_first_wake_up_is_sample_0_on_the_grid_of_the_start():
+    grid = SampleGrid(1000.0, start_ns=0)
+    # Spinning began 3.2 periods after the start: no deadline counts as missed.
+    assert grid.due(4 * MS + 200_000) == 0
+    assert (grid.missed, grid.max_lateness_ns) == (0, 200_000)
+    assert grid.deadline_ns(0) == 4 * MS
+    assert grid.due(5 * MS + 10) == 1
+
+
+def test_deadlines_are_whole_periods_from_the_start():
+    grid = SampleGrid(3000.0, start_ns=7)
+    assert grid.period_ns == 333_333
+    # No accumulated rounding: deadline k is computed, not summed.
+    assert grid.deadline_ns(2_999_999) == 7 + 3_000_000 * 333_333
+
+
+@pytest.mark.parametrize('name', EXECUTORS)
+def test_the_loop_runs_the_node_on_the_grid(context, name):
+    node = Node('sampled', context=context)
+    executor = make_executor(name, context)
+    executor.add_node(node)
+    runs = []
+    loop = SampleLoop(node, 200.0, lambda index, now_ns: runs.append((index, now_ns)))
+    try:
+        assert spin_until(executor, lambda: len(runs) >= 20, scaled(30.0)), runs
+    finally:
+        loop.destroy()
+        executor.shutdown()
+        node.destroy_node()
+    indices = [index for index, _ in runs]
+    assert indices == sorted(set(indices))
+    for index, now_ns in runs:
+        # Each sample runs after its deadline and before the next one.
+        assert loop.grid.deadline_ns(index) <= now_ns < loop.grid.deadline_ns(index + 1)
+    assert loop.grid.samples + loop.grid.missed == indices[-1] + 1
+    assert runs[-1][1] <= time.monotonic_ns()
