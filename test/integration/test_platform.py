@@ -140,7 +140,8 @@ def _fit(record, leg, phase):
     own = LEG_REFERENCES[leg.name][0]
     others = [LEG_REFERENCES[other.name][0] for other in CONFIG.legs if other != leg]
     # The leg's own harmonics (hysteresis) are fitted too, so they do not leak.
-    offset, amplitudes = fit_tones(series[:, 0], series[:, 1], [own, 2 * own, 3 * own, *others])
+    offset, phasors = fit_tones(series[:, 0], series[:, 1], [own, 2 * own, 3 * own, *others])
+    amplitudes = np.abs(phasors)
     names = [other.name for other in CONFIG.legs if other != leg]
     return offset, {leg.name: amplitudes[0], **dict(zip(names, amplitudes[3:]))}
 
