@@ -50,7 +50,7 @@ import time
 from hvi_ros.core.bumpless import ramp
 from hvi_ros.ros.health import ERROR, HealthReporter, OK
 from hvi_ros.ros.parameters import (
-    check_within_voltage_limits, INITIAL_VOLTAGE, ParameterError, ParamSpec,
+    check_within_voltage_limits, INITIAL_VOLTAGE, ParameterError, ParamSpec, realtime_only_spec,
 )
 from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 
@@ -60,9 +60,7 @@ __all__ = ['DEFAULT_FAULT_TIMEOUT_S', 'ManagedDrive', 'check_rest_voltage', 'man
 DEFAULT_FAULT_TIMEOUT_S = 0.5
 """Default time an input may stay lost or rejected while active [s]."""
 
-_REALTIME_ONLY = ParamSpec(
-    'time_mode', 'realtime', 'Managed nodes run in real time: timers on the node clock [-]',
-    read_only=True, choices=('realtime',))
+_REALTIME_ONLY = realtime_only_spec('Managed nodes')
 
 
 def managed_parameters(specs, extra=()):

@@ -54,8 +54,8 @@ __all__ = [
     'bouc_wen_specs', 'check_initial_voltage', 'check_voltage_limits',
     'check_within_voltage_limits', 'diagnostics_period_spec', 'follow_clock_spec',
     'horizon_samples', 'horizon_specs', 'initial_state_spec', 'initial_voltage_spec',
-    'sample_rate_spec', 'take_parameters', 'time_mode_spec', 'voltage_limit_specs',
-    'with_check',
+    'realtime_only_spec', 'sample_rate_spec', 'take_parameters', 'time_mode_spec',
+    'voltage_limit_specs', 'with_check',
 ]
 
 SAMPLE_RATE_HZ = 10000.0
@@ -486,6 +486,25 @@ def diagnostics_period_spec():
     return ParamSpec('diagnostics_period_s', DIAGNOSTICS_PERIOD_S,
                      'Period of the health reports on /diagnostics, steady time; 0 = none [s]',
                      low=0.0, read_only=True)
+
+
+def realtime_only_spec(who):
+    """
+    Return the spec of ``time_mode`` for a node that runs in real time only.
+
+    Parameters
+    ----------
+    who : str
+        Which nodes, for the description, e.g. ``'Managed nodes'``.
+
+    Returns
+    -------
+    ParamSpec
+        Read-only ``time_mode`` whose only choice is ``realtime``.
+
+    """
+    return ParamSpec('time_mode', 'realtime', f'{who} run in real time: timers on the node '
+                     'clock [-]', read_only=True, choices=('realtime',))
 
 
 def sample_rate_spec():
