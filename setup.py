@@ -17,6 +17,8 @@ NODES = (
     'bag_player',
     'managed_feedforward_compensator',
     'managed_hybrid_controller',
+    'payload_simulator',
+    'isolation_controller',
 )
 
 setup(
@@ -43,6 +45,7 @@ setup(
         ] + [
             f'hvi-identify = {PACKAGE_NAME}.cli.identify:main',
             f'hvi-experiment = {PACKAGE_NAME}.experiment.cli:main',
+            f'hvi-isolation = {PACKAGE_NAME}.experiment.isolation_cli:main',
         ],
     },
 )

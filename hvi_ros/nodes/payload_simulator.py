@@ -1,0 +1,176 @@
+"""
+Payload simulator node: the floor, the passive mounts and the payload of the example platform.
+
+A model (see :mod:`hvi_ros.core.isolation`): the floor moves the
+platform's base by a sum of tones (``floor_amplitudes_m`` at
+``floor_frequencies_hz``); the legs listed in ``legs`` stand on it, and
+the payload sees, through its passive mounts
+(:class:`hvi_ros.core.isolation.PassiveStage`, ``natural_frequency_hz``,
+``damping_ratio``), the floor plus the mean of the legs' extensions.
+
+Subscribes each leg's ``<leg>/displacement`` [m] (std_msgs/Float64, the
+stack's true output; latest value held). Publishes, at ``sample_rate_hz``
+in real time, ``floor_displacement`` [m] (a base sensor: the floor, with
+``floor_noise_rms_m`` of white noise) and ``payload_displacement`` [m] (a
+payload sensor: the payload, with ``payload_noise_rms_m``). The floor's
+time is the node clock's since the first sample. The payload starts at
+rest once every leg has published (it publishes nothing before); a
+non-finite leg displacement is rejected (the last good one is held).
+"""
+
+import math
+import sys
+
+from hvi_ros.core.isolation import PassiveStage, PassiveStageParams
+from hvi_ros.core.references import multisine
+from hvi_ros.ros.health import HealthReporter, OK, WARN
+from hvi_ros.ros.input_guard import InputGuard
+from hvi_ros.ros.loop_monitor import LoopMonitor
+from hvi_ros.ros.parameters import (
+    diagnostics_period_spec, NodeParameters, ParamSpec, realtime_only_spec, sample_rate_spec,
+)
+from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.spin import run_node
+import numpy as np
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+__all__ = ['NODE_NAME', 'PARAMETERS', 'PayloadSimulator', 'main']
+
+NODE_NAME = 'payload_simulator'
+
+EXAMPLE_LEGS = ('/leg_a', '/leg_b', '/leg_c')
+"""Namespaces of the example platform's legs."""
+
+PARAMETERS = (
+    ParamSpec('legs', EXAMPLE_LEGS, 'Namespaces of the legs under the payload; their '
+              '<leg>/displacement is subscribed [-]', read_only=True),
+    ParamSpec('natural_frequency_hz', 2.0, 'Natural frequency of the payload on its passive '
+              'mounts [Hz], > 0', low=0.0, read_only=True),
+    ParamSpec('damping_ratio', 0.1, 'Damping ratio of the passive mounts [-]', low=0.0,
+              read_only=True),
+    ParamSpec('floor_amplitudes_m', (0.5e-6, 0.5e-6, 0.5e-6, 0.5e-6),
+              'Amplitude of each tone of the floor vibration [m]', read_only=True),
+    ParamSpec('floor_frequencies_hz', (0.5, 1.0, 2.0, 4.0),
+              'Frequency of each tone of the floor vibration [Hz], > 0', read_only=True),
+    ParamSpec('floor_noise_rms_m', 1e-9, 'White noise of the base sensor [m]', low=0.0,
+              read_only=True),
+    ParamSpec('payload_noise_rms_m', 1e-9, 'White noise of the payload sensor [m]', low=0.0,
+              read_only=True),
+    ParamSpec('seed', 0, "Seed of the sensors' noise [-]", low=0, read_only=True),
+    sample_rate_spec(),
+    realtime_only_spec('The payload simulator and the outer loop'),
+    diagnostics_period_spec(),
+)
+"""Parameters of the node, SI units."""
+
+
+def _build(values):
+    amplitudes, frequencies = values['floor_amplitudes_m'], values['floor_frequencies_hz']
+    if len(amplitudes) != len(frequencies) or not amplitudes:
+        raise ValueError('floor_amplitudes_m and floor_frequencies_hz need one entry per tone, '
+                         f'got {len(amplitudes)} and {len(frequencies)}')
+    if min(frequencies) <= 0.0 or min(amplitudes) < 0.0:
+        raise ValueError('floor tones need frequencies > 0 Hz and amplitudes >= 0 m')
+    if not values['legs'] or not all(leg.startswith('/') for leg in values['legs']):
+        raise ValueError(f'legs must list absolute namespaces, got {values["legs"]!r}')
+    return PassiveStageParams(values['natural_frequency_hz'], values['damping_ratio'],
+                              1.0 / values['sample_rate_hz'])
+
+
+class PayloadSimulator(Node):
+    """
+    The floor, the passive mounts and the payload, with their two sensors.
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
+        ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    hvi_ros.ros.spin.ParameterError
+        If the start-up parameters are refused.
+
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._node_parameters = NodeParameters(self, PARAMETERS, _build, lambda *_: None)
+        values = self._node_parameters.values
+        self._stage = PassiveStage(self._node_parameters.candidate)
+        self._tones = (values['floor_amplitudes_m'], values['floor_frequencies_hz'])
+        self._noise = (values['floor_noise_rms_m'], values['payload_noise_rms_m'])
+        self._rng = np.random.default_rng(values['seed'])
+        logger = self.get_logger()
+        self._leg_guards = [InputGuard(f'{leg}/displacement', logger) for leg in values['legs']]
+        self._start_ns = None
+        self._samples = 0
+        self._floor_output, self._payload_output = Float64(), Float64()
+        self._floor_publisher = self.create_publisher(Float64, 'floor_displacement',
+                                                      LOOP_PUBLISHER_QOS)
+        self._payload_publisher = self.create_publisher(Float64, 'payload_displacement',
+                                                        LOOP_PUBLISHER_QOS)
+        for guard in self._leg_guards:
+            self.create_subscription(Float64, guard.name,
+                                     lambda msg, guard=guard: guard.check(msg.data),
+                                     subscription_qos('realtime'))
+        self._monitor = LoopMonitor(1.0 / values['sample_rate_hz'])
+        self.create_timer(1.0 / values['sample_rate_hz'], self._on_timer)
+        self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
+
+    def _floor(self, now_ns):
+        amplitudes, frequencies = self._tones
+        return float(multisine((now_ns - self._start_ns) * 1e-9, amplitudes, frequencies))
+
+    def _on_timer(self):
+        self._monitor.tick()
+        legs = [guard.last_good for guard in self._leg_guards]
+        if not all(math.isfinite(value) for value in legs):
+            return  # a leg has not published yet
+        now_ns = self.get_clock().now().nanoseconds
+        if self._start_ns is None:
+            self._start_ns = now_ns
+            self._stage.reset(self._floor(now_ns) + sum(legs) / len(legs))
+            self.get_logger().info('every leg is publishing: the floor starts moving')
+        floor = self._floor(now_ns)
+        payload = self._stage.step(floor + sum(legs) / len(legs))
+        floor_noise, payload_noise = self._noise
+        self._floor_output.data = floor + floor_noise * self._rng.standard_normal()
+        self._payload_output.data = payload + payload_noise * self._rng.standard_normal()
+        self._floor_publisher.publish(self._floor_output)
+        self._payload_publisher.publish(self._payload_output)
+        self._samples += 1
+
+    def _health(self):
+        values = {'samples': self._samples, 'loop overruns': self._monitor.overruns}
+        for guard in self._leg_guards:
+            values.update(guard.items())
+        waiting = [guard.name for guard in self._leg_guards if not math.isfinite(guard.last_good)]
+        if waiting:
+            return WARN, 'waiting for ' + ', '.join(waiting), values
+        bursts = [f'rejecting {guard.name}' for guard in self._leg_guards if guard.in_burst]
+        return (WARN, '; '.join(bursts), values) if bursts else (OK, 'running', values)
+
+
+def main(args=None):
+    """
+    Run the payload simulator node.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command-line arguments for ``rclpy.init``.
+
+    Returns
+    -------
+    int
+        Process exit code.
+
+    """
+    return run_node(PayloadSimulator, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
