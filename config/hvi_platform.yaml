@@ -25,3 +25,5 @@ platform:
     - name: leg_c
       namespace: /leg_c
       params_file: platform/leg_c.yaml
+  outer_loop:
+    params_file: platform/outer_loop.yaml

@@ -22,7 +22,8 @@ Launch arguments:
 * ``platform_file``: the platform description;
 * ``outer_loop`` (``false``): ``true`` drives the legs' setpoints from the
   example outer isolation loop (``payload_simulator`` and
-  ``isolation_controller`` in the platform namespace) instead of one
+  ``isolation_controller`` in the platform namespace, with the common file
+  and the platform file's ``outer_loop`` parameter file) instead of one
   reference per leg;
 * ``record`` (``true``): one ``bag_recorder`` for the whole platform, in
   the platform namespace, recording every leg's loop topics (and the outer
@@ -35,7 +36,7 @@ qualified name (``/leg_a/hybrid_controller``).
 Example: ``ros2 launch hvi_ros hvi_platform.launch.py outer_loop:=true``.
 """
 
-from hvi_ros.ros.platform_description import load_platform, NODE_NAMES
+from hvi_ros.ros.platform_description import load_platform, NODE_NAMES, OUTER_LOOP_EXECUTABLES
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
 from launch.events import matches_action
@@ -87,9 +88,10 @@ def _platform(context):
         actions += _leg(platform, leg, setpoints)
     if outer_loop:
         actions += [Node(package='hvi_ros', executable=executable, name=executable,
-                         namespace=platform.namespace, parameters=[str(platform.params_file)],
+                         namespace=platform.namespace,
+                         parameters=[str(path) for path in platform.outer_loop_params_files()],
                          **OUTPUT)
-                    for executable in ('payload_simulator', 'isolation_controller')]
+                    for executable in OUTER_LOOP_EXECUTABLES]
     if LaunchConfiguration('record').perform(context).lower() == 'true':
         actions.append(Node(
             package='hvi_ros', executable='bag_recorder', name='bag_recorder',

@@ -45,3 +45,9 @@
     max_slew_rate: 1000.0
     # Voltage of the parking ramp and while inactive [V]
     rest_voltage: 75.0
+
+/**/isolation_controller:
+  ros__parameters:
+    # Latency from a command to the legs' motion at the mounts, across which the
+    # floor is predicted: what hvi-isolation measures here, about 1.8 samples [s]
+    latency_s: 0.018

@@ -16,7 +16,7 @@ import textwrap
 
 from hvi_ros.ros.graph_processes import format_value, GRAPH_NODES
 
-__all__ = ['SHARED_PARAMETERS', 'format_parameter_file', 'graph_specs', 'main']
+__all__ = ['SHARED_PARAMETERS', 'format_parameter_file', 'graph_specs', 'main', 'node_specs']
 
 SHARED_PARAMETERS = ('time_mode', 'sample_rate_hz', 'follow_clock')
 """Parameters that go under ``/**`` because the whole graph shares them."""
@@ -37,6 +37,24 @@ itself unless follow_clock is false.
 """
 
 
+def node_specs(node):
+    """
+    Return the parameter specs of one node.
+
+    Parameters
+    ----------
+    node : str
+        Module name in :mod:`hvi_ros.nodes`, e.g. ``'hybrid_controller'``.
+
+    Returns
+    -------
+    tuple of ParamSpec
+        Its ``PARAMETERS``, imported by name (the nodes are a layer above).
+
+    """
+    return importlib.import_module(f'hvi_ros.nodes.{node}').PARAMETERS
+
+
 def graph_specs():
     """
     Return the parameter specs of the graph, by section of the file.
@@ -49,7 +67,7 @@ def graph_specs():
     """
     sections = {'/**': {}}
     for node in GRAPH_NODES:
-        specs = importlib.import_module(f'hvi_ros.nodes.{node}').PARAMETERS
+        specs = node_specs(node)
         for spec in specs:
             if spec.name in SHARED_PARAMETERS:
                 sections['/**'].setdefault(spec.name, spec)

@@ -12,6 +12,8 @@ model. ``config/hvi_platform.yaml`` describes one::
           namespace: /leg_a
           params_file: platform/leg_a.yaml  # that leg's plant and model
         - ...
+      outer_loop:                       # optional
+        params_file: platform/outer_loop.yaml
 
 Paths are relative to the description file. Each leg runs its chain in its
 own namespace (:data:`LEG_EXECUTABLES`): the simulated hardware
@@ -21,7 +23,8 @@ setpoints come from the legs themselves, a ``reference_generator``. Every
 leg node gets the common file, then its leg's file (rcl applies the later
 file's entries last). The platform's own namespace holds the outer loop
 (``payload_simulator`` and ``isolation_controller``, see
-:mod:`hvi_ros.core.isolation`) and one ``bag_recorder`` for all legs;
+:mod:`hvi_ros.core.isolation`), which gets the common file then its own,
+and one ``bag_recorder`` for all legs;
 ``/diagnostics`` is absolute, so all nodes report on one stream, each under
 its fully qualified name (``/leg_a/hybrid_controller``).
 
@@ -151,12 +154,28 @@ class Platform:
         Parameter file given to every node first.
     legs : tuple of Leg
         The legs, in order.
+    outer_loop_params_file : pathlib.Path, optional
+        Parameter file of the outer loop, after ``params_file``.
 
     """
 
     namespace: str
     params_file: Path
     legs: tuple
+    outer_loop_params_file: Path = None
+
+    def outer_loop_params_files(self):
+        """
+        Return the parameter files of the outer loop's nodes, in order.
+
+        Returns
+        -------
+        tuple of pathlib.Path
+            The common file, then the outer loop's own if there is one.
+
+        """
+        return (self.params_file,) + ((self.outer_loop_params_file,)
+                                      if self.outer_loop_params_file else ())
 
     def managed_nodes(self):
         """
@@ -268,7 +287,13 @@ def load_platform(path):
     if len(set(spaces)) != len(spaces) or len(set(names)) != len(names):
         raise ValueError(f'{path}: leg names and namespaces must be unique and differ from '
                          'the platform namespace')
-    return Platform(namespace, common, tuple(legs))
+    outer_loop = description.get('outer_loop')
+    if outer_loop is not None and not isinstance(outer_loop, dict):
+        raise ValueError(f'{path}: platform.outer_loop must hold a params_file')
+    outer_file = (None if outer_loop is None else
+                  _params_file(folder, outer_loop.get('params_file'),
+                               'platform.outer_loop.params_file'))
+    return Platform(namespace, common, tuple(legs), outer_file)
 
 
 def start_platform(platform, env, setpoints='reference', parameters=None, record=None):
@@ -308,7 +333,8 @@ def start_platform(platform, env, setpoints='reference', parameters=None, record
     groups = [(leg.namespace, (platform.params_file, leg.params_file),
                platform.leg_executables(setpoints)) for leg in platform.legs]
     if setpoints == 'outer_loop':
-        groups.append((platform.namespace, (platform.params_file,), OUTER_LOOP_EXECUTABLES))
+        groups.append((platform.namespace, platform.outer_loop_params_files(),
+                       OUTER_LOOP_EXECUTABLES))
     for namespace, files, executables in groups:
         for executable in executables:
             processes[namespace, executable] = NodeProcess(

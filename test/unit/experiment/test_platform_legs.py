@@ -3,7 +3,9 @@
 from pathlib import Path
 
 from hvi_ros.core.bouc_wen import BoucWenParams, monotonicity
-from hvi_ros.experiment.platform_legs import leg_file, leg_stack, LEG_STACKS, REST_VOLTAGE
+from hvi_ros.experiment.platform_legs import (
+    leg_file, leg_model, leg_stack, LEG_STACKS, outer_loop_file, REST_VOLTAGE,
+)
 import pytest
 import yaml
 
@@ -52,3 +54,14 @@ def test_the_legs_differ():
     stacks = [leg_stack(name).hysteresis for name in LEG_STACKS]
     assert len({stack.k_v for stack in stacks}) == len(stacks)
     assert len({stack.y0 for stack in stacks}) == len(stacks)
+
+
+def test_the_outer_loop_file_holds_every_legs_rest(generated):
+    committed = _sections((FOLDER / 'outer_loop.yaml').read_text())
+    expected = _sections(outer_loop_file({name: leg_model(name).result.params
+                                          for name in LEG_STACKS}))
+    assert committed['payload_simulator'] == expected['payload_simulator']
+    controller = committed['isolation_controller']
+    assert controller['legs'] == [f'/{name}' for name in LEG_STACKS]
+    assert controller['leg_rest_setpoints_m'] == pytest.approx(
+        [generated[name]['reference_generator']['offset_m'] for name in LEG_STACKS], rel=1e-9)

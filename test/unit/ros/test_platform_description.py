@@ -33,6 +33,8 @@ def test_the_example_platform_has_three_legs_with_their_own_files():
     assert PLATFORM.params_file == CONFIG / 'platform' / 'common.yaml'
     assert [leg.params_file.name for leg in PLATFORM.legs] == [
         'leg_a.yaml', 'leg_b.yaml', 'leg_c.yaml']
+    assert PLATFORM.outer_loop_params_files() == (
+        CONFIG / 'platform' / 'common.yaml', CONFIG / 'platform' / 'outer_loop.yaml')
 
 
 def test_bring_up_order_puts_each_compensator_before_its_controller():
@@ -76,6 +78,10 @@ LEG = {'name': 'leg_a', 'namespace': '/leg_a', 'params_file': 'common.yaml'}
      'absolute namespace'),
     ({'namespace': '/p', 'params_file': 'common.yaml', 'legs': [{'namespace': '/x'}]},
      'needs a name'),
+    ({'namespace': '/p', 'params_file': 'common.yaml', 'legs': [LEG], 'outer_loop': 'x'},
+     'must hold a params_file'),
+    ({'namespace': '/p', 'params_file': 'common.yaml', 'legs': [LEG],
+      'outer_loop': {'params_file': 'nowhere.yaml'}}, 'no such file'),
 ])
 def test_bad_descriptions_are_refused_with_the_reason(tmp_path, platform, words):
     with pytest.raises(ValueError, match=words):
