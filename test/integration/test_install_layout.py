@@ -20,8 +20,9 @@ NODES = [
     'plant_simulator', 'displacement_sensor', 'reference_generator',
     'feedforward_compensator', 'hybrid_controller', 'identification',
     'bag_recorder', 'bag_player', 'managed_feedforward_compensator', 'managed_hybrid_controller',
+    'payload_simulator', 'isolation_controller',
 ]
-TOOLS = ['hvi-identify', 'hvi-experiment']
+TOOLS = ['hvi-identify', 'hvi-experiment', 'hvi-isolation']
 
 
 def find_colcon():

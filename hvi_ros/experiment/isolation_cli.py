@@ -1,0 +1,133 @@
+"""
+hvi-isolation: the example platform's outer isolation loop, three ways, through the ROS graph.
+
+Runs the platform of ``--platform-file`` (default: the package's three-leg
+example) with its outer loop, every node its own process in real time
+(:mod:`hvi_ros.experiment.isolation_graph`), and prints the payload's
+vibration at each floor tone, in dB against the passive mounts alone: with
+the legs linearized by hvi_ros (hybrid), with the legs uncompensated (open
+loop), and passive. Writes ``isolation.json``, ``isolation.md`` and
+``figures/isolation.png`` into ``--output``.
+"""
+
+import argparse
+import os
+from pathlib import Path
+import sys
+import time
+
+from hvi_ros.experiment.isolation_graph import IsolationGraphError, run_isolation_graph
+from hvi_ros.experiment.isolation_report import (
+    attenuation_table, format_table, measured_latency, write_outputs,
+)
+from hvi_ros.ros.config_file import node_specs
+from hvi_ros.ros.lifecycle_client import LifecycleError
+from hvi_ros.ros.platform_description import load_platform
+import yaml
+
+__all__ = ['DEFAULT_PLATFORM_FILE', 'main', 'payload_values']
+
+DEFAULT_PLATFORM_FILE = Path(__file__).resolve().parents[2] / 'config' / 'hvi_platform.yaml'
+"""The example platform, in a checkout (installed: share/hvi_ros/config)."""
+
+
+def payload_values(platform):
+    """
+    Return the payload simulator's parameters as the platform's files set them.
+
+    Parameters
+    ----------
+    platform : hvi_ros.ros.platform_description.Platform
+        The platform.
+
+    Returns
+    -------
+    dict
+        Its defaults, overridden by the ``/**`` and ``/**/payload_simulator``
+        entries of the outer loop's files, in order.
+
+    """
+    values = {spec.name: spec.default for spec in node_specs('payload_simulator')}
+    for path in platform.outer_loop_params_files():
+        document = yaml.safe_load(path.read_text()) or {}
+        for key in ('/**', '/**/payload_simulator'):
+            values.update((name, value) for name, value in document.get(key, {}).get(
+                'ros__parameters', {}).items() if name in values)
+    return values
+
+
+def _installed_platform_file():
+    if DEFAULT_PLATFORM_FILE.is_file():
+        return DEFAULT_PLATFORM_FILE
+    prefix = Path(sys.prefix) / 'share' / 'hvi_ros' / 'config' / 'hvi_platform.yaml'
+    return prefix
+
+
+def main(argv=None):
+    """
+    Run the isolation example from the command line.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments; defaults to ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit status: 0, 1 if the graph failed, 2 on a usage error.
+
+    """
+    parser = argparse.ArgumentParser(prog='hvi-isolation', description=__doc__.split('\n')[1])
+    parser.add_argument('--platform-file', default=None,
+                        help='platform description (default: the three-leg example)')
+    parser.add_argument('--output', default='results/isolation',
+                        help='output folder (default results/isolation)')
+    parser.add_argument('--domain-id', type=int,
+                        default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0),
+                        help='ROS domain of the graph (default: $ROS_DOMAIN_ID or 0)')
+    parser.add_argument('--window', type=float, default=8.0,
+                        help='seconds recorded of each way (default 8)')
+    parser.add_argument('--settle', type=float, default=3.0,
+                        help='seconds of settling before each window (default 3)')
+    parser.add_argument('--quiet', action='store_true', help='print no progress')
+    args = parser.parse_args(argv)
+    try:
+        platform = load_platform(args.platform_file or _installed_platform_file())
+    except ValueError as error:
+        parser.error(str(error))
+    if platform.outer_loop_params_file is None:
+        parser.error('the platform file has no outer_loop')
+    if not args.window > 0.0 or not args.settle >= 0.0:
+        parser.error('--window must be > 0 s and --settle >= 0 s')
+
+    def say(line):
+        if not args.quiet:
+            print(line, file=sys.stderr, flush=True)
+
+    started = time.monotonic()
+    payload = payload_values(platform)
+    tones = payload['floor_frequencies_hz']
+    try:
+        result = run_isolation_graph(
+            platform, args.domain_id, say,
+            lambda so_far: measured_latency(so_far, tones, payload['floor_amplitudes_m']),
+            args.settle, args.window)
+    except (IsolationGraphError, LifecycleError) as error:
+        print(f'hvi-isolation: error: {error}', file=sys.stderr)
+        return 1
+    table = attenuation_table(result, tones, payload['natural_frequency_hz'],
+                              payload['damping_ratio'])
+    write_outputs(args.output, table, result, args.window)
+    print(format_table(table))
+    print(f'latency of the outer loop, measured end to end and predicted across: '
+          f'{table["latency_s"] * 1e3:.1f} ms ({table["latency_s"] * table["rate_hz"]:.2f} '
+          f'samples at {table["rate_hz"]:g} Hz)')
+    print(f'hybrid legs better than uncompensated ones at every tone by at least '
+          f'{table["smallest_margin_db"]:.1f} dB')
+    print(f'written to {args.output}/ in {time.monotonic() - started:.1f} s')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
