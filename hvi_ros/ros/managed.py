@@ -170,6 +170,14 @@ class ManagedDrive(LifecycleNodeMixin):
         self._fault = None
         self._held = None
 
+    def destroy_node(self):
+        """Destroy the lifecycle state machine, then the node."""
+        # rclpy's state machine holds the node's handle: without this the node,
+        # and its DDS participant with its threads, outlive destroy_node (and a
+        # later fork of the process, as flake8's workers do, can hang).
+        self._state_machine.destroy_when_not_in_use()
+        super().destroy_node()
+
     @property
     def lifecycle_state(self):
         """Label of the primary state the node is in (or was in, during a transition)."""
