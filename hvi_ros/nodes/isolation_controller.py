@@ -3,12 +3,12 @@ Isolation controller node: the example platform's outer vibration loop.
 
 It stands for a platform's vibration controller, the loop above hvi_ros
 (see :mod:`hvi_ros.core.isolation`). Subscribes ``floor_displacement`` [m]
-(the base sensor; latest value). At ``sample_rate_hz``, in real time, it
-publishes every leg's setpoint, ``<leg>/displacement_setpoint`` [m] for
-each namespace of ``legs``: the leg's ``leg_rest_setpoints_m`` entry plus
-the command of :class:`hvi_ros.core.isolation.IsolationLaw`, the measured
-floor predicted ``latency_s`` ahead and cancelled, within
-``+-max_command_m``.
+(the base sensor; latest value). At ``sample_rate_hz``, in real time
+(:mod:`hvi_ros.ros.sample_loop`), it publishes every leg's setpoint,
+``<leg>/displacement_setpoint`` [m] for each namespace of ``legs``: the
+leg's ``leg_rest_setpoints_m`` entry plus the command of
+:class:`hvi_ros.core.isolation.IsolationLaw`, the measured floor predicted
+``latency_s`` ahead and cancelled, within ``+-max_command_m``.
 
 ``mode`` (changeable live): ``active`` cancels the floor; ``passive`` holds
 every leg at its rest setpoint, which leaves the payload to the passive
@@ -19,17 +19,19 @@ mounts. Until the first floor sample, and while the floor is older than
 """
 
 import sys
+import time
 
 from hvi_ros.core.isolation import IsolationLaw
 from hvi_ros.core.prediction import MAX_PREDICTION_HORIZON, MAX_PREDICTION_ORDER
 from hvi_ros.nodes.payload_simulator import EXAMPLE_LEGS
 from hvi_ros.ros.health import HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
-from hvi_ros.ros.loop_monitor import LoopMonitor
 from hvi_ros.ros.parameters import (
     diagnostics_period_spec, NodeParameters, ParamSpec, realtime_only_spec, sample_rate_spec,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.sample_loop import SampleLoop
+from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from rclpy.node import Node
 from std_msgs.msg import Float64
@@ -60,6 +62,7 @@ PARAMETERS = (
               'legs are held at rest [s], > 0', low=0.0),
     sample_rate_spec(),
     realtime_only_spec('The payload simulator and the outer loop'),
+    *scheduling_specs(),
     diagnostics_period_spec(),
 )
 """Parameters of the node, SI units."""
@@ -110,8 +113,8 @@ class IsolationController(Node):
             for leg in values['legs']]
         self.create_subscription(Float64, 'floor_displacement', self._on_floor,
                                  subscription_qos('realtime'))
-        self._monitor = LoopMonitor(1.0 / values['sample_rate_hz'])
-        self.create_timer(1.0 / values['sample_rate_hz'], self._on_timer)
+        schedule_node(self, values)
+        self._sampling = SampleLoop(self, values['sample_rate_hz'], self._on_sample)
         self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
 
     def _apply(self, candidate, changed):
@@ -121,12 +124,10 @@ class IsolationController(Node):
     def _on_floor(self, msg):
         self._guard.check(msg.data)
         if not self._guard.in_burst:
-            self._received_ns = self.get_clock().now().nanoseconds
+            self._received_ns = time.monotonic_ns()
 
-    def _on_timer(self):
-        self._monitor.tick()
+    def _on_sample(self, index, now_ns):
         values = self._node_parameters.values
-        now_ns = self.get_clock().now().nanoseconds
         fresh = (self._received_ns is not None
                  and now_ns - self._received_ns <= values['floor_timeout_s'] * 1e9)
         if fresh != (not self._holding):
@@ -148,7 +149,7 @@ class IsolationController(Node):
         values = self._node_parameters.values
         report = {'mode': values['mode'], 'latency_s': values['latency_s'],
                   'samples': self._samples, 'command [m]': self._command,
-                  'loop overruns': self._monitor.overruns, **self._guard.items()}
+                  **self._sampling.grid.items(), **self._guard.items()}
         if self._holding:
             return WARN, 'no fresh floor measurement: legs held at rest', report
         return OK, 'running', report

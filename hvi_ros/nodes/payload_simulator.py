@@ -10,12 +10,15 @@ the payload sees, through its passive mounts
 
 Subscribes each leg's ``<leg>/displacement`` [m] (std_msgs/Float64, the
 stack's true output; latest value held). Publishes, at ``sample_rate_hz``
-in real time, ``floor_displacement`` [m] (a base sensor: the floor, with
-``floor_noise_rms_m`` of white noise) and ``payload_displacement`` [m] (a
-payload sensor: the payload, with ``payload_noise_rms_m``). The floor's
-time is the node clock's since the first sample. The payload starts at
-rest once every leg has published (it publishes nothing before); a
-non-finite leg displacement is rejected (the last good one is held).
+in real time (:mod:`hvi_ros.ros.sample_loop`), ``floor_displacement`` [m]
+(a base sensor: the floor, with ``floor_noise_rms_m`` of white noise) and
+``payload_displacement`` [m] (a payload sensor: the payload, with
+``payload_noise_rms_m``). The floor's time is ``k / sample_rate_hz`` at
+sample ``k`` of the sample clock, counted from the first sample after every
+leg has published; the mounts are stepped once per sample period, missed
+deadlines included (with the legs as last heard), so the payload keeps the
+floor's time. Nothing is published before every leg has; a non-finite leg
+displacement is rejected (the last good one is held).
 """
 
 import math
@@ -25,11 +28,12 @@ from hvi_ros.core.isolation import PassiveStage, PassiveStageParams
 from hvi_ros.core.references import multisine
 from hvi_ros.ros.health import HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
-from hvi_ros.ros.loop_monitor import LoopMonitor
 from hvi_ros.ros.parameters import (
     diagnostics_period_spec, NodeParameters, ParamSpec, realtime_only_spec, sample_rate_spec,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.sample_loop import SampleLoop
+from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 import numpy as np
 from rclpy.node import Node
@@ -60,6 +64,7 @@ PARAMETERS = (
     ParamSpec('seed', 0, "Seed of the sensors' noise [-]", low=0, read_only=True),
     sample_rate_spec(),
     realtime_only_spec('The payload simulator and the outer loop'),
+    *scheduling_specs(),
     diagnostics_period_spec(),
 )
 """Parameters of the node, SI units."""
@@ -105,7 +110,8 @@ class PayloadSimulator(Node):
         self._rng = np.random.default_rng(values['seed'])
         logger = self.get_logger()
         self._leg_guards = [InputGuard(f'{leg}/displacement', logger) for leg in values['legs']]
-        self._start_ns = None
+        self._first = None
+        self._last = None
         self._samples = 0
         self._floor_output, self._payload_output = Float64(), Float64()
         self._floor_publisher = self.create_publisher(Float64, 'floor_displacement',
@@ -116,26 +122,30 @@ class PayloadSimulator(Node):
             self.create_subscription(Float64, guard.name,
                                      lambda msg, guard=guard: guard.check(msg.data),
                                      subscription_qos('realtime'))
-        self._monitor = LoopMonitor(1.0 / values['sample_rate_hz'])
-        self.create_timer(1.0 / values['sample_rate_hz'], self._on_timer)
+        schedule_node(self, values)
+        self._sampling = SampleLoop(self, values['sample_rate_hz'], self._on_sample)
         self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
 
-    def _floor(self, now_ns):
+    def _floor(self, index):
         amplitudes, frequencies = self._tones
-        return float(multisine((now_ns - self._start_ns) * 1e-9, amplitudes, frequencies))
+        return float(multisine((index - self._first) * self._sampling.grid.period_ns * 1e-9,
+                               amplitudes, frequencies))
 
-    def _on_timer(self):
-        self._monitor.tick()
+    def _on_sample(self, index, now_ns):
         legs = [guard.last_good for guard in self._leg_guards]
         if not all(math.isfinite(value) for value in legs):
             return  # a leg has not published yet
-        now_ns = self.get_clock().now().nanoseconds
-        if self._start_ns is None:
-            self._start_ns = now_ns
-            self._stage.reset(self._floor(now_ns) + sum(legs) / len(legs))
+        base = sum(legs) / len(legs)
+        if self._first is None:
+            self._first = self._last = index
+            self._stage.reset(self._floor(index) + base)
             self.get_logger().info('every leg is publishing: the floor starts moving')
-        floor = self._floor(now_ns)
-        payload = self._stage.step(floor + sum(legs) / len(legs))
+        # The mounts move on through missed deadlines, the legs as last heard.
+        for missed in range(self._last + 1, index):
+            self._stage.step(self._floor(missed) + base)
+        self._last = index
+        floor = self._floor(index)
+        payload = self._stage.step(floor + base)
         floor_noise, payload_noise = self._noise
         self._floor_output.data = floor + floor_noise * self._rng.standard_normal()
         self._payload_output.data = payload + payload_noise * self._rng.standard_normal()
@@ -144,7 +154,7 @@ class PayloadSimulator(Node):
         self._samples += 1
 
     def _health(self):
-        values = {'samples': self._samples, 'loop overruns': self._monitor.overruns}
+        values = {'samples': self._samples, **self._sampling.grid.items()}
         for guard in self._leg_guards:
             values.update(guard.items())
         waiting = [guard.name for guard in self._leg_guards if not math.isfinite(guard.last_good)]

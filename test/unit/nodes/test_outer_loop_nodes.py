@@ -50,7 +50,7 @@ def _controller(make_node, **overrides):
 
 def test_the_controller_holds_the_legs_at_rest_without_a_floor(make_node):
     node, published = _controller(make_node)
-    node._on_timer()
+    node._on_sample(0, 0)
     assert [values[-1] for values in published] == list(RESTS)
     level, message, _ = node._health()
     assert 'legs held at rest' in message
@@ -60,7 +60,7 @@ def test_active_the_controller_cancels_the_floor_on_every_leg(make_node):
     node, published = _controller(make_node)
     for floor in (1e-6, 2e-6, -0.5e-6):
         node._on_floor(Float64(data=floor))
-        node._on_timer()
+        node._on_sample(0, 0)
         # No latency to predict across: each leg is commanded its rest less the floor.
         assert [values[-1] for values in published] == pytest.approx(
             [rest - floor for rest in RESTS], abs=1e-15)
@@ -69,14 +69,14 @@ def test_active_the_controller_cancels_the_floor_on_every_leg(make_node):
 def test_passive_the_controller_holds_the_legs_at_rest(make_node):
     node, published = _controller(make_node, mode='passive')
     node._on_floor(Float64(data=1e-6))
-    node._on_timer()
+    node._on_sample(0, 0)
     assert [values[-1] for values in published] == list(RESTS)
 
 
 def test_the_controller_limits_its_command(make_node):
     node, published = _controller(make_node, max_command_m=1e-6)
     node._on_floor(Float64(data=3e-6))
-    node._on_timer()
+    node._on_sample(0, 0)
     assert [values[-1] for values in published] == pytest.approx(
         [rest - 1e-6 for rest in RESTS], abs=1e-15)
 
@@ -91,16 +91,12 @@ def test_the_payload_waits_for_every_leg_then_sees_the_floor_through_its_mounts(
                      floor_amplitudes_m=[1e-6], floor_frequencies_hz=[2.0],
                      floor_noise_rms_m=0.0, payload_noise_rms_m=0.0, diagnostics_period_s=0.0)
     floor, payload = _capture(node, '_floor_publisher'), _capture(node, '_payload_publisher')
-    node._on_timer()
+    node._on_sample(0, 0)
     assert floor == [] and 'waiting for /a/displacement' in node._health()[1]
     for guard, rest in zip(node._leg_guards, RESTS):
         guard.check(rest)
-    # The floor runs on simulated ticks here: step the node's clock by hand.
-    now = [0]
-    node.get_clock = lambda: SimpleNamespace(now=lambda: SimpleNamespace(nanoseconds=now[0]))
-    for _ in range(1000):
-        node._on_timer()
-        now[0] += 10_000_000
+    for index in range(1000):
+        node._on_sample(index, 0)
     t = np.arange(1000) * 0.01
     (phase,) = schroeder_phases([1e-6])
     assert floor == pytest.approx(list(1e-6 * np.sin(2 * np.pi * 2.0 * t + phase)), abs=1e-15)
@@ -108,3 +104,19 @@ def test_the_payload_waits_for_every_leg_then_sees_the_floor_through_its_mounts(
     # The payload rests on the mean leg and moves by the floor times |T| at 2 Hz.
     assert np.mean(settled) == pytest.approx(np.mean(RESTS), abs=0.05e-6)
     assert np.ptp(settled) / 2 == pytest.approx(1e-6 * transmissibility(2.0, 2.0, 0.1), rel=0.03)
+
+
+def test_the_mounts_move_on_through_missed_deadlines(make_node):
+    payloads = []
+    for stride in (1, 3):
+        node = make_node(PayloadSimulator, legs=list(LEGS), sample_rate_hz=100.0,
+                         floor_noise_rms_m=0.0, payload_noise_rms_m=0.0,
+                         diagnostics_period_s=0.0)
+        payload = _capture(node, '_payload_publisher')
+        for guard, rest in zip(node._leg_guards, RESTS):
+            guard.check(rest)
+        for index in range(0, 300, stride):
+            node._on_sample(index, 0)
+        payloads.append(payload)
+    # Every third sample run: the same payload at those samples as when all run.
+    assert payloads[1] == pytest.approx(payloads[0][::3], abs=1e-18)
