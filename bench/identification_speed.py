@@ -15,14 +15,28 @@ of recording. Then, best of a few repeats of wall time:
   identification alone (``identify``) on the aligned samples.
 
 Writing is timed too, against a plain rosbags writer loop
-(``serialize_cdr`` and ``write`` per message). Bags of 10 s, 30 s and 60 s.
+(``serialize_cdr`` and ``write`` per message). Bags of 10 s, 30 s and 60 s,
+and (not with ``--quick``) 200 s: 2 million samples per topic.
+
+Peak memory: each bag is identified once more in a process of its own, as
+``hvi-identify`` runs (import, first kernel load, ``identify_bag``), which
+reports its peak resident set size (``VmHWM`` on Linux), the same after the
+imports and a warm-up identification on 3000 samples (the fixed part), and
+the CPU time of ``identify_bag``. With ``--compare DIR`` (a checkout of
+another version of the package, e.g. ``git worktree add ../before
+COMMIT``) the same process runs that version's ``identify_bag`` on the same
+bag, alternating with this one, so that both are measured in one run.
 
 Run ``python bench/identification_speed.py [--quick] [--storage mcap|sqlite3]
-[--json PATH]``.
+[--compare DIR] [--json PATH]``.
 """
 
+import json
 import math
+import os
 from pathlib import Path
+import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -44,7 +58,12 @@ from rosbags.typesys import get_typestore, Stores
 TARGET_SECONDS = 10.0
 """Target: identification of the 60 s bag, read included [s]."""
 
+TARGET_PEAK_MB = 300.0
+"""Target: peak memory of identifying 2 million samples per topic [MB]."""
+
 TARGET_BAG_S = 60.0
+MEMORY_BAG_S = 200.0
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 SAMPLE_RATE_HZ = 10000.0
 START_NS = 1_700_000_000_000_000_000
 TOPICS = ('drive_voltage', 'measured_displacement')
@@ -52,9 +71,39 @@ FLOAT64 = 'std_msgs/msg/Float64'
 METHODS = ('paper', 'nls')
 
 SIZES = {
-    False: {'durations': (10.0, 30.0, 60.0), 'repeats': 2},
-    True: {'durations': (2.0, 5.0), 'repeats': 1},
+    False: {'durations': (10.0, 30.0, 60.0, MEMORY_BAG_S), 'repeats': 2, 'process_repeats': 3},
+    True: {'durations': (2.0, 5.0), 'repeats': 1, 'process_repeats': 1},
 }
+
+# Run in a process of its own: identify a bag as hvi-identify does and
+# print the peak memory, the memory after the imports and a warm-up, and
+# the best CPU and wall time of identify_bag.
+_PROCESS = """
+import json, sys, time
+import numpy as np
+from hvi_ros.bags.identify_bag import identify_bag
+from hvi_ros.core.bouc_wen import simulate_output
+from hvi_ros.core.identification import identify
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
+def peak_mb():
+    # VmHWM starts anew with the process's image (ru_maxrss carries the
+    # parent's over an exec).
+    with open('/proc/self/status') as status:
+        line = next(line for line in status if line.startswith('VmHWM:'))
+    return int(line.split()[1]) / 1024.0
+v = 60.0 - 45.0 * np.cos(2.0 * np.pi * 60.0 * np.arange(3000) / 1e4)
+identify(v, simulate_output(v, CALIBRATED_HYSTERESIS))
+fixed = peak_mb()
+best = None
+for _ in range(int(sys.argv[2])):
+    cpu, wall = time.process_time(), time.perf_counter()
+    found = identify_bag(sys.argv[1])
+    cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+    best = (cpu, wall) if best is None else min(best, (cpu, wall))
+print(json.dumps({'peak_mb': peak_mb(), 'fixed_mb': fixed, 'cpu_s': best[0],
+                  'wall_s': best[1], 'samples': found.n_samples,
+                  'k_v': found.report.result.params.k_v}))
+"""
 
 
 def timed(function, repeats):
@@ -242,6 +291,35 @@ def split_identify_bag(path, method):
     return result, (marks[0] - start) if marks else math.nan
 
 
+def in_process(bag, repeats, tree=PACKAGE_ROOT):
+    """
+    Identify a bag in a process of its own and return what it measured.
+
+    Parameters
+    ----------
+    bag : pathlib.Path
+        Bag directory.
+    repeats : int
+        Timed calls of ``identify_bag`` in that process.
+    tree : pathlib.Path, optional
+        Checkout of the package whose ``identify_bag`` runs.
+
+    Returns
+    -------
+    dict
+        ``peak_mb`` and ``fixed_mb`` (resident set sizes at the end and
+        after the imports and a warm-up [MB]), ``cpu_s`` and ``wall_s``
+        (best call), ``samples`` and the identified ``k_v``.
+
+    """
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    # Run from the bag's folder: with -c the working directory comes first
+    # on the import path, and it must not hold another checkout.
+    done = subprocess.run([sys.executable, '-c', _PROCESS, str(bag), str(repeats)],
+                          env=env, capture_output=True, text=True, check=True, cwd=bag.parent)
+    return json.loads(done.stdout.splitlines()[-1])
+
+
 def bag_size(path):
     """
     Return the size of a bag directory.
@@ -260,26 +338,28 @@ def bag_size(path):
     return sum(file.stat().st_size for file in path.rglob('*') if file.is_file())
 
 
-def measure(duration, storage, repeats, folder):
+def time_in_this_process(path, record, storage, repeats, folder):
     """
-    Write one bag and time everything done with it.
+    Write a recording as a bag and time reading and identifying it here.
 
     Parameters
     ----------
-    duration : float
-        Recording length [s].
+    path : pathlib.Path
+        Bag directory to create.
+    record : dict
+        From :func:`recording`.
     storage : str
         Storage format.
     repeats : int
         Timed repeats of each read and identification.
     folder : str
-        Directory for the bags.
+        Directory for the baseline writer's bag.
 
     Returns
     -------
     dict
-        Wall (and CPU) seconds by operation, message count, bag size, and
-        the identification results.
+        ``seconds``: wall (and CPU) seconds by operation; ``results``: the
+        identification of each method.
 
     Raises
     ------
@@ -287,12 +367,11 @@ def measure(duration, storage, repeats, folder):
         If the two readers disagree.
 
     """
-    record = recording(duration)
-    path = Path(folder) / f'bag_{duration:g}s'
-    plain_path = Path(folder) / f'plain_{duration:g}s'
     seconds = {}
     seconds['write'] = timed(lambda: write_package(path, record, storage), 1)[:2]
+    plain_path = Path(folder) / f'plain_{path.name}'
     seconds['write_plain'] = timed(lambda: write_plain(plain_path, record, storage), 1)[:2]
+    shutil.rmtree(plain_path)
     wall, cpu, series = timed(lambda: read_package(path), repeats)
     seconds['read'] = (wall, cpu)
     wall, cpu, plain = timed(lambda: read_plain(path), repeats)
@@ -316,8 +395,93 @@ def measure(duration, storage, repeats, folder):
             'rms_error_m': result.rms_error_m,
             'k_v_error': result.params.k_v / CALIBRATED_HYSTERESIS.k_v - 1.0,
             'n': result.params.n}
-    return {'duration_s': duration, 'messages': 2 * record['v'].size,
-            'bytes': bag_size(path), 'seconds': seconds, 'results': results}
+    return {'seconds': seconds, 'results': results}
+
+
+def measure(duration, storage, repeats, folder, process_repeats=1, compare=None,
+            in_this_process=True):
+    """
+    Write one bag and measure everything done with it.
+
+    Parameters
+    ----------
+    duration : float
+        Recording length [s].
+    storage : str
+        Storage format.
+    repeats : int
+        Timed repeats of each read and identification in this process.
+    folder : str
+        Directory for the bags.
+    process_repeats : int, optional
+        Timed calls in the process of its own (:func:`in_process`).
+    compare : pathlib.Path, optional
+        Another checkout of the package, measured the same way.
+    in_this_process : bool, optional
+        False: only write the bag and measure it in processes of its own.
+
+    Returns
+    -------
+    dict
+        Message count, bag size, ``process`` (and ``compare``): what
+        :func:`in_process` measured, and with ``in_this_process`` what
+        :func:`time_in_this_process` returns.
+
+    """
+    record = recording(duration)
+    path = Path(folder) / f'bag_{duration:g}s'
+    run = {'duration_s': duration, 'messages': 2 * record['v'].size}
+    if in_this_process:
+        run.update(time_in_this_process(path, record, storage, repeats, folder))
+    else:
+        write_package(path, record, storage)
+    del record
+    processes = {'process': [], 'compare': []}
+    # The largest bag is there for its peak memory: one call is enough.
+    process_repeats = process_repeats if in_this_process else 1
+    # Alternating, so that both versions see the same load on the machine.
+    for _ in range(2 if compare else 1):
+        processes['process'].append(in_process(path, process_repeats))
+        if compare:
+            processes['compare'].append(in_process(path, process_repeats, compare))
+    run.update({key: min(runs, key=lambda done: done['cpu_s'])
+                for key, runs in processes.items() if runs})
+    run['bytes'] = bag_size(path)
+    shutil.rmtree(path)
+    return run
+
+
+def print_memory_table(runs, compare):
+    """
+    Print the table of peak memory and CPU time, one process per bag.
+
+    Parameters
+    ----------
+    runs : list of dict
+        From :func:`measure`.
+    compare : pathlib.Path or None
+        The other checkout, if one was measured.
+
+    """
+    rows = []
+    for run in runs:
+        versions = [('this', run['process'])] + ([('compared', run['compare'])]
+                                                 if compare else [])
+        for label, process in versions:
+            working = process['peak_mb'] - process['fixed_mb']
+            row = [f'{run["duration_s"]:g} s', label, f'{process["samples"]:,}',
+                   f'{process["peak_mb"]:.0f} MB', f'{process["fixed_mb"]:.0f} MB',
+                   f'{working * 2 ** 20 / process["samples"]:.0f} B',
+                   f'{process["cpu_s"]:.2f} s', f'{process["wall_s"]:.2f} s']
+            if compare:
+                row.append(format_ratio(ratio(process['cpu_s'], run['compare']['cpu_s'])))
+            rows.append(row)
+    print_table('Peak memory and CPU time of identify_bag, each bag in a process of its own '
+                '(peak and fixed: resident set size at the end and after the imports and a '
+                'warm-up)' + (f'; compared with {compare}' if compare else ''),
+                ['recording', 'version', 'samples kept', 'peak', 'fixed',
+                 '(peak - fixed) per sample', 'CPU', 'wall']
+                + (['CPU vs compared'] if compare else []), rows)
 
 
 def warm_up():
@@ -405,15 +569,20 @@ def main(argv=None):
     def extra(parser):
         parser.add_argument('--storage', choices=tuple(STORAGES), default='mcap',
                             help='storage format of the bags (default: mcap)')
+        parser.add_argument('--compare', metavar='DIR', type=Path, default=None,
+                            help='another checkout of the package to measure alongside')
 
     args = parse_args(__doc__.strip().splitlines()[0], extra, argv)
     sizes = SIZES[args.quick]
     warm_up()
     with tempfile.TemporaryDirectory() as folder:
-        runs = [measure(duration, args.storage, sizes['repeats'], folder)
+        runs = [measure(duration, args.storage, sizes['repeats'], folder,
+                        sizes['process_repeats'], args.compare,
+                        in_this_process=duration != MEMORY_BAG_S)
                 for duration in sizes['durations']]
-    print_tables(runs, args.storage)
-    target = {'seconds': TARGET_SECONDS, 'bag_s': TARGET_BAG_S}
+    print_tables([run for run in runs if run['duration_s'] != MEMORY_BAG_S], args.storage)
+    print_memory_table(runs, args.compare)
+    target = {'seconds': TARGET_SECONDS, 'bag_s': TARGET_BAG_S, 'peak_mb': TARGET_PEAK_MB}
     full = [run for run in runs if run['duration_s'] == TARGET_BAG_S]
     if full:
         for method in METHODS:
@@ -424,6 +593,13 @@ def main(argv=None):
                   f'{"MET" if target[method] else "NOT MET"} ({wall:.2f} s)')
     else:
         print(f'Target: not evaluated (no {TARGET_BAG_S:g} s bag in this run)')
+    largest = [run for run in runs if run['duration_s'] == MEMORY_BAG_S]
+    if largest:
+        peak = largest[0]['process']['peak_mb']
+        target['memory'] = peak <= TARGET_PEAK_MB
+        print(f'Target: peak memory for {largest[0]["process"]["samples"]:,} samples per topic '
+              f'<= {TARGET_PEAK_MB:g} MB: {"MET" if target["memory"] else "NOT MET"} '
+              f'({peak:.0f} MB)')
     write_json(args.json, {'benchmark': 'identification_speed', 'quick': args.quick,
                            'storage': args.storage, 'runs': runs, 'target': target})
     return 0
