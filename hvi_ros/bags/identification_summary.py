@@ -46,7 +46,18 @@ def _rests(excitation):
     return '; '.join(shown) + more + lead
 
 
-def format_verdict(verdict, judged):
+def _delay(scan):
+    if scan is None:
+        return 'not scanned (the fit is at the noise floor, or the data are noise)'
+    errors = ', '.join(f'{rms * 1e9:.4g}' for rms in scan.rms_by_delay)
+    if not scan.samples:
+        return f'none pays (fit RMS for 0 to {len(scan.rms_by_delay) - 1} samples: {errors} nm)'
+    return (f'{scan.samples} samples, fitted and offered: fit RMS {_um(scan.rms_by_delay[0])} '
+            f'-> {_um(scan.refined.rms_error_m)} (for 0 to {len(scan.rms_by_delay) - 1} '
+            f'samples: {errors} nm)')
+
+
+def format_verdict(verdict):
     """
     Return the verdict and its measures as lines of text.
 
@@ -54,16 +65,13 @@ def format_verdict(verdict, judged):
     ----------
     verdict : hvi_ros.core.identification.Verdict
         The verdict of an identification.
-    judged : BoucWenParams
-        The parameters it judged (the chosen result's), whose ``n`` the
-        units of the intervals of ``beta`` and ``gamma`` depend on.
 
     Returns
     -------
     list of str
         ``verdict: ...`` in one line, then the fit, identifiability, the
         intervals, monotonicity, excitation, rests, the straight line,
-        initial state, units and warnings, one line each.
+        initial state, input delay, units and warnings, one line each.
 
     """
     fit, check = verdict.fit, verdict.identifiability
@@ -81,7 +89,7 @@ def format_verdict(verdict, judged):
         f'undetermined: {", ".join(check.undetermined) or "none"}; on bounds: '
         f'{bounds or "none"}; Jacobian condition {check.condition:.3g}; correlated '
         f'(|r| >= 0.99): {correlated}',
-        f'  95 % intervals: {_intervals(check, judged)}',
+        f'  95 % intervals: {_intervals(check, verdict.judged)}',
         f'  monotone: {"yes" if monotone["monotone"] else "NO"}, smallest slope '
         f'{monotone["min_slope"] * 1e6:.4g} um/V over {monotone["voltage_min"]:.4g} to '
         f'{monotone["voltage_max"]:.4g} V',
@@ -92,6 +100,7 @@ def format_verdict(verdict, judged):
         f'  straight line: k_v = {line.k_v * 1e6:.5g} +-{line.ci95_k_v * 1e6:.2g} um/V, y0 = '
         f'{_um(line.y0)} +-{_um(line.ci95_y0)}, RMS {_um(line.rms_error_m)}',
         f'  initial state: z0 = {_um(verdict.z0)} at {verdict.v_start:.4g} V',
+        f'  input delay: {_delay(verdict.delay)}',
         '  units: ' + ('plausible' if units.plausible else 'NOT plausible: '
                        + '; '.join(units.problems) + (f'; {units.likely}' if units.likely
                                                       else '')),
@@ -148,6 +157,6 @@ def format_summary(identification, written=()):
     lines.append(f'SI ({offered}): ' + ', '.join(
         f'{name}={value!r}' for name, value in verdict.params.to_dict().items())
         + f', z0={verdict.z0!r}')
-    lines += format_verdict(verdict, report.result.params)
+    lines += format_verdict(verdict)
     lines += [f'wrote {path}' for path in written]
     return '\n'.join(lines)

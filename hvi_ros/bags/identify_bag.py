@@ -27,7 +27,8 @@ import numpy as np
 
 __all__ = [
     'ALIGNMENTS', 'BagIdentification', 'DEFAULT_DISPLACEMENT_TOPIC', 'DEFAULT_VOLTAGE_TOPIC',
-    'INITIAL_STATE_KEY', 'PARAM_UNITS', 'identify_bag', 'params_yaml',
+    'INITIAL_STATE_KEY', 'INPUT_DELAY_KEY', 'PARAM_UNITS', 'identify_bag', 'params_file',
+    'params_yaml',
 ]
 
 ALIGNMENTS = ('stamps', 'sequence')
@@ -47,6 +48,9 @@ PARAM_UNITS = {
 
 INITIAL_STATE_KEY = 'z0'
 """Key of the model's initial hysteretic state in the parameter file [m]."""
+
+INPUT_DELAY_KEY = 'input_delay_samples'
+"""Key of an identified input delay in the parameter file [samples]."""
 
 
 @dataclass(frozen=True)
@@ -238,6 +242,27 @@ def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
     return BagIdentification(report=report, verdict=verdict, **provenance)
 
 
+def params_file(verdict):
+    """
+    Return the parameter file of a verdict's offered model.
+
+    Parameters
+    ----------
+    verdict : hvi_ros.core.identification.Verdict
+        The verdict of an identification.
+
+    Returns
+    -------
+    str
+        :func:`params_yaml` of the offered parameters, their initial state
+        and, if one was fitted, the input delay.
+
+    """
+    delay = verdict.delay.samples if verdict.delay is not None else 0
+    return params_yaml(verdict.params, z0=verdict.z0, v_start=verdict.v_start,
+                       input_delay_samples=delay)
+
+
 def _yaml_float(value):
     """Return a float's shortest exact text, always readable as a YAML float."""
     text = repr(float(value))
@@ -248,7 +273,7 @@ def _yaml_float(value):
     return text
 
 
-def params_yaml(params, node='/**', z0=None, v_start=None):
+def params_yaml(params, node='/**', z0=None, v_start=None, input_delay_samples=0):
     """
     Return a ROS 2 parameter file that sets the Bouc-Wen parameters.
 
@@ -264,12 +289,18 @@ def params_yaml(params, node='/**', z0=None, v_start=None):
         compensator start from it at their ``initial_voltage``.
     v_start : float, optional
         Voltage at which ``z0`` was identified [V], for a comment.
+    input_delay_samples : int, optional
+        An input delay the identification found and fitted the model with
+        [samples], written as :data:`INPUT_DELAY_KEY` when not 0. No node
+        declares it, so every node loads the file as before; it says how
+        far the compensator's prediction has to reach beyond the pairing.
 
     Returns
     -------
     str
         ``--params-file`` text with ``k_v``, ``A``, ``beta``, ``gamma``,
-        ``n``, ``y0`` and, if given, ``z0`` at full precision.
+        ``n``, ``y0`` and, if given, ``z0`` and the input delay, at full
+        precision.
 
     """
     lines = [f'{node}:', '  ros__parameters:']
@@ -279,4 +310,8 @@ def params_yaml(params, node='/**', z0=None, v_start=None):
             lines.append(f'    # {INITIAL_STATE_KEY}: hysteretic state at rest at initial_voltage '
                          f'[m]; identified at {float(v_start):.6g} V, the first voltage')
         lines.append(f'    {INITIAL_STATE_KEY}: {_yaml_float(z0)}')
+    if input_delay_samples:
+        lines.append(f'    # {INPUT_DELAY_KEY}: the output follows the drive this many samples '
+                     f'later than paired; no node declares it')
+        lines.append(f'    {INPUT_DELAY_KEY}: {int(input_delay_samples)}')
     return '\n'.join(lines) + '\n'

@@ -36,7 +36,7 @@ import sys
 
 from hvi_ros.bags.identification_summary import format_summary
 from hvi_ros.bags.identify_bag import (
-    ALIGNMENTS, DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, identify_bag, params_yaml,
+    ALIGNMENTS, DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, identify_bag, params_file,
 )
 from hvi_ros.bags.reader import BagError
 from hvi_ros.core.identification import IdentificationError
@@ -112,7 +112,7 @@ def _check_writable(path):
 
 def _params_file(args, verdict):
     """Return the parameter file to write, if any, and what was not written and why."""
-    text = params_yaml(verdict.params, z0=verdict.z0, v_start=verdict.v_start)
+    text = params_file(verdict)
     if args.output is None or verdict.accepted:
         return text, None
     if not args.force:

@@ -34,7 +34,7 @@ import shutil
 import time
 
 from hvi_ros.bags import read_float64_topics
-from hvi_ros.bags.identify_bag import identify_bag, params_yaml
+from hvi_ros.bags.identify_bag import identify_bag, params_file
 from hvi_ros.core.loop_delay import identify_loop_delay
 from hvi_ros.core.presets import CALIBRATED_PLANT, PAPER_TEST
 from hvi_ros.experiment.design import (
@@ -241,8 +241,8 @@ def run_graph(output, identification, say, domain_id):
     if not verdict.accepted:
         raise RuntimeError(f'{id_bag}: the identified model is {verdict.summary()}')
     model = verdict.params
-    write_files_atomically({os.path.join(output, 'identified_params.yaml'): params_yaml(
-        model, z0=verdict.z0, v_start=verdict.v_start)})
+    write_files_atomically({os.path.join(output, 'identified_params.yaml'):
+                            params_file(verdict)})
     say(f'      {found.report.chosen}: fit RMS {found.report.result.rms_error_m * 1e6:.4f} um '
         f'over {found.n_samples} samples')
     delay_steps = delay_run_samples(DELAY_RUN, dt)

@@ -53,7 +53,7 @@ from hvi_ros.bags import BagError
 from hvi_ros.bags.identification_summary import format_summary
 from hvi_ros.bags.identify_bag import (
     ALIGNMENTS, DEFAULT_DISPLACEMENT_TOPIC, DEFAULT_VOLTAGE_TOPIC, identify_bag,
-    INITIAL_STATE_KEY, PARAM_UNITS, params_yaml,
+    INITIAL_STATE_KEY, PARAM_UNITS, params_file,
 )
 from hvi_ros.core.identification import IdentificationError
 from hvi_ros.files import unwritable_reason, write_files_atomically
@@ -259,8 +259,7 @@ class BagIdentifier(Node):
         contents = {}
         verdict = identification.verdict
         if values['output_params'] and verdict.accepted:
-            contents[values['output_params']] = params_yaml(verdict.params, z0=verdict.z0,
-                                                            v_start=verdict.v_start)
+            contents[values['output_params']] = params_file(verdict)
         if values['output_report']:
             contents[values['output_report']] = json.dumps(identification.to_dict(),
                                                            indent=2) + '\n'

@@ -22,11 +22,13 @@ correlations), :mod:`.noise` (the noise floor of a record) and :mod:`.units`
 :func:`align_zero_order_hold` and :func:`align_sequence` (:mod:`.alignment`)
 pair displacement samples with the voltage that produced them;
 :mod:`.excitation` finds what a record excites (reversals, rests);
-:mod:`.scoring` scores a parameter set against a record; :mod:`.results`
-holds the result types.
+:mod:`.scoring` scores a parameter set against a record; :mod:`.delay`
+scans an input delay the model lacks; :mod:`.results` holds the result
+types.
 """
 
 from hvi_ros.core.identification.alignment import align_sequence, align_zero_order_hold
+from hvi_ros.core.identification.delay import DelayScan, scan_delay
 from hvi_ros.core.identification.excitation import reduce_path, rest_segments, turning_points
 from hvi_ros.core.identification.identifiability import assess_identifiability, Identifiability
 from hvi_ros.core.identification.line import fit_line, LineFit
@@ -44,11 +46,11 @@ from hvi_ros.core.identification.verdict import (
 )
 
 __all__ = [
-    'ACCEPTED', 'DEFAULT_MAX_POINTS', 'DEFAULT_MAX_SWEEPS', 'IdentificationError',
+    'ACCEPTED', 'DEFAULT_MAX_POINTS', 'DEFAULT_MAX_SWEEPS', 'DelayScan', 'IdentificationError',
     'IdentificationReport', 'IdentificationResult', 'Identifiability', 'LINEAR', 'LineFit',
     'MIN_SAMPLES', 'REFUSED', 'UnitCheck', 'Verdict', 'align_sequence',
     'align_zero_order_hold', 'assess_identifiability', 'check_units', 'data_refusals',
     'describe_excitation',
     'fit_line', 'identify', 'identify_nls', 'identify_paper', 'judge', 'noise_floor',
-    'reduce_path', 'rest_segments', 'turning_points',
+    'reduce_path', 'rest_segments', 'scan_delay', 'turning_points',
 ]

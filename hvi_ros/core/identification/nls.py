@@ -20,6 +20,23 @@ from scipy.optimize import least_squares
 __all__ = ['identify_nls']
 
 
+def _solve(fit, x0, max_nfev):
+    """Return the bounded least-squares solution of an output fit from ``x0``, or raise."""
+    lower = np.full(x0.size, -np.inf)
+    upper = np.full(x0.size, np.inf)
+    lower[0] = K_V_FLOOR
+    lower[4], upper[4] = N_BOUNDS
+    x0 = np.clip(x0, lower + 1e-9, upper - 1e-9)
+    try:
+        solution = least_squares(fit.residuals, x0, jac=fit.jacobian, bounds=(lower, upper),
+                                 x_scale='jac', max_nfev=max_nfev)
+    except (ValueError, np.linalg.LinAlgError) as error:
+        raise IdentificationError(f'the nonlinear fit failed: {error}') from None
+    if solution.status < 0 or not np.all(np.isfinite(solution.x)):
+        raise IdentificationError(f'the nonlinear fit failed: {solution.message}')
+    return solution
+
+
 def identify_nls(v, y, initial=None, *, z0=None, offset_run=None,
                  max_points=DEFAULT_MAX_POINTS, max_sweeps=DEFAULT_MAX_SWEEPS,
                  max_dv=DEFAULT_MAX_DV, max_nfev=100):
@@ -93,18 +110,7 @@ def identify_nls(v, y, initial=None, *, z0=None, offset_run=None,
     z_path = simulate_hysteresis(v[:fit.starts[-1] + 1], initial, z0=z0, max_dv=max_dv)
     x0 = fit.to_x(initial, z_path[fit.starts])
     del z_path
-    lower = np.full(x0.size, -np.inf)
-    upper = np.full(x0.size, np.inf)
-    lower[0] = K_V_FLOOR
-    lower[4], upper[4] = N_BOUNDS
-    x0 = np.clip(x0, lower + 1e-9, upper - 1e-9)
-    try:
-        solution = least_squares(fit.residuals, x0, jac=fit.jacobian, bounds=(lower, upper),
-                                 x_scale='jac', max_nfev=max_nfev)
-    except (ValueError, np.linalg.LinAlgError) as error:
-        raise IdentificationError(f'the nonlinear fit failed: {error}') from None
-    if solution.status < 0 or not np.all(np.isfinite(solution.x)):
-        raise IdentificationError(f'the nonlinear fit failed: {solution.message}')
+    solution = _solve(fit, x0, max_nfev)
     params, z_first = fit.from_x(solution.x)
     # The solver's last Jacobian is the one at the solution: no new simulation.
     identifiability = _from_jacobian(fit, solution.x, solution.jac, solution.fun, params)

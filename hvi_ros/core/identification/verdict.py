@@ -13,6 +13,10 @@ The verdict on an identification: accept it, offer its linear part, or refuse it
   which both signals exist, and the rests of the drive;
 * unit sanity (:mod:`.units`).
 
+When the fit leaves more than noise, input delays are scanned
+(:mod:`.delay`); a delay that pays is fitted, and that fit is what is
+judged and offered.
+
 A model that is implausible (units), fed by too little of the record, fitted
 to a displacement that does not follow the voltage, not monotone, or not
 determined by the data is **refused**. When a straight line fits the record
@@ -25,6 +29,7 @@ from dataclasses import dataclass
 import math
 
 from hvi_ros.core.bouc_wen import BoucWenParams, DEFAULT_MAX_DV
+from hvi_ros.core.identification.delay import scan_delay
 from hvi_ros.core.identification.excitation import rest_segments, turning_points
 from hvi_ros.core.identification.identifiability import assess_identifiability
 from hvi_ros.core.identification.line import fit_line, LineFit
@@ -188,6 +193,9 @@ class Verdict:
     params : BoucWenParams
         The model offered: the chosen result's, or the line's for a linear
         verdict; for a refused one, the refused model.
+    judged : BoucWenParams
+        The hysteresis model the measures are of: the chosen result's, or
+        its refit with an input delay that pays.
     z0 : float
         Its hysteretic displacement at the record's first sample [m].
     v_start : float
@@ -208,6 +216,10 @@ class Verdict:
         Unit sanity with the chosen ``k_v``.
     line : LineFit
         The straight line through the record.
+    delay : DelayScan or None
+        The input delays scanned when the fit leaves more than noise (None
+        otherwise); if one pays, every measure here is of its refit, which
+        is the model offered.
 
     """
 
@@ -215,6 +227,7 @@ class Verdict:
     reasons: tuple
     warnings: tuple
     params: BoucWenParams
+    judged: BoucWenParams
     z0: float
     v_start: float
     fit: dict
@@ -223,6 +236,7 @@ class Verdict:
     excitation: dict
     units: object
     line: LineFit
+    delay: object = None
 
     @property
     def accepted(self):
@@ -245,10 +259,14 @@ class Verdict:
         if self.status == LINEAR:
             return (f'linear: {self.reasons[0]}; offered: k_v = {self.params.k_v * 1e6:.4g} '
                     f'um/V, y0 = {_um(self.params.y0)}, z = 0')
+        delay = ''
+        if self.delay is not None and self.delay.samples:
+            delay = f'; with an input delay of {self.delay.samples} samples'
         return (f'accepted (fit RMS {_um(fit["rms_error_m"])} = {fit["rms_of_span"]:.2%} of '
                 f'the {_um(fit["span_m"])} span, {fit["rms_over_noise"]:.2f} times the noise '
                 f'floor; monotone over {self.monotonicity["voltage_min"]:.4g} to '
-                f'{self.monotonicity["voltage_max"]:.4g} V; every parameter determined)')
+                f'{self.monotonicity["voltage_max"]:.4g} V; every parameter determined'
+                f'{delay})')
 
     def to_dict(self):
         """
@@ -260,7 +278,7 @@ class Verdict:
             ``status``, ``accepted``, ``summary``, ``reasons``,
             ``warnings``, ``offered`` (``params``, ``z0``, ``v_start``),
             ``fit``, ``identifiability``, ``monotonicity``, ``excitation``,
-            ``units`` and ``line``.
+            ``units``, ``line`` and ``delay`` (null unless scanned).
 
         """
         return {
@@ -274,6 +292,7 @@ class Verdict:
             'excitation': dict(self.excitation),
             'units': self.units.to_dict(),
             'line': self.line.to_dict(),
+            'delay': None if self.delay is None else self.delay.to_dict(),
         }
 
 
@@ -324,13 +343,20 @@ def judge(v, y, report, *, t=None, overlap=1.0, excitation=None, max_dv=DEFAULT_
     v = np.asarray(v, dtype=float)
     y = np.asarray(y, dtype=float)
     result = report.result
-    params = result.params
     span = float(np.ptp(y))
     if excitation is None:
         excitation = describe_excitation(v, t, overlap)
     overlap = excitation['overlap_fraction']
-    line = fit_line(v, y)
     response = _response_reason(y)
+    delay = None
+    if not response and result.rms_error_m > NOISE_WARNING * result.noise_floor_m:
+        # The fit leaves more than noise: a delay may be what it lacks, and
+        # if one pays, the refit on that pairing is what is judged.
+        delay = scan_delay(v, y, result, max_dv)
+        if delay.samples:
+            v, y, result = v[:-delay.samples], y[delay.samples:], delay.refined
+    params = result.params
+    line = fit_line(v, y)
     # The gain of a fit to noise says nothing about units.
     units = check_units(span, None if response else params.k_v)
     identifiability = (result.identifiability
@@ -383,6 +409,6 @@ def judge(v, y, report, *, t=None, overlap=1.0, excitation=None, max_dv=DEFAULT_
         warnings.append(f'the voltage and the displacement both exist over {overlap:.0%} of '
                         f'the record only')
     return Verdict(status=status, reasons=tuple(reasons), warnings=tuple(warnings),
-                   params=offered, z0=float(z0), v_start=float(v[0]), fit=fit,
+                   params=offered, judged=params, z0=float(z0), v_start=float(v[0]), fit=fit,
                    identifiability=identifiability, monotonicity=monotonicity,
-                   excitation=excitation, units=units, line=line)
+                   excitation=excitation, units=units, line=line, delay=delay)

@@ -339,6 +339,21 @@ def test_lead_in_is_reported_and_the_initial_state_written(tmp_path, capsys):
     assert values['k_v'] == pytest.approx(TRUTH.k_v, rel=0.01)
 
 
+def test_input_delay_that_pays_is_written(tmp_path, capsys):
+    """An output 3 samples late: exit 0, the refit offered, its delay in the file."""
+    voltage = drive(SAMPLES + 3)
+    displacement = simulate_output(voltage, TRUTH) + noise(SAMPLES + 3)
+    write_response(tmp_path / 'bag', voltage[3:], displacement[:-3])
+    params_file = tmp_path / 'params.yaml'
+    assert main([str(tmp_path / 'bag'), '--output', str(params_file)]) == 0
+    out = capsys.readouterr().out
+    assert '; with an input delay of 3 samples)' in out
+    assert '  input delay: 3 samples, fitted and offered: fit RMS ' in out
+    values = yaml.safe_load(params_file.read_text())['/**']['ros__parameters']
+    assert values['input_delay_samples'] == 3
+    assert_near_truth(values)
+
+
 def test_unwritable_output_is_refused_before_reading(bag, tmp_path, capsys):
     """An output in a missing folder fails at once, with nothing written."""
     report_file = tmp_path / 'r.json'

@@ -247,14 +247,51 @@ def test_output_the_model_lacks_draws_a_warning():
         verdict.warnings[0])
 
 
-def test_a_lag_the_model_lacks_makes_a_loop_that_is_refused():
-    """A first-order lag looks like extra hysteresis, enough to fold the loop over."""
+def test_a_lag_the_model_lacks_is_taken_up_as_an_input_delay():
+    """
+    A first-order lag of time constant 2.3 samples, which the model lacks.
+
+    Fitted as hysteresis it folds the loop over (not monotone); the delay
+    scan takes most of it up as a delay of 2 samples, and that fit is
+    accepted, with the rest of the lag left in its error.
+    """
     v = drive()
     y = simulate_output(v, STACK)
     lagged = y.copy()
     for k in range(1, y.size):
         lagged[k] = lagged[k - 1] + 0.3 * (y[k] - lagged[k - 1])
-    verdict = verdict_of(v, lagged + noise(v.size))
-    assert verdict.status == REFUSED
-    assert 'not monotone' in verdict.reasons[0]
-    assert 'times the noise floor' in verdict.warnings[0]
+    report = identify(v, lagged + noise(v.size))
+    assert not report.result.monotone
+    verdict = judge(v, lagged + noise(v.size), report)
+    assert verdict.status == ACCEPTED
+    assert verdict.delay.samples == 2
+    assert verdict.delay.refined.rms_error_m < 0.5 * report.result.rms_error_m
+    assert verdict.params.k_v == pytest.approx(STACK.k_v, rel=0.03)
+
+
+def test_an_input_delay_is_fitted_when_it_pays():
+    """
+    The output follows the drive by 3 more samples than the pairing says.
+
+    Fitted without it, the delay folds the loop over (refused as not
+    monotone); scanned, the 3-sample refit comes back at the noise level
+    with the stack's parameters, and is what is offered.
+    """
+    v = drive(3003)
+    y = simulate_output(v, STACK) + noise(v.size)
+    # Drive sample k is paired with output sample k + 3.
+    verdict = verdict_of(v[3:], y[:-3])
+    assert verdict.status == ACCEPTED
+    assert verdict.delay.samples == 3
+    assert int(np.argmin(verdict.delay.rms_by_delay)) == 3
+    assert verdict.fit['rms_over_noise'] == pytest.approx(1.0, abs=0.1)
+    assert verdict.params.k_v == pytest.approx(STACK.k_v, rel=0.01)
+    assert verdict.params == verdict.delay.refined.params == verdict.judged
+    assert 'with an input delay of 3 samples' in verdict.summary()
+
+
+def test_no_delay_is_scanned_at_the_noise_floor():
+    """A fit at the noise level lacks nothing: no scan, no cost."""
+    v = drive()
+    verdict = verdict_of(v, simulate_output(v, STACK) + noise(v.size))
+    assert verdict.delay is None

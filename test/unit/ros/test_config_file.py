@@ -12,6 +12,7 @@ import ast
 import math
 from pathlib import Path
 
+from hvi_ros.bags.identify_bag import params_yaml
 from hvi_ros.core.presets import CALIBRATED_PLANT, PAPER_PRINTED_HYSTERESIS, PAPER_TEST
 from hvi_ros.nodes import (
     displacement_sensor, feedforward_compensator, hybrid_controller, plant_simulator,
@@ -146,6 +147,25 @@ def test_calibrated_plant_overlays_the_printed_plant(nodes_with_args):
         'plant_simulator', '--params-file', str(CONFIG / 'paper_printed.yaml'),
         '--params-file', str(CONFIG / 'calibrated_plant.yaml'), namespace='/b')
     assert node.get_parameter('k_v').value == CALIBRATED_PLANT.hysteresis.k_v
+
+
+def test_an_identified_file_loads_on_every_node_that_holds_a_model(nodes_with_args, tmp_path):
+    """
+    What hvi-identify writes: the model, its initial state z0 and an input delay.
+
+    The plant and the compensator take z0; the controller takes k_v and y0;
+    no node declares the input delay, and each starts as before.
+    """
+    model = PAPER_PRINTED_HYSTERESIS.replace(A=0.0, beta=0.0, gamma=0.0, n=1.0)
+    identified = tmp_path / 'identified.yaml'
+    identified.write_text(params_yaml(model, z0=-1e-6, v_start=15.0, input_delay_samples=3))
+    for name in ('plant_simulator', 'feedforward_compensator', 'hybrid_controller'):
+        node = nodes_with_args(name, '--params-file', str(identified))
+        assert node.get_parameter('k_v').value == model.k_v
+        assert not node.has_parameter('input_delay_samples')
+        if name != 'hybrid_controller':
+            assert node.get_parameter('z0').value == -1e-6
+            assert node.get_parameter('n').value == 1.0
 
 
 def _launch_tree():
