@@ -41,7 +41,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            f'{node} = {PACKAGE_NAME}.nodes.{node}:main' for node in NODES
+            f'{node} = {PACKAGE_NAME}.nodes.entry_points:{node}' for node in NODES
         ] + [
             f'hvi-identify = {PACKAGE_NAME}.cli.identify:main',
             f'hvi-experiment = {PACKAGE_NAME}.experiment.cli:main',

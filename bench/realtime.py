@@ -228,7 +228,7 @@ def period_run(env, node, executor, rate, sizes, full):
         cores used by each node over the window.
 
     """
-    from hvi_ros.ros.graph_processes import GRAPH_NODES, start_graph
+    from hvi_ros.ros.graph_processes import GRAPH_NODES, node_marker, start_graph
     from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
 
     names = GRAPH_NODES if full else MINIMAL_GRAPH
@@ -246,7 +246,7 @@ def period_run(env, node, executor, rate, sizes, full):
         setpoint.publish(Float64(data=CALIBRATED_HYSTERESIS.k_v * PROBE_SETPOINT_V
                                  + CALIBRATED_HYSTERESIS.y0))
     nodes = start_graph(env, parameters=parameters, nodes=names)
-    markers = [f'hvi_ros.nodes.{name}' for name in names]
+    markers = [node_marker(name) for name in names]
     try:
         _wait_for(executor, lambda: monitor.publishers >= 1, 60.0, 'the hybrid controller')
         _spin_for(executor, sizes['warmup'])

@@ -192,10 +192,10 @@ def run_lockstep(env, steps, record, timeout, profile=None):
         If a node exits early or the run does not finish in time.
 
     """
-    from hvi_ros.ros.graph_processes import GRAPH_NODES, NodeProcess, start_graph
+    from hvi_ros.ros.graph_processes import GRAPH_NODES, node_marker, NodeProcess, start_graph
     from hvi_ros.ros.topic_capture import TopicRecorder
 
-    markers = [f'hvi_ros.nodes.{name}' for name in GRAPH_NODES]
+    markers = [node_marker(name) for name in GRAPH_NODES]
     started = time.monotonic()
     recorder = executor = None
     if record:

@@ -9,6 +9,7 @@ holds the linters ROS CI runs.
 """
 
 from pathlib import Path
+import signal
 
 from hvi_ros.ros.graph_processes import NodeProcess
 import pytest
@@ -91,3 +92,20 @@ def make_node(context):
     yield make
     for node in built:
         node.destroy_node()
+
+
+@pytest.fixture
+def terminal_signals():
+    """
+    Start child processes with SIGINT at its default, as a terminal does.
+
+    A job started in the background of a non-interactive shell inherits
+    SIGINT ignored, and so would every node started from this process; a
+    node that ignores SIGINT would pass a test of Ctrl-C for the wrong
+    reason.
+    """
+    previous = signal.getsignal(signal.SIGINT)
+    if previous is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)

@@ -222,7 +222,7 @@ def children_cpu_seconds(markers):
     ----------
     markers : sequence of str
         A child counts for the first marker its command line contains,
-        e.g. ``'hvi_ros.nodes.plant_simulator'``.
+        e.g. :func:`hvi_ros.ros.graph_processes.node_marker` of a node.
 
     Returns
     -------

@@ -4,6 +4,7 @@ rclpy nodes of hvi_ros: thin wrappers around the step objects of the core.
 The simulated loop is ``plant_simulator``, ``displacement_sensor``,
 ``reference_generator``, ``feedforward_compensator`` and
 ``hybrid_controller``; the identification and bag nodes work on its topics.
-Each node module is one executable, with a ``main(args=None)`` console entry
-point. What the nodes share lives in :mod:`hvi_ros.ros`.
+Each node module is one executable, with a ``main(args=None)`` that
+:mod:`hvi_ros.nodes.entry_points` calls as its console script. What the
+nodes share lives in :mod:`hvi_ros.ros`.
 """

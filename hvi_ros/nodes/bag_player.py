@@ -45,15 +45,17 @@ from hvi_ros.bags import bag_topics, BagError, FLOAT64_TYPE, read_float64_topics
 from hvi_ros.bags.writer import serialize_float64
 from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
+from hvi_ros.ros.shutdown import STOP
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import CLOCK_TOPIC
+from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-__all__ = ['BagPlayer', 'NODE_NAME', 'PARAMETERS', 'Playlist', 'load_playlist', 'main']
+__all__ = ['BagPlayer', 'NODE_NAME', 'PARAMETERS', 'Playlist', 'TOPICS', 'load_playlist', 'main']
 
 NODE_NAME = 'bag_player'
 
@@ -71,7 +73,16 @@ PARAMETERS = (
     ParamSpec('wait_for_subscribers', 0, 'Start once every played topic has this many '
               'matched subscriptions; 0 = start at once [-]', low=0, read_only=True),
 )
-"""Scalar parameters of the node; ``topics`` (string array) is declared beside them."""
+"""Parameters of the node."""
+
+TOPICS = (
+    TopicSpec('publishes', 'each played topic', FLOAT64,
+              'The recorded messages, under their recorded names made relative [unit of '
+              'the topic]'),
+    TopicSpec('publishes', CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock',
+              'With publish_clock: the time of the bag [s]'),
+)
+"""Topics of the node, for its help text."""
 
 _NS_PER_S = 1_000_000_000
 _PAYLOAD_SIZE = 12
@@ -179,7 +190,7 @@ class BagPlayer(Node):
 
     Raises
     ------
-    hvi_ros.ros.spin.ParameterError
+    hvi_ros.ros.parameters.ParameterError
         If the parameters are refused or the bag cannot be read.
 
     """
@@ -235,11 +246,10 @@ class BagPlayer(Node):
         try:
             if self._wait_for_subscribers():
                 self._play()
-        except Exception as error:  # The thread's last word; a signal ends it this way too.
-            if self.context.ok():
-                self.get_logger().error(f'playback failed: {error}')
-                self.exit_code = 1
-        self.context.try_shutdown()
+        except Exception as error:  # The thread's last word: the process ends with it.
+            self.get_logger().error(f'playback failed: {error}')
+            self.exit_code = 1
+        STOP.request(f'{self.get_name()} is done')
 
     def _all_publishers(self):
         clock = [] if self._clock_publisher is None else [self._clock_publisher]
@@ -345,7 +355,7 @@ def main(args=None):
     Parameters
     ----------
     args : list of str, optional
-        Command-line arguments for ``rclpy.init``.
+        The command line, program name first; defaults to ``sys.argv``.
 
     Returns
     -------
@@ -355,14 +365,7 @@ def main(args=None):
         failed.
 
     """
-    players = []
-
-    def build():
-        players.append(BagPlayer())
-        return players[-1]
-
-    code = run_node(build, args)
-    return code or (players[0].exit_code if players else 0)
+    return run_node(BagPlayer, args, usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS))
 
 
 if __name__ == '__main__':

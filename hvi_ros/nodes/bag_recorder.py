@@ -50,8 +50,8 @@ the recorder subscribes that topic only once every other recorded topic
 has a publisher, so the plant starts when the recorder hears the whole
 loop and every sample from 0 on is recorded.
 
-Stopping. Ctrl-C (SIGINT) and SIGTERM stop the node cleanly: its own
-handlers (rclpy's are not installed) end the spin loop, then the messages
+Stopping. Ctrl-C (SIGINT) and SIGTERM, any number of them, stop the node
+cleanly (:mod:`hvi_ros.ros.shutdown`): the spin loop ends, then the messages
 still queued are taken, everything is written and the bag is closed with
 its metadata, before the context shuts down. With ``stop_after_messages`` > 0
 the node stops by itself once it has recorded that many messages of
@@ -62,9 +62,7 @@ Exit status: 0 after a clean stop, 1 when the parameters are refused or
 the bag cannot be created or written, with one error line.
 """
 
-import signal
 import sys
-import threading
 import time
 
 from hvi_ros.bags import BagError, Float64BagWriter
@@ -72,25 +70,25 @@ from hvi_ros.bags.reader import decode_float64
 from hvi_ros.bags.recording import ClockHistory, default_output, TopicBuffer, write_ready
 from hvi_ros.bags.writer import STORAGES
 from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
+from hvi_ros.ros.shutdown import STOP
+from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock
+from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
 from rclpy.callback_groups import CallbackGroup
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.logging import get_logger
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy,
 )
 from rclpy.serialization import deserialize_message
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
 __all__ = [
-    'DEFAULT_TOPICS', 'NODE_NAME', 'PARAMETERS', 'QOS_CHOICES', 'RECORD_DEPTH', 'BagRecorder',
-    'main', 'record_qos',
+    'DEFAULT_TOPICS', 'NODE_NAME', 'PARAMETERS', 'QOS_CHOICES', 'RECORD_DEPTH', 'TOPICS',
+    'BagRecorder', 'main', 'record_qos',
 ]
 
 NODE_NAME = 'bag_recorder'
@@ -135,8 +133,15 @@ PARAMETERS = (
 )
 """Parameters of the node."""
 
+TOPICS = (
+    TopicSpec('subscribes', 'each of topics', FLOAT64,
+              'Recorded, with the QoS of the qos parameter, 10000 deep [unit of the topic]'),
+    TopicSpec('subscribes', CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock',
+              'With use_sim_time: the simulated time that stamps the messages [s]'),
+)
+"""Topics of the node, for its help text."""
+
 _NS_PER_S = 1_000_000_000
-_STOP_POLL_S = 0.1
 _DRAIN_PERIOD_S = 0.05
 
 
@@ -222,7 +227,7 @@ class BagRecorder(Node):
 
     Raises
     ------
-    hvi_ros.ros.spin.ParameterError
+    hvi_ros.ros.parameters.ParameterError
         If the parameters are refused or the bag cannot be created.
 
     """
@@ -350,7 +355,7 @@ class BagRecorder(Node):
         if not self.finished and any(stream.full for stream in self._streams):
             stream = next(stream for stream in self._streams if stream.full)
             self.get_logger().info(f'{stream.received} messages of {stream.topic}: stopping')
-            self.finished = True
+            self._finish()
 
     def _flush(self):
         self._drain()
@@ -363,7 +368,11 @@ class BagRecorder(Node):
     def _fail(self, error):
         self.get_logger().error(f'cannot write bag {self._bag.path}: {error}')
         self.exit_code = 1
+        self._finish()
+
+    def _finish(self):
         self.finished = True
+        STOP.request(f'{self.get_name()} is done')
 
     def _write_pending(self, final):
         write_ready(self._bag, self._streams, _values, self._clock, final)
@@ -406,7 +415,7 @@ def main(args=None):
     Parameters
     ----------
     args : list of str, optional
-        Command-line arguments for ``rclpy.init``.
+        The command line, program name first; defaults to ``sys.argv``.
 
     Returns
     -------
@@ -415,29 +424,10 @@ def main(args=None):
         refused or the bag could not be created or written.
 
     """
-    # The signals only set a flag: the bag is closed while the context is
-    # still valid, so the last messages can be taken and logged.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for number in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(number, lambda *_: stop.set())
-    try:
-        recorder = BagRecorder()
-    except ParameterError as error:
-        get_logger(error.logger_name).error(f'invalid parameters: {error}')
-        rclpy.try_shutdown()
-        return 1
-    executor = SingleThreadedExecutor()
-    executor.add_node(recorder)
-    try:
-        while not (stop.is_set() or recorder.finished):
-            executor.spin_once(timeout_sec=_STOP_POLL_S)
-    except ExternalShutdownException:
-        pass
-    finally:
-        recorder.destroy_node()
-        rclpy.try_shutdown()
-    return recorder.exit_code
+    # The single-threaded executor: the EventsExecutor ignores callback
+    # groups and would dispatch the drained subscriptions.
+    return run_node(BagRecorder, args, usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS),
+                    executor_factory=SingleThreadedExecutor)
 
 
 if __name__ == '__main__':

@@ -27,7 +27,7 @@ import sys
 
 from hvi_ros.core.presets import DEFAULT_SENSOR
 from hvi_ros.core.sensor import CapacitiveSensor, SensorParams
-from hvi_ros.ros.health import HealthReporter, OK, WARN
+from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameters import (
     diagnostics_period_spec, follow_clock_spec, NodeParameters, ParamSpec, sample_rate_spec,
@@ -37,11 +37,12 @@ from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
-from hvi_ros.ros.timing import follow_sim_time
+from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
+from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-__all__ = ['DisplacementSensor', 'NODE_NAME', 'PARAMETERS', 'main']
+__all__ = ['DisplacementSensor', 'NODE_NAME', 'PARAMETERS', 'TOPICS', 'main']
 
 NODE_NAME = 'displacement_sensor'
 
@@ -68,6 +69,15 @@ PARAMETERS = (
 )
 """Parameters of the node, SI units."""
 
+TOPICS = (
+    TopicSpec('subscribes', 'displacement', FLOAT64, 'True displacement of the stack [m]'),
+    TopicSpec('publishes', 'measured_displacement', FLOAT64,
+              'The sensor reading: filtered, offset, noisy, quantized, within the range [m]'),
+    FOLLOWED_CLOCK,
+    DIAGNOSTICS,
+)
+"""Topics of the node, for its help text."""
+
 _SENSOR_FIELDS = ('noise_rms_m', 'resolution_m', 'bandwidth_hz', 'offset_m', 'range_min_m',
                   'range_max_m', 'seed')
 
@@ -89,7 +99,7 @@ class DisplacementSensor(Node):
 
     Raises
     ------
-    hvi_ros.ros.spin.ParameterError
+    hvi_ros.ros.parameters.ParameterError
         If the start-up parameters are refused.
 
     """
@@ -159,7 +169,7 @@ def main(args=None):
     Parameters
     ----------
     args : list of str, optional
-        Command-line arguments for ``rclpy.init``.
+        The command line, program name first; defaults to ``sys.argv``.
 
     Returns
     -------
@@ -167,7 +177,8 @@ def main(args=None):
         Process exit code.
 
     """
-    return run_node(DisplacementSensor, args)
+    return run_node(DisplacementSensor, args,
+                    usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS))
 
 
 if __name__ == '__main__':

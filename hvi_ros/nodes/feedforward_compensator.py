@@ -50,7 +50,7 @@ from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.feedforward import InverseFeedforward, PaperFeedforward
 from hvi_ros.core.prediction import MAX_PREDICTION_ORDER
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
-from hvi_ros.ros.health import HealthReporter, OK, WARN
+from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
@@ -60,11 +60,14 @@ from hvi_ros.ros.parameters import (
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
-from hvi_ros.ros.timing import follow_sim_time
+from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
+from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-__all__ = ['FEEDFORWARD_CLASSES', 'FeedforwardCompensator', 'NODE_NAME', 'PARAMETERS', 'main']
+__all__ = [
+    'FEEDFORWARD_CLASSES', 'FeedforwardCompensator', 'NODE_NAME', 'PARAMETERS', 'TOPICS', 'main',
+]
 
 NODE_NAME = 'feedforward_compensator'
 
@@ -94,6 +97,17 @@ PARAMETERS = (
 )
 """Parameters of the node, SI units."""
 
+TOPICS = (
+    TopicSpec('subscribes', 'displacement_setpoint', FLOAT64,
+              'Desired displacement; with preview, displacement_setpoint_preview instead [m]'),
+    TopicSpec('publishes', 'feedforward_voltage', FLOAT64,
+              'Voltage that makes the identified model follow the setpoint, one per '
+              'setpoint [V]'),
+    FOLLOWED_CLOCK,
+    DIAGNOSTICS,
+)
+"""Topics of the node, for its help text."""
+
 
 def _build(values):
     check_voltage_limits(values)
@@ -115,7 +129,7 @@ class FeedforwardCompensator(Node):
 
     Raises
     ------
-    hvi_ros.ros.spin.ParameterError
+    hvi_ros.ros.parameters.ParameterError
         If the start-up parameters are refused.
 
     """
@@ -204,7 +218,7 @@ def main(args=None):
     Parameters
     ----------
     args : list of str, optional
-        Command-line arguments for ``rclpy.init``.
+        The command line, program name first; defaults to ``sys.argv``.
 
     Returns
     -------
@@ -212,7 +226,8 @@ def main(args=None):
         Process exit code.
 
     """
-    return run_node(FeedforwardCompensator, args)
+    return run_node(FeedforwardCompensator, args,
+                    usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS))
 
 
 if __name__ == '__main__':

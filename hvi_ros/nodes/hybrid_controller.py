@@ -76,7 +76,7 @@ from hvi_ros.core.bumpless import holding_integral, IntegralBleed
 from hvi_ros.core.controller import CONTROL_MODES, HybridControlLaw, MAX_MEASUREMENT_DELAY
 from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI
-from hvi_ros.ros.health import HealthReporter, OK, WARN
+from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
@@ -87,12 +87,13 @@ from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, RELIABILITY_CHOICES, subscriptio
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
-from hvi_ros.ros.timing import follow_sim_time
+from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
+from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
 from rclpy.node import Node
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-__all__ = ['HybridController', 'NODE_NAME', 'PARAMETERS', 'main']
+__all__ = ['HybridController', 'NODE_NAME', 'PARAMETERS', 'TOPICS', 'main']
 
 NODE_NAME = 'hybrid_controller'
 
@@ -137,6 +138,21 @@ PARAMETERS = (
     *scheduling_specs(),
 )
 """Parameters of the node, SI units."""
+
+TOPICS = (
+    TopicSpec('subscribes', 'displacement_setpoint', FLOAT64, 'Desired displacement [m]'),
+    TopicSpec('subscribes', 'feedforward_voltage', FLOAT64,
+              'Voltage of the feedforward compensator (feedforward and hybrid modes) [V]'),
+    TopicSpec('subscribes', 'measured_displacement', FLOAT64,
+              'Sensor reading (pi and hybrid modes); reliability from measurement_qos [m]'),
+    TopicSpec('publishes', 'drive_voltage', FLOAT64,
+              'Drive voltage, always within [v_min, v_max] [V]'),
+    TopicSpec('serves', '~/reset', 'std_srvs/srv/Trigger',
+              'Clear the integral without a jump, over reset_time_constant_s [-]'),
+    FOLLOWED_CLOCK,
+    DIAGNOSTICS,
+)
+"""Topics and services of the node, for its help text."""
 
 _SETPOINT, _FEEDFORWARD, _MEASUREMENT = range(3)
 _PI_MODES = ('pi', 'hybrid')
@@ -187,7 +203,7 @@ class HybridController(Node):
 
     Raises
     ------
-    hvi_ros.ros.spin.ParameterError
+    hvi_ros.ros.parameters.ParameterError
         If the start-up parameters are refused.
 
     """
@@ -448,7 +464,7 @@ def main(args=None):
     Parameters
     ----------
     args : list of str, optional
-        Command-line arguments for ``rclpy.init``.
+        The command line, program name first; defaults to ``sys.argv``.
 
     Returns
     -------
@@ -456,7 +472,8 @@ def main(args=None):
         Process exit code.
 
     """
-    return run_node(HybridController, args)
+    return run_node(HybridController, args,
+                    usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS))
 
 
 if __name__ == '__main__':

@@ -44,6 +44,7 @@ parameters and the service, until Ctrl-C or SIGTERM (status 0); with
 with status 0 if it and every target succeeded and 1 if not.
 """
 
+from functools import partial
 import json
 import sys
 import threading
@@ -58,20 +59,21 @@ from hvi_ros.bags.identify_bag import (
 from hvi_ros.core.identification import IdentificationError
 from hvi_ros.files import unwritable_reason, write_files_atomically
 from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
+from hvi_ros.ros.shutdown import STOP
+from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import steady_clock
+from hvi_ros.ros.usage import format_usage, TopicSpec
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rcl_interfaces.srv import ListParameters, SetParametersAtomically
-import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-from rclpy.logging import get_logger
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
 __all__ = [
     'BagIdentifier', 'IDENTIFIED_PARAMETERS', 'NODE_NAME', 'PARAMETERS', 'SERVED_PARAMETERS',
-    'main',
+    'TOPICS', 'main',
 ]
 
 NODE_NAME = 'identification'
@@ -111,8 +113,17 @@ PARAMETERS = (
 )
 """Parameters of the node."""
 
+TOPICS = (
+    TopicSpec('serves', '~/identify', 'std_srvs/srv/Trigger',
+              'Identify again from the current parameters; the answer says whether it and '
+              'every target succeeded [-]'),
+    TopicSpec('calls', '<target>/list_parameters, <target>/set_parameters_atomically',
+              'rcl_interfaces/srv', 'For each of target_nodes: set the identified values '
+              'it declares, all at once [-]'),
+)
+"""Services of the node, for its help text."""
+
 _POLL_S = 0.01
-_SPIN_S = 0.1
 
 
 def _check(values):
@@ -131,21 +142,18 @@ class BagIdentifier(Node):
 
     Attributes
     ----------
-    finished : bool
-        True when the node has done what it was started for and should exit.
     exit_code : int
-        Process exit code once finished.
+        Process exit code, once the node has done what it was started for.
 
     Raises
     ------
-    hvi_ros.ros.spin.ParameterError
+    hvi_ros.ros.parameters.ParameterError
         If the start-up parameters are refused.
 
     """
 
     def __init__(self):
         super().__init__(NODE_NAME)
-        self.finished = False
         self.exit_code = 0
         self._node_parameters = NodeParameters(self, PARAMETERS, _check, _take_values)
         values = self._node_parameters.values
@@ -181,9 +189,13 @@ class BagIdentifier(Node):
         finally:
             # Also on an unexpected error, which the executor would swallow.
             if not identified:
-                self.exit_code, self.finished = 1, True
+                self._finish(1)
             elif self._node_parameters.values['exit_when_done']:
-                self.exit_code, self.finished = (0 if succeeded else 1), True
+                self._finish(0 if succeeded else 1)
+
+    def _finish(self, exit_code):
+        self.exit_code = exit_code
+        STOP.request(f'{self.get_name()} is done')
 
     def _on_identify(self, request, response):
         _, response.success, response.message = self.identify()
@@ -324,7 +336,7 @@ class BagIdentifier(Node):
         """Wait for a service answer that another executor thread receives."""
         deadline = time.monotonic() + timeout
         while not future.done():
-            if time.monotonic() > deadline or not self.context.ok():
+            if time.monotonic() > deadline or STOP.requested:
                 future.cancel()
                 return None
             time.sleep(_POLL_S)
@@ -342,7 +354,7 @@ def main(args=None):
     Parameters
     ----------
     args : list of str, optional
-        Command-line arguments for ``rclpy.init``.
+        The command line, program name first; defaults to ``sys.argv``.
 
     Returns
     -------
@@ -353,32 +365,11 @@ def main(args=None):
         take the values.
 
     """
-    rclpy.init(args=args)
-    try:
-        node = BagIdentifier()
-    except ParameterError as error:
-        get_logger(error.logger_name).error(f'invalid parameters: {error}')
-        rclpy.try_shutdown()
-        return 1
     # Several threads: an identification waits for the answers of its
     # targets, which another thread receives.
-    executor = MultiThreadedExecutor(num_threads=3)
-    executor.add_node(node)
-    try:
-        while not node.finished:
-            executor.spin_once(timeout_sec=_SPIN_S)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # A signal between two waits shuts the context down under the
-        # executor, whose next call then fails: that is a clean exit.
-        if rclpy.ok():
-            raise
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return node.exit_code
+    return run_node(BagIdentifier, args,
+                    usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS),
+                    executor_factory=partial(MultiThreadedExecutor, num_threads=3))
 
 
 if __name__ == '__main__':

@@ -24,7 +24,7 @@ import time
 from hvi_ros.core.isolation import IsolationLaw
 from hvi_ros.core.prediction import MAX_PREDICTION_HORIZON, MAX_PREDICTION_ORDER
 from hvi_ros.nodes.payload_simulator import EXAMPLE_LEGS
-from hvi_ros.ros.health import HealthReporter, OK, WARN
+from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameters import (
     diagnostics_period_spec, NodeParameters, ParamSpec, realtime_only_spec, sample_rate_spec,
@@ -33,10 +33,11 @@ from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-__all__ = ['ISOLATION_MODES', 'IsolationController', 'NODE_NAME', 'PARAMETERS', 'main']
+__all__ = ['ISOLATION_MODES', 'IsolationController', 'NODE_NAME', 'PARAMETERS', 'TOPICS', 'main']
 
 NODE_NAME = 'isolation_controller'
 
@@ -67,6 +68,15 @@ PARAMETERS = (
 )
 """Parameters of the node, SI units."""
 
+TOPICS = (
+    TopicSpec('subscribes', 'floor_displacement', FLOAT64,
+              'Base sensor, the latest value [m]'),
+    TopicSpec('publishes', '<leg>/displacement_setpoint', FLOAT64,
+              "Each leg's setpoint: its rest setpoint plus the isolation command [m]"),
+    DIAGNOSTICS,
+)
+"""Topics of the node, for its help text."""
+
 
 def _build(values):
     if len(values['leg_rest_setpoints_m']) != len(values['legs']):
@@ -92,7 +102,7 @@ class IsolationController(Node):
 
     Raises
     ------
-    hvi_ros.ros.spin.ParameterError
+    hvi_ros.ros.parameters.ParameterError
         If the start-up parameters are refused.
 
     """
@@ -162,7 +172,7 @@ def main(args=None):
     Parameters
     ----------
     args : list of str, optional
-        Command-line arguments for ``rclpy.init``.
+        The command line, program name first; defaults to ``sys.argv``.
 
     Returns
     -------
@@ -170,7 +180,8 @@ def main(args=None):
         Process exit code.
 
     """
-    return run_node(IsolationController, args)
+    return run_node(IsolationController, args,
+                    usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS))
 
 
 if __name__ == '__main__':

@@ -25,12 +25,13 @@ import time
 
 from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.bumpless import rested_hysteresis
-from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator, PARAMETERS
-from hvi_ros.ros.managed import managed_parameters, ManagedDrive
+from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator, PARAMETERS, TOPICS
+from hvi_ros.ros.managed import LIFECYCLE_INTERFACES, managed_parameters, ManagedDrive
 from hvi_ros.ros.parameters import ParamSpec
 from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.usage import format_usage
 
-__all__ = ['MANAGED_PARAMETERS', 'ManagedFeedforwardCompensator', 'main']
+__all__ = ['MANAGED_PARAMETERS', 'MANAGED_TOPICS', 'ManagedFeedforwardCompensator', 'main']
 
 # sample_rate_hz, the rate of the parking ramp, is one of the node's own.
 MANAGED_PARAMETERS = managed_parameters(PARAMETERS, (
@@ -38,6 +39,9 @@ MANAGED_PARAMETERS = managed_parameters(PARAMETERS, (
               'Rate of the parking ramp of the output; 0 = one step [V/s]', low=0.0),
 ))
 """Parameters of the managed node, SI units."""
+
+MANAGED_TOPICS = TOPICS + LIFECYCLE_INTERFACES
+"""Topics and services of the managed node, for its help text."""
 
 
 class ManagedFeedforwardCompensator(ManagedDrive, FeedforwardCompensator):
@@ -52,7 +56,7 @@ class ManagedFeedforwardCompensator(ManagedDrive, FeedforwardCompensator):
 
     Raises
     ------
-    hvi_ros.ros.spin.ParameterError
+    hvi_ros.ros.parameters.ParameterError
         If a parameter cannot be declared, or ``diagnostics_period_s`` is
         refused (the diagnostics run in every state).
 
@@ -111,7 +115,7 @@ def main(args=None):
     Parameters
     ----------
     args : list of str, optional
-        Command-line arguments for ``rclpy.init``.
+        The command line, program name first; defaults to ``sys.argv``.
 
     Returns
     -------
@@ -119,7 +123,8 @@ def main(args=None):
         Process exit code.
 
     """
-    return run_node(ManagedFeedforwardCompensator, args)
+    return run_node(ManagedFeedforwardCompensator, args, usage=format_usage(
+        'managed_feedforward_compensator', __doc__, MANAGED_PARAMETERS, MANAGED_TOPICS))
 
 
 if __name__ == '__main__':

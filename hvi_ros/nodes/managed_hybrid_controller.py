@@ -26,14 +26,18 @@ unmanaged one does, and says so on ``/diagnostics``. ``time_mode`` must be
 import sys
 import time
 
-from hvi_ros.nodes.hybrid_controller import HybridController, PARAMETERS
-from hvi_ros.ros.managed import managed_parameters, ManagedDrive
+from hvi_ros.nodes.hybrid_controller import HybridController, PARAMETERS, TOPICS
+from hvi_ros.ros.managed import LIFECYCLE_INTERFACES, managed_parameters, ManagedDrive
 from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.usage import format_usage
 
-__all__ = ['MANAGED_PARAMETERS', 'ManagedHybridController', 'main']
+__all__ = ['MANAGED_PARAMETERS', 'MANAGED_TOPICS', 'ManagedHybridController', 'main']
 
 MANAGED_PARAMETERS = managed_parameters(PARAMETERS)
 """Parameters of the managed node, SI units."""
+
+MANAGED_TOPICS = TOPICS + LIFECYCLE_INTERFACES
+"""Topics and services of the managed node, for its help text."""
 
 _MEASUREMENT = 2
 
@@ -50,7 +54,7 @@ class ManagedHybridController(ManagedDrive, HybridController):
 
     Raises
     ------
-    hvi_ros.ros.spin.ParameterError
+    hvi_ros.ros.parameters.ParameterError
         If a parameter cannot be declared, or ``diagnostics_period_s`` is
         refused (the diagnostics run in every state).
 
@@ -115,7 +119,7 @@ def main(args=None):
     Parameters
     ----------
     args : list of str, optional
-        Command-line arguments for ``rclpy.init``.
+        The command line, program name first; defaults to ``sys.argv``.
 
     Returns
     -------
@@ -123,7 +127,8 @@ def main(args=None):
         Process exit code.
 
     """
-    return run_node(ManagedHybridController, args)
+    return run_node(ManagedHybridController, args, usage=format_usage(
+        'managed_hybrid_controller', __doc__, MANAGED_PARAMETERS, MANAGED_TOPICS))
 
 
 if __name__ == '__main__':

@@ -26,7 +26,7 @@ import sys
 
 from hvi_ros.core.isolation import PassiveStage, PassiveStageParams
 from hvi_ros.core.references import multisine
-from hvi_ros.ros.health import HealthReporter, OK, WARN
+from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameters import (
     diagnostics_period_spec, NodeParameters, ParamSpec, realtime_only_spec, sample_rate_spec,
@@ -35,11 +35,12 @@ from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
 import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-__all__ = ['NODE_NAME', 'PARAMETERS', 'PayloadSimulator', 'main']
+__all__ = ['NODE_NAME', 'PARAMETERS', 'TOPICS', 'PayloadSimulator', 'main']
 
 NODE_NAME = 'payload_simulator'
 
@@ -69,6 +70,17 @@ PARAMETERS = (
 )
 """Parameters of the node, SI units."""
 
+TOPICS = (
+    TopicSpec('subscribes', '<leg>/displacement', FLOAT64,
+              "Each leg's true extension, the latest value held [m]"),
+    TopicSpec('publishes', 'floor_displacement', FLOAT64,
+              'Base sensor: the floor, with floor_noise_rms_m of noise [m]'),
+    TopicSpec('publishes', 'payload_displacement', FLOAT64,
+              'Payload sensor: the payload, with payload_noise_rms_m of noise [m]'),
+    DIAGNOSTICS,
+)
+"""Topics of the node, for its help text."""
+
 
 def _build(values):
     amplitudes, frequencies = values['floor_amplitudes_m'], values['floor_frequencies_hz']
@@ -95,7 +107,7 @@ class PayloadSimulator(Node):
 
     Raises
     ------
-    hvi_ros.ros.spin.ParameterError
+    hvi_ros.ros.parameters.ParameterError
         If the start-up parameters are refused.
 
     """
@@ -171,7 +183,7 @@ def main(args=None):
     Parameters
     ----------
     args : list of str, optional
-        Command-line arguments for ``rclpy.init``.
+        The command line, program name first; defaults to ``sys.argv``.
 
     Returns
     -------
@@ -179,7 +191,8 @@ def main(args=None):
         Process exit code.
 
     """
-    return run_node(PayloadSimulator, args)
+    return run_node(PayloadSimulator, args,
+                    usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS))
 
 
 if __name__ == '__main__':

@@ -41,7 +41,7 @@ import time
 from hvi_ros.core.bouc_wen import BoucWenParams
 from hvi_ros.core.plant import PiezoPlant, PlantParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
-from hvi_ros.ros.health import HealthReporter, OK, WARN
+from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
@@ -54,11 +54,12 @@ from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock, step_time_ns
+from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-__all__ = ['NODE_NAME', 'PARAMETERS', 'PlantSimulator', 'main']
+__all__ = ['NODE_NAME', 'PARAMETERS', 'TOPICS', 'PlantSimulator', 'main']
 
 NODE_NAME = 'plant_simulator'
 
@@ -95,6 +96,19 @@ PARAMETERS = (
 )
 """Parameters of the node, SI units."""
 
+TOPICS = (
+    TopicSpec('subscribes', 'drive_voltage', FLOAT64,
+              'Drive voltage of the amplifier; lockstep: one sample per message [V]'),
+    TopicSpec('subscribes', 'disturbance', FLOAT64,
+              'Displacement added to the output, the latest value held, 0 until one '
+              'arrives [m]'),
+    TopicSpec('publishes', 'displacement', FLOAT64, 'True output of the simulated stack [m]'),
+    TopicSpec('publishes', CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock',
+              'Lockstep: the simulated time, k / sample_rate_hz at sample k [s]'),
+    DIAGNOSTICS,
+)
+"""Topics of the node, for its help text."""
+
 
 def _build(values):
     check_voltage_limits(values)
@@ -118,7 +132,7 @@ class PlantSimulator(Node):
 
     Raises
     ------
-    hvi_ros.ros.spin.ParameterError
+    hvi_ros.ros.parameters.ParameterError
         If the start-up parameters are refused.
 
     """
@@ -253,7 +267,7 @@ def main(args=None):
     Parameters
     ----------
     args : list of str, optional
-        Command-line arguments for ``rclpy.init``.
+        The command line, program name first; defaults to ``sys.argv``.
 
     Returns
     -------
@@ -261,7 +275,8 @@ def main(args=None):
         Process exit code.
 
     """
-    return run_node(PlantSimulator, args)
+    return run_node(PlantSimulator, args,
+                    usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS))
 
 
 if __name__ == '__main__':

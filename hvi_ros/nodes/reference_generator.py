@@ -46,7 +46,7 @@ import sys
 
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, PAPER_TEST
 from hvi_ros.core.references import CHIRP_METHODS, make_reference
-from hvi_ros.ros.health import HealthReporter, OK
+from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK
 from hvi_ros.ros.parameters import (
     diagnostics_period_spec, follow_clock_spec, horizon_samples, horizon_specs,
     NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec,
@@ -56,11 +56,12 @@ from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import clock_seconds, CLOCK_TOPIC, follow_sim_time
+from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-__all__ = ['NODE_NAME', 'PARAMETERS', 'ReferenceGenerator', 'main']
+__all__ = ['NODE_NAME', 'PARAMETERS', 'TOPICS', 'ReferenceGenerator', 'main']
 
 NODE_NAME = 'reference_generator'
 
@@ -110,6 +111,16 @@ PARAMETERS = (
 )
 """Parameters of the node, SI units."""
 
+TOPICS = (
+    TopicSpec('subscribes', CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock',
+              'Lockstep: one setpoint per clock message, at its time [s]'),
+    TopicSpec('publishes', 'displacement_setpoint', FLOAT64, 'The reference signal [m]'),
+    TopicSpec('publishes', 'displacement_setpoint_preview', FLOAT64,
+              'With publish_preview: the setpoint at the preview horizon [m]'),
+    DIAGNOSTICS,
+)
+"""Topics of the node, for its help text."""
+
 
 def _build(values):
     return reference_from_values(values), horizon_samples(values, 'preview')
@@ -156,7 +167,7 @@ class ReferenceGenerator(Node):
 
     Raises
     ------
-    hvi_ros.ros.spin.ParameterError
+    hvi_ros.ros.parameters.ParameterError
         If the start-up parameters are refused.
 
     """
@@ -223,7 +234,7 @@ def main(args=None):
     Parameters
     ----------
     args : list of str, optional
-        Command-line arguments for ``rclpy.init``.
+        The command line, program name first; defaults to ``sys.argv``.
 
     Returns
     -------
@@ -231,7 +242,8 @@ def main(args=None):
         Process exit code.
 
     """
-    return run_node(ReferenceGenerator, args)
+    return run_node(ReferenceGenerator, args,
+                    usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS))
 
 
 if __name__ == '__main__':

@@ -125,9 +125,9 @@ def take_executor_option(args):
     return name, args
 
 
-def spin_until_shutdown(executor, context):
+def spin_until_shutdown(executor, context, stop=None):
     """
-    Run the executor's callbacks until the context shuts down.
+    Run the executor's callbacks until the context shuts down or a stop is asked.
 
     Parameters
     ----------
@@ -135,6 +135,9 @@ def spin_until_shutdown(executor, context):
         The executor, with its nodes added.
     context : rclpy.Context
         The context whose shutdown ends the spin.
+    stop : callable, optional
+        Returns True when the spin should end, checked after every slice
+        (:data:`hvi_ros.ros.shutdown.STOP`'s ``requested``, for instance).
 
     Raises
     ------
@@ -144,5 +147,5 @@ def spin_until_shutdown(executor, context):
 
     """
     never = Future()
-    while context.ok():
+    while context.ok() and not (stop is not None and stop()):
         executor.spin_until_future_complete(never, timeout_sec=SPIN_SLICE_S)

@@ -2,10 +2,11 @@
 Run nodes of the graph as separate processes, without ``ros2 launch``.
 
 The graph experiment, the integration tests and the benchmarks start nodes
-this way: :class:`NodeProcess` starts one node as
-``python -m hvi_ros.nodes.<name>`` with ``--ros-args`` (namespace,
-remappings, parameters, parameter files) in a given environment and stops it
-with a signal; :func:`start_graph` starts the five nodes of the loop.
+this way: :class:`NodeProcess` starts one node as ``python -m
+hvi_ros.nodes.entry_points <name>``, as its console script runs it, with
+``--ros-args`` (namespace, remappings, parameters, parameter files) in a
+given environment and stops it with a signal; :func:`start_graph` starts the
+five nodes of the loop.
 :func:`ros_environment` returns an environment confined to one ROS domain on
 this host (``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``).
 """
@@ -19,8 +20,8 @@ import tempfile
 import yaml
 
 __all__ = [
-    'GRAPH_NODES', 'NodeProcess', 'format_value', 'node_command', 'ros_environment',
-    'start_graph',
+    'GRAPH_NODES', 'NodeProcess', 'format_value', 'node_command', 'node_marker',
+    'ros_environment', 'start_graph',
 ]
 
 GRAPH_NODES = ('plant_simulator', 'displacement_sensor', 'reference_generator',
@@ -94,6 +95,26 @@ def _reads_back(text):
         return False
 
 
+def node_marker(node):
+    """
+    Return the part of a node process's command line that names its node.
+
+    Parameters
+    ----------
+    node : str
+        Executable name, e.g. ``'plant_simulator'``.
+
+    Returns
+    -------
+    str
+        What the ``/proc/<pid>/cmdline`` of the process started by
+        :func:`node_command` contains (arguments joined by spaces), and no
+        other node's does.
+
+    """
+    return f'hvi_ros.nodes.entry_points {node} '
+
+
 def node_command(node, namespace='', parameters=None, params_files=(), remaps=(),
                  python_options=(), executor=None):
     """
@@ -127,7 +148,7 @@ def node_command(node, namespace='', parameters=None, params_files=(), remaps=()
         The command.
 
     """
-    command = [sys.executable, *python_options, '-m', f'hvi_ros.nodes.{node}']
+    command = [sys.executable, *python_options, '-m', 'hvi_ros.nodes.entry_points', node]
     if executor is not None:
         command += ['--executor', executor]
     command.append('--ros-args')
@@ -160,11 +181,14 @@ class NodeProcess:
         Name of the node the module runs, if not the module's (the managed
         variants run ``hybrid_controller`` from ``managed_hybrid_controller``),
         for the entries that make ``parameters`` override the files.
+    process_group : int, optional
+        Process group to start the process in; 0 starts a new one, named
+        after the process id (as a shell starts a job).
 
     """
 
     def __init__(self, node, env, namespace='', parameters=None, params_files=(), remaps=(),
-                 python_options=(), executor=None, node_name=None):
+                 python_options=(), executor=None, node_name=None, process_group=None):
         self.node = node
         self._folder = tempfile.TemporaryDirectory()
         params_files = list(params_files)
@@ -180,7 +204,7 @@ class NodeProcess:
         self._stdout = tempfile.TemporaryFile()
         self._stderr = tempfile.TemporaryFile()
         self._process = subprocess.Popen(self.command, env=dict(env), stdout=self._stdout,
-                                         stderr=self._stderr)
+                                         stderr=self._stderr, process_group=process_group)
 
     @property
     def pid(self):

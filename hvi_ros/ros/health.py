@@ -14,11 +14,16 @@ the loop does no work for it.
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from hvi_ros.ros.timing import steady_clock
+from hvi_ros.ros.usage import TopicSpec
 
-__all__ = ['DIAGNOSTICS_TOPIC', 'ERROR', 'HealthReporter', 'OK', 'WARN']
+__all__ = ['DIAGNOSTICS', 'DIAGNOSTICS_TOPIC', 'ERROR', 'HealthReporter', 'OK', 'WARN']
 
 DIAGNOSTICS_TOPIC = '/diagnostics'
 """Topic of the node health reports."""
+
+DIAGNOSTICS = TopicSpec('publishes', DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray',
+                        'Health report of the node every diagnostics_period_s [-]')
+"""The health report, as the help texts list it."""
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 """Levels of a report."""

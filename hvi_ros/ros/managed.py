@@ -52,10 +52,23 @@ from hvi_ros.ros.health import ERROR, HealthReporter, OK
 from hvi_ros.ros.parameters import (
     check_within_voltage_limits, INITIAL_VOLTAGE, ParameterError, ParamSpec, realtime_only_spec,
 )
+from hvi_ros.ros.usage import TopicSpec
 from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 
-__all__ = ['DEFAULT_FAULT_TIMEOUT_S', 'ManagedDrive', 'check_rest_voltage', 'managed_parameters',
+__all__ = ['DEFAULT_FAULT_TIMEOUT_S', 'LIFECYCLE_INTERFACES', 'ManagedDrive', 'check_rest_voltage',
+           'managed_parameters',
            'publish_paced']
+
+LIFECYCLE_INTERFACES = (
+    TopicSpec('serves', '~/change_state', 'lifecycle_msgs/srv/ChangeState',
+              'Run a transition: configure, activate, deactivate, cleanup, shutdown [-]'),
+    TopicSpec('serves', '~/get_state', 'lifecycle_msgs/srv/GetState', 'The current state [-]'),
+    TopicSpec('serves', '~/get_available_states, ~/get_available_transitions, '
+              '~/get_transition_graph', 'lifecycle_msgs/srv', 'The state machine [-]'),
+    TopicSpec('publishes', '~/transition_event', 'lifecycle_msgs/msg/TransitionEvent',
+              'Every transition [-]'),
+)
+"""The lifecycle services and topic of a managed node, as the help texts list them."""
 
 DEFAULT_FAULT_TIMEOUT_S = 0.5
 """Default time an input may stay lost or rejected while active [s]."""

@@ -14,7 +14,7 @@ A node lists its parameters as :class:`ParamSpec` entries and hands them to
 :class:`NodeParameters` declares every parameter with a
 ``ParameterDescriptor`` (description with the unit, ``FloatingPointRange``
 or ``IntegerRange``, ``read_only``, the accepted choices), checks the values
-given at start-up (raising :class:`~hvi_ros.ros.spin.ParameterError`),
+given at start-up (raising :class:`ParameterError`),
 and registers the callbacks: a pre-set callback turns integer values of
 double parameters into doubles, the on-set callback checks ranges and
 choices and then calls ``build`` on the candidate values (a ``ValueError``
@@ -38,6 +38,7 @@ services is stored as a double. Other types are rejected with a reason.
 from dataclasses import dataclass
 import math
 import numbers
+import re
 
 from hvi_ros.core.prediction import MAX_PREDICTION_HORIZON
 from hvi_ros.core.presets import PAPER_TEST
@@ -84,6 +85,9 @@ class ParameterError(Exception):
     def __init__(self, reason, logger_name='hvi_ros'):
         super().__init__(' '.join(str(reason).split()))
         self.logger_name = logger_name
+
+
+_UNIT = re.compile(r'\[([^\[\]]*)\]')
 
 
 def _kind(default):
@@ -149,6 +153,12 @@ class ParamSpec:
     def kind(self):
         """ROS type: ``'double'``, ``'integer'``, ``'bool'``, ``'string'`` or an array kind."""
         return _kind(self.default)
+
+    @property
+    def unit(self):
+        """Return the unit: what the description has in brackets, e.g. ``'V'``."""
+        match = _UNIT.search(self.description)
+        return match.group(1) if match else ''
 
     @property
     def declared_default(self):

@@ -1,107 +1,209 @@
 """
-Entry-point plumbing shared by the nodes: initialise, spin, shut down.
+Entry-point plumbing shared by the node executables: help, start, spin, stop.
 
-A node's ``main`` returns an exit code: 0 after Ctrl-C (SIGINT), SIGTERM or
-an external shutdown, with no traceback; 1 with one error line when the
-parameters given at start-up are refused, or when the command line is (an
-unknown ``--executor``, or rcl cannot parse it: a parameter file that is
-missing or not valid YAML).
+:func:`run_nodes` (and :func:`run_node` for one node) serves every node's
+``main`` and returns the exit code:
+
+* ``-h`` / ``--help``: the node's usage, parameters and topics, exit 0,
+  without initialising ROS;
+* 0 after a requested stop: SIGINT or SIGTERM, any number of them at any
+  moment (see :mod:`hvi_ros.ros.shutdown`), or a node's own
+  ``STOP.request()`` when it is done; a node then sets ``exit_code`` if it
+  ended with a failure;
+* 1 with one error line when the command line is refused (an unknown
+  ``--executor``; a parameter file that is missing or not valid YAML,
+  checked before rcl sees it, so that rcl adds no line of its own) or the
+  start-up parameters are;
+* 2 with one error line for an argument that is neither ROS's, nor
+  ``--executor``, nor help;
+* 1 with the traceback after any other error, also one raised while the
+  nodes are torn down.
 
 The nodes spin on the executor that ``--executor`` chooses
-(:mod:`hvi_ros.ros.executors`), and their kernels run as Python: numba
-would double a node's memory and start-up time for a few microseconds per
-message (:mod:`hvi_ros.core._jit`).
+(:mod:`hvi_ros.ros.executors`) unless the node's ``main`` gives its own,
+and their kernels run as Python: numba would double a node's memory and
+start-up time for a few microseconds per message (:mod:`hvi_ros.core._jit`).
 """
 
 import re
 import sys
+import traceback
 
 from hvi_ros.core._jit import use_python_kernels
 from hvi_ros.ros.executors import make_executor, spin_until_shutdown, take_executor_option
 from hvi_ros.ros.parameters import ParameterError
+from hvi_ros.ros.shutdown import (
+    ignore_stop_signals, install_stop_handlers, STOP, StopInterrupt,
+)
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.logging import get_logger
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
 
-__all__ = ['run_node', 'run_nodes']
+__all__ = ['HELP_FLAGS', 'run_node', 'run_nodes']
+
+HELP_FLAGS = ('-h', '--help')
+"""Arguments that ask for the help text."""
+
+_LOGGER = 'hvi_ros'
 
 
-def run_node(factory, args=None):
+def _one_line(error):
+    # rcl appends the C source locations (', at file.c:123'): not for users.
+    return re.sub(r'\s*,? at \S+:\d+', '', ' '.join(str(error).split()))
+
+
+class _Run:
+    """What one run has built so far, for its teardown."""
+
+    def __init__(self):
+        self.nodes = []
+        self.executor = None
+
+    def tear_down(self):
+        """Shut the executor down, destroy the nodes and shut rclpy down; True if clean."""
+        clean = True
+        try:
+            if self.executor is not None:
+                self.executor.shutdown()
+        except Exception:  # Reported as the error it is; the nodes still go.
+            clean = _report_teardown_error()
+        for node in self.nodes:
+            try:
+                node.destroy_node()
+            except Exception:  # As above, and the other nodes still go.
+                clean = _report_teardown_error()
+        rclpy.try_shutdown()
+        return clean
+
+    @property
+    def exit_code(self):
+        """Return the first non-zero ``exit_code`` a node set, else 0."""
+        return next((code for code in (getattr(node, 'exit_code', 0) for node in self.nodes)
+                     if code), 0)
+
+
+def _report_teardown_error():
+    if not STOP.interrupted:  # else it is the interrupted start-up's
+        traceback.print_exc()
+    return False
+
+
+def run_node(factory, args=None, usage=None, executor_factory=None):
     """
-    Run one node until shutdown and return the process exit code.
+    Run one node until it is asked to stop and return the process exit code.
 
     Parameters
     ----------
     factory : callable
         Builds the node, with no arguments; may raise
-        :class:`ParameterError`.
+        :class:`~hvi_ros.ros.parameters.ParameterError`.
     args : list of str, optional
         The command line, program name first; defaults to ``sys.argv``.
+    usage : str, optional
+        Help text for ``-h`` / ``--help`` (:func:`hvi_ros.ros.usage.format_usage`).
+    executor_factory : callable, optional
+        Returns the executor, instead of the one ``--executor`` chooses.
 
     Returns
     -------
     int
-        0 on a clean shutdown, 1 if the command line or the start-up
-        parameters were refused.
+        The exit code, see the module notes.
 
     """
-    return run_nodes([factory], args)
+    return run_nodes([factory], args, usage, executor_factory)
 
 
-def run_nodes(factories, args=None):
+def run_nodes(factories, args=None, usage=None, executor_factory=None):
     """
-    Run nodes in this process, on one executor, until shutdown.
+    Run nodes in this process, on one executor, until a stop is asked.
 
     Parameters
     ----------
     factories : sequence of callable
         Each builds one node, with no arguments; may raise
-        :class:`ParameterError`. The nodes are built in order.
+        :class:`~hvi_ros.ros.parameters.ParameterError`. The nodes are
+        built in order; each may have an ``exit_code`` attribute, returned
+        after a requested stop.
     args : list of str, optional
         The command line, program name first; defaults to ``sys.argv``.
+    usage : str, optional
+        Help text for ``-h`` / ``--help``.
+    executor_factory : callable, optional
+        Returns the executor, instead of the one ``--executor`` chooses.
 
     Returns
     -------
     int
-        As :func:`run_node`.
+        The exit code, see the module notes.
 
     """
+    run = _Run()
+    try:
+        try:
+            code = _start_and_spin(run, factories, args, usage, executor_factory)
+        finally:
+            STOP.interrupts = False
+    except StopInterrupt:  # a signal during the start-up
+        code = 0
+    try:
+        if not run.tear_down() and not STOP.interrupted:
+            code = 1
+    finally:
+        ignore_stop_signals()
+    return code or run.exit_code
+
+
+def _start_and_spin(run, factories, args, usage, executor_factory):
+    stop = install_stop_handlers()
     try:
         executor_name, args = take_executor_option(sys.argv if args is None else args)
-        rclpy.init(args=args)
+        own_args = remove_ros_args(args)[1:]
     except ValueError as error:
-        get_logger('hvi_ros').error(f'invalid command line: {error}')
+        get_logger(_LOGGER).error(f'invalid command line: {error}')
         return 1
     except rclpy_implementation.RCLError as error:
-        # rcl appends the C source locations (', at file.c:123'): not for users.
-        reason = re.sub(r'\s*,? at \S+:\d+', '', ' '.join(str(error).split()))
-        get_logger('hvi_ros').error(f'invalid command line: {reason}')
+        get_logger(_LOGGER).error(f'invalid command line: {_one_line(error)}')
+        return 1
+    if usage is not None and any(arg in HELP_FLAGS for arg in own_args):
+        sys.stdout.write(usage)
+        return 0
+    if own_args:
+        get_logger(_LOGGER).error(
+            f'unrecognized arguments: {" ".join(own_args)} (ROS arguments go after '
+            '--ros-args; -h for help)')
+        return 2
+    if stop.requested:
+        return 0
+    # rclpy's signal handlers would shut the context down under the nodes
+    # and raise KeyboardInterrupt during the teardown: the stop request
+    # stands in for them.
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except rclpy_implementation.RCLError as error:
+        get_logger(_LOGGER).error(f'cannot initialise ROS: {_one_line(error)}')
         return 1
     use_python_kernels()
-    nodes = []
-    executor = None
     try:
         for factory in factories:
-            nodes.append(factory())
-        executor = make_executor(executor_name)
-        for node in nodes:
-            executor.add_node(node)
-        spin_until_shutdown(executor, rclpy.get_default_context())
-    except ParameterError as error:
-        get_logger(error.logger_name).error(f'invalid parameters: {error}')
+            run.nodes.append(factory())
+        run.executor = (executor_factory or (lambda: make_executor(executor_name)))()
+        for node in run.nodes:
+            run.executor.add_node(node)
+        # From here on a signal only sets the request, which the spin checks.
+        stop.interrupts = False
+        spin_until_shutdown(run.executor, rclpy.get_default_context(),
+                            lambda: stop.requested)
+    except ExternalShutdownException:
+        pass  # the context was shut down from outside: a stop like any other
+    except Exception as error:
+        if stop.interrupted:
+            return 0  # the error of the start-up code that a stop signal interrupted
+        if isinstance(error, ParameterError):
+            get_logger(error.logger_name).error(f'invalid parameters: {error}')
+        else:  # a real failure: its traceback, and a failed exit
+            traceback.print_exc()
         return 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        # A signal during start-up shuts the context down under the
-        # constructor, whose next ROS call then fails: that is a clean exit.
-        if rclpy.ok():
-            raise
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
     return 0

@@ -23,12 +23,13 @@ does: ``use_sim_time`` does not change the rate) and judges the age of its
 inputs on the same clock; no node publishes ``/clock``.
 """
 
+from hvi_ros.ros.usage import TopicSpec
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 
 __all__ = [
-    'CLOCK_TOPIC', 'TIME_MODES', 'clock_seconds', 'follow_sim_time', 'steady_clock',
-    'step_time_ns',
+    'CLOCK_TOPIC', 'FOLLOWED_CLOCK', 'TIME_MODES', 'clock_seconds', 'follow_sim_time',
+    'steady_clock', 'step_time_ns',
 ]
 
 TIME_MODES = ('lockstep', 'realtime')
@@ -36,6 +37,11 @@ TIME_MODES = ('lockstep', 'realtime')
 
 CLOCK_TOPIC = '/clock'
 """Topic of the simulated time; remappable, see the module notes."""
+
+FOLLOWED_CLOCK = TopicSpec('subscribes', CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock',
+                           'Lockstep with follow_clock: the simulated time the node clock '
+                           'follows (use_sim_time) [s]')
+"""The ``/clock`` subscription of :func:`follow_sim_time`, as the help texts list it."""
 
 _NS_PER_S = 1_000_000_000
 

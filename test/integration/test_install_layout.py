@@ -10,18 +10,13 @@ import shutil
 import subprocess
 import sys
 
+from hvi_ros.nodes.entry_points import NODE_EXECUTABLES
 import pytest
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = 'hvi_ros'
 
 # One executable per node, named after it, plus the command-line tools.
-NODES = [
-    'plant_simulator', 'displacement_sensor', 'reference_generator',
-    'feedforward_compensator', 'hybrid_controller', 'identification',
-    'bag_recorder', 'bag_player', 'managed_feedforward_compensator', 'managed_hybrid_controller',
-    'payload_simulator', 'isolation_controller',
-]
 TOOLS = ['hvi-identify', 'hvi-experiment', 'hvi-isolation']
 
 
@@ -74,7 +69,7 @@ def install_base(tmp_path_factory):
     return work / 'install'
 
 
-@pytest.mark.parametrize('executable', NODES + TOOLS)
+@pytest.mark.parametrize('executable', [*NODE_EXECUTABLES, *TOOLS])
 def test_executable_is_installed_where_ros2_run_looks(install_base, executable):
     """``ros2 run hvi_ros <name>`` finds an executable in lib/hvi_ros."""
     path = install_base / 'lib' / PACKAGE / executable

@@ -73,7 +73,7 @@ def test_unsafe_changes_are_refused_and_the_running_values_stay(nodes, node, cha
 
 
 def _one_error_line(log):
-    lines = [line for line in log.splitlines() if line.strip() and '[rcl]' not in line]
+    lines = [line for line in log.splitlines() if line.strip()]
     assert 'Traceback' not in log, log
     assert len(lines) == 1, log
     return lines[0]
@@ -87,7 +87,7 @@ def _one_error_line(log):
     ('/**:\n  ros__parameters:\n    realtime_priority: 100\n', 'realtime_priority'),
 ])
 def test_bad_params_files_end_with_one_line_and_exit_1(tmp_path, text, words):
-    """Not YAML (rcl's error), a wrong type, an unknown choice or text: exit 1, no traceback."""
+    """Not YAML (rcl's reason, no rcl line of its own), a wrong type, an unknown choice or text."""
     path = tmp_path / 'bad.yaml'
     path.write_text(text)
     process = NodeProcess('hybrid_controller', ros_environment(DOMAIN_ID),

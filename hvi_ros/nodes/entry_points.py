@@ -1,0 +1,86 @@
+"""
+Console entry points of the node executables: stop handlers first, then the node.
+
+``ros2 run hvi_ros <node>`` (and ``ros2 launch``) runs one of the functions
+below. Each installs the stop handlers of :mod:`hvi_ros.ros.shutdown`
+before it imports its node's module (numpy, rclpy and the compiled kernels
+take a second or more to load), so that a Ctrl-C during the start-up ends
+the process at once and as cleanly as one while it spins. ``python -m
+hvi_ros.nodes.entry_points <node> [arguments]`` does the same; the test
+harness starts its node processes that way.
+"""
+
+import importlib
+import sys
+
+from hvi_ros.ros.shutdown import ignore_stop_signals, install_stop_handlers, STOP
+
+__all__ = ['NODE_EXECUTABLES', 'run']
+
+NODE_EXECUTABLES = (
+    'plant_simulator', 'displacement_sensor', 'reference_generator', 'feedforward_compensator',
+    'hybrid_controller', 'identification', 'bag_recorder', 'bag_player',
+    'managed_feedforward_compensator', 'managed_hybrid_controller', 'payload_simulator',
+    'isolation_controller',
+)
+"""The node executables, each the module of the same name in :mod:`hvi_ros.nodes`."""
+
+
+def run(node, args=None):
+    """
+    Run one node executable and return its exit code.
+
+    Parameters
+    ----------
+    node : str
+        One of :data:`NODE_EXECUTABLES`.
+    args : list of str, optional
+        The command line, program name first; defaults to ``sys.argv``.
+
+    Returns
+    -------
+    int
+        The node's exit code (:func:`hvi_ros.ros.spin.run_node`).
+
+    """
+    try:
+        install_stop_handlers()
+        module = importlib.import_module(f'hvi_ros.nodes.{node}')
+    except BaseException:
+        # A stop signal during the imports, as such or as the error of the
+        # import it interrupted: a clean stop.
+        if not STOP.interrupted:
+            raise
+        ignore_stop_signals()
+        return 0
+    return module.main(args)
+
+
+def _entry_point(node):
+    def main():
+        return run(node)
+
+    main.__name__ = main.__qualname__ = node
+    main.__doc__ = f'Run the {node} node; the console script of that name.'
+    return main
+
+
+plant_simulator = _entry_point('plant_simulator')
+displacement_sensor = _entry_point('displacement_sensor')
+reference_generator = _entry_point('reference_generator')
+feedforward_compensator = _entry_point('feedforward_compensator')
+hybrid_controller = _entry_point('hybrid_controller')
+identification = _entry_point('identification')
+bag_recorder = _entry_point('bag_recorder')
+bag_player = _entry_point('bag_player')
+managed_feedforward_compensator = _entry_point('managed_feedforward_compensator')
+managed_hybrid_controller = _entry_point('managed_hybrid_controller')
+payload_simulator = _entry_point('payload_simulator')
+isolation_controller = _entry_point('isolation_controller')
+
+
+if __name__ == '__main__':
+    if len(sys.argv) < 2 or sys.argv[1] not in NODE_EXECUTABLES:
+        sys.exit(f'usage: python -m hvi_ros.nodes.entry_points {{{",".join(NODE_EXECUTABLES)}}} '
+                 '[arguments]')
+    sys.exit(run(sys.argv[1], [sys.argv[0]] + sys.argv[2:]))

@@ -1,0 +1,129 @@
+"""
+The ``--help`` text of the node executables: usage, parameters and topics.
+
+Every node module lists its parameters (:class:`~hvi_ros.ros.parameters.ParamSpec`)
+and its topics and services (:class:`TopicSpec`); :func:`format_usage` turns
+the two tables and the module's docstring into the text that ``ros2 run
+hvi_ros <node> --help`` prints, so the help cannot drift from what the node
+declares.
+"""
+
+from dataclasses import dataclass
+import textwrap
+
+from hvi_ros.ros.graph_processes import format_value
+
+__all__ = [
+    'DIRECTIONS', 'FLOAT64', 'TopicSpec', 'format_usage', 'module_summary',
+]
+
+DIRECTIONS = ('subscribes', 'publishes', 'serves', 'calls')
+"""What a node does with a topic (the first two) or a service (the last two)."""
+
+FLOAT64 = 'std_msgs/msg/Float64'
+"""The message type of every loop topic."""
+
+_WIDTH = 79
+_INDENT = ' ' * 6
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    """
+    One topic or service of a node.
+
+    Parameters
+    ----------
+    direction : str
+        One of :data:`DIRECTIONS`.
+    name : str
+        Name as the node uses it (relative names take the namespace).
+    interface : str
+        Message or service type, e.g. :data:`FLOAT64`.
+    description : str
+        What it carries, with the unit in brackets, and when it exists.
+
+    """
+
+    direction: str
+    name: str
+    interface: str
+    description: str
+
+
+def module_summary(docstring):
+    """
+    Return the first paragraph of a module docstring as one line.
+
+    Parameters
+    ----------
+    docstring : str
+        The docstring.
+
+    Returns
+    -------
+    str
+        Its summary.
+
+    """
+    return ' '.join(docstring.strip().split('\n\n')[0].split())
+
+
+def _wrapped(text, indent=_INDENT):
+    return textwrap.wrap(text, _WIDTH, initial_indent=indent, subsequent_indent=indent,
+                         break_on_hyphens=False)
+
+
+def _parameter_lines(spec):
+    notes = [' '.join(spec.description.split())]
+    if spec.read_only:
+        notes.append('read-only')
+    if spec.choices:
+        notes.append('one of ' + ', '.join(spec.choices))
+    default = format_value(spec.default) if spec.default != '' else "''"
+    return [f'  {spec.name} ({spec.kind}, {spec.unit}) = {default}'] + _wrapped('; '.join(notes))
+
+
+def format_usage(executable, docstring, parameters, topics, notes=()):
+    """
+    Return the help text of a node executable.
+
+    Parameters
+    ----------
+    executable : str
+        Its name, e.g. ``'hybrid_controller'``.
+    docstring : str
+        Its module's docstring, whose first paragraph says what it does.
+    parameters : sequence of ParamSpec
+        Its parameters.
+    topics : sequence of TopicSpec
+        Its topics and services.
+    notes : sequence of str, optional
+        Further paragraphs, e.g. about parameters declared outside the table.
+
+    Returns
+    -------
+    str
+        The text, ending with a newline.
+
+    """
+    lines = [
+        f'usage: ros2 run hvi_ros {executable} [-h] [--ros-args [-p NAME:=VALUE] '
+        '[--params-file FILE] [-r FROM:=TO] ...]',
+        '',
+        *textwrap.wrap(module_summary(docstring), _WIDTH),
+        '',
+        '-h, --help: print this text and exit. ROS arguments come after --ros-args;',
+        'a -p after a --params-file of the package overrides the file.',
+        '',
+        'parameters (name (type, unit) = default; description):',
+    ]
+    for spec in parameters:
+        lines += _parameter_lines(spec)
+    lines += ['', 'topics and services:']
+    for topic in topics:
+        lines.append(f'  {topic.direction} {topic.name} ({topic.interface})')
+        lines += _wrapped(' '.join(topic.description.split()))
+    for note in notes:
+        lines += [''] + textwrap.wrap(' '.join(note.split()), _WIDTH)
+    return '\n'.join(lines) + '\n'

@@ -1,0 +1,56 @@
+"""
+``--help`` of every node executable, and arguments that are neither ROS's nor help.
+
+The executables run as their console scripts do (``python -m
+hvi_ros.nodes.entry_points <node>``) in an empty working folder: help must
+print the usage, every parameter with its type, unit and default, and every
+topic, exit 0, and touch nothing (no ROS log line, no bag folder).
+"""
+
+import importlib
+import subprocess
+import sys
+
+from hvi_ros.nodes.entry_points import NODE_EXECUTABLES
+from hvi_ros.ros.graph_processes import format_value, ros_environment
+from hvi_ros.ros.spin import HELP_FLAGS
+import pytest
+from ros_test_env import module_domain_id, scaled
+
+DOMAIN_ID = module_domain_id(__file__)
+TIMEOUT = scaled(60.0)
+
+
+def _run(tmp_path, executable, *arguments):
+    return subprocess.run([sys.executable, '-m', 'hvi_ros.nodes.entry_points', executable,
+                           *arguments], cwd=tmp_path, env=ros_environment(DOMAIN_ID),
+                          capture_output=True, text=True, timeout=TIMEOUT)
+
+
+@pytest.mark.parametrize('flag', HELP_FLAGS)
+@pytest.mark.parametrize('executable', NODE_EXECUTABLES)
+def test_help_lists_usage_parameters_and_topics_and_exits_0(tmp_path, executable, flag):
+    """Usage line, each parameter as ``name (type, unit) = default``, each topic."""
+    result = _run(tmp_path, executable, flag, '--ros-args', '-p', 'use_sim_time:=true')
+    assert result.returncode == 0, result.stderr
+    assert result.stderr == ''
+    assert list(tmp_path.iterdir()) == [], 'help must not record, write or create anything'
+    text = result.stdout
+    assert text.startswith(f'usage: ros2 run hvi_ros {executable} [-h] [--ros-args')
+    module = importlib.import_module(f'hvi_ros.nodes.{executable}')
+    for spec in getattr(module, 'MANAGED_PARAMETERS', module.PARAMETERS):
+        default = format_value(spec.default) if spec.default != '' else "''"
+        assert f'\n  {spec.name} ({spec.kind}, {spec.unit}) = {default}\n' in text
+        assert spec.unit, f'{executable}.{spec.name} has no unit in its description'
+    for topic in getattr(module, 'MANAGED_TOPICS', module.TOPICS):
+        assert f'\n  {topic.direction} {topic.name} ({topic.interface})\n' in text
+
+
+@pytest.mark.parametrize('arguments', [['--verbose'], ['bag.mcap', '--ros-args', '-p', 'x:=1']])
+def test_arguments_outside_ros_args_are_a_usage_error(tmp_path, arguments):
+    """Exit 2 with one line that names them, without starting the node."""
+    result = _run(tmp_path, 'bag_recorder', *arguments)
+    assert result.returncode == 2
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and 'unrecognized arguments: ' + arguments[0] in lines[0], lines
+    assert list(tmp_path.iterdir()) == []

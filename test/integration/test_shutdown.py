@@ -1,0 +1,235 @@
+"""
+Stopping the node executables: Ctrl-C of a terminal and of ``ros2 launch``, at any moment.
+
+A terminal's Ctrl-C sends SIGINT to the whole process group; ``ros2
+launch`` then forwards SIGINT to each node and escalates to SIGTERM. The
+tests start the executables as the console scripts do (``python -m
+hvi_ros.nodes.entry_points``), with SIGINT at its default disposition as a
+terminal leaves it, and send those signals by hand: once the lockstep loop
+runs, and in a storm that starts as soon as a process has its handlers,
+so that signals land during the imports, the start-up, the spinning and
+the teardown. Every node must end with status 0 and no traceback.
+test_launch_file.py interrupts the launch file itself where ``launch`` is
+installed.
+
+A real error, in contrast, must end the process with a non-zero status
+and its traceback: a callback that raises, and a teardown that raises
+after a requested stop.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+from hvi_ros.bags import Float64BagWriter
+from hvi_ros.nodes.entry_points import NODE_EXECUTABLES
+from hvi_ros.ros.graph_processes import GRAPH_NODES, ros_environment
+from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
+import pytest
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from ros_test_env import module_domain_id, scaled
+
+DOMAIN_ID = module_domain_id(__file__)
+START_TIMEOUT = scaled(60.0)
+STOP_TIMEOUT = scaled(30.0)
+STORM_PERIOD_S = 0.02
+
+
+@pytest.fixture
+def env():
+    """Return the environment of the node processes."""
+    return ros_environment(DOMAIN_ID)
+
+
+def _signal_mask(pid, field):
+    with open(f'/proc/{pid}/status') as status:
+        for line in status:
+            if line.startswith(field + ':'):
+                return int(line.split()[1], 16)
+    raise AssertionError(f'no {field} in /proc/{pid}/status')
+
+
+def _catches(pid, number):
+    try:
+        return bool(_signal_mask(pid, 'SigCgt') >> (number - 1) & 1)
+    except FileNotFoundError:  # the process has ended already
+        return False
+
+
+def _assert_default_sigint(process):
+    assert not _signal_mask(process.pid, 'SigIgn') >> (signal.SIGINT - 1) & 1, (
+        f'{process.node} started with SIGINT ignored: the test would prove nothing')
+
+
+def _wait_until(condition, timeout):
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
+
+
+def _send(pid, number):
+    try:
+        os.kill(pid, number)
+    except ProcessLookupError:  # ended meanwhile
+        pass
+
+
+def _assert_clean(processes):
+    codes = {process.node: process.wait(STOP_TIMEOUT) for process in processes}
+    logs = '\n'.join(f'--- {process.node} (exit {codes[process.node]})\n'
+                     f'{process.stderr()[-3000:]}' for process in processes)
+    assert all(code == 0 for code in codes.values()), logs
+    assert 'Traceback' not in logs and 'KeyboardInterrupt' not in logs, logs
+
+
+@pytest.fixture
+def small_bag(tmp_path):
+    """Return a bag of two Float64 topics, for the player and the identification."""
+    path = tmp_path / 'small'
+    with Float64BagWriter(path, ['drive_voltage', 'measured_displacement']) as writer:
+        for k in range(200):
+            writer.write('drive_voltage', k * 1_000_000, 15.0 + 0.1 * k)
+            writer.write('measured_displacement', k * 1_000_000 + 1, 4e-6 + 1e-8 * k)
+    return path
+
+
+def _parameters(node, tmp_path, bag):
+    if node == 'bag_recorder':
+        return {'output': str(tmp_path / f'storm_{time.monotonic_ns()}')}
+    if node == 'bag_player':
+        return {'bag_path': str(bag), 'loop': True}
+    if node == 'identification':
+        return {'identify_on_start': False}
+    return None
+
+
+def test_ctrl_c_and_forwarded_signals_end_a_running_graph_cleanly(
+        env, context, start_process, terminal_signals, tmp_path):
+    """Group SIGINT, then SIGINT and SIGTERM to each node, several times: all exit 0."""
+    recorder = TopicRecorder(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(recorder)
+    drives = recorder.record('drive_voltage')
+    first = start_process(GRAPH_NODES[0], env, process_group=0)
+    processes = [first] + [start_process(node, env, process_group=first.pid)
+                           for node in GRAPH_NODES[1:]]
+    processes.append(start_process('bag_recorder', env, process_group=first.pid, parameters={
+        'output': str(tmp_path / 'run'), 'use_sim_time': True}))
+    try:
+        for process in processes:
+            _assert_default_sigint(process)
+        running = spin_until(executor, lambda: len(drives) >= 200 or any(
+            process.returncode is not None for process in processes), START_TIMEOUT)
+        assert running and all(process.returncode is None for process in processes), (
+            '\n'.join(process.stderr()[-1500:] for process in processes))
+        os.killpg(first.pid, signal.SIGINT)  # the terminal's Ctrl-C
+        for number in (signal.SIGINT, signal.SIGINT, signal.SIGTERM, signal.SIGINT):
+            for process in processes:  # what launch forwards, and a user's impatience
+                _send(process.pid, number)
+            time.sleep(0.05)
+        _assert_clean(processes)
+    finally:
+        executor.remove_node(recorder)
+        recorder.destroy_node()
+
+
+@pytest.mark.parametrize('when', ['starting', 'running'])
+def test_signal_storm_ends_every_executable_cleanly(
+        env, context, start_process, terminal_signals, tmp_path, small_bag, when):
+    """
+    SIGINT and SIGTERM every 20 ms, from the start-up or once every node is up.
+
+    ``starting``: from the moment a process has its stop handlers, so the
+    storm hits the imports and the start-up; ``running``: once every node
+    shows in the ROS graph. Either way it goes on through the teardown.
+    """
+    # A namespace each: the managed variants have the names of the unmanaged nodes.
+    processes = [start_process(node, env, namespace=f'/storm_{node}',
+                               parameters=_parameters(node, tmp_path, small_bag))
+                 for node in NODE_EXECUTABLES]
+    for process in processes:
+        _assert_default_sigint(process)
+        assert _wait_until(lambda: process.returncode is not None
+                           or _catches(process.pid, signal.SIGTERM), START_TIMEOUT), (
+            f'{process.node} never installed its stop handlers')
+    if when == 'running':
+        probe = Node('shutdown_probe', context=context)
+        try:
+            def namespaces():
+                return {namespace for _, namespace in probe.get_node_names_and_namespaces()}
+
+            expected = {f'/storm_{node}' for node in NODE_EXECUTABLES}
+            assert _wait_until(lambda: expected <= namespaces(), START_TIMEOUT), (
+                f'nodes up in: {sorted(namespaces())}')
+        finally:
+            probe.destroy_node()
+    numbers = (signal.SIGINT, signal.SIGINT, signal.SIGTERM)
+    deadline = time.monotonic() + STOP_TIMEOUT
+    sent = 0
+    while any(process.returncode is None for process in processes):
+        assert time.monotonic() < deadline, 'a process did not stop'
+        for process in processes:
+            if process.returncode is None:
+                _send(process.pid, numbers[sent % len(numbers)])
+        sent += 1
+        time.sleep(STORM_PERIOD_S)
+    _assert_clean(processes)
+
+
+def _run_python(code, env, stop_after_s=None):
+    """Run a Python program that uses run_node; return (exit code, stderr)."""
+    process = subprocess.Popen([sys.executable, '-c', textwrap.dedent(code)], env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if stop_after_s is not None:
+        assert _wait_until(lambda: _catches(process.pid, signal.SIGTERM), START_TIMEOUT)
+        time.sleep(stop_after_s)
+        process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=STOP_TIMEOUT)
+    return process.returncode, stderr
+
+
+def test_an_error_in_a_callback_ends_the_process_with_status_1_and_its_traceback(env):
+    """An exception in a callback is a failure, not a stop."""
+    code, stderr = _run_python("""
+        from hvi_ros.ros.spin import run_node
+        from rclpy.node import Node
+
+        class Failing(Node):
+            def __init__(self):
+                super().__init__('failing')
+                self.create_timer(0.05, self.fail)
+
+            def fail(self):
+                raise ValueError('broken callback')
+
+        raise SystemExit(run_node(Failing, ['failing']))
+        """, env)
+    assert code == 1, stderr
+    assert 'Traceback' in stderr and 'ValueError: broken callback' in stderr
+
+
+def test_an_error_during_the_teardown_after_ctrl_c_is_reported_as_a_failure(env):
+    """A requested stop whose teardown raises ends with status 1, not 0."""
+    code, stderr = _run_python("""
+        from hvi_ros.ros.spin import run_node
+        from rclpy.node import Node
+
+        class BrokenTeardown(Node):
+            def __init__(self):
+                super().__init__('broken_teardown')
+
+            def destroy_node(self):
+                super().destroy_node()
+                raise OSError('could not close')
+
+        raise SystemExit(run_node(BrokenTeardown, ['broken_teardown']))
+        """, env, stop_after_s=0.5)
+    assert code == 1, stderr
+    assert 'OSError: could not close' in stderr
