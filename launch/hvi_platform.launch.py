@@ -13,9 +13,11 @@ platform's common parameter file, then the leg's own (its stack and its
 identified model).
 
 The managed nodes are brought to active by lifecycle events, leg by leg:
-the compensator is configured at start and activated once inactive; the
+the compensator is configured at start and activated once configured; the
 controller is configured once its compensator is active, then activated.
-So a controller never runs without its feedforward.
+So a controller never runs without its feedforward. The events fire on
+those transitions only: a node deactivated later (``ros2 lifecycle set
+/leg_b/hybrid_controller deactivate``) stays inactive.
 
 Launch arguments:
 
@@ -55,9 +57,11 @@ def _change(node, transition):
                                        transition_id=transition))
 
 
-def _when(node, goal_state, *entities):
-    return RegisterEventHandler(OnStateTransition(target_lifecycle_node=node,
-                                                  goal_state=goal_state, entities=list(entities)))
+def _when(node, start_state, goal_state, *entities):
+    # Matched on the transition too, so a later deactivation does not re-activate.
+    return RegisterEventHandler(OnStateTransition(
+        target_lifecycle_node=node, start_state=start_state, goal_state=goal_state,
+        entities=list(entities)))
 
 
 def _leg(platform, leg, setpoints):
@@ -72,9 +76,12 @@ def _leg(platform, leg, setpoints):
         actions.append(node)
     compensator, controller = managed['feedforward_compensator'], managed['hybrid_controller']
     return actions + [
-        _when(compensator, 'inactive', _change(compensator, Transition.TRANSITION_ACTIVATE)),
-        _when(compensator, 'active', _change(controller, Transition.TRANSITION_CONFIGURE)),
-        _when(controller, 'inactive', _change(controller, Transition.TRANSITION_ACTIVATE)),
+        _when(compensator, 'configuring', 'inactive',
+              _change(compensator, Transition.TRANSITION_ACTIVATE)),
+        _when(compensator, 'activating', 'active',
+              _change(controller, Transition.TRANSITION_CONFIGURE)),
+        _when(controller, 'configuring', 'inactive',
+              _change(controller, Transition.TRANSITION_ACTIVATE)),
         _change(compensator, Transition.TRANSITION_CONFIGURE),
     ]
 
