@@ -8,6 +8,7 @@ them
 module's own ROS domain.
 """
 
+import ast
 from pathlib import Path
 
 from hvi_ros.nodes.managed_feedforward_compensator import ManagedFeedforwardCompensator
@@ -129,3 +130,30 @@ def test_each_legs_managed_nodes_get_its_own_model_and_configure(leg_node, leg):
     assert {key: compensator._node_parameters.values[key] for key in model} == model
     assert controller._node_parameters.values['k_v'] == model['k_v']
     assert controller._node_parameters.values['sample_rate_hz'] == 100.0
+
+
+def _launch_tree():
+    return ast.parse((CONFIG.parent / 'launch' / 'hvi_platform.launch.py').read_text())
+
+
+def test_the_platform_launch_file_declares_its_arguments():
+    # It cannot run here (no launch package): checked by its syntax tree, and
+    # with the real `ros2 launch` on a Jazzy machine.
+    tree = _launch_tree()
+    declared = [node.args[0].value for node in ast.walk(tree)
+                if isinstance(node, ast.Call) and getattr(node.func, 'id', '') ==
+                'DeclareLaunchArgument']
+    assert declared == ['platform_file', 'outer_loop', 'record', 'bag']
+    functions = {node.name for node in ast.walk(tree) if isinstance(node, ast.FunctionDef)}
+    assert 'generate_launch_description' in functions
+
+
+def test_the_platform_launch_file_brings_each_compensator_up_before_its_controller():
+    calls = [node for node in ast.walk(_launch_tree()) if isinstance(node, ast.Call)
+             and getattr(node.func, 'id', '') == '_when']
+    steps = [(call.args[0].id, call.args[1].value, call.args[2].value,
+              call.args[3].args[0].id, call.args[3].args[1].attr) for call in calls]
+    assert steps == [
+        ('compensator', 'configuring', 'inactive', 'compensator', 'TRANSITION_ACTIVATE'),
+        ('compensator', 'activating', 'active', 'controller', 'TRANSITION_CONFIGURE'),
+        ('controller', 'configuring', 'inactive', 'controller', 'TRANSITION_ACTIVATE')]
