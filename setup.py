@@ -19,6 +19,7 @@ NODES = (
     'managed_hybrid_controller',
     'payload_simulator',
     'isolation_controller',
+    'one_process',
 )
 
 setup(

@@ -1,13 +1,22 @@
 """
 Launch the simulated hvi_ros loop: plant, sensor, reference, feedforward, controller.
 
-It takes two launch arguments:
+Launch arguments:
 
 * ``params_file``: parameter file for every node; defaults to the package's
   ``config/hvi_sim.yaml`` (the built-in defaults: lockstep, the paper's test
   on the calibrated plant, inverse feedforward, hybrid control). Its keys
   are ``/**/<node>``, so they match in any namespace.
 * ``namespace``: namespace of the whole graph; empty by default.
+* ``one_process`` (``false``): ``true`` runs the five nodes in one process
+  on one executor (the ``one_process`` executable), with the same names,
+  parameters and topics.
+* ``executor`` (``events``): the executor of every node process,
+  ``events`` or ``single_threaded``.
+* ``time_mode`` and ``sample_rate_hz`` (empty: as the parameter file
+  says): set on every node by a second parameter file with the same
+  ``/**/<node>`` keys, so they win, e.g. ``time_mode:=realtime
+  sample_rate_hz:=1000.0`` for the loop in real time.
 
 In lockstep the plant simulator publishes the simulated time. Every node's
 ``/clock`` is remapped to the relative name ``clock``, which stays ``/clock``
@@ -16,17 +25,45 @@ graphs in one ROS domain (``namespace:=a`` and ``namespace:=b``) do not mix
 their clocks. A tool that should follow the simulated time of a namespaced
 graph needs the same remapping (``-r /clock:=<namespace>/clock``).
 
-Example: ``ros2 launch hvi_ros hvi_sim.launch.py namespace:=a``.
+Example: ``ros2 launch hvi_ros hvi_sim.launch.py namespace:=a one_process:=true``.
 """
 
+import tempfile
+
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
 NODES = ('plant_simulator', 'displacement_sensor', 'reference_generator',
          'feedforward_compensator', 'hybrid_controller')
+
+_TRUE = ('true', '1', 'yes')
+
+
+def _nodes(context):
+    """Return the node actions that the launch arguments ask for."""
+    def value(name):
+        return LaunchConfiguration(name).perform(context)
+
+    files = [value('params_file')]
+    overrides = [f'    {name}: {value(name)}\n' for name in ('time_mode', 'sample_rate_hz')
+                 if value(name)]
+    if overrides:
+        with tempfile.NamedTemporaryFile('w', prefix='hvi_sim_', suffix='.yaml',
+                                         delete=False) as stream:
+            stream.write(''.join(f'/**/{name}:\n  ros__parameters:\n' + ''.join(overrides)
+                                 for name in NODES))
+        files.append(stream.name)
+    common = {'package': 'hvi_ros', 'namespace': value('namespace'), 'parameters': files,
+              'remappings': [('/clock', 'clock')], 'output': 'screen', 'emulate_tty': True}
+    executor = ['--executor', value('executor')]
+    if value('one_process').lower() in _TRUE:
+        # No name: a node name given to launch would rename every node of the process.
+        return [Node(executable='one_process', arguments=['--nodes', ','.join(NODES), *executor],
+                     **common)]
+    return [Node(executable=name, name=name, arguments=executor, **common) for name in NODES]
 
 
 def generate_launch_description():
@@ -36,11 +73,9 @@ def generate_launch_description():
     Returns
     -------
     launch.LaunchDescription
-        The two arguments and the five nodes.
+        The arguments and the nodes, one process each or all in one.
 
     """
-    params_file = LaunchConfiguration('params_file')
-    namespace = LaunchConfiguration('namespace')
     arguments = [
         DeclareLaunchArgument(
             'params_file',
@@ -50,11 +85,17 @@ def generate_launch_description():
         DeclareLaunchArgument(
             'namespace', default_value='',
             description='Namespace of the graph; the lockstep clock moves into it'),
+        DeclareLaunchArgument(
+            'one_process', default_value='false',
+            description='true: the five nodes in one process, on one executor'),
+        DeclareLaunchArgument(
+            'executor', default_value='events', choices=['events', 'single_threaded'],
+            description='Executor of every node process'),
+        DeclareLaunchArgument(
+            'time_mode', default_value='', choices=['', 'lockstep', 'realtime'],
+            description="time_mode of every node; empty: the parameter file's"),
+        DeclareLaunchArgument(
+            'sample_rate_hz', default_value='',
+            description="sample_rate_hz of every node [Hz]; empty: the parameter file's"),
     ]
-    nodes = [
-        Node(package='hvi_ros', executable=name, name=name, namespace=namespace,
-             parameters=[params_file], remappings=[('/clock', 'clock')], output='screen',
-             emulate_tty=True)
-        for name in NODES
-    ]
-    return LaunchDescription(arguments + nodes)
+    return LaunchDescription(arguments + [OpaqueFunction(function=_nodes)])

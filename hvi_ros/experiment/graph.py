@@ -44,12 +44,12 @@ from hvi_ros.experiment.offline import paper_test_run, paper_test_times, TEST_ST
 from hvi_ros.experiment.report import table_row
 from hvi_ros.files import write_files_atomically, write_json_atomically
 from hvi_ros.ros.graph_processes import GRAPH_NODES, NodeProcess, ros_environment, start_graph
+from hvi_ros.ros.qos import OBSERVER_QOS
 from hvi_ros.ros.topic_capture import spin_until
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 
 __all__ = ['RECORDED_TOPICS', 'record_lockstep_run', 'run_graph']
@@ -60,10 +60,6 @@ RECORDED_TOPICS = ('displacement_setpoint', 'feedforward_voltage', 'drive_voltag
 
 _STALL_TIMEOUT_S = 60.0
 _DRAIN_S = 0.5
-# Keeps every output, however far the observer falls behind the loop.
-_OBSERVER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100000,
-                           reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _sine_setpoint(k_v, y0, v_mean, v_amplitude, frequency_hz):
@@ -119,7 +115,7 @@ def record_lockstep_run(env, bag, steps, parameters, nodes=GRAPH_NODES, say=prin
     rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
     observer = Node('hvi_experiment_observer', context=context)
     outputs = []
-    observer.create_subscription(Float64, 'displacement', outputs.append, _OBSERVER_QOS)
+    observer.create_subscription(Float64, 'displacement', outputs.append, OBSERVER_QOS)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(observer)
     started = time.monotonic()

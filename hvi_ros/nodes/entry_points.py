@@ -21,7 +21,7 @@ NODE_EXECUTABLES = (
     'plant_simulator', 'displacement_sensor', 'reference_generator', 'feedforward_compensator',
     'hybrid_controller', 'identification', 'bag_recorder', 'bag_player',
     'managed_feedforward_compensator', 'managed_hybrid_controller', 'payload_simulator',
-    'isolation_controller',
+    'isolation_controller', 'one_process',
 )
 """The node executables, each the module of the same name in :mod:`hvi_ros.nodes`."""
 
@@ -77,6 +77,7 @@ managed_feedforward_compensator = _entry_point('managed_feedforward_compensator'
 managed_hybrid_controller = _entry_point('managed_hybrid_controller')
 payload_simulator = _entry_point('payload_simulator')
 isolation_controller = _entry_point('isolation_controller')
+one_process = _entry_point('one_process')
 
 
 if __name__ == '__main__':

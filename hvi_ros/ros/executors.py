@@ -22,13 +22,17 @@ needs any of these. Its ``spin()`` and untimed ``spin_once()`` busy-wait (a
 fifth of a core for an idle node) and do not return when the context shuts
 down, so :func:`spin_until_shutdown` spins in slices of
 :data:`SPIN_SLICE_S`; a timed spin returns at once when the context shuts
-down (SIGINT, SIGTERM) or a task is created from another thread. Timers
+down or a task is created from another thread, but only once its queue is
+empty: under callbacks that never stop coming it does not return at all, so
+a timer ends it. Timers
 (one-shot by cancel or destroy included), transient-local subscriptions,
 parameter services, ``/clock`` time sources, several nodes on one executor,
 ``spin_once`` and ``spin_until_future_complete`` behave as in the
 single-threaded executor.
 """
 
+from hvi_ros.ros.arguments import take_option
+from hvi_ros.ros.timing import steady_clock
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.task import Future
@@ -84,12 +88,11 @@ def take_executor_option(args):
     """
     Split ``--executor NAME`` (or ``--executor=NAME``) off a command line.
 
-    Only arguments before ``--ros-args`` are looked at.
-
     Parameters
     ----------
     args : list of str
-        The command line, program name first.
+        The command line, program name first; only the arguments before
+        ``--ros-args`` are looked at.
 
     Returns
     -------
@@ -104,25 +107,15 @@ def take_executor_option(args):
         If the option has no value or an unknown one.
 
     """
-    args = list(args)
-    end = args.index('--ros-args') if '--ros-args' in args else len(args)
-    name = DEFAULT_EXECUTOR
-    for index in range(1, end):
-        argument = args[index]
-        if argument == EXECUTOR_OPTION:
-            if index + 1 >= end:
-                raise ValueError(f'{EXECUTOR_OPTION} needs one of {", ".join(EXECUTORS)}')
-            name = args[index + 1]
-            del args[index:index + 2]
-            break
-        if argument.startswith(EXECUTOR_OPTION + '='):
-            name = argument.partition('=')[2]
-            del args[index]
-            break
+    try:
+        name, rest = take_option(args, EXECUTOR_OPTION)
+    except ValueError:
+        name, rest = '', args
+    name = DEFAULT_EXECUTOR if name is None else name
     if name not in EXECUTORS:
         raise ValueError(f'{EXECUTOR_OPTION} must be one of {", ".join(EXECUTORS)}, '
                          f'got {name!r}')
-    return name, args
+    return name, rest
 
 
 def spin_until_shutdown(executor, context, stop=None):
@@ -146,6 +139,23 @@ def spin_until_shutdown(executor, context, stop=None):
         then; a shutdown between two waits just ends the loop).
 
     """
-    never = Future()
-    while context.ok() and not (stop is not None and stop()):
-        executor.spin_until_future_complete(never, timeout_sec=SPIN_SLICE_S)
+    def ended():
+        return not context.ok() or (stop is not None and stop())
+
+    done = Future()
+
+    def check():
+        if ended() and not done.done():
+            done.set_result(None)
+
+    # A timed spin of the EventsExecutor returns only once its queue is
+    # empty, never while callbacks keep coming (a lockstep graph in one
+    # process): a timer of the first node completes the spin's future.
+    nodes = list(executor.get_nodes())
+    timer = nodes[0].create_timer(SPIN_SLICE_S, check, clock=steady_clock()) if nodes else None
+    try:
+        while not ended():
+            executor.spin_until_future_complete(done, timeout_sec=SPIN_SLICE_S)
+    finally:
+        if timer is not None:
+            nodes[0].destroy_timer(timer)

@@ -116,7 +116,7 @@ def node_marker(node):
 
 
 def node_command(node, namespace='', parameters=None, params_files=(), remaps=(),
-                 python_options=(), executor=None):
+                 python_options=(), executor=None, arguments=()):
     """
     Return the command line that runs one node.
 
@@ -141,6 +141,8 @@ def node_command(node, namespace='', parameters=None, params_files=(), remaps=()
     executor : str, optional
         ``--executor`` of the node (:data:`hvi_ros.ros.executors.EXECUTORS`);
         None leaves the node's default.
+    arguments : sequence of str, optional
+        Further options of the executable, before ``--ros-args``.
 
     Returns
     -------
@@ -148,7 +150,8 @@ def node_command(node, namespace='', parameters=None, params_files=(), remaps=()
         The command.
 
     """
-    command = [sys.executable, *python_options, '-m', 'hvi_ros.nodes.entry_points', node]
+    command = [sys.executable, *python_options, '-m', 'hvi_ros.nodes.entry_points', node,
+               *arguments]
     if executor is not None:
         command += ['--executor', executor]
     command.append('--ros-args')
@@ -173,7 +176,7 @@ class NodeProcess:
         Module name in :mod:`hvi_ros.nodes`.
     env : mapping
         Environment of the process, see :func:`ros_environment`.
-    namespace, params_files, remaps, python_options, executor : optional
+    namespace, params_files, remaps, python_options, executor, arguments : optional
         As for :func:`node_command`.
     parameters : mapping, optional
         Parameter values by name; they override the files.
@@ -184,23 +187,33 @@ class NodeProcess:
     process_group : int, optional
         Process group to start the process in; 0 starts a new one, named
         after the process id (as a shell starts a job).
+    node_parameters : mapping, optional
+        Parameter values by node name, each a mapping by parameter name, for
+        a process that runs several nodes; they override the files.
 
     """
 
     def __init__(self, node, env, namespace='', parameters=None, params_files=(), remaps=(),
-                 python_options=(), executor=None, node_name=None, process_group=None):
+                 python_options=(), executor=None, node_name=None, process_group=None,
+                 node_parameters=None, arguments=()):
         self.node = node
         self._folder = tempfile.TemporaryDirectory()
-        params_files = list(params_files)
+        node_parameters = {name: values for name, values in (node_parameters or {}).items()
+                           if values}
         if params_files and parameters:
+            node_parameters[node_name or node] = parameters
+            parameters = None
+        params_files = list(params_files)
+        if node_parameters:
             path = os.path.join(self._folder.name, 'parameters.yaml')
             with open(path, 'w') as stream:
-                stream.write(f'/**/{node_name or node}:\n  ros__parameters:\n' + ''.join(
-                    f'    {name}: {format_value(value)}\n' for name, value in parameters.items()))
+                stream.write(''.join(
+                    f'/**/{name}:\n  ros__parameters:\n' + ''.join(
+                        f'    {key}: {format_value(value)}\n' for key, value in values.items())
+                    for name, values in node_parameters.items()))
             params_files.append(path)
-            parameters = None
         self.command = node_command(node, namespace, parameters, params_files, remaps,
-                                    python_options, executor)
+                                    python_options, executor, arguments)
         self._stdout = tempfile.TemporaryFile()
         self._stderr = tempfile.TemporaryFile()
         self._process = subprocess.Popen(self.command, env=dict(env), stdout=self._stdout,
@@ -301,9 +314,9 @@ class NodeProcess:
 
 
 def start_graph(env, namespace='', parameters=None, params_files=(), remaps=(),
-                nodes=GRAPH_NODES, executor=None):
+                nodes=GRAPH_NODES, executor=None, one_process=False):
     """
-    Start the nodes of the loop, one process each.
+    Start the nodes of the loop, one process each or all in one.
 
     Parameters
     ----------
@@ -321,14 +334,23 @@ def start_graph(env, namespace='', parameters=None, params_files=(), remaps=(),
         Which nodes.
     executor : str, optional
         ``--executor`` of every node; None leaves their default.
+    one_process : bool, optional
+        True runs the nodes in one process (:mod:`hvi_ros.nodes.one_process`).
 
     Returns
     -------
     dict
-        :class:`NodeProcess` by node name.
+        :class:`NodeProcess` by node name; with ``one_process``, every name
+        maps to the one process.
 
     """
     parameters = parameters or {}
+    if one_process:
+        process = NodeProcess('one_process', env, namespace=namespace,
+                              params_files=params_files, remaps=remaps, executor=executor,
+                              node_parameters={node: parameters.get(node) for node in nodes},
+                              arguments=('--nodes', ','.join(nodes)))
+        return dict.fromkeys(nodes, process)
     return {node: NodeProcess(node, env, namespace=namespace,
                               parameters=parameters.get(node), params_files=params_files,
                               remaps=remaps, executor=executor)

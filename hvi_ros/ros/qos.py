@@ -45,7 +45,7 @@ from rclpy.qos import (
 )
 
 __all__ = [
-    'INPUT_QOS', 'LOOP_DEPTH', 'LOOP_PUBLISHER_QOS', 'RELIABILITY_CHOICES',
+    'INPUT_QOS', 'LOOP_DEPTH', 'LOOP_PUBLISHER_QOS', 'OBSERVER_QOS', 'RELIABILITY_CHOICES',
     'subscription_qos',
 ]
 
@@ -70,6 +70,13 @@ INPUT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 """Subscription profile of optional external inputs whose latest value is held."""
+
+OBSERVER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=100000,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Subscription profile of an observer outside the loop (a recorder, a test) that must
+keep every sample of a lockstep run however far it falls behind: reliable, transient local
+and a history deep enough that its reader never drops one."""
 
 
 def subscription_qos(time_mode, reliability='reliable'):

@@ -2,14 +2,15 @@
 Capture Float64 topics in a test or benchmark process, and spin until a condition holds.
 
 :class:`TopicRecorder` is a node that stores every value of some
-std_msgs/Float64 topics, subscribed with the lockstep QoS so that it misses
-nothing; :func:`spin_until` spins an executor until a condition holds or a
-timeout passes.
+std_msgs/Float64 topics, subscribed with the observer QoS
+(:data:`hvi_ros.ros.qos.OBSERVER_QOS`) so that it misses nothing however far
+it falls behind a fast lockstep run; :func:`spin_until` spins an executor
+until a condition holds or a timeout passes.
 """
 
 import time
 
-from hvi_ros.ros.qos import subscription_qos
+from hvi_ros.ros.qos import OBSERVER_QOS
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
@@ -83,7 +84,7 @@ class TopicRecorder(Node):
         """
         values = self.values.setdefault(topic, [])
         self._subscriptions_by_topic[topic] = self.create_subscription(
-            Float64, topic, lambda msg: values.append(msg.data), subscription_qos('lockstep'))
+            Float64, topic, lambda msg: values.append(msg.data), OBSERVER_QOS)
         return values
 
     def publisher_count(self, topic):

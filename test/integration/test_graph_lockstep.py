@@ -9,7 +9,8 @@ handshake guarantees that no sample is missed: the recorder subscribes to
 publishers, and the plant waits for that subscription
 (``expected_displacement_subscribers: 2``) before sample 0. The processes
 are then stopped with SIGINT. The graph runs once on each executor a node
-process can choose, once more with the reference generator's preview
+process can choose, once with the five nodes in one process
+(``one_process``), once more with the reference generator's preview
 instead of the compensator's prediction, and once with the plant and the
 compensator's model starting from an initial hysteretic state ``z0``, as a
 parameter file of ``hvi-identify`` sets it.
@@ -54,9 +55,11 @@ MODES = {'prediction': {},
                                              'preview_samples': PREVIEW},
                      'feedforward_compensator': {'preview': True}},
          'initial_state': {'plant_simulator': {'z0': Z0}, 'feedforward_compensator': {'z0': Z0}}}
-# Prediction on every executor, preview and the initial state on the default one.
-RUNS = [(executor, 'prediction') for executor in EXECUTORS] + [
-    (EXECUTORS[0], 'preview'), (EXECUTORS[0], 'initial_state')]
+# Prediction on every executor and in one process; preview and the initial
+# state on the default executor, one process per node.
+RUNS = [(executor, 'prediction', 'processes') for executor in EXECUTORS] + [
+    (EXECUTORS[0], 'prediction', 'one_process'), (EXECUTORS[0], 'preview', 'processes'),
+    (EXECUTORS[0], 'initial_state', 'processes')]
 
 
 def _z0(case):
@@ -82,7 +85,7 @@ def case(request):
 @pytest.fixture(scope='module')
 def run(case):
     """Run the graph on an executor; return what was recorded and how the nodes ended."""
-    executor_name, mode = case
+    executor_name, mode, layout = case
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         context = rclpy.Context()
@@ -95,7 +98,8 @@ def run(case):
             'plant_simulator': {'steps': STEPS, 'expected_displacement_subscribers': 2,
                                 **MODES[mode].get('plant_simulator', {})},
             **{node: values for node, values in MODES[mode].items()
-               if node != 'plant_simulator'}}, executor=executor_name)
+               if node != 'plant_simulator'}}, executor=executor_name,
+            one_process=layout == 'one_process')
         try:
             def alive():
                 return all(process.returncode is None for process in processes.values())

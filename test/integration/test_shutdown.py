@@ -174,7 +174,8 @@ def test_signal_storm_ends_every_executable_cleanly(
     deadline = time.monotonic() + STOP_TIMEOUT
     sent = 0
     while any(process.returncode is None for process in processes):
-        assert time.monotonic() < deadline, 'a process did not stop'
+        assert time.monotonic() < deadline, 'a process did not stop: ' + ', '.join(
+            p.node for p in processes if p.returncode is None)
         for process in processes:
             if process.returncode is None:
                 _send(process.pid, numbers[sent % len(numbers)])

@@ -181,8 +181,8 @@ def test_launch_file_defines_its_description_and_nodes():
     assert ast.literal_eval(nodes) == GRAPH_NODES
     strings = {node.value for node in ast.walk(tree)
                if isinstance(node, ast.Constant) and isinstance(node.value, str)}
-    assert {'params_file', 'namespace', 'hvi_sim.yaml', 'config', 'hvi_ros', '/clock',
-            'clock'} <= strings
+    assert {'params_file', 'namespace', 'one_process', 'executor', 'time_mode',
+            'sample_rate_hz', 'hvi_sim.yaml', 'config', 'hvi_ros', '/clock', 'clock'} <= strings
 
 
 def test_launch_file_uses_the_launch_api_of_jazzy():
@@ -190,6 +190,7 @@ def test_launch_file_uses_the_launch_api_of_jazzy():
                 if isinstance(node, ast.ImportFrom) for alias in node.names}
     assert imported == {
         ('launch', 'LaunchDescription'), ('launch.actions', 'DeclareLaunchArgument'),
+        ('launch.actions', 'OpaqueFunction'),
         ('launch.substitutions', 'LaunchConfiguration'),
         ('launch.substitutions', 'PathJoinSubstitution'), ('launch_ros.actions', 'Node'),
         ('launch_ros.substitutions', 'FindPackageShare')}

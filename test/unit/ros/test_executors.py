@@ -9,6 +9,7 @@ that refuses its option before it starts ROS.
 import subprocess
 import sys
 import threading
+import time
 
 from hvi_ros.ros.executors import (
     DEFAULT_EXECUTOR, EXECUTORS, make_executor, spin_until_shutdown, take_executor_option,
@@ -18,6 +19,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from ros_test_env import module_domain_id, scaled
+from std_msgs.msg import Float64
 
 DOMAIN_ID = module_domain_id(__file__)
 TIMEOUT = scaled(30.0)
@@ -84,6 +86,51 @@ def test_spin_runs_callbacks_until_the_context_shuts_down(name):
     assert len(ticks) >= 3
     executor.shutdown()
     node.destroy_node()
+
+
+@pytest.mark.parametrize('name', EXECUTORS)
+def test_a_busy_spin_ends_when_a_stop_is_asked(name):
+    """A callback that always has a next one (a lockstep graph in one process) cannot hold it."""
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=DOMAIN_ID)
+    node = Node('busy', context=context)
+    executor = make_executor(name, context)
+    executor.add_node(node)
+    publisher = node.create_publisher(Float64, 'busy_loop', 10)
+    taken = []
+
+    def again(msg):
+        taken.append(msg.data)
+        publisher.publish(msg)
+
+    node.create_subscription(Float64, 'busy_loop', again, 10)
+    asked = threading.Event()
+    spinner = threading.Thread(target=spin_until_shutdown, daemon=True,
+                               args=(executor, context, asked.is_set))
+    spinner.start()
+    assert spin_until_busy(publisher, taken)
+    asked.set()
+    spinner.join(TIMEOUT)
+    assert not spinner.is_alive(), f'{name}: the busy spin did not end'
+    assert list(node.timers) == [], 'the spin leaves no timer behind'
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def spin_until_busy(publisher, taken):
+    """Start the loop once its subscription matched; True once it runs on its own."""
+    deadline = time.monotonic() + TIMEOUT
+    while publisher.get_subscription_count() < 1:
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    publisher.publish(Float64(data=1.0))
+    while len(taken) < 100:
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
 
 
 def test_a_node_refuses_an_unknown_executor_with_one_line():
