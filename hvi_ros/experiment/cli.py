@@ -13,8 +13,11 @@ The paper's experiment, end to end: identify, compensate, compare (Table 1).
 
 With ``--offline`` the runs use the offline loop
 (:mod:`hvi_ros.experiment.offline`); by default they run through the ROS
-graph (:mod:`hvi_ros.experiment.graph`), each node its own process, recorded
-to rosbag2 bags.
+graph (:mod:`hvi_ros.experiment.graph`) in lockstep, the loop's five nodes in
+one process (``--processes``: one process each), recorded to rosbag2 bags.
+``--realtime`` then runs the paper's test once more with every node in
+real time (:mod:`hvi_ros.experiment.realtime`) and prints its table beside
+the lockstep one.
 """
 
 import argparse
@@ -22,7 +25,7 @@ import os
 import sys
 import time
 
-from hvi_ros.experiment.design import IDENTIFICATION_DRIVE
+from hvi_ros.experiment.design import IDENTIFICATION_DRIVE, REALTIME_RATE_HZ
 from hvi_ros.experiment.offline import run_offline
 from hvi_ros.experiment.report import format_table, write_outputs
 
@@ -51,8 +54,20 @@ def main(argv=None):
     parser.add_argument('--domain-id', type=int,
                         default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0),
                         help='ROS domain of the graph (default: $ROS_DOMAIN_ID or 0)')
+    parser.add_argument('--processes', action='store_true',
+                        help='run every node in a process of its own (default: the five '
+                             'nodes of the loop in one process)')
+    parser.add_argument('--realtime', action='store_true',
+                        help='also run the test with every node in real time')
+    parser.add_argument('--realtime-rate', type=float, default=REALTIME_RATE_HZ, metavar='HZ',
+                        help='sample rate of the real-time runs (default %(default)g Hz; the '
+                             'drive is slowed to keep its samples per cycle)')
     parser.add_argument('--quiet', action='store_true', help='print no progress')
     args = parser.parse_args(argv)
+    if args.realtime and args.offline:
+        parser.error('--realtime runs through the ROS graph: it excludes --offline')
+    if not args.realtime_rate > 0.0:
+        parser.error(f'--realtime-rate must be > 0 Hz, got {args.realtime_rate:g}')
 
     def say(line):
         if not args.quiet:
@@ -63,13 +78,31 @@ def main(argv=None):
         results, source = run_offline(say), 'offline loop'
     else:
         from hvi_ros.experiment.graph import run_graph
-        results = run_graph(args.output, IDENTIFICATION_DRIVE, say, args.domain_id)
-        source = 'ROS 2 graph, one process per node, lockstep over DDS, recorded to bags'
+        results = run_graph(args.output, IDENTIFICATION_DRIVE, say, args.domain_id,
+                            one_process=not args.processes)
+        source = ('ROS 2 graph, ' + ('one process per node' if args.processes
+                                     else 'the five nodes of the loop in one process')
+                  + ', lockstep over DDS, recorded to bags')
+    realtime = None
+    if args.realtime:
+        from hvi_ros.experiment.realtime import run_realtime, write_realtime_outputs
+        realtime = run_realtime(args.output, results['model'], say, args.domain_id,
+                                args.realtime_rate, one_process=not args.processes)
+        write_realtime_outputs(args.output, realtime, results['model'])
     write_outputs(args.output, results, source)
     print(format_table(results['rows']))
     if 'lockstep_vs_offline' in results:
         print('lockstep ROS graph against the offline loop: largest relative difference of '
               f'the drive voltage {results["lockstep_vs_offline"]:.1e}')
+    if realtime is not None:
+        print(f'\nIn real time: every node at {realtime["rate_hz"]:g} Hz, the drive at '
+              f'{realtime["frequency_hz"]:g} Hz (the samples per cycle of 60 Hz at 10 kHz), '
+              f'the last {0.5 * realtime["cycles"]:g} of {realtime["cycles"]:g} recorded '
+              'cycles, output and setpoint at the same receive time')
+        print(format_table(realtime['rows']))
+        print('achieved rates over the scored cycles: ' + '; '.join(
+            f'{row["control"]} plant {row["plant_rate_hz"]:.0f} Hz, controller '
+            f'{row["drive_rate_hz"]:.0f} Hz' for row in realtime['rows']))
     print(f'written to {args.output}/ in {time.monotonic() - started:.1f} s')
     return 0
 

@@ -12,8 +12,12 @@ from hvi_ros.core.references import steps
 import numpy as np
 
 __all__ = ['DELAY_REMOVAL', 'DELAY_RUN', 'EXPERIMENT_ROWS', 'IDENTIFICATION_DRIVE',
-           'NOMINAL_K_V', 'PAPER_ROW_OF', 'PAPER_TABLE1', 'ROW_LABELS', 'delay_run_samples',
-           'delay_run_setpoint', 'identification_setpoint']
+           'NOMINAL_K_V', 'PAPER_ROW_OF', 'PAPER_TABLE1', 'REALTIME_RATE_HZ', 'ROW_LABELS',
+           'delay_run_samples', 'delay_run_setpoint', 'identification_setpoint']
+
+REALTIME_RATE_HZ = 1000.0
+"""Sample rate of every node in the real-time runs [Hz]: the highest that the five
+nodes hold on this 2-core machine (``bench/realtime.py``)."""
 
 DELAY_REMOVAL = {
     'none': 'none',

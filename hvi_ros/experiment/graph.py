@@ -1,11 +1,12 @@
 """
-The paper's experiment through the ROS graph, each node its own process.
+The paper's experiment through the ROS graph, recorded to bags.
 
 Every run starts the lockstep graph (plant simulator, displacement sensor,
-reference generator, feedforward compensator, hybrid controller) and a
-``bag_recorder`` as separate processes talking over DDS, waits until the
-recorder has the run's samples and has closed its rosbag2 bag, stops the
-nodes with SIGINT, and reads the bag back:
+reference generator, feedforward compensator, hybrid controller; in one
+process, ``one_process``, or one process each) and a ``bag_recorder`` in a
+process of its own, talking over DDS, waits until the recorder has the
+run's samples and has closed its rosbag2 bag, stops the nodes with SIGINT,
+and reads the bag back:
 
 1. identification run (open loop, 10 Hz sine, nominal gain): bag
    ``bags/identification``;
@@ -29,6 +30,7 @@ The same runs are also made with the offline loop; the report gives the
 largest difference between the two (lockstep determinism).
 """
 
+from contextlib import contextmanager
 import os
 import shutil
 import time
@@ -52,7 +54,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-__all__ = ['RECORDED_TOPICS', 'record_lockstep_run', 'run_graph']
+__all__ = ['RECORDED_TOPICS', 'record_lockstep_run', 'recorded_graph', 'row_parameters',
+           'run_graph', 'sine_setpoint']
 
 RECORDED_TOPICS = ('displacement_setpoint', 'feedforward_voltage', 'drive_voltage',
                    'displacement', 'measured_displacement')
@@ -62,15 +65,111 @@ _STALL_TIMEOUT_S = 60.0
 _DRAIN_S = 0.5
 
 
-def _sine_setpoint(k_v, y0, v_mean, v_amplitude, frequency_hz):
-    """Reference-generator parameters of ``k_v (v_mean - v_amplitude cos) + y0``."""
+def sine_setpoint(k_v, y0, v_mean, v_amplitude, frequency_hz):
+    """
+    Return the reference generator's parameters of ``k_v (v_mean - v_amplitude cos) + y0``.
+
+    Parameters
+    ----------
+    k_v, y0 : float
+        Linear gain [m/V] and offset [m] of the model.
+    v_mean, v_amplitude : float
+        Mean and amplitude of the voltage drive [V].
+    frequency_hz : float
+        Frequency of the drive [Hz].
+
+    Returns
+    -------
+    dict
+        The parameters, a sine starting at its minimum.
+
+    """
     return {'kind': 'sine', 'amplitude_m': k_v * v_amplitude,
             'offset_m': k_v * v_mean + y0, 'frequency_hz': frequency_hz,
             'phase_rad': -0.5 * np.pi}
 
 
+@contextmanager
+def recorded_graph(env, bag, recorder_parameters, parameters, nodes, one_process, label,
+                   observed):
+    """
+    Start a bag recorder and a graph, and observe some of its topics from this process.
+
+    On leaving the block without an error, the recorder is stopped first
+    (its bag closed) and must end with status 0; then, in any case, the
+    graph is stopped and every node must end with status 0.
+
+    Parameters
+    ----------
+    env : mapping
+        Environment of the processes (:func:`hvi_ros.ros.graph_processes.ros_environment`).
+    bag : str
+        Bag folder to write; an existing one is replaced.
+    recorder_parameters : mapping
+        Parameters of the recorder besides ``output``.
+    parameters : mapping
+        Parameter values by node name.
+    nodes : sequence of str
+        Nodes of the graph.
+    one_process : bool
+        Whether the nodes share one process.
+    label : str
+        Name of the run in messages.
+    observed : sequence of str
+        Float64 topics this process keeps every value of.
+
+    Yields
+    ------
+    executor : rclpy.executors.Executor
+        Spins the observer.
+    values : dict
+        List of received values by observed topic.
+    processes : dict
+        ``graph`` (:class:`NodeProcess` by node name) and ``recorder``.
+
+    Raises
+    ------
+    RuntimeError
+        If the recorder or a node does not end cleanly, with its log.
+
+    """
+    if os.path.exists(bag):
+        shutil.rmtree(bag)
+    recorder = NodeProcess('bag_recorder', env, parameters={'output': bag,
+                                                            **recorder_parameters})
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
+    observer = Node('hvi_experiment_observer', context=context)
+    values = {topic: [] for topic in observed}
+    for topic, kept in values.items():
+        observer.create_subscription(Float64, topic, kept.append, OBSERVER_QOS)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(observer)
+    graph = start_graph(env, parameters=parameters, nodes=nodes, one_process=one_process)
+    try:
+        yield executor, values, {'graph': graph, 'recorder': recorder}
+        # Let the recorder take what is still in flight before it closes.
+        spin_until(executor, lambda: False, _DRAIN_S)
+        code = recorder.stop()
+        if code != 0:
+            raise RuntimeError(f'{label}: the bag recorder ended with {code}:\n'
+                               f'{recorder.stderr()[-2000:]}')
+    finally:
+        codes = {node: process.stop() for node, process in graph.items()}
+        logs = {node: process.stderr() for node, process in graph.items()}
+        for process in [*graph.values(), recorder]:
+            process.close()
+        executor.shutdown()
+        observer.destroy_node()
+        rclpy.try_shutdown(context=context)
+    failed = {node: code for node, code in codes.items() if code != 0}
+    if failed:
+        details = '\n'.join(f'{node}: {logs[node][-1500:]}' for node in failed)
+        raise RuntimeError(f'{label}: nodes ended with {failed}:\n{details}')
+
+
 def record_lockstep_run(env, bag, steps, parameters, nodes=GRAPH_NODES, say=print,
-                        label='run'):
+                        label='run', one_process=True):
     """
     Run the lockstep graph for some samples, recorded to a bag by bag_recorder.
 
@@ -90,6 +189,9 @@ def record_lockstep_run(env, bag, steps, parameters, nodes=GRAPH_NODES, say=prin
         Takes a progress line.
     label : str, optional
         Name of the run in messages.
+    one_process : bool, optional
+        Whether the nodes of the graph share one process (the default), or
+        run one process each.
 
     Raises
     ------
@@ -97,30 +199,20 @@ def record_lockstep_run(env, bag, steps, parameters, nodes=GRAPH_NODES, say=prin
         If the run stalls or a process fails, with its log.
 
     """
-    if os.path.exists(bag):
-        shutil.rmtree(bag)
     topics = [topic for topic in RECORDED_TOPICS
               if topic != 'feedforward_voltage' or 'feedforward_compensator' in nodes]
     # The recorder subscribes to the plant's output only once it hears every
     # other topic, and the plant starts only once the recorder subscribes.
-    recorder = NodeProcess('bag_recorder', env, parameters={
-        'output': bag, 'topics': topics, 'use_sim_time': True,
-        'subscribe_last': 'displacement'})
+    recorder = {'topics': topics, 'use_sim_time': True, 'subscribe_last': 'displacement'}
     parameters = {node: dict(values) for node, values in parameters.items()}
     # The plant starts once the sensor, the recorder and the observer below
     # subscribe to its output.
     parameters.setdefault('plant_simulator', {}).update(
         steps=steps, expected_displacement_subscribers=3)
-    context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
-    observer = Node('hvi_experiment_observer', context=context)
-    outputs = []
-    observer.create_subscription(Float64, 'displacement', outputs.append, OBSERVER_QOS)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(observer)
     started = time.monotonic()
-    graph = start_graph(env, parameters=parameters, nodes=nodes)
-    try:
+    with recorded_graph(env, bag, recorder, parameters, nodes, one_process, label,
+                        ['displacement']) as (executor, values, processes):
+        outputs = values['displacement']
         seen = 0
         while len(outputs) <= steps:
             # A run that makes no progress for a while has failed.
@@ -128,30 +220,12 @@ def record_lockstep_run(env, bag, steps, parameters, nodes=GRAPH_NODES, say=prin
                 raise RuntimeError(
                     f'{label}: no progress for {_STALL_TIMEOUT_S:.0f} s after {len(outputs)} '
                     f'of {steps + 1} outputs; plant log:\n'
-                    f'{graph["plant_simulator"].stderr()[-1500:]}\nrecorder log:\n'
-                    f'{recorder.stderr()[-1500:]}')
+                    f'{processes["graph"]["plant_simulator"].stderr()[-1500:]}\n'
+                    f'recorder log:\n{processes["recorder"].stderr()[-1500:]}')
             seen = len(outputs)
         elapsed = time.monotonic() - started
-        # Let the recorder take what is still in flight before it closes.
-        spin_until(executor, lambda: False, _DRAIN_S)
-        code = recorder.stop()
-        if code != 0:
-            raise RuntimeError(f'{label}: the bag recorder ended with {code}:\n'
-                               f'{recorder.stderr()[-2000:]}')
-        say(f'      {steps} samples in {elapsed:.1f} s '
-            f'({steps / elapsed:.0f} samples/s with start-up)')
-    finally:
-        codes = {node: process.stop() for node, process in graph.items()}
-        logs = {node: process.stderr() for node, process in graph.items()}
-        for process in [*graph.values(), recorder]:
-            process.close()
-        executor.shutdown()
-        observer.destroy_node()
-        rclpy.try_shutdown(context=context)
-    failed = {node: code for node, code in codes.items() if code != 0}
-    if failed:
-        details = '\n'.join(f'{node}: {logs[node][-1500:]}' for node in failed)
-        raise RuntimeError(f'{label}: nodes ended with {failed}:\n{details}')
+    say(f'      {steps} samples in {elapsed:.1f} s '
+        f'({steps / elapsed:.0f} samples/s with start-up)')
 
 
 _TEST_TOPICS = ('displacement_setpoint', 'displacement', 'measured_displacement',
@@ -168,8 +242,27 @@ def _read_run(bag, steps, topics=_TEST_TOPICS):
     return {topic: series.values[:steps] for topic, series in recorded.items()}
 
 
-def _row_parameters(name, model, reference, horizon):
-    """Node parameters of one row of the paper's test."""
+def row_parameters(name, model, reference, horizon):
+    """
+    Return the node parameters of one row of the paper's test.
+
+    Parameters
+    ----------
+    name : str
+        The row, a key of ``EXPERIMENT_ROWS``.
+    model : hvi_ros.core.bouc_wen.BoucWenParams
+        The identified model, for the compensator and the controller.
+    reference : dict
+        Parameters of the reference generator (:func:`sine_setpoint`).
+    horizon : float
+        Loop delay to remove where the row does [samples].
+
+    Returns
+    -------
+    dict
+        Parameters by node name.
+
+    """
     feedforward, mode, removal = EXPERIMENT_ROWS[name]
     model_values = {**model.to_dict(), 'initial_voltage': TEST_START_VOLTAGE}
     return {
@@ -184,7 +277,7 @@ def _row_parameters(name, model, reference, horizon):
     }
 
 
-def run_graph(output, identification, say, domain_id):
+def run_graph(output, identification, say, domain_id, one_process=True):
     """
     Run the experiment through the ROS graph and return its results.
 
@@ -199,6 +292,9 @@ def run_graph(output, identification, say, domain_id):
         Takes a progress line.
     domain_id : int
         ROS domain of the processes.
+    one_process : bool, optional
+        Whether the nodes of each run share one process (the default), or
+        run one process each.
 
     Returns
     -------
@@ -223,12 +319,12 @@ def run_graph(output, identification, say, domain_id):
     id_bag = os.path.join(bags, 'identification')
     record_lockstep_run(env, id_bag, id_steps, {
         'plant_simulator': {'initial_voltage': drive['v_low']},
-        'reference_generator': _sine_setpoint(
+        'reference_generator': sine_setpoint(
             nominal, 0.0, 0.5 * (drive['v_low'] + drive['v_high']),
             0.5 * (drive['v_high'] - drive['v_low']), drive['frequency_hz']),
         'hybrid_controller': {'mode': 'open_loop', 'k_v': nominal, 'y0': 0.0,
                               'initial_voltage': drive['v_low']},
-    }, open_loop_nodes, say, 'identification run')
+    }, open_loop_nodes, say, 'identification run', one_process)
     say(f'[2/4] identifying from {id_bag} (drive_voltage, measured_displacement, '
         'paired by sequence)')
     found = identify_bag(id_bag, method='nls', align='sequence')
@@ -253,13 +349,13 @@ def run_graph(output, identification, say, domain_id):
                               for level in DELAY_RUN['levels_v']]},
         'hybrid_controller': {'mode': 'open_loop', 'k_v': DELAY_RUN['nominal_k_v'],
                               'y0': 0.0, 'initial_voltage': first},
-    }, open_loop_nodes, say, 'delay run')
+    }, open_loop_nodes, say, 'delay run', one_process)
     recorded = _read_run(delay_bag, delay_steps, ('drive_voltage', 'measured_displacement'))
     delay = identify_loop_delay(recorded['drive_voltage'], recorded['measured_displacement'])
     say(f'      loop delay {delay.samples:.4f} samples over {delay.steps} steps')
     steps = int(round(PAPER_TEST['cycles'] / PAPER_TEST['frequency_hz'] / dt))
-    reference = _sine_setpoint(model.k_v, model.y0, PAPER_TEST['v_mean'],
-                               PAPER_TEST['v_amplitude'], PAPER_TEST['frequency_hz'])
+    reference = sine_setpoint(model.k_v, model.y0, PAPER_TEST['v_mean'],
+                              PAPER_TEST['v_amplitude'], PAPER_TEST['frequency_hz'])
     t = paper_test_times(dt)
     rows, series, worst = [], {}, 0.0
     for index, name in enumerate(EXPERIMENT_ROWS, 1):
@@ -268,8 +364,8 @@ def run_graph(output, identification, say, domain_id):
             f'{DELAY_REMOVAL[EXPERIMENT_ROWS[name][2]]}')
         bag = os.path.join(bags, name)
         record_lockstep_run(env, bag, steps,
-                            _row_parameters(name, model, reference, delay.samples),
-                            GRAPH_NODES, say, name)
+                            row_parameters(name, model, reference, delay.samples),
+                            GRAPH_NODES, say, name, one_process)
         recorded = _read_run(bag, steps)
         # Message k of every topic is of the instant t_k: the same instant.
         y_d, y_a, y_m, v = (recorded[topic] for topic in _TEST_TOPICS)

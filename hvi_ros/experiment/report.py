@@ -88,9 +88,10 @@ def format_table(rows):
     return '\n'.join(lines) + '\n'
 
 
-def write_table(folder, rows, identified, plant, extra=None):
+def write_table(folder, rows, identified, plant, extra=None, name='table1',
+                title='Table 1: hysteresis linearization, sinusoidal drive'):
     """
-    Write ``table1.json`` and ``table1.md`` into a folder.
+    Write ``<name>.json`` and ``<name>.md`` into a folder.
 
     Parameters
     ----------
@@ -104,6 +105,10 @@ def write_table(folder, rows, identified, plant, extra=None):
         True parameters of the simulated plant (SI).
     extra : dict, optional
         More fields for the JSON document (settings of the run).
+    name : str, optional
+        File name without its extension.
+    title : str, optional
+        Heading of the Markdown file.
 
     Returns
     -------
@@ -111,13 +116,13 @@ def write_table(folder, rows, identified, plant, extra=None):
         Paths of the JSON and Markdown files.
 
     """
-    json_path = os.path.join(folder, 'table1.json')
-    md_path = os.path.join(folder, 'table1.md')
+    json_path = os.path.join(folder, f'{name}.json')
+    md_path = os.path.join(folder, f'{name}.md')
     units = {'max_error_m': 'm', 'rms_error_m': 'm', 'nonlinearity_pct': '%'}
     write_json_atomically(json_path, {'rows': rows, 'identified': identified, 'plant': plant,
                                       'units': units, **(extra or {})})
     with open(md_path, 'w') as stream:
-        stream.write('# Table 1: hysteresis linearization, sinusoidal drive\n\n')
+        stream.write(f'# {title}\n\n')
         stream.write(format_table(rows))
     return json_path, md_path
 

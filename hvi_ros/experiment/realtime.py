@@ -1,0 +1,239 @@
+"""
+The paper's test in real time: every node in ``time_mode: realtime``, recorded to bags.
+
+What the lockstep table says about the control, this run says about the
+package on a real stage, where each node samples on its own clock. All
+nodes run at one sample rate ``rate_hz`` (the highest this machine holds,
+see ``bench/realtime.py``); the test drive is the paper's, slowed by the
+same factor, so that a cycle keeps its samples: 60 Hz at 10 kHz is 166.7
+samples per cycle, and at 1 kHz the drive is 6 Hz. The PI's integral gain
+is scaled by the same factor, so that the loop keeps its gain per sample.
+The plant and the sensor are the same continuous models, sampled at
+``rate_hz``.
+
+Each row of :data:`REALTIME_ROWS` (the rows that do not remove the loop
+delay: prediction and preview horizons are identified in lockstep samples)
+starts the graph (one process, or one each) and a ``bag_recorder``, waits
+until the drive voltage flows, records ``cycles`` cycles more and stops.
+The nodes do not share a time base, so a row compares the setpoint and the
+output at the same instant of the recorder's receive time stamps: every
+``displacement`` message against the setpoint and the measurement
+interpolated at its stamp. The last half of the cycles is scored, with the
+same metrics as the lockstep table (eqs. 22-23 and the RMS error).
+"""
+
+import os
+import time
+
+from hvi_ros.bags import read_float64_topics
+from hvi_ros.core.presets import CALIBRATED_PLANT, DEFAULT_PI, PAPER_TEST
+from hvi_ros.experiment import plots
+from hvi_ros.experiment.design import EXPERIMENT_ROWS, REALTIME_RATE_HZ, ROW_LABELS
+from hvi_ros.experiment.graph import recorded_graph, row_parameters, sine_setpoint
+from hvi_ros.experiment.report import table_row, write_table
+from hvi_ros.ros.graph_processes import GRAPH_NODES, ros_environment
+from hvi_ros.ros.topic_capture import spin_until
+import numpy as np
+
+__all__ = ['REALTIME_ROWS', 'realtime_test_frequency', 'run_realtime',
+           'score_realtime_run', 'write_realtime_outputs']
+
+REALTIME_ROWS = tuple(name for name, (_, _, removal) in EXPERIMENT_ROWS.items()
+                      if removal == 'none')
+"""Rows of the experiment run in real time."""
+
+_TOPICS = ('displacement_setpoint', 'displacement', 'measured_displacement', 'drive_voltage')
+_START_TIMEOUT_S = 60.0
+# Cycles of the drive before the recorded ones: start-up transients.
+_WARM_UP_CYCLES = 1.0
+
+
+def realtime_test_frequency(rate_hz):
+    """
+    Return the frequency of the test drive at a sample rate, at the paper's samples per cycle.
+
+    Parameters
+    ----------
+    rate_hz : float
+        Sample rate [Hz].
+
+    Returns
+    -------
+    float
+        ``60 Hz * rate_hz / 10 kHz`` [Hz].
+
+    """
+    return PAPER_TEST['frequency_hz'] * rate_hz * CALIBRATED_PLANT.dt
+
+
+def _realtime_parameters(name, model, rate_hz):
+    reference = sine_setpoint(model.k_v, model.y0, PAPER_TEST['v_mean'],
+                              PAPER_TEST['v_amplitude'], realtime_test_frequency(rate_hz))
+    parameters = row_parameters(name, model, reference, 0.0)
+    parameters['hybrid_controller']['i'] = DEFAULT_PI.i * rate_hz * CALIBRATED_PLANT.dt
+    common = {'time_mode': 'realtime', 'sample_rate_hz': rate_hz}
+    return {node: {**parameters.get(node, {}), **common} for node in GRAPH_NODES}
+
+
+def _record(env, bag, parameters, seconds, one_process, label):
+    """Record a real-time graph until ``seconds`` after every input of the controller flows."""
+    flowing = ('displacement_setpoint', 'feedforward_voltage', 'measured_displacement',
+               'drive_voltage')
+    with recorded_graph(env, bag, {'topics': _TOPICS}, parameters, GRAPH_NODES, one_process,
+                        label, flowing) as (executor, values, processes):
+        if not spin_until(executor, lambda: all(values.values()), _START_TIMEOUT_S):
+            silent = [topic for topic, kept in values.items() if not kept]
+            raise RuntimeError(
+                f'{label}: no {", ".join(silent)} within {_START_TIMEOUT_S:.0f} s; log:\n'
+                f'{processes["graph"]["hybrid_controller"].stderr()[-1500:]}')
+        spin_until(executor, lambda: False, seconds)
+
+
+def score_realtime_run(name, bag, frequency_hz, cycles):
+    """
+    Score a real-time run from its bag: setpoint and output of the same instant.
+
+    Parameters
+    ----------
+    name : str
+        The row, a key of ``EXPERIMENT_ROWS``.
+    bag : str
+        The run's bag.
+    frequency_hz : float
+        Frequency of its drive [Hz].
+    cycles : float
+        Cycles recorded after the warm-up; the last half is scored.
+
+    Returns
+    -------
+    row : dict
+        As :func:`hvi_ros.experiment.report.table_row`, with the output
+        rate of the plant and of the controller over the scored cycles
+        (``plant_rate_hz``, ``drive_rate_hz``).
+    series : dict
+        ``t`` [s, from the first scored sample], ``y_d``, ``y_a``, ``y_m``
+        and ``v`` at the plant's output instants of the scored cycles.
+
+    Raises
+    ------
+    RuntimeError
+        If the bag holds less than the scored cycles.
+
+    """
+    recorded = read_float64_topics(bag, list(_TOPICS))
+    output = recorded['displacement']
+    # Only outputs between the first and the last message of every topic:
+    # the others have a setpoint to interpolate at their instant.
+    first = max(series.t_ns[0] for series in recorded.values())
+    end = min(series.t_ns[-1] for series in recorded.values())
+    start = end - round(0.5 * cycles / frequency_hz * 1e9)
+    kept = (output.t_ns >= start) & (output.t_ns <= end)
+    if first > start or np.count_nonzero(kept) < 2:
+        raise RuntimeError(f'{bag}: less than {0.5 * cycles:g} cycles recorded')
+    stamps = output.t_ns[kept]
+
+    def at_output(topic):
+        series = recorded[topic]
+        return np.interp(stamps, series.t_ns, series.values)
+
+    y_d, y_m, v = (at_output(topic) for topic in
+                   ('displacement_setpoint', 'measured_displacement', 'drive_voltage'))
+    y_a = output.values[kept]
+    seconds = (stamps[-1] - stamps[0]) * 1e-9
+    drives = recorded['drive_voltage'].t_ns
+    row = {**table_row(name, y_d, y_a, y_m, 0),
+           'plant_rate_hz': (stamps.size - 1) / seconds,
+           'drive_rate_hz': np.count_nonzero((drives >= stamps[0]) & (drives <= stamps[-1]))
+           / seconds}
+    return row, {'t': (stamps - stamps[0]) * 1e-9, 'y_d': y_d, 'y_a': y_a, 'y_m': y_m, 'v': v}
+
+
+def run_realtime(output, model, say, domain_id, rate_hz=REALTIME_RATE_HZ,
+                 cycles=PAPER_TEST['cycles'], one_process=True, rows=REALTIME_ROWS):
+    """
+    Run the rows of :data:`REALTIME_ROWS` in real time and return their table.
+
+    Parameters
+    ----------
+    output : str
+        Output folder; bags go to ``output/bags/realtime_<row>``.
+    model : hvi_ros.core.bouc_wen.BoucWenParams
+        The identified model, for the compensator and the controller.
+    say : callable
+        Takes a progress line.
+    domain_id : int
+        ROS domain of the processes.
+    rate_hz : float, optional
+        Sample rate of every node [Hz].
+    cycles : float, optional
+        Cycles of the drive recorded after the warm-up; the last half is
+        scored.
+    one_process : bool, optional
+        Whether the nodes of each run share one process.
+    rows : sequence of str, optional
+        Which rows, keys of ``EXPERIMENT_ROWS``.
+
+    Returns
+    -------
+    dict
+        ``rows`` (as :func:`score_realtime_run`), ``series`` by row,
+        ``rate_hz``, ``frequency_hz`` and ``cycles``.
+
+    """
+    env = ros_environment(domain_id)
+    bags = os.path.join(output, 'bags')
+    os.makedirs(bags, exist_ok=True)
+    frequency_hz = realtime_test_frequency(rate_hz)
+    seconds = (_WARM_UP_CYCLES + cycles) / frequency_hz
+    table, series = [], {}
+    for index, name in enumerate(rows, 1):
+        say(f'[real time] run {index}/{len(rows)}: {ROW_LABELS[name]}, every node '
+            f'at {rate_hz:g} Hz, drive at {frequency_hz:g} Hz')
+        bag = os.path.join(bags, f'realtime_{name}')
+        started = time.monotonic()
+        _record(env, bag, _realtime_parameters(name, model, rate_hz), seconds, one_process,
+                f'real-time {name}')
+        row, series[name] = score_realtime_run(name, bag, frequency_hz, cycles)
+        table.append(row)
+        say(f'      {time.monotonic() - started:.1f} s; plant at {row["plant_rate_hz"]:.0f} Hz, '
+            f'controller at {row["drive_rate_hz"]:.0f} Hz over the scored cycles')
+    return {'rows': table, 'series': series, 'rate_hz': rate_hz, 'frequency_hz': frequency_hz,
+            'cycles': cycles}
+
+
+def write_realtime_outputs(output, realtime, model):
+    """
+    Write the real-time table (``table1_realtime.json`` and ``.md``) and its figures.
+
+    Parameters
+    ----------
+    output : str
+        Output folder.
+    realtime : dict
+        From :func:`run_realtime`.
+    model : hvi_ros.core.bouc_wen.BoucWenParams
+        The identified model the runs used.
+
+    Returns
+    -------
+    tuple of str
+        Paths of the JSON and Markdown tables.
+
+    """
+    extra = {'source': 'ROS 2 graph, every node in time_mode realtime, recorded to bags',
+             'rate_hz': realtime['rate_hz'], 'frequency_hz': realtime['frequency_hz'],
+             'cycles': realtime['cycles'],
+             'settle': 'the first half of the recorded cycles is left out',
+             'metrics': 'eqs. (22)-(23) and the RMS error, each plant output against the '
+                        'setpoint and the sensor reading interpolated at its receive time'}
+    paths = write_table(output, realtime['rows'], model.to_dict(),
+                        CALIBRATED_PLANT.hysteresis.to_dict(), extra, name='table1_realtime',
+                        title=f'Table 1 in real time: every node at {realtime["rate_hz"]:g} Hz, '
+                              f'drive at {realtime["frequency_hz"]:g} Hz')
+    folder = os.path.join(output, 'figures')
+    os.makedirs(folder, exist_ok=True)
+    for name, run in realtime['series'].items():
+        plots.plot_run(run['t'], run['y_d'], run['y_a'], run['y_m'], run['v'],
+                       f'{ROW_LABELS[name]}; real time at {realtime["rate_hz"]:g} Hz',
+                       os.path.join(folder, f'realtime_{name}.png'))
+    return paths

@@ -1,0 +1,45 @@
+"""
+The experiment's real-time run, the five nodes in real time and a bag recorder.
+
+One row at a low rate, in this module's ROS domain: the run comes back as a
+scored row and a bag that holds the loop's topics. No test here says how
+well or how fast it ran: that depends on the machine's load.
+"""
+
+import math
+import subprocess
+import sys
+
+from hvi_ros.bags import read_float64_topics
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
+from hvi_ros.experiment.realtime import run_realtime
+import pytest
+from ros_test_env import module_domain_id, scaled
+
+DOMAIN_ID = module_domain_id(__file__)
+RATE_HZ = 200.0
+
+
+def test_a_real_time_row_is_recorded_and_scored(tmp_path):
+    lines = []
+    realtime = run_realtime(str(tmp_path), CALIBRATED_HYSTERESIS, lines.append, DOMAIN_ID,
+                            RATE_HZ, cycles=2, rows=('feedforward_inverse',))
+    assert realtime['rate_hz'] == RATE_HZ
+    assert realtime['frequency_hz'] == pytest.approx(1.2)
+    (row,) = realtime['rows']
+    assert row['control'] == 'feedforward_inverse'
+    for output in ('true', 'measured'):
+        assert all(math.isfinite(value) and value > 0.0 for value in row[output].values())
+    assert row['plant_rate_hz'] > 0.0 and row['drive_rate_hz'] > 0.0
+    recorded = read_float64_topics(tmp_path / 'bags' / 'realtime_feedforward_inverse',
+                                   ['displacement_setpoint', 'displacement', 'drive_voltage',
+                                    'measured_displacement'])
+    assert all(len(series) > 0 for series in recorded.values())
+    assert any('every node at 200 Hz, drive at 1.2 Hz' in line for line in lines)
+
+
+def test_real_time_needs_the_graph():
+    result = subprocess.run([sys.executable, '-m', 'hvi_ros.experiment.cli', '--realtime',
+                             '--offline'], capture_output=True, text=True, timeout=scaled(60.0))
+    assert result.returncode == 2
+    assert '--realtime runs through the ROS graph' in result.stderr
