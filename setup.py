@@ -39,7 +39,10 @@ setup(
     maintainer_email='hvi-ros@example.com',
     description='Hysteresis linearization of a piezoelectric hybrid vibration isolator.',
     license='Apache-2.0',
-    tests_require=['pytest'],
+    # colcon test runs the suite with pytest only if pytest is a test
+    # dependency; setuptools 72 and later ignore tests_require, so colcon
+    # would fall back to unittest and run nothing.
+    extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
             f'{node} = {PACKAGE_NAME}.nodes.entry_points:{node}' for node in NODES

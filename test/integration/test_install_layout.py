@@ -9,6 +9,7 @@ from pathlib import Path
 import shutil
 import subprocess
 import sys
+from xml.etree import ElementTree
 
 from hvi_ros.nodes.entry_points import NODE_EXECUTABLES
 import pytest
@@ -36,6 +37,39 @@ def find_colcon():
     return colcon
 
 
+def colcon(work, verb, *arguments):
+    """
+    Run a colcon verb on this package with the build, install and log folders in ``work``.
+
+    Parameters
+    ----------
+    work : pathlib.Path
+        Folder of the colcon folders.
+    verb : str
+        ``'build'`` or ``'test'``.
+    *arguments : str
+        Further arguments of the verb.
+
+    Returns
+    -------
+    subprocess.CompletedProcess
+        The finished run, its output captured as text.
+
+    """
+    env = dict(os.environ, COLCON_HOME=str(work / 'colcon_home'))
+    # --paths names exactly this package, so nothing inside the checkout
+    # (.venv, build folders) is crawled for further packages.
+    command = [
+        find_colcon(), '--log-base', str(work / 'log'), verb,
+        '--paths', str(PACKAGE_ROOT),
+        '--build-base', str(work / 'build'),
+        '--install-base', str(work / 'install'),
+        '--merge-install', *arguments,
+    ]
+    return subprocess.run(
+        command, cwd=work, env=env, capture_output=True, text=True, check=False, timeout=240)
+
+
 @pytest.fixture(scope='module')
 def install_base(tmp_path_factory):
     """
@@ -53,18 +87,7 @@ def install_base(tmp_path_factory):
 
     """
     work = tmp_path_factory.mktemp('colcon')
-    env = dict(os.environ, COLCON_HOME=str(work / 'colcon_home'))
-    # --paths names exactly this package, so nothing inside the checkout
-    # (.venv, build folders) is crawled for further packages.
-    command = [
-        find_colcon(), '--log-base', str(work / 'log'), 'build',
-        '--paths', str(PACKAGE_ROOT),
-        '--build-base', str(work / 'build'),
-        '--install-base', str(work / 'install'),
-        '--merge-install',
-    ]
-    result = subprocess.run(
-        command, cwd=work, env=env, capture_output=True, text=True, check=False, timeout=240)
+    result = colcon(work, 'build')
     assert result.returncode == 0, result.stdout + result.stderr
     return work / 'install'
 
@@ -115,3 +138,22 @@ def test_every_subpackage_is_installed(install_base):
         str(init.parent.relative_to(site_packages))
         for init in (site_packages / PACKAGE).rglob('__init__.py'))
     assert installed == source
+
+
+def test_colcon_test_runs_the_tests_with_pytest(install_base, tmp_path):
+    """
+    ``colcon test`` runs pytest, not unittest's empty run, with this setuptools.
+
+    colcon picks pytest only when the package declares it as a test
+    dependency; setuptools 72 and later drop ``tests_require``, and colcon
+    then runs ``python -m unittest``, which finds nothing and succeeds.
+    """
+    work = install_base.parent
+    result = colcon(work, 'test', '--test-result-base', str(tmp_path),
+                    '--pytest-args', 'test/unit/core/test_pi.py')
+    assert result.returncode == 0, result.stdout + result.stderr
+    report = tmp_path / PACKAGE / 'pytest.xml'
+    assert report.is_file(), result.stdout + result.stderr
+    suite = ElementTree.parse(report).getroot()
+    suite = suite if suite.tag == 'testsuite' else suite.find('testsuite')
+    assert int(suite.get('tests')) > 0 and int(suite.get('failures')) == 0
