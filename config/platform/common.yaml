@@ -5,10 +5,14 @@
 # that rate (rclpy spends a few tenths of a millisecond of CPU per callback).
 # The PI gains are set for that rate (the defaults are for 10 kHz). Every leg
 # rests at 75 V, mid-stroke, and its managed nodes park there.
+#
+# The values every node shares are repeated under each node's key: with a
+# /** key, the -p rules of a command line would join that key and lose to
+# every /**/<node> key after it (see hvi_ros.ros.config_file).
 
-/**:
+/**/plant_simulator:
   ros__parameters:
-    # Managed nodes run in real time only [-]
+    # The platform runs in real time (the managed nodes only can) [-]
     time_mode: realtime
     # Sample rate of every leg and of the outer loop [Hz]
     sample_rate_hz: 100.0
@@ -17,8 +21,53 @@
     # Period of the health reports on /diagnostics [s]
     diagnostics_period_s: 1.0
 
+/**/displacement_sensor:
+  ros__parameters:
+    # The platform runs in real time (the managed nodes only can) [-]
+    time_mode: realtime
+    # Sample rate of every leg and of the outer loop [Hz]
+    sample_rate_hz: 100.0
+    # Period of the health reports on /diagnostics [s]
+    diagnostics_period_s: 1.0
+
+/**/reference_generator:
+  ros__parameters:
+    # The platform runs in real time (the managed nodes only can) [-]
+    time_mode: realtime
+    # Sample rate of every leg and of the outer loop [Hz]
+    sample_rate_hz: 100.0
+    # Period of the health reports on /diagnostics [s]
+    diagnostics_period_s: 1.0
+
+/**/feedforward_compensator:
+  ros__parameters:
+    # The platform runs in real time (the managed nodes only can) [-]
+    time_mode: realtime
+    # Sample rate of every leg and of the outer loop [Hz]
+    sample_rate_hz: 100.0
+    # Voltage the legs rest at before the first sample [V]
+    initial_voltage: 75.0
+    # Period of the health reports on /diagnostics [s]
+    diagnostics_period_s: 1.0
+    # No setpoint prediction: in real time here the plant shows a drive within
+    # a sample, and predicting from jittered setpoints adds more error than it
+    # removes [s]
+    prediction_horizon_s: 0.0
+    # Rate of the parking ramp [V/s]
+    max_slew_rate: 1000.0
+    # Voltage of the parking ramp and while inactive [V]
+    rest_voltage: 75.0
+
 /**/hybrid_controller:
   ros__parameters:
+    # The platform runs in real time (the managed nodes only can) [-]
+    time_mode: realtime
+    # Sample rate of every leg and of the outer loop [Hz]
+    sample_rate_hz: 100.0
+    # Voltage the legs rest at before the first sample [V]
+    initial_voltage: 75.0
+    # Period of the health reports on /diagnostics [s]
+    diagnostics_period_s: 1.0
     # Proportional gain on the error in volts [-]
     p: 0.2
     # Integral gain [1/s]: 0.2 per sample at 100 Hz
@@ -35,19 +84,23 @@
     # Time the measurement may stay lost before the leg parks [s]
     fault_timeout_s: 0.5
 
-/**/feedforward_compensator:
+/**/payload_simulator:
   ros__parameters:
-    # No setpoint prediction: in real time here the plant shows a drive within
-    # a sample, and predicting from jittered setpoints adds more error than it
-    # removes [s]
-    prediction_horizon_s: 0.0
-    # Rate of the parking ramp [V/s]
-    max_slew_rate: 1000.0
-    # Voltage of the parking ramp and while inactive [V]
-    rest_voltage: 75.0
+    # The platform runs in real time (the managed nodes only can) [-]
+    time_mode: realtime
+    # Sample rate of every leg and of the outer loop [Hz]
+    sample_rate_hz: 100.0
+    # Period of the health reports on /diagnostics [s]
+    diagnostics_period_s: 1.0
 
 /**/isolation_controller:
   ros__parameters:
+    # The platform runs in real time (the managed nodes only can) [-]
+    time_mode: realtime
+    # Sample rate of every leg and of the outer loop [Hz]
+    sample_rate_hz: 100.0
+    # Period of the health reports on /diagnostics [s]
+    diagnostics_period_s: 1.0
     # Latency from a command to the legs' motion at the mounts, across which the
     # floor is predicted: what hvi-isolation measures here, about 1.8 samples [s]
     latency_s: 0.018

@@ -183,4 +183,5 @@ def run_isolation_graph(platform, domain_id, say, latency_of, settle_s=3.0, wind
 
 def _sample_rate(platform):
     document = yaml.safe_load(platform.params_file.read_text())
-    return float(document['/**']['ros__parameters']['sample_rate_hz'])
+    # Every node key of the common file carries the platform's rate.
+    return float(document['/**/payload_simulator']['ros__parameters']['sample_rate_hz'])

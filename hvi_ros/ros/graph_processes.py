@@ -127,10 +127,9 @@ def node_command(node, namespace='', parameters=None, params_files=(), remaps=()
     namespace : str, optional
         Node namespace, e.g. ``'/a'``.
     parameters : mapping, optional
-        Parameter values by name, given with ``-p``. rcl applies those like a
-        ``/**`` entry, before the node-specific entries of parameter files,
-        so they do not override a ``/**/<node>`` entry of ``params_files``
-        (:class:`NodeProcess` writes them into a file of their own then).
+        Parameter values by name, given with ``-p`` after the files, so they
+        override the package's files (whose keys are all ``/**/<node>``, see
+        :mod:`hvi_ros.ros.config_file`).
     params_files : sequence of str, optional
         Parameter files, applied in order.
     remaps : sequence of (str, str), optional
@@ -180,10 +179,6 @@ class NodeProcess:
         As for :func:`node_command`.
     parameters : mapping, optional
         Parameter values by name; they override the files.
-    node_name : str, optional
-        Name of the node the module runs, if not the module's (the managed
-        variants run ``hybrid_controller`` from ``managed_hybrid_controller``),
-        for the entries that make ``parameters`` override the files.
     process_group : int, optional
         Process group to start the process in; 0 starts a new one, named
         after the process id (as a shell starts a job).
@@ -194,17 +189,16 @@ class NodeProcess:
     """
 
     def __init__(self, node, env, namespace='', parameters=None, params_files=(), remaps=(),
-                 python_options=(), executor=None, node_name=None, process_group=None,
-                 node_parameters=None, arguments=()):
+                 python_options=(), executor=None, process_group=None, node_parameters=None,
+                 arguments=()):
         self.node = node
         self._folder = tempfile.TemporaryDirectory()
+        params_files = list(params_files)
         node_parameters = {name: values for name, values in (node_parameters or {}).items()
                            if values}
-        if params_files and parameters:
-            node_parameters[node_name or node] = parameters
-            parameters = None
-        params_files = list(params_files)
         if node_parameters:
+            # A -p rule reaches every node of the process: a file of node keys, after the
+            # others, reaches each node alone.
             path = os.path.join(self._folder.name, 'parameters.yaml')
             with open(path, 'w') as stream:
                 stream.write(''.join(
@@ -310,13 +304,12 @@ class NodeProcess:
             self._process.wait()
         self._stdout.close()
         self._stderr.close()
-        self._folder.cleanup()
 
 
 def start_graph(env, namespace='', parameters=None, params_files=(), remaps=(),
                 nodes=GRAPH_NODES, executor=None, one_process=False):
     """
-    Start the nodes of the loop, one process each or all in one.
+    Start the nodes of the loop, one process each or all in one, in lockstep unless told otherwise.
 
     Parameters
     ----------
@@ -325,7 +318,9 @@ def start_graph(env, namespace='', parameters=None, params_files=(), remaps=(),
     namespace : str, optional
         Namespace of every node.
     parameters : mapping, optional
-        Parameter values by node name, each a mapping by parameter name.
+        Parameter values by node name, each a mapping by parameter name;
+        ``time_mode`` is lockstep where they do not set it, as in the
+        simulation's params file (the nodes' own default is real time).
     params_files : sequence of str, optional
         Parameter files given to every node.
     remaps : sequence of (str, str), optional
@@ -344,14 +339,13 @@ def start_graph(env, namespace='', parameters=None, params_files=(), remaps=(),
         maps to the one process.
 
     """
-    parameters = parameters or {}
+    parameters = {node: {'time_mode': 'lockstep', **(parameters or {}).get(node, {})}
+                  for node in nodes}
     if one_process:
         process = NodeProcess('one_process', env, namespace=namespace,
                               params_files=params_files, remaps=remaps, executor=executor,
-                              node_parameters={node: parameters.get(node) for node in nodes},
-                              arguments=('--nodes', ','.join(nodes)))
+                              node_parameters=parameters, arguments=('--nodes', ','.join(nodes)))
         return dict.fromkeys(nodes, process)
-    return {node: NodeProcess(node, env, namespace=namespace,
-                              parameters=parameters.get(node), params_files=params_files,
-                              remaps=remaps, executor=executor)
+    return {node: NodeProcess(node, env, namespace=namespace, parameters=parameters[node],
+                              params_files=params_files, remaps=remaps, executor=executor)
             for node in nodes}

@@ -458,12 +458,16 @@ def time_mode_spec():
     Returns
     -------
     ParamSpec
-        Read-only choice of :data:`~hvi_ros.ros.timing.TIME_MODES`.
+        Read-only choice of :data:`~hvi_ros.ros.timing.TIME_MODES`, default
+        ``'realtime'``: a node started on its own serves a real stage and
+        takes ordinary (volatile) publishers; the simulation's params file
+        and launch file choose lockstep.
 
     """
-    return ParamSpec('time_mode', 'lockstep',
-                     'lockstep: one sample per message, /clock from plant_simulator; '
-                     'realtime: timers on the node clock [-]',
+    return ParamSpec('time_mode', 'realtime',
+                     'realtime: timers on the node clock, as on a real stage; lockstep: one '
+                     "sample per message, /clock from plant_simulator, as the simulation's "
+                     'params file and launch file set it [-]',
                      read_only=True, choices=TIME_MODES)
 
 

@@ -339,7 +339,7 @@ def start_platform(platform, env, setpoints='reference', parameters=None, record
         for executable in executables:
             processes[namespace, executable] = NodeProcess(
                 executable, env, namespace=namespace, params_files=files,
-                parameters=parameters.get(executable), node_name=NODE_NAMES.get(executable))
+                parameters=parameters.get(executable))
     if record is not None:
         processes[platform.namespace, 'bag_recorder'] = NodeProcess(
             'bag_recorder', env, namespace=platform.namespace,

@@ -6,7 +6,8 @@ The hybrid controller (namespace ``/p``) and the feedforward compensator
 inputs, records their outputs and calls their ``set_parameters`` services:
 a change takes effect on the next sample, a bad value is refused with a
 reason and the running value stays. Bad start-up parameters end a node with
-exit code 1 and one error line.
+exit code 1 and one error line. ``-p name:=value`` after the package's
+params files overrides them, as a ROS user expects.
 
 ROS domain: this module's own (see ``ros_test_env``); discovery stays on
 this host.
@@ -96,10 +97,12 @@ def ros():
         rclpy.init(context=context, domain_id=DOMAIN_ID)
         executor = SingleThreadedExecutor(context=context)
         env = ros_environment(DOMAIN_ID)
+        lockstep = {'time_mode': 'lockstep'}
         processes = {
-            'hybrid_controller': NodeProcess('hybrid_controller', env, namespace='/p'),
+            'hybrid_controller': NodeProcess('hybrid_controller', env, namespace='/p',
+                                             parameters=lockstep),
             'feedforward_compensator': NodeProcess('feedforward_compensator', env,
-                                                   namespace='/q'),
+                                                   namespace='/q', parameters=lockstep),
         }
         clients = {
             'hybrid_controller': Client(context, executor, '/p', 'hybrid_controller',
@@ -109,7 +112,7 @@ def ros():
                                               ['feedforward_voltage']),
         }
         try:
-            yield clients, processes
+            yield clients, processes, context, executor
         finally:
             for process in processes.values():
                 process.close()
@@ -207,3 +210,47 @@ def test_bad_start_up_parameters_exit_with_one_error_line(node, options, reason)
     assert code == 1, log
     lines = [line for line in log.splitlines() if line.strip()]
     assert len(lines) == 1 and 'invalid parameters' in lines[0] and reason in lines[0], log
+
+
+IDENTIFIED = '/**:\n  ros__parameters:\n    k_v: 2.9e-07\n    y0: 1.0e-08\n'
+"""A params file as hvi-identify writes it: one ``/**`` key."""
+
+
+@pytest.mark.parametrize('node, files, values', [
+    ('hybrid_controller', ['hvi_sim.yaml'],
+     {'k_v': 3.0e-07, 'mode': 'pi', 'time_mode': 'realtime', 'sample_rate_hz': 2000.0}),
+    ('hybrid_controller', ['hvi_sim.yaml', 'identified'], {'k_v': 3.1e-07}),
+    ('plant_simulator', ['hvi_sim.yaml', 'paper_printed.yaml', 'calibrated_plant.yaml'],
+     {'k_v': 2.0e-07, 'steps': 5, 'time_mode': 'realtime'}),
+    ('feedforward_compensator', ['hvi_sim.yaml', 'paper_printed.yaml'],
+     {'beta': 100.0, 'method': 'paper'}),
+    ('reference_generator', ['paper_printed.yaml'], {'amplitude_m': 1.0e-06}),
+    ('hybrid_controller', ['platform/common.yaml', 'platform/leg_a.yaml'],
+     {'p': 0.5, 'sample_rate_hz': 200.0, 'k_v': 2.5e-07}),
+    ('displacement_sensor', ['hvi_sim.yaml'], {'noise_rms_m': 0.0, 'follow_clock': False}),
+])
+def test_p_after_the_params_files_overrides_them(ros, tmp_path, node, files, values):
+    """Every ``-p`` value, given after the files, is the value the running node has."""
+    _, _, context, executor = ros
+    (tmp_path / 'identified.yaml').write_text(IDENTIFIED)
+    paths = [tmp_path / 'identified.yaml' if name == 'identified' else CONFIG / name
+             for name in files]
+    # A namespace of its own: a killed node's services stay known for a while.
+    namespace = f'/{tmp_path.name}'
+    process = NodeProcess(node, ros_environment(DOMAIN_ID), namespace=namespace,
+                          params_files=paths, parameters=values)
+    client = Client(context, executor, namespace, node, [])
+    try:
+        assert '--params-file' in process.command and process.command.index('-p') > max(
+            index for index, arg in enumerate(process.command) if arg == '--params-file')
+        for name, value in values.items():
+            assert client.get_parameter(name) == value, (name, process.stderr()[-2000:])
+        # Where no -p says otherwise, the files hold.
+        if 'identified' in files:
+            assert client.get_parameter('y0') == 1.0e-08
+        if 'hvi_sim.yaml' in files and 'time_mode' not in values:
+            assert client.get_parameter('time_mode') == 'lockstep'
+    finally:
+        executor.remove_node(client.node)
+        client.node.destroy_node()
+        process.close()

@@ -54,6 +54,8 @@ class Rig:
         self.clock_ns = []
 
     def start(self, node_class, **overrides):
+        # Lockstep unless a test says otherwise, as the simulation runs them.
+        overrides = {'time_mode': 'lockstep', **overrides}
         node = node_class(context=self.context, parameter_overrides=[
             Parameter(name, value=value) for name, value in overrides.items()])
         self.nodes.append(node)

@@ -190,7 +190,7 @@ def test_printed_set_is_refused_by_the_inverse_only():
 def test_lockstep_refuses_a_best_effort_measurement():
     values = _defaults(hybrid_controller)
     with pytest.raises(ValueError, match='lockstep'):
-        hybrid_controller._build(dict(values, measurement_qos='best_effort'))
+        hybrid_controller._build(dict(values, measurement_qos='best_effort', time_mode='lockstep'))
     hybrid_controller._build(dict(values, measurement_qos='best_effort', time_mode='realtime'))
 
 
@@ -315,10 +315,16 @@ def test_descriptors_reach_the_node(make_node):
 
 
 def test_lockstep_nodes_follow_sim_time(make_node):
-    assert make_node(displacement_sensor).get_parameter('use_sim_time').value
-    assert not make_node(displacement_sensor, time_mode='realtime').get_parameter(
+    assert make_node(displacement_sensor, time_mode='lockstep').get_parameter(
         'use_sim_time').value
-    assert not make_node(plant_simulator, wait_for_subscribers=False).get_parameter(
-        'use_sim_time').value
-    assert not make_node(displacement_sensor, follow_clock=False).get_parameter(
-        'use_sim_time').value
+    assert not make_node(displacement_sensor).get_parameter('use_sim_time').value
+    assert not make_node(plant_simulator, time_mode='lockstep',
+                         wait_for_subscribers=False).get_parameter('use_sim_time').value
+    assert not make_node(displacement_sensor, time_mode='lockstep',
+                         follow_clock=False).get_parameter('use_sim_time').value
+
+
+def test_every_node_runs_in_real_time_by_default(make_node):
+    """On its own, a node serves a real stage; the simulation sets lockstep."""
+    for module in NODE_CLASSES:
+        assert make_node(module).get_parameter('time_mode').value == 'realtime'

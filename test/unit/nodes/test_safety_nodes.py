@@ -64,7 +64,7 @@ def test_plant_clamps_and_rejects_drive_voltages_and_keeps_stepping(make):
     clamped (the amplifier) and counted as saturated; the outputs equal the
     core plant's for the drives actually applied.
     """
-    node = make(PlantSimulator, wait_for_subscribers=False)
+    node = make(PlantSimulator, time_mode='lockstep', wait_for_subscribers=False)
     node._displacement_pub = Recorder()
     node._clock_pub = type('Sink', (), {'publish': lambda self, msg: None})()
     drives = [20.0, math.nan, 500.0, -math.inf, 30.0]
@@ -83,7 +83,7 @@ def test_plant_clamps_and_rejects_drive_voltages_and_keeps_stepping(make):
 
 
 def test_plant_holds_the_last_good_disturbance(make):
-    node = make(PlantSimulator, wait_for_subscribers=False)
+    node = make(PlantSimulator, time_mode='lockstep', wait_for_subscribers=False)
     node._on_disturbance(Float64(data=1e-6))
     node._on_disturbance(Float64(data=math.nan))
     assert node._disturbance == 1e-6

@@ -18,7 +18,7 @@ from hvi_ros.nodes import (
     displacement_sensor, feedforward_compensator, hybrid_controller, plant_simulator,
     reference_generator,
 )
-from hvi_ros.ros.config_file import format_parameter_file, graph_specs
+from hvi_ros.ros.config_file import format_parameter_file, graph_specs, SIMULATION_VALUES
 from hvi_ros.ros.graph_processes import format_value, GRAPH_NODES
 from hvi_ros.ros.parameters import ParameterError
 import pytest
@@ -69,21 +69,21 @@ def nodes_with_args(monkeypatch):
         rclpy.shutdown(context=context)
 
 
-def test_default_file_holds_every_default():
+def test_default_file_holds_every_default_and_the_simulations_lockstep():
     sections = _load('hvi_sim.yaml')
-    expected = {key: {spec.name: _plain(spec.default) for spec in specs}
-                for key, specs in graph_specs().items()}
-    assert sections == expected
+    assert list(sections) == [f'/**/{node}' for node in GRAPH_NODES], (
+        'node keys only: a /** key would make -p lose to them')
     for node in GRAPH_NODES:
         module = getattr(__import__('hvi_ros.nodes', fromlist=[node]), node)
-        merged = {**sections['/**'], **sections[f'/**/{node}']}
-        declared = {spec.name: _plain(spec.default) for spec in module.PARAMETERS}
-        assert {name: merged[name] for name in declared} == declared
+        expected = {spec.name: _plain(SIMULATION_VALUES.get(spec.name, spec.default))
+                    for spec in module.PARAMETERS}
+        assert sections[f'/**/{node}'] == expected
+        assert sections[f'/**/{node}']['time_mode'] == 'lockstep'
 
 
 def test_default_file_is_the_generated_one():
     text = (CONFIG / 'hvi_sim.yaml').read_text()
-    assert text == format_parameter_file(graph_specs()), (
+    assert text == format_parameter_file(graph_specs(), values=SIMULATION_VALUES), (
         'regenerate it: python -m hvi_ros.ros.config_file > config/hvi_sim.yaml')
 
 
@@ -127,7 +127,8 @@ def test_rcl_reads_the_default_file_in_a_namespace(nodes_with_args, name):
     node = nodes_with_args(name, '--params-file', str(CONFIG / 'hvi_sim.yaml'))
     module = getattr(__import__('hvi_ros.nodes', fromlist=[name]), name)
     for spec in module.PARAMETERS:
-        assert _plain(node.get_parameter(spec.name).value) == _plain(spec.default), spec.name
+        expected = SIMULATION_VALUES.get(spec.name, spec.default)
+        assert _plain(node.get_parameter(spec.name).value) == _plain(expected), spec.name
 
 
 def test_printed_set_runs_the_papers_observer_only(nodes_with_args, tmp_path):
