@@ -45,13 +45,13 @@ from hvi_ros.bags import bag_topics, BagError, FLOAT64_TYPE, read_float64_topics
 from hvi_ros.bags.writer import serialize_float64
 from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
+from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.shutdown import STOP
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import CLOCK_TOPIC
 from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
 import numpy as np
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -179,7 +179,7 @@ def load_playlist(path, topics=()):
     return Playlist(names, t_ns[order], index[order], serialize_float64(values[order]))
 
 
-class BagPlayer(Node):
+class BagPlayer(QosReportingNode):
     """
     The bag player.
 

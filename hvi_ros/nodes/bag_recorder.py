@@ -50,6 +50,14 @@ the recorder subscribes that topic only once every other recorded topic
 has a publisher, so the plant starts when the recorder hears the whole
 loop and every sample from 0 on is recorded.
 
+Lost messages. The loop's publishers keep the last 100 messages for a
+reliable reader that falls behind; a recorder process starved of CPU for
+longer than that (a loaded machine) misses messages even so. DDS reports
+them: the node logs the first loss of each topic and the counts at the
+end, so a bag with a gap says so (the events run in the callback group of
+:class:`hvi_ros.ros.qos_events.QosReportingNode`, which the executor does
+run).
+
 Stopping. Ctrl-C (SIGINT) and SIGTERM, any number of them, stop the node
 cleanly (:mod:`hvi_ros.ros.shutdown`): the spin loop ends, then the messages
 still queued are taken, everything is written and the bag is closed with
@@ -62,6 +70,7 @@ Exit status: 0 after a clean stop, 1 when the parameters are refused or
 the bag cannot be created or written, with one error line.
 """
 
+from functools import partial
 import sys
 import time
 
@@ -70,6 +79,7 @@ from hvi_ros.bags.reader import decode_float64
 from hvi_ros.bags.recording import ClockHistory, default_output, TopicBuffer, write_ready
 from hvi_ros.bags.writer import STORAGES
 from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
+from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.shutdown import STOP
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock
@@ -77,8 +87,8 @@ from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import CallbackGroup
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy,
 )
@@ -214,7 +224,7 @@ def _rcl_reason(error):
     return str(error).split(', at ')[0]
 
 
-class BagRecorder(Node):
+class BagRecorder(QosReportingNode):
     """
     The bag recorder.
 
@@ -261,6 +271,7 @@ class BagRecorder(Node):
             TopicBuffer(name, values['stop_after_messages'] if name == stop_topic else 0)
             for name in names]
         self._subscriptions_by_topic = {}
+        self._lost = {}
         output = values['output'] or default_output()
         try:
             self._bag = Float64BagWriter(output, names, values['storage'])
@@ -310,7 +321,17 @@ class BagRecorder(Node):
     def _subscribe(self, stream):
         self._subscriptions_by_topic[stream.topic] = self.create_subscription(
             Float64, stream.topic, _never_called, self._qos, callback_group=self._drained,
-            raw=True)
+            raw=True, event_callbacks=SubscriptionEventCallbacks(
+                message_lost=partial(self._on_lost, stream.topic)))
+
+    def _on_lost(self, topic, info):
+        """Count messages that DDS dropped before the recorder took them (a gap in the bag)."""
+        if topic not in self._lost:
+            self.get_logger().warning(
+                f'{topic}: {info.total_count_change} message(s) lost on the way (the '
+                'publishers sent them faster than this process received them): the bag has a '
+                'gap; the count is in the final summary')
+        self._lost[topic] = info.total_count
 
     def _subscribe_held(self):
         subscriptions = list(self._subscriptions_by_topic.values()) + (
@@ -402,6 +423,9 @@ class BagRecorder(Node):
         counts = ', '.join(f'{stream.topic}: {stream.written}' for stream in self._streams)
         self.get_logger().info(
             f'wrote {total} messages in {elapsed:.1f} s ({counts}) and closed the bag')
+        if self._lost:
+            lost = ', '.join(f'{topic}: {count}' for topic, count in sorted(self._lost.items()))
+            self.get_logger().warning(f'messages lost before they reached the recorder: {lost}')
 
 
 def _no_change(candidate, changed):

@@ -34,12 +34,12 @@ from hvi_ros.ros.parameters import (
     take_parameters, time_mode_spec,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
 from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
-from rclpy.node import Node
 from std_msgs.msg import Float64
 
 __all__ = ['DisplacementSensor', 'NODE_NAME', 'PARAMETERS', 'TOPICS', 'main']
@@ -87,7 +87,7 @@ def _build(values):
         **{name: values[name] for name in _SENSOR_FIELDS}, dt=1.0 / values['sample_rate_hz']))
 
 
-class DisplacementSensor(Node):
+class DisplacementSensor(QosReportingNode):
     """
     The simulated displacement sensor.
 

@@ -58,11 +58,11 @@ from hvi_ros.ros.parameters import (
     NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec, voltage_limit_specs, with_check,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
 from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
-from rclpy.node import Node
 from std_msgs.msg import Float64
 
 __all__ = [
@@ -117,7 +117,7 @@ def _build(values):
         prediction_order=values['prediction_order'])
 
 
-class FeedforwardCompensator(Node):
+class FeedforwardCompensator(QosReportingNode):
     """
     The feedforward compensator of the loop.
 

@@ -84,12 +84,12 @@ from hvi_ros.ros.parameters import (
     time_mode_spec, voltage_limit_specs, with_check,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, RELIABILITY_CHOICES, subscription_qos
+from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
 from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
-from rclpy.node import Node
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
@@ -191,7 +191,7 @@ def _build(values):
                             measurement_delay=_measurement_delay(values))
 
 
-class HybridController(Node):
+class HybridController(QosReportingNode):
     """
     The drive-voltage controller of the loop.
 

@@ -59,6 +59,7 @@ from hvi_ros.bags.identify_bag import (
 from hvi_ros.core.identification import IdentificationError
 from hvi_ros.files import unwritable_reason, write_files_atomically
 from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
+from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.shutdown import STOP
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import steady_clock
@@ -67,7 +68,6 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rcl_interfaces.srv import ListParameters, SetParametersAtomically
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
@@ -136,7 +136,7 @@ def _one_line(error):
     return ' '.join(str(error).split())
 
 
-class BagIdentifier(Node):
+class BagIdentifier(QosReportingNode):
     """
     The identification node.
 

@@ -30,11 +30,11 @@ from hvi_ros.ros.parameters import (
     diagnostics_period_spec, NodeParameters, ParamSpec, realtime_only_spec, sample_rate_spec,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
-from rclpy.node import Node
 from std_msgs.msg import Float64
 
 __all__ = ['ISOLATION_MODES', 'IsolationController', 'NODE_NAME', 'PARAMETERS', 'TOPICS', 'main']
@@ -90,7 +90,7 @@ def _build(values):
                         values['prediction_order'], values['max_command_m'])
 
 
-class IsolationController(Node):
+class IsolationController(QosReportingNode):
     """
     The outer loop that commands every leg's setpoint.
 

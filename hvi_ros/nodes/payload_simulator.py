@@ -32,12 +32,12 @@ from hvi_ros.ros.parameters import (
     diagnostics_period_spec, NodeParameters, ParamSpec, realtime_only_spec, sample_rate_spec,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
 import numpy as np
-from rclpy.node import Node
 from std_msgs.msg import Float64
 
 __all__ = ['NODE_NAME', 'PARAMETERS', 'TOPICS', 'PayloadSimulator', 'main']
@@ -95,7 +95,7 @@ def _build(values):
                               1.0 / values['sample_rate_hz'])
 
 
-class PayloadSimulator(Node):
+class PayloadSimulator(QosReportingNode):
     """
     The floor, the passive mounts and the payload, with their two sensors.
 

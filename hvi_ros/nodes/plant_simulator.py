@@ -50,12 +50,12 @@ from hvi_ros.ros.parameters import (
     time_mode_spec, voltage_limit_specs,
 )
 from hvi_ros.ros.qos import INPUT_QOS, LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock, step_time_ns
 from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -120,7 +120,7 @@ def _build(values):
         dt=1.0 / values['sample_rate_hz']))
 
 
-class PlantSimulator(Node):
+class PlantSimulator(QosReportingNode):
     """
     The simulated plant; in lockstep also the time master.
 

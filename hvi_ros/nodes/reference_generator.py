@@ -52,12 +52,12 @@ from hvi_ros.ros.parameters import (
     NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import clock_seconds, CLOCK_TOPIC, follow_sim_time
 from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -155,7 +155,7 @@ def reference_from_values(values):
     return signals[values['kind']]
 
 
-class ReferenceGenerator(Node):
+class ReferenceGenerator(QosReportingNode):
     """
     The setpoint source of the loop.
 
