@@ -17,6 +17,16 @@ Launch arguments:
   says): set on every node by a second parameter file with the same
   ``/**/<node>`` keys, so they win, e.g. ``time_mode:=realtime
   sample_rate_hz:=1000.0`` for the loop in real time.
+* ``steps`` (empty: as the parameter file says, 0 = no limit): samples the
+  plant simulates before it stops.
+* ``record`` (``false``): ``true`` also starts ``bag_recorder``, stamping
+  with the simulated time, and makes the plant wait for it
+  (:data:`hvi_ros.ros.graph_processes.RECORDING_PLANT`: one displacement
+  subscriber more; the recorder subscribes ``displacement`` last, once it
+  hears every other topic), so that the bag holds every sample from the
+  first (lockstep).
+* ``bag`` (empty: ``hvi_bag_<date>-<time>`` in the working directory): the
+  bag folder of ``record``.
 
 In lockstep the plant simulator publishes the simulated time. Every node's
 ``/clock`` is remapped to the relative name ``clock``, which stays ``/clock``
@@ -25,11 +35,14 @@ graphs in one ROS domain (``namespace:=a`` and ``namespace:=b``) do not mix
 their clocks. A tool that should follow the simulated time of a namespaced
 graph needs the same remapping (``-r /clock:=<namespace>/clock``).
 
-Example: ``ros2 launch hvi_ros hvi_sim.launch.py namespace:=a one_process:=true``.
+Examples: ``ros2 launch hvi_ros hvi_sim.launch.py namespace:=a one_process:=true``;
+``ros2 launch hvi_ros hvi_sim.launch.py record:=true bag:=run1 steps:=20000``
+(then Ctrl-C once the plant logs that it finished).
 """
 
 import tempfile
 
+from hvi_ros.ros.graph_processes import recording_parameters, RECORDING_PLANT
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
@@ -48,22 +61,34 @@ def _nodes(context):
         return LaunchConfiguration(name).perform(context)
 
     files = [value('params_file')]
-    overrides = [f'    {name}: {value(name)}\n' for name in ('time_mode', 'sample_rate_hz')
-                 if value(name)]
-    if overrides:
+    shared = {name: value(name) for name in ('time_mode', 'sample_rate_hz') if value(name)}
+    overrides = {name: dict(shared) for name in NODES}
+    record = value('record').lower() in _TRUE
+    if record:
+        overrides['plant_simulator'].update(RECORDING_PLANT)
+    if value('steps'):
+        overrides['plant_simulator']['steps'] = int(value('steps'))
+    if any(overrides.values()):
         with tempfile.NamedTemporaryFile('w', prefix='hvi_sim_', suffix='.yaml',
                                          delete=False) as stream:
-            stream.write(''.join(f'/**/{name}:\n  ros__parameters:\n' + ''.join(overrides)
-                                 for name in NODES))
+            stream.write(''.join(
+                f'/**/{name}:\n  ros__parameters:\n' + ''.join(
+                    f'    {key}: {item}\n' for key, item in values.items())
+                for name, values in overrides.items() if values))
         files.append(stream.name)
     common = {'package': 'hvi_ros', 'namespace': value('namespace'), 'parameters': files,
               'remappings': [('/clock', 'clock')], 'output': 'screen', 'emulate_tty': True}
     executor = ['--executor', value('executor')]
+    recorder = []
+    if record:
+        recorder = [Node(executable='bag_recorder', name='bag_recorder',
+                         **{**common, 'parameters': [recording_parameters(value('bag'))]})]
     if value('one_process').lower() in _TRUE:
         # No name: a node name given to launch would rename every node of the process.
         return [Node(executable='one_process', arguments=['--nodes', ','.join(NODES), *executor],
-                     **common)]
-    return [Node(executable=name, name=name, arguments=executor, **common) for name in NODES]
+                     **common)] + recorder
+    return [Node(executable=name, name=name, arguments=executor, **common)
+            for name in NODES] + recorder
 
 
 def generate_launch_description():
@@ -97,5 +122,14 @@ def generate_launch_description():
         DeclareLaunchArgument(
             'sample_rate_hz', default_value='',
             description="sample_rate_hz of every node [Hz]; empty: the parameter file's"),
+        DeclareLaunchArgument(
+            'steps', default_value='',
+            description="Samples the plant simulates; empty: the parameter file's"),
+        DeclareLaunchArgument(
+            'record', default_value='false',
+            description='true: record the loop with bag_recorder, from the first sample'),
+        DeclareLaunchArgument(
+            'bag', default_value='',
+            description='Bag folder of record; empty: hvi_bag_<date>-<time> here'),
     ]
     return LaunchDescription(arguments + [OpaqueFunction(function=_nodes)])

@@ -45,7 +45,9 @@ from hvi_ros.experiment.design import (
 from hvi_ros.experiment.offline import paper_test_run, paper_test_times, TEST_START_VOLTAGE
 from hvi_ros.experiment.report import table_row
 from hvi_ros.files import write_files_atomically, write_json_atomically
-from hvi_ros.ros.graph_processes import GRAPH_NODES, NodeProcess, ros_environment, start_graph
+from hvi_ros.ros.graph_processes import (
+    GRAPH_NODES, NodeProcess, recording_parameters, RECORDING_PLANT, ros_environment, start_graph,
+)
 from hvi_ros.ros.qos import OBSERVER_QOS
 from hvi_ros.ros.topic_capture import spin_until
 import numpy as np
@@ -203,12 +205,13 @@ def record_lockstep_run(env, bag, steps, parameters, nodes=GRAPH_NODES, say=prin
               if topic != 'feedforward_voltage' or 'feedforward_compensator' in nodes]
     # The recorder subscribes to the plant's output only once it hears every
     # other topic, and the plant starts only once the recorder subscribes.
-    recorder = {'topics': topics, 'use_sim_time': True, 'subscribe_last': 'displacement'}
+    recorder = {**recording_parameters(), 'topics': topics}
     parameters = {node: dict(values) for node, values in parameters.items()}
     # The plant starts once the sensor, the recorder and the observer below
     # subscribe to its output.
     parameters.setdefault('plant_simulator', {}).update(
-        steps=steps, expected_displacement_subscribers=3)
+        steps=steps, expected_displacement_subscribers=(
+            RECORDING_PLANT['expected_displacement_subscribers'] + 1))
     started = time.monotonic()
     with recorded_graph(env, bag, recorder, parameters, nodes, one_process, label,
                         ['displacement']) as (executor, values, processes):

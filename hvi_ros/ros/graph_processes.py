@@ -20,13 +20,44 @@ import tempfile
 import yaml
 
 __all__ = [
-    'GRAPH_NODES', 'NodeProcess', 'format_value', 'node_command', 'node_marker',
-    'ros_environment', 'start_graph',
+    'GRAPH_NODES', 'NodeProcess', 'RECORDING_PLANT', 'format_value', 'node_command',
+    'node_marker', 'recording_parameters', 'ros_environment', 'start_graph',
 ]
 
 GRAPH_NODES = ('plant_simulator', 'displacement_sensor', 'reference_generator',
                'feedforward_compensator', 'hybrid_controller')
 """The nodes of the simulated loop, in start order."""
+
+RECORDING_PLANT = {'expected_displacement_subscribers': 2}
+"""Plant parameters of a recorded lockstep run: sample 0 waits for the sensor and the recorder."""
+
+
+def recording_parameters(output=''):
+    """
+    Return the parameters of a bag_recorder that records a lockstep run from sample 0.
+
+    The recorder stamps with the simulated time and subscribes
+    ``displacement`` only once it hears every other recorded topic and
+    ``/clock``; a plant with :data:`RECORDING_PLANT` (one displacement
+    subscriber more) then starts only when the recorder hears the whole
+    loop. The launch file's ``record`` option and the graph experiment
+    record this way.
+
+    Parameters
+    ----------
+    output : str, optional
+        Bag folder; empty = the recorder's default name.
+
+    Returns
+    -------
+    dict
+        Parameter values by name.
+
+    """
+    parameters = {'use_sim_time': True, 'subscribe_last': 'displacement'}
+    if output:
+        parameters['output'] = output
+    return parameters
 
 
 def ros_environment(domain_id, base=None):

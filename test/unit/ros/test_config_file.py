@@ -9,6 +9,7 @@ checked by its syntax tree.
 """
 
 import ast
+import importlib
 import math
 from pathlib import Path
 
@@ -183,13 +184,17 @@ def test_launch_file_defines_its_description_and_nodes():
     strings = {node.value for node in ast.walk(tree)
                if isinstance(node, ast.Constant) and isinstance(node.value, str)}
     assert {'params_file', 'namespace', 'one_process', 'executor', 'time_mode',
-            'sample_rate_hz', 'hvi_sim.yaml', 'config', 'hvi_ros', '/clock', 'clock'} <= strings
+            'sample_rate_hz', 'steps', 'record', 'bag', 'bag_recorder', 'hvi_sim.yaml',
+            'config', 'hvi_ros', '/clock', 'clock'} <= strings
 
 
-def test_launch_file_uses_the_launch_api_of_jazzy():
+def test_launch_file_uses_the_launch_api_of_jazzy_and_the_package():
     imported = {(node.module, alias.name) for node in ast.walk(_launch_tree())
                 if isinstance(node, ast.ImportFrom) for alias in node.names}
-    assert imported == {
+    package = {(module, name) for module, name in imported if module.startswith('hvi_ros')}
+    for module, name in package:
+        assert hasattr(importlib.import_module(module), name), (module, name)
+    assert imported - package == {
         ('launch', 'LaunchDescription'), ('launch.actions', 'DeclareLaunchArgument'),
         ('launch.actions', 'OpaqueFunction'),
         ('launch.substitutions', 'LaunchConfiguration'),

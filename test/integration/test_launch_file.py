@@ -1,0 +1,170 @@
+"""
+The launch file's recording, and Ctrl-C on it.
+
+``record:=true`` starts bag_recorder inside the launch and makes the plant
+wait for it, so a run of ``steps`` samples leaves one message per sample on
+every loop topic: ``steps`` setpoints, feedforward and drive voltages, and
+``steps + 1`` displacements and measurements (sample 0's output comes before
+the first drive), each stamped with its sample's time. Ctrl-C (SIGINT to
+the process group) must end every node with status 0 and no traceback.
+
+The launch tests run the installed launch file under ``launch`` where both
+are available (a ROS machine, ``colcon test``) and are skipped otherwise;
+the recording test also runs by hand, with the processes and parameters
+that the launch file's ``record`` option uses.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+from hvi_ros.bags import read_float64_topics
+from hvi_ros.nodes.bag_recorder import DEFAULT_TOPICS
+from hvi_ros.ros.graph_processes import (
+    GRAPH_NODES, recording_parameters, RECORDING_PLANT, ros_environment, start_graph,
+)
+from hvi_ros.ros.timing import step_time_ns
+import numpy as np
+import pytest
+from ros_test_env import module_domain_id, scaled
+
+DOMAIN_ID = module_domain_id(__file__)
+START_TIMEOUT = scaled(60.0)
+RUN_TIMEOUT = scaled(120.0)
+STOP_TIMEOUT = scaled(30.0)
+STEPS = 2000
+SAMPLE_RATE_HZ = 10000.0
+
+_LAUNCH = """
+    import sys
+    from launch import LaunchDescription, LaunchService
+    from launch.actions import IncludeLaunchDescription
+    from launch.launch_description_sources import PythonLaunchDescriptionSource
+
+    service = LaunchService()
+    service.include_launch_description(LaunchDescription([IncludeLaunchDescription(
+        PythonLaunchDescriptionSource(sys.argv[1]),
+        launch_arguments=[argument.split(':=', 1) for argument in sys.argv[2:]])]))
+    raise SystemExit(service.run())
+    """
+"""What ``ros2 launch`` does with a launch file and its arguments."""
+
+
+def _installed_launch_file():
+    """Return the installed launch file of hvi_ros, or skip without launch."""
+    pytest.importorskip('launch')
+    pytest.importorskip('launch_ros')
+    packages = pytest.importorskip('ament_index_python.packages')
+    try:
+        share = packages.get_package_share_directory('hvi_ros')
+    except packages.PackageNotFoundError:
+        pytest.skip('hvi_ros is not installed in an ament prefix (colcon build, source it)')
+    return os.path.join(share, 'launch', 'hvi_sim.launch.py')
+
+
+class Launch:
+    """The launch file running under launch, its own process group, output in a file."""
+
+    def __init__(self, tmp_path, *arguments):
+        self._log = open(tmp_path / 'launch.log', 'w+')
+        self.process = subprocess.Popen(
+            [sys.executable, '-c', textwrap.dedent(_LAUNCH), _installed_launch_file(),
+             *arguments], env=ros_environment(DOMAIN_ID), cwd=tmp_path, stdout=self._log,
+            stderr=subprocess.STDOUT, text=True, process_group=0)
+
+    def output(self):
+        self._log.flush()
+        self._log.seek(0)
+        return self._log.read()
+
+    def wait_for(self, text, timeout):
+        deadline = time.monotonic() + timeout
+        while text not in self.output():
+            if self.process.poll() is not None or time.monotonic() > deadline:
+                return False
+            time.sleep(0.1)
+        return True
+
+    def ctrl_c(self):
+        """SIGINT to the whole group, as a terminal sends; return the output at the end."""
+        os.killpg(self.process.pid, signal.SIGINT)
+        self.process.wait(STOP_TIMEOUT)
+        return self.output()
+
+    def close(self):
+        if self.process.poll() is None:
+            os.killpg(self.process.pid, signal.SIGKILL)
+            self.process.wait()
+        self._log.close()
+
+
+@pytest.fixture
+def launch(tmp_path, terminal_signals):
+    """Start the launch file with some arguments; kill what is left after the test."""
+    started = []
+
+    def start(*arguments):
+        started.append(Launch(tmp_path, *arguments))
+        return started[-1]
+
+    yield start
+    for item in started:
+        item.close()
+
+
+def _assert_clean_stop(output, nodes):
+    assert 'Traceback' not in output, output
+    finished = [line for line in output.splitlines() if 'process has finished cleanly' in line]
+    assert len(finished) == nodes and 'process has died' not in output, output
+
+
+def _assert_every_sample_recorded(bag, steps):
+    """One message per sample on every loop topic, stamped with the sample's time."""
+    recorded = read_float64_topics(bag, list(DEFAULT_TOPICS))
+    counts = {series.topic: series.values.size for series in recorded.values()}
+    outputs = ('/displacement', '/measured_displacement')
+    assert counts == {f'/{topic}': steps + (f'/{topic}' in outputs) for topic in DEFAULT_TOPICS}
+    expected = np.array([step_time_ns(k, SAMPLE_RATE_HZ) for k in range(steps)])
+    for series in recorded.values():
+        np.testing.assert_array_equal(series.t_ns[:steps], expected, err_msg=series.topic)
+
+
+def test_ctrl_c_on_the_launch_file_ends_every_node_cleanly(launch):
+    """The loop runs, then SIGINT to the group: launch's nodes all finish cleanly."""
+    graph = launch()
+    assert graph.wait_for('lockstep start', START_TIMEOUT), graph.output()
+    time.sleep(scaled(2.0))
+    _assert_clean_stop(graph.ctrl_c(), len(GRAPH_NODES))
+
+
+def test_record_option_records_every_sample_then_ctrl_c_ends_cleanly(launch, tmp_path):
+    bag = tmp_path / 'run'
+    graph = launch('record:=true', f'bag:={bag}', f'steps:={STEPS}')
+    assert graph.wait_for(f'finished {STEPS} samples', RUN_TIMEOUT), graph.output()
+    output = graph.ctrl_c()
+    _assert_clean_stop(output, len(GRAPH_NODES) + 1)
+    _assert_every_sample_recorded(bag, STEPS)
+
+
+def test_recording_as_the_launch_file_does_it_loses_no_sample(tmp_path, start_process):
+    """The record option's processes and parameters, started by hand."""
+    env = ros_environment(DOMAIN_ID)
+    bag = tmp_path / 'by_hand'
+    recorder = start_process('bag_recorder', env, parameters=recording_parameters(str(bag)))
+    graph = start_graph(env, parameters={'plant_simulator': {**RECORDING_PLANT, 'steps': STEPS}})
+    try:
+        plant = graph['plant_simulator']
+        deadline = time.monotonic() + RUN_TIMEOUT
+        while f'finished {STEPS} samples' not in plant.stderr():
+            assert time.monotonic() < deadline and plant.returncode is None, plant.stderr()
+            time.sleep(0.1)
+        codes = {node: process.stop(signal.SIGINT) for node, process in
+                 [('bag_recorder', recorder), *graph.items()]}
+        assert codes == dict.fromkeys(codes, 0), recorder.stderr() + plant.stderr()
+    finally:
+        for process in graph.values():
+            process.close()
+    _assert_every_sample_recorded(bag, STEPS)
