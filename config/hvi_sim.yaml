@@ -249,6 +249,9 @@
     # Lockstep: set use_sim_time, so that the node clock follows /clock; false saves a /clock
     #   callback per sample [-]; read-only
     follow_clock: true
+    # Diagnostics: a drive at a voltage limit, or an input the mode needs stale, without a
+    #   break for longer than this is an ERROR (a WARN before); 0 = never [s]
+    error_after_s: 1.0
     # Reliability of the measured_displacement subscription; best_effort connects to
     #   sensor-data publishers (real time only) [-]; read-only; one of reliable, best_effort
     measurement_qos: reliable

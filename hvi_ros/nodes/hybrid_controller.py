@@ -38,6 +38,12 @@ input fresh), and the output is always within ``[v_min, v_max]``:
 
 Each change of these conditions is logged once.
 
+Health (``/diagnostics``): WARN while an input is stale or rejected; ERROR
+when the drive has stayed at a voltage limit, or an input the mode needs
+has stayed stale (real time), without a break for longer than
+``error_after_s`` (saturation is counted in samples, so in lockstep in
+simulated time).
+
 Input checks (:class:`hvi_ros.ros.input_guard.InputGuard`, logged once
 per burst, counted in the health report): a non-finite setpoint or
 feedforward voltage is replaced by the last good one (none yet: the drive
@@ -76,7 +82,7 @@ from hvi_ros.core.bumpless import holding_integral, IntegralBleed
 from hvi_ros.core.controller import CONTROL_MODES, HybridControlLaw, MAX_MEASUREMENT_DELAY
 from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI
-from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
+from hvi_ros.ros.health import DIAGNOSTICS, ERROR, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
@@ -130,6 +136,10 @@ PARAMETERS = (
               low=0.0),
     time_mode_spec(),
     follow_clock_spec(),
+    ParamSpec('error_after_s', 1.0,
+              'Diagnostics: a drive at a voltage limit, or an input the mode needs stale, '
+              'without a break for longer than this is an ERROR (a WARN before); 0 = never '
+              '[s]', low=0.0),
     ParamSpec('measurement_qos', 'reliable',
               'Reliability of the measured_displacement subscription; best_effort connects '
               'to sensor-data publishers (real time only) [-]',
@@ -159,6 +169,7 @@ _PI_MODES = ('pi', 'hybrid')
 _FEEDFORWARD_MODES = ('feedforward', 'hybrid')
 # Conditions of the real-time inputs, as bits of one status value.
 _NO_SETPOINT, _STALE_FEEDFORWARD, _STALE_MEASUREMENT = 1, 2, 4
+_STALE = _STALE_FEEDFORWARD | _STALE_MEASUREMENT
 _CONDITIONS = (
     (_NO_SETPOINT, 'no setpoint: holding the drive voltage'),
     (_STALE_FEEDFORWARD, 'feedforward stale: using the linear voltage (y_d - y0) / k_v'),
@@ -244,8 +255,11 @@ class HybridController(QosReportingNode):
             InputGuard('measured_displacement', logger))
         self._samples = 0
         self._saturated = 0
+        self._saturated_run = 0
         self._stale_episodes = 0
         self._status = 0
+        self._stale_since_ns = None
+        self._stale_for_ns = 0
         self._configure(values)
         self._output = Float64()
         time_mode = values['time_mode']
@@ -335,6 +349,9 @@ class HybridController(QosReportingNode):
         v_min, v_max = self._limits
         if not v_min < voltage < v_max:
             self._saturated += 1
+            self._saturated_run += 1
+        else:
+            self._saturated_run = 0
         self._output.data = voltage
         self._publisher.publish(self._output)
 
@@ -423,12 +440,18 @@ class HybridController(QosReportingNode):
             self._last_feedforward = v_ff
             voltage = self._step_law(y_d, v_ff, y_m, valid)
         if status != self._status:
-            self._report(status)
+            self._report(status, now_ns)
+        if self._stale_since_ns is not None:
+            self._stale_for_ns = now_ns - self._stale_since_ns
         self._publish(voltage)
 
-    def _report(self, status):
+    def _report(self, status, now_ns):
         if status & _STALE_MEASUREMENT and not self._status & _STALE_MEASUREMENT:
             self._stale_episodes += 1
+        if not status & _STALE:
+            self._stale_since_ns, self._stale_for_ns = None, 0
+        elif self._stale_since_ns is None:
+            self._stale_since_ns = now_ns
         self._status = status
         if status:
             self.get_logger().warning('; '.join(
@@ -449,10 +472,20 @@ class HybridController(QosReportingNode):
                        'stale measurement episodes': self._stale_episodes})
         if self._sampling is not None:
             values.update(self._sampling.grid.items())
-        bursts = [guard.name for guard in self._input_guards if guard.in_burst]
-        if self._status or bursts:
-            problems = [text for bit, text in _CONDITIONS if self._status & bit]
-            problems += [f'rejecting {name}' for name in bursts]
+        # Saturation in samples, so that lockstep counts simulated time.
+        saturated_s = self._saturated_run / self._node_parameters.values['sample_rate_hz']
+        stale_s = self._stale_for_ns * 1e-9
+        values.update({'saturated for [s]': saturated_s, 'stale for [s]': stale_s})
+        problems = [text for bit, text in _CONDITIONS if self._status & bit]
+        problems += [f'rejecting {guard.name}' for guard in self._input_guards
+                     if guard.in_burst]
+        limit = self._node_parameters.values['error_after_s']
+        lasting = [f'{what} for {seconds:.3g} s' for what, seconds in (
+            ('drive at a voltage limit', saturated_s), ('inputs stale', stale_s))
+            if limit > 0.0 and seconds > limit]
+        if lasting:
+            return ERROR, '; '.join(lasting + problems), values
+        if problems:
             return WARN, '; '.join(problems), values
         return OK, 'running', values
 

@@ -12,6 +12,7 @@ import time
 
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, DEFAULT_PI
 from hvi_ros.nodes.hybrid_controller import HybridController
+from hvi_ros.ros.health import ERROR, OK, WARN
 from hypothesis import given, HealthCheck, settings
 from hypothesis import strategies as st
 import pytest
@@ -199,3 +200,43 @@ def test_rejected_lockstep_samples_keep_the_queues_aligned(nodes):
     values = {item.key: item.value for item in node.health.report().values}
     for name in ('displacement_setpoint', 'feedforward_voltage', 'measured_displacement'):
         assert int(values[f'{name} rejected']) >= 1
+
+
+def _level(node):
+    status = node.health.report()
+    return status.level, status.message
+
+
+def test_a_drive_at_its_limit_for_longer_than_error_after_s_is_an_error(nodes):
+    """Lockstep, counted in samples: 50 saturated samples at 1 kHz are 50 ms."""
+    node = nodes('lockstep', mode='open_loop', error_after_s=0.05)
+    v_max = node._node_parameters.values['v_max']
+    far, inside = K_V * 2 * v_max + Y0, K_V * 60.0 + Y0
+    for _ in range(50):
+        _sample(node, True, (far, 0.0, 0.0), stale=False)
+    assert _level(node)[0] != ERROR
+    _sample(node, True, (far, 0.0, 0.0), stale=False)
+    level, message = _level(node)
+    assert level == ERROR and 'drive at a voltage limit for 0.051 s' in message
+    _sample(node, True, (inside, 0.0, 0.0), stale=False)
+    assert _level(node)[0] == OK
+
+
+def test_a_measurement_stale_for_longer_than_error_after_s_is_an_error(nodes):
+    """Real time: WARN while it is stale, ERROR once it has been stale for error_after_s."""
+    node = nodes('realtime', mode='hybrid', error_after_s=0.5)
+    setpoint = K_V * 50.0 + Y0
+    for index, value in enumerate((setpoint, 50.0, setpoint)):
+        node._on_realtime(index, Float64(data=value))
+    start = node._received_ns[SETPOINT]
+    node._realtime_step(start + 20_000_000)  # 20 ms: beyond sensor_timeout_s
+    node._realtime_step(start + 400_000_000)
+    level, message = _level(node)
+    assert level == WARN and 'measurement stale' in message
+    node._realtime_step(start + 600_000_000)
+    level, message = _level(node)
+    assert level == ERROR and 'inputs stale for 0.58 s' in message
+    for index, value in enumerate((setpoint, 50.0, setpoint)):
+        node._on_realtime(index, Float64(data=value))
+    node._realtime_step(node._received_ns[SETPOINT])
+    assert _level(node)[0] == OK
