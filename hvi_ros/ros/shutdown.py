@@ -26,11 +26,14 @@ stop signal therefore also raises :class:`StopInterrupt` in the main
 thread, which the entry point and ``run_nodes`` take as a requested stop,
 together with any exception that follows it (:attr:`StopRequest.interrupted`:
 a C extension being imported turns it into ImportError); later signals
-never raise. This module imports nothing but the standard library, so that
+never raise. Where Python cannot raise it (a weakref callback of the import
+machinery), ``sys.unraisablehook`` takes it silently and the next signal
+interrupts instead. This module imports nothing but the standard library, so that
 an executable installs the handlers before its heavy imports.
 """
 
 import signal
+import sys
 import threading
 
 __all__ = [
@@ -98,6 +101,32 @@ class StopRequest:
                 self.reason = reason
             self._requested = True
 
+    def takes_unraisable(self, unraisable):
+        """
+        Take a :class:`StopInterrupt` that Python could not raise where it came.
+
+        Python reports an exception of a weakref callback or of a
+        ``__del__`` (the import machinery has both) through
+        ``sys.unraisablehook`` and goes on; the start-up then goes on too,
+        so the next stop signal should interrupt it again.
+
+        Parameters
+        ----------
+        unraisable : object
+            What ``sys.unraisablehook`` gets (``exc_value``, ...).
+
+        Returns
+        -------
+        bool
+            True if it was a StopInterrupt, now taken; False for anything
+            else, which the previous hook should report.
+
+        """
+        if not isinstance(unraisable.exc_value, StopInterrupt):
+            return False
+        self.interrupts = True
+        return True
+
     def _on_signal(self, number, frame):
         # Runs in the main thread between any two bytecodes, maybe inside
         # request() or another handler: no lock; setting attributes is safe.
@@ -134,6 +163,13 @@ def install_stop_handlers():
     """
     global _installed
     if not _installed:
+        previous = sys.unraisablehook
+
+        def unraisable(report):
+            if not STOP.takes_unraisable(report):
+                previous(report)
+
+        sys.unraisablehook = unraisable
         for number in STOP_SIGNALS:
             signal.signal(number, STOP._on_signal)
         _installed = True

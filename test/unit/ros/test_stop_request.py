@@ -2,7 +2,7 @@
 
 import threading
 
-from hvi_ros.ros.shutdown import StopRequest
+from hvi_ros.ros.shutdown import StopInterrupt, StopRequest
 
 
 def test_request_keeps_the_first_reason():
@@ -19,3 +19,17 @@ def test_a_request_from_another_thread_is_seen_by_this_one():
     thread.start()
     thread.join()
     assert stop.requested and stop.reason == 'playback done'
+
+
+def test_a_stop_interrupt_python_could_not_raise_is_taken_and_the_next_signal_interrupts():
+    stop = StopRequest()
+
+    class Report:
+        def __init__(self, error):
+            self.exc_value = error
+
+    assert stop.takes_unraisable(Report(StopInterrupt('SIGINT')))
+    assert stop.interrupts
+    stop.interrupts = False
+    assert not stop.takes_unraisable(Report(ValueError('not ours')))
+    assert not stop.interrupts
