@@ -10,6 +10,7 @@ hvi_ros.nodes.entry_points <node> [arguments]`` does the same; the test
 harness starts its node processes that way.
 """
 
+import faulthandler
 import importlib
 import sys
 
@@ -43,17 +44,19 @@ def run(node, args=None):
         The node's exit code (:func:`hvi_ros.ros.spin.run_node`).
 
     """
+    # A crash or SIGABRT in native code (DDS) then shows the Python stacks.
+    faulthandler.enable()
     try:
         install_stop_handlers()
-        module = importlib.import_module(f'hvi_ros.nodes.{node}')
+        return importlib.import_module(f'hvi_ros.nodes.{node}').main(args)
     except BaseException:
-        # A stop signal during the imports, as such or as the error of the
-        # import it interrupted: a clean stop.
+        # A stop signal during the imports or before the node's main starts
+        # to spin (its help text, say), as such or as the error of the code
+        # it interrupted: a clean stop.
         if not STOP.interrupted:
             raise
         ignore_stop_signals()
         return 0
-    return module.main(args)
 
 
 def _entry_point(node):

@@ -89,6 +89,16 @@ def _assert_clean(processes):
     assert 'Traceback' not in logs and 'KeyboardInterrupt' not in logs, logs
 
 
+def _where_they_hang(processes):
+    """Return the Python stacks of the processes still running, for the failure message."""
+    stuck = [process for process in processes if process.returncode is None]
+    for process in stuck:  # faulthandler (on in every node) dumps every thread's stack
+        _send(process.pid, signal.SIGABRT)
+    _wait_until(lambda: all(process.returncode is not None for process in stuck), 5.0)
+    return 'did not stop: ' + '\n'.join(
+        f'--- {process.node}\n{process.stderr()[-6000:]}' for process in stuck)
+
+
 @pytest.fixture
 def small_bag(tmp_path):
     """Return a bag of two Float64 topics, for the player and the identification."""
@@ -174,8 +184,7 @@ def test_signal_storm_ends_every_executable_cleanly(
     deadline = time.monotonic() + STOP_TIMEOUT
     sent = 0
     while any(process.returncode is None for process in processes):
-        assert time.monotonic() < deadline, 'a process did not stop: ' + ', '.join(
-            p.node for p in processes if p.returncode is None)
+        assert time.monotonic() < deadline, _where_they_hang(processes)
         for process in processes:
             if process.returncode is None:
                 _send(process.pid, numbers[sent % len(numbers)])
@@ -234,3 +243,25 @@ def test_an_error_during_the_teardown_after_ctrl_c_is_reported_as_a_failure(env)
         """, env, stop_after_s=0.5)
     assert code == 1, stderr
     assert 'OSError: could not close' in stderr
+
+
+def test_a_stop_signal_before_the_node_spins_is_a_clean_stop(env):
+    """SIGINT while an executable's main builds its help text: exit 0, no traceback."""
+    code, stderr = _run_python("""
+        import os
+        import signal
+
+        import hvi_ros.ros.usage as usage
+        from hvi_ros.nodes.entry_points import run
+
+        formatted = usage.format_usage
+
+        def interrupted(*args, **kwargs):
+            os.kill(os.getpid(), signal.SIGINT)
+            return formatted(*args, **kwargs)
+
+        usage.format_usage = interrupted
+        raise SystemExit(run('reference_generator', ['reference_generator']))
+        """, env)
+    assert code == 0, stderr
+    assert 'Traceback' not in stderr, stderr
