@@ -17,7 +17,10 @@ Entry-point plumbing shared by the node executables: help, start, spin, stop.
 * 2 with one error line for an argument that is neither ROS's, nor
   ``--executor``, nor help;
 * 1 with the traceback after any other error, also one raised while the
-  nodes are torn down.
+  nodes are torn down;
+* 1 with the stacks of every thread when the teardown takes longer than
+  :data:`TEARDOWN_LIMIT_S` (DDS can hang in a node's destruction), rather
+  than a process that never ends.
 
 The nodes spin on the executor that ``--executor`` chooses
 (:mod:`hvi_ros.ros.executors`) unless the node's ``main`` gives its own,
@@ -25,6 +28,7 @@ and their kernels run as Python: numba would double a node's memory and
 start-up time for a few microseconds per message (:mod:`hvi_ros.core._jit`).
 """
 
+import faulthandler
 import re
 import sys
 import traceback
@@ -42,10 +46,13 @@ from rclpy.logging import get_logger
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-__all__ = ['HELP_FLAGS', 'run_node', 'run_nodes']
+__all__ = ['HELP_FLAGS', 'TEARDOWN_LIMIT_S', 'run_node', 'run_nodes']
 
 HELP_FLAGS = ('-h', '--help')
 """Arguments that ask for the help text."""
+
+TEARDOWN_LIMIT_S = 10.0
+"""Longest teardown before the process dumps its stacks and exits with status 1 [s]."""
 
 _LOGGER = 'hvi_ros'
 
@@ -148,10 +155,14 @@ def run_nodes(factories, args=None, usage=None, executor_factory=None):
             STOP.interrupts = False
     except StopInterrupt:  # a signal during the start-up
         code = 0
+    # faulthandler's watchdog is a C thread: it fires even when the main
+    # thread is stuck in native code holding the GIL.
+    faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S, exit=True)
     try:
         if not run.tear_down() and not STOP.interrupted:
             code = 1
     finally:
+        faulthandler.cancel_dump_traceback_later()
         ignore_stop_signals()
     return code or run.exit_code
 

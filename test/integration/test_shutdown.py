@@ -265,3 +265,25 @@ def test_a_stop_signal_before_the_node_spins_is_a_clean_stop(env):
         """, env)
     assert code == 0, stderr
     assert 'Traceback' not in stderr, stderr
+
+
+def test_a_teardown_that_hangs_ends_with_status_1_and_the_stacks(env):
+    """A node whose destruction never returns: the process still ends, and says where it hung."""
+    code, stderr = _run_python("""
+        import time
+
+        from hvi_ros.ros import spin
+        from rclpy.node import Node
+
+        class Hanging(Node):
+            def __init__(self):
+                super().__init__('hanging')
+
+            def destroy_node(self):
+                time.sleep(3600)
+
+        spin.TEARDOWN_LIMIT_S = 1.0
+        raise SystemExit(spin.run_node(Hanging, ['hanging']))
+        """, env, stop_after_s=0.5)
+    assert code == 1, stderr
+    assert 'in destroy_node' in stderr, stderr
