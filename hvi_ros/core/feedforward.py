@@ -80,6 +80,18 @@ def inverse_feedforward_step(state, coeffs, y_d):
     if not math.isfinite(y_d):
         return v
     k_v, a, beta, gamma, n = coeffs[_K_V], coeffs[_A], coeffs[_BETA], coeffs[_GAMMA], coeffs[_N]
+    # Beyond the linear reach the setpoint may lie beyond what a voltage
+    # limit reaches: then the answer is that limit, read off the forward
+    # model, instead of an integration over all of the setpoint's distance
+    # (a setpoint of 1 m would take millions of sub-steps).
+    v_limit = coeffs[_V_MAX] if y_d > k_v * coeffs[_V_MAX] + coeffs[_Y0] else (
+        coeffs[_V_MIN] if y_d < k_v * coeffs[_V_MIN] + coeffs[_Y0] else v)
+    if v_limit != v:
+        z_limit = advance_z(z, v_limit - v, a, beta, gamma, n, coeffs[_MAX_DV])
+        if (y_d - (k_v * v_limit + coeffs[_Y0] + z_limit)) * (v_limit - v) >= 0.0:
+            state[0] = v_limit
+            state[1] = z_limit
+            return v_limit
     dy = y_d - (k_v * v + coeffs[_Y0] + z)
     if dy != 0.0:
         z_new = _advance_z_in_output(z, dy, a, beta, gamma, n, k_v, k_v * coeffs[_MAX_DV])

@@ -1,5 +1,6 @@
 """Tests of the feedforward compensators against the forward model."""
 
+from hvi_ros.core import _jit, feedforward
 from hvi_ros.core.bouc_wen import BoucWenParams, simulate_hysteresis, simulate_output
 from hvi_ros.core.feedforward import InverseFeedforward, PaperFeedforward
 import numpy as np
@@ -117,3 +118,19 @@ def test_preview_replaces_the_prediction(kind):
 def test_invalid_limits_are_refused(bad):
     with pytest.raises(ValueError, match='v_min'):
         PaperFeedforward(STACK_LIKE, *bad)
+
+
+@pytest.mark.parametrize('y_d, limit', [(1.0, 120.0), (-1.0, 10.0)])
+def test_a_setpoint_far_beyond_reach_gives_the_limit_at_a_bounded_cost(monkeypatch, y_d, limit):
+    """1 m: the limit and the model's state there, without integrating the inverse to 1 m."""
+    monkeypatch.setattr(_jit, '_compile', False)  # to count the Python sub-steps
+    steps = []
+    integrate = feedforward.integrate_branch.py_func
+    monkeypatch.setattr(feedforward, 'integrate_branch', lambda *args: (
+        steps.append(args[2]), integrate(*args))[1])
+    inverse = InverseFeedforward(STACK_LIKE, v_min=10.0, v_max=120.0)
+    inverse.reset(v=60.0)
+    assert inverse.step(y_d) == limit
+    z = simulate_hysteresis(np.array([limit]), STACK_LIKE, v0=60.0, max_dv=1e-3)[-1]
+    assert inverse.state[1] == pytest.approx(z, abs=1e-6 * STACK_LIKE.k_v * 110.0)
+    assert sum(steps) < 10_000
