@@ -29,7 +29,10 @@ due and then publishes everything due, so a late wake-up is caught up
 in order rather than dropped. ``rate`` and ``loop`` may change while
 playing; ``loop`` replays from the start (the bag time jumps back). With
 ``wait_for_subscribers`` > 0 playback starts once every played topic (and
-``/clock`` if published) has that many matched subscriptions.
+``/clock`` if published) has that many matched subscriptions, and
+``start_delay_s`` later. Discovery is asymmetric: a subscription the player
+counts may not have matched the player yet, and a message published in
+between can be lost, so a delay of a fraction of a second makes sure.
 
 At the end (without ``loop``) the node waits until reliable subscribers
 have acknowledged every message and exits with status 0; it exits with 1
@@ -72,6 +75,9 @@ PARAMETERS = (
               'message time stamp, just before the message [Hz]', low=0.0, read_only=True),
     ParamSpec('wait_for_subscribers', 0, 'Start once every played topic has this many '
               'matched subscriptions; 0 = start at once [-]', low=0, read_only=True),
+    ParamSpec('start_delay_s', 0.0, 'Wait this long before the first message, after the '
+              'subscribers if waited for, as ros2 bag play --delay [s]', low=0.0,
+              read_only=True),
 )
 """Parameters of the node."""
 
@@ -265,7 +271,7 @@ class BagPlayer(QosReportingNode):
                             for publisher in publishers):
             if self._stop.wait(_WAIT_POLL_S):
                 return False
-        return True
+        return not self._stop.wait(self._node_parameters.values['start_delay_s'])
 
     def _play(self):
         playlist = self._playlist

@@ -31,6 +31,8 @@ from std_msgs.msg import Float64
 DOMAIN_ID = module_domain_id(__file__)
 TIMEOUT = scaled(60.0)
 COUNT = 500
+AFTER_DISCOVERY = {'wait_for_subscribers': 1, 'start_delay_s': 0.5}
+"""Player parameters that let this process's subscriptions match the player before it plays."""
 # The probe's publishers keep every message, so that nothing is lost for
 # a recorder that lags on a busy machine; its subscriptions hold a whole bag.
 # The player publishes with the loop's profile, whose 100-message history
@@ -231,7 +233,7 @@ def test_player_plays_every_message_in_order_with_its_clock(bag, env, probe, sta
     clock = probe.listen('/clock', Clock)
     player = start_process('bag_player', env, parameters={
         'bag_path': str(bag['path']), 'rate': 1.0, 'publish_clock': True,
-        'wait_for_subscribers': 1}, executor=executor)
+        **AFTER_DISCOVERY}, executor=executor)
     assert probe.spin_until(lambda: player.returncode is not None), player.stderr()
     probe.spin_until(lambda: len(a) == len(b) == COUNT, 5.0)
     assert player.returncode == 0, player.stderr()
@@ -248,7 +250,7 @@ def test_player_rate_scales_bag_time_per_clock_tick(bag, env, probe, start_proce
     clock = probe.listen('/clock', Clock)
     player = start_process('bag_player', env, parameters={
         'bag_path': str(bag['path']), 'rate': fast, 'publish_clock': True,
-        'clock_rate_hz': clock_rate_hz, 'topics': ['a'], 'wait_for_subscribers': 1})
+        'clock_rate_hz': clock_rate_hz, 'topics': ['a'], **AFTER_DISCOVERY})
     assert probe.spin_until(lambda: len(clock) >= 4 or player.returncode is not None)
     assert set_parameter(probe, '/bag_player', 'rate', slow).successful
     assert probe.spin_until(lambda: player.returncode is not None), player.stderr()
@@ -274,7 +276,7 @@ def test_player_loops_until_stopped(bag, env, probe, start_process):
     a = probe.listen('a')
     player = start_process('bag_player', env, parameters={
         'bag_path': str(bag['path']), 'rate': 4.0, 'loop': True, 'topics': ['/a'],
-        'wait_for_subscribers': 1})
+        **AFTER_DISCOVERY})
     assert probe.spin_until(lambda: len(a) > 2 * COUNT or player.returncode is not None)
     assert_clean_exit(player, 0, signal.SIGINT)
     np.testing.assert_array_equal(a[:2 * COUNT], np.tile(np.arange(COUNT), 2))
@@ -286,7 +288,7 @@ def test_player_filters_topics_and_applies_its_namespace(bag, env, context, star
         a, b = probe.listen('a'), probe.listen('b')
         player = start_process('bag_player', env, namespace='/p', parameters={
             'bag_path': str(bag['path']), 'rate': 4.0, 'topics': ['a'],
-            'wait_for_subscribers': 1})
+            **AFTER_DISCOVERY})
         assert probe.spin_until(lambda: player.returncode is not None), player.stderr()
         probe.spin_until(lambda: len(a) == COUNT, 5.0)
     finally:
