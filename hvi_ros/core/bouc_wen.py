@@ -15,10 +15,11 @@ Units (SI): ``k_v`` and ``A`` in m/V, ``beta`` and ``gamma`` in
 m^(1-n)/V, ``n`` dimensionless, ``y0`` and ``z`` in metres.
 """
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 import math
 
 from hvi_ros.core._jit import njit
+from hvi_ros.core.stepper import ParamsRecord, require_finite, state_value
 import numpy as np
 
 __all__ = [
@@ -37,7 +38,7 @@ _PARAM_NAMES = ('k_v', 'A', 'beta', 'gamma', 'n', 'y0')
 
 
 @dataclass(frozen=True)
-class BoucWenParams:
+class BoucWenParams(ParamsRecord):
     """
     Parameters of the Bouc-Wen output model, SI units.
 
@@ -67,10 +68,7 @@ class BoucWenParams:
 
     def __post_init__(self):
         """Check the values; raise ``ValueError`` with the reason."""
-        for name in _PARAM_NAMES:
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f'{name} must be a finite number, got {value!r}')
+        require_finite(self, _PARAM_NAMES)
         if self.k_v <= 0.0:
             raise ValueError(f'k_v must be > 0 m/V, got {self.k_v!r}')
         if self.n <= 0.0:
@@ -152,23 +150,6 @@ class BoucWenParams:
         shape_scale = 1e-6 ** (1.0 - n)
         return cls(k_v=k_v * 1e-6, A=A * 1e-6, beta=beta * shape_scale,
                    gamma=gamma * shape_scale, n=n, y0=y0 * 1e-6)
-
-    def replace(self, **changes):
-        """
-        Return a copy with some parameters changed.
-
-        Parameters
-        ----------
-        **changes : float
-            New values by parameter name.
-
-        Returns
-        -------
-        BoucWenParams
-            The checked copy.
-
-        """
-        return replace(self, **changes)
 
 
 @njit
@@ -299,10 +280,8 @@ def advance_z(z, dv, a, beta, gamma, n, max_dv):
         Hysteretic displacement at the start [m].
     dv : float
         Voltage increment [V]; its sign selects the branch.
-    a, beta, gamma, n : float
-        Bouc-Wen parameters (SI).
-    max_dv : float
-        Largest sub-step [V], > 0.
+    a, beta, gamma, n, max_dv : float
+        As for :func:`step_limit`.
 
     Returns
     -------
@@ -398,16 +377,8 @@ def simulate_output(v, params, z0=0.0, v0=None, max_dv=DEFAULT_MAX_DV):
 
     Parameters
     ----------
-    v : array_like
-        Voltage samples [V].
-    params : BoucWenParams
-        Model parameters.
-    z0 : float, optional
-        Hysteretic displacement before the first sample [m].
-    v0 : float, optional
-        Voltage before the first sample [V]; defaults to ``v[0]``.
-    max_dv : float, optional
-        Largest integration sub-step [V].
+    v, params, z0, v0, max_dv
+        As for :func:`simulate_hysteresis`.
 
     Returns
     -------
@@ -451,10 +422,7 @@ class BoucWenModel:
         """
         self.state[:] = (v, z)
 
-    @property
-    def z(self):
-        """Hysteretic displacement [m]."""
-        return float(self.state[1])
+    z = state_value(1, 'Hysteretic displacement [m].')
 
     def step(self, v):
         """

@@ -38,6 +38,7 @@ import math
 
 from hvi_ros.core._jit import njit
 from hvi_ros.core.pi import pi_step, PIController
+from hvi_ros.core.stepper import state_value
 import numpy as np
 
 __all__ = ['CONTROL_MODES', 'HybridControlLaw', 'MAX_MEASUREMENT_DELAY', 'hybrid_step']
@@ -206,10 +207,7 @@ class HybridControlLaw:
         self.state[_HEAD] = 0.0
         self.state[_V_LAST] = self.coeffs[_V_MIN] if voltage is None else voltage
 
-    @property
-    def voltage(self):
-        """Last drive voltage [V]."""
-        return float(self.state[_V_LAST])
+    voltage = state_value(_V_LAST, 'Last drive voltage [V].')
 
     @property
     def measurement_delay(self):

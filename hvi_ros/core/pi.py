@@ -35,10 +35,11 @@ Unlike control_toolbox, a non-finite error or feedforward never yields NaN:
 the controller holds its last valid command and does not integrate.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 import math
 
 from hvi_ros.core._jit import njit
+from hvi_ros.core.stepper import ParamsRecord, require_type, state_value, Stepper
 import numpy as np
 
 __all__ = ['ANTIWINDUP_STRATEGIES', 'PIController', 'PIParams', 'pi_step']
@@ -52,7 +53,7 @@ _INTEGRAL, _COMMAND, _SATURATED, _ERROR = range(4)
 
 
 @dataclass(frozen=True)
-class PIParams:
+class PIParams(ParamsRecord):
     """
     Gains, limits and anti-windup of the PI controller, SI units.
 
@@ -134,23 +135,6 @@ class PIParams:
                          ANTIWINDUP_STRATEGIES.index(self.antiwindup_strategy),
                          self.effective_tracking_time_constant, self.dt], dtype=float)
 
-    def replace(self, **changes):
-        """
-        Return a copy with some parameters changed.
-
-        Parameters
-        ----------
-        **changes
-            New values by parameter name.
-
-        Returns
-        -------
-        PIParams
-            The checked copy.
-
-        """
-        return replace(self, **changes)
-
 
 @njit
 def pi_step(state, coeffs, error, feedforward, integrate, low, high):
@@ -213,28 +197,11 @@ def pi_step(state, coeffs, error, feedforward, integrate, low, high):
     return command
 
 
-class PIController:
-    """
-    PI controller stepped one sample at a time.
+class PIController(Stepper):
+    """PI controller stepped one sample at a time, built from :class:`PIParams`."""
 
-    Parameters
-    ----------
-    params : PIParams
-        Gains, limits and anti-windup.
-
-    """
-
-    def __init__(self, params):
-        self.params = self._checked(params)
-        self.coeffs = params.coeffs()
-        self.state = np.zeros(4)
-        self.reset()
-
-    @staticmethod
-    def _checked(params):
-        if not isinstance(params, PIParams):
-            raise ValueError(f'params must be PIParams, got {type(params).__name__}')
-        return params
+    params_type = PIParams
+    state_size = 4
 
     def reset(self, integral=0.0):
         """
@@ -261,20 +228,10 @@ class PIController:
         integral = min(max(integral, p.i_clamp_min), p.i_clamp_max)
         self.state[:] = (integral, min(max(integral, p.u_clamp_min), p.u_clamp_max), 0.0, 0.0)
 
-    @property
-    def integral(self):
-        """Integral term [V]."""
-        return float(self.state[_INTEGRAL])
-
-    @property
-    def command(self):
-        """Last valid command [V]."""
-        return float(self.state[_COMMAND])
-
-    @property
-    def saturated(self):
-        """Whether the last valid command was clamped to its limits."""
-        return bool(self.state[_SATURATED])
+    integral = state_value(_INTEGRAL, 'Integral term [V].')
+    command = state_value(_COMMAND, 'Last valid command [V].')
+    saturated = state_value(_SATURATED, 'Whether the last valid command was clamped to its '
+                            'limits.', bool)
 
     def set_params(self, params):
         """
@@ -298,7 +255,7 @@ class PIController:
             If ``params`` is not a ``PIParams``.
 
         """
-        params = self._checked(params)
+        params = require_type(params, PIParams)
         integral = self.integral + (self.params.p - params.p) * float(self.state[_ERROR])
         self.state[_INTEGRAL] = min(max(integral, params.i_clamp_min), params.i_clamp_max)
         self.state[_COMMAND] = min(max(self.command, params.u_clamp_min), params.u_clamp_max)

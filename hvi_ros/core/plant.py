@@ -27,6 +27,7 @@ import math
 
 from hvi_ros.core._jit import njit
 from hvi_ros.core.bouc_wen import bouc_wen_step, BoucWenParams, DEFAULT_MAX_DV
+from hvi_ros.core.stepper import require_finite, state_value, Stepper
 import numpy as np
 
 __all__ = ['PiezoPlant', 'PlantParams', 'linear_discretization', 'plant_step']
@@ -79,11 +80,8 @@ class PlantParams:
         if not isinstance(self.hysteresis, BoucWenParams):
             raise ValueError('hysteresis must be BoucWenParams, got '
                              f'{type(self.hysteresis).__name__}')
-        for name in ('v_min', 'v_max', 'natural_frequency_hz', 'damping_ratio',
-                     'creep_gain', 'creep_time_constant_s', 'dt'):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f'{name} must be a finite number, got {value!r}')
+        require_finite(self, ('v_min', 'v_max', 'natural_frequency_hz', 'damping_ratio',
+                              'creep_gain', 'creep_time_constant_s', 'dt'))
         if not self.v_min < self.v_max:
             raise ValueError(f'need v_min < v_max, got {self.v_min!r} and {self.v_max!r}')
         if self.natural_frequency_hz <= 0.0:
@@ -101,7 +99,7 @@ class PlantParams:
 
     def coeffs(self):
         """
-        Return the parameters as the kernel's coefficient array.
+        Return the Bouc-Wen coefficients, amplifier limits and linear part of the kernel.
 
         Returns
         -------
@@ -212,24 +210,11 @@ def plant_step(state, coeffs, v_command, disturbance):
     return state[3]
 
 
-class PiezoPlant:
-    """
-    Simulated piezo plant stepped one sample at a time.
+class PiezoPlant(Stepper):
+    """Simulated piezo plant stepped one sample at a time, built from :class:`PlantParams`."""
 
-    Parameters
-    ----------
-    params : PlantParams
-        Plant parameters.
-
-    """
-
-    def __init__(self, params):
-        if not isinstance(params, PlantParams):
-            raise ValueError(f'params must be PlantParams, got {type(params).__name__}')
-        self.params = params
-        self.coeffs = params.coeffs()
-        self.state = np.zeros(_STATE_SIZE)
-        self.reset()
+    params_type = PlantParams
+    state_size = _STATE_SIZE
 
     def reset(self, voltage=0.0, z=0.0):
         """
@@ -254,15 +239,10 @@ class PiezoPlant:
         creep = p.creep_gain * y_s
         self.state[:] = (v, float(z), creep, y_s + creep, 0.0)
 
-    @property
-    def applied_voltage(self):
-        """Voltage the amplifier applies over the current interval [V]."""
-        return float(self.state[0])
-
-    @property
-    def displacement(self):
-        """Output at the end of the last interval, without the disturbance [m]."""
-        return float(self.state[3])
+    applied_voltage = state_value(0, 'Voltage the amplifier applies over the current '
+                                     'interval [V].')
+    displacement = state_value(3, 'Output at the end of the last interval, without the '
+                                  'disturbance [m].')
 
     def step(self, v_command, disturbance=0.0):
         """

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import math
 
 from hvi_ros.core._jit import njit
+from hvi_ros.core.stepper import require_finite, state_value, Stepper
 import numpy as np
 
 __all__ = ['CapacitiveSensor', 'SensorParams', 'sensor_step']
@@ -64,11 +65,8 @@ class SensorParams:
 
     def __post_init__(self):
         """Check the values; raise ``ValueError`` with the reason."""
-        for name in ('noise_rms_m', 'resolution_m', 'offset_m', 'range_min_m',
-                     'range_max_m', 'dt'):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f'{name} must be a finite number, got {value!r}')
+        require_finite(self, ('noise_rms_m', 'resolution_m', 'offset_m', 'range_min_m',
+                              'range_max_m', 'dt'))
         if not isinstance(self.bandwidth_hz, (int, float)) or not self.bandwidth_hz > 0.0:
             raise ValueError(f'bandwidth_hz must be > 0 Hz, got {self.bandwidth_hz!r}')
         if self.noise_rms_m < 0.0:
@@ -85,7 +83,7 @@ class SensorParams:
 
     def coeffs(self):
         """
-        Return the parameters as the kernel's coefficient array.
+        Return the noise, offset, low-pass, range and resolution of the kernel.
 
         Returns
         -------
@@ -140,24 +138,11 @@ def sensor_step(state, coeffs, y_true, noise):
     return y
 
 
-class CapacitiveSensor:
-    """
-    Capacitive displacement sensor sampled one value at a time.
+class CapacitiveSensor(Stepper):
+    """Capacitive displacement sensor sampled one value at a time, from :class:`SensorParams`."""
 
-    Parameters
-    ----------
-    params : SensorParams
-        Sensor parameters.
-
-    """
-
-    def __init__(self, params):
-        if not isinstance(params, SensorParams):
-            raise ValueError(f'params must be SensorParams, got {type(params).__name__}')
-        self.params = params
-        self.coeffs = params.coeffs()
-        self.state = np.zeros(3)
-        self.reset()
+    params_type = SensorParams
+    state_size = 3
 
     def reset(self, displacement=0.0):
         """
@@ -199,15 +184,8 @@ class CapacitiveSensor:
         """
         return self._rng.standard_normal(count)
 
-    @property
-    def output(self):
-        """Last measured displacement [m]."""
-        return float(self.state[1])
-
-    @property
-    def saturated(self):
-        """Whether the last measurement was clamped to the range."""
-        return bool(self.state[2])
+    output = state_value(1, 'Last measured displacement [m].')
+    saturated = state_value(2, 'Whether the last measurement was clamped to the range.', bool)
 
     def step(self, y_true):
         """

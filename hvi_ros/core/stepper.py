@@ -1,0 +1,132 @@
+"""
+What the parameter records and the stepped objects of the core share.
+
+A parameter record is a frozen dataclass whose ``coeffs()`` packs it into
+the float64 array a numba kernel reads; a stepped object holds one record,
+its coefficients and the kernel's state array, and steps the kernel one
+sample at a time.
+"""
+
+from dataclasses import replace
+import math
+
+import numpy as np
+
+__all__ = ['ParamsRecord', 'Stepper', 'require_finite', 'require_type', 'state_value']
+
+
+def require_finite(record, names):
+    """
+    Check that fields of a record are finite numbers.
+
+    Parameters
+    ----------
+    record : object
+        The record, such as a dataclass in its ``__post_init__``.
+    names : iterable of str
+        Names of the fields to check.
+
+    Raises
+    ------
+    ValueError
+        Naming the first field that is not a finite int or float.
+
+    """
+    for name in names:
+        value = getattr(record, name)
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f'{name} must be a finite number, got {value!r}')
+
+
+def require_type(params, kind):
+    """
+    Return ``params`` if it is a ``kind``, else raise.
+
+    Parameters
+    ----------
+    params : object
+        Parameters handed to a stepped object.
+    kind : type
+        The parameter record it takes.
+
+    Returns
+    -------
+    object
+        ``params``.
+
+    Raises
+    ------
+    ValueError
+        If ``params`` is not a ``kind``.
+
+    """
+    if not isinstance(params, kind):
+        raise ValueError(f'params must be {kind.__name__}, got {type(params).__name__}')
+    return params
+
+
+def state_value(index, doc, kind=float):
+    """
+    Return a read-only property giving one entry of a stepped object's state.
+
+    Parameters
+    ----------
+    index : int
+        Index of the entry in ``self.state``.
+    doc : str
+        Docstring of the property, with the unit.
+    kind : type, optional
+        What the entry is read as: ``float``, or ``bool`` for a 0.0/1.0 flag.
+
+    Returns
+    -------
+    property
+        ``kind(self.state[index])``.
+
+    """
+    return property(lambda self: kind(self.state[index]), doc=doc)
+
+
+class ParamsRecord:
+    """Base of the frozen parameter dataclasses: checked copies."""
+
+    def replace(self, **changes):
+        """
+        Return a copy with some parameters changed.
+
+        Parameters
+        ----------
+        **changes
+            New values by parameter name.
+
+        Returns
+        -------
+        ParamsRecord
+            The copy, of the same class, checked by its ``__post_init__``.
+
+        """
+        return replace(self, **changes)
+
+
+class Stepper:
+    """
+    Base of the objects that step a kernel: parameters, coefficients, state.
+
+    A subclass names its record in ``params_type`` and its state's length
+    in ``state_size``, and defines ``reset()``, which the constructor calls.
+
+    Parameters
+    ----------
+    params : ParamsRecord
+        An instance of ``params_type``.
+
+    """
+
+    params_type = ParamsRecord
+    state_size = 0
+
+    def __init__(self, params):
+        self.params = require_type(params, self.params_type)
+        self.coeffs = params.coeffs()
+        self.state = np.zeros(self.state_size)
+        self.reset()
