@@ -114,10 +114,8 @@ def paper_feedforward_step(state, coeffs, y_d):
     state : numpy.ndarray
         ``[v_r, z_hat, v_ff]``: last reference voltage [V], observer state
         [m] and last output [V]; updated in place.
-    coeffs : numpy.ndarray
-        ``[k_v, A, beta, gamma, n, y0, max_dv, v_min, v_max]`` (SI).
-    y_d : float
-        Displacement setpoint [m]; a non-finite value holds the last voltage.
+    coeffs, y_d
+        As for :func:`inverse_feedforward_step`.
 
     Returns
     -------
@@ -251,16 +249,9 @@ class PaperFeedforward(_Feedforward):
 
     Parameters
     ----------
-    params : BoucWenParams
-        Identified model.
-    v_min, v_max : float, optional
-        Voltage limits [V].
-    max_dv : float, optional
-        Largest integration sub-step [V].
-    prediction_samples : float, optional
-        Horizon of the setpoint prediction [samples]; 0 (default) for none.
-    prediction_order : int, optional
-        Degree of the extrapolating polynomial.
+    params, v_min, v_max, max_dv, prediction_samples, prediction_order
+        As for :class:`InverseFeedforward`; ``max_dv`` is the observer's
+        largest sub-step [V].
 
     Raises
     ------

@@ -69,7 +69,7 @@ def nonlinearity_pct(y_d, y_a):
     Parameters
     ----------
     y_d, y_a : array_like
-        Desired and actual displacement [m].
+        As for :func:`max_error`; the peak of ``y_a`` must be positive.
 
     Returns
     -------
@@ -79,14 +79,14 @@ def nonlinearity_pct(y_d, y_a):
     Raises
     ------
     ValueError
-        On empty, mismatched or non-finite input, or when ``max(y_a) <= 0``.
+        As :func:`max_error`, or when ``max(y_a) <= 0``.
 
     """
-    y_d, y_a = _checked(y_d=y_d, y_a=y_a)
-    peak = float(np.max(y_a))
+    error = max_error(y_d, y_a)
+    peak = float(np.max(np.asarray(y_a, dtype=float)))
     if peak <= 0.0:
         raise ValueError(f'max(y_a) must be > 0 for eq. (23), got {peak!r}')
-    return float(np.max(np.abs(y_a - y_d))) / peak * 100.0
+    return error / peak * 100.0
 
 
 def rms_error(y_d, y_a):
@@ -96,7 +96,7 @@ def rms_error(y_d, y_a):
     Parameters
     ----------
     y_d, y_a : array_like
-        Desired and actual displacement [m].
+        As for :func:`max_error`.
 
     Returns
     -------
@@ -106,7 +106,7 @@ def rms_error(y_d, y_a):
     Raises
     ------
     ValueError
-        On empty, mismatched or non-finite input.
+        As :func:`max_error`.
 
     """
     y_d, y_a = _checked(y_d=y_d, y_a=y_a)

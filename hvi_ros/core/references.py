@@ -70,14 +70,8 @@ def triangle(t, amplitude, offset=0.0, frequency_hz=1.0):
 
     Parameters
     ----------
-    t : float or array_like
-        Time [s].
-    amplitude : float
-        Peak amplitude [unit of the output].
-    offset : float, optional
-        Mean value [unit of the output].
-    frequency_hz : float, optional
-        Frequency [Hz].
+    t, amplitude, offset, frequency_hz
+        As for :func:`sine`.
 
     Returns
     -------
@@ -129,12 +123,8 @@ def chirp(t, amplitude, offset, f0_hz, f1_hz, duration, method='linear'):
 
     Parameters
     ----------
-    t : float or array_like
-        Time [s].
-    amplitude : float
-        Peak amplitude [unit of the output].
-    offset : float
-        Mean value [unit of the output].
+    t, amplitude, offset
+        As for :func:`sine`; ``offset`` is required.
     f0_hz, f1_hz : float
         Start and end frequencies [Hz]; > 0 for the logarithmic sweep.
     duration : float
@@ -284,17 +274,14 @@ def _method(name, value):
     return value
 
 
-def _sine_params(amplitude, offset=0.0, frequency_hz=60.0, phase=0.0):
-    return {'amplitude': _non_negative('amplitude', amplitude),
-            'offset': _finite('offset', offset),
-            'frequency_hz': _non_negative('frequency_hz', frequency_hz),
-            'phase': _finite('phase', phase)}
-
-
 def _triangle_params(amplitude, offset=0.0, frequency_hz=1.0):
     return {'amplitude': _non_negative('amplitude', amplitude),
             'offset': _finite('offset', offset),
             'frequency_hz': _non_negative('frequency_hz', frequency_hz)}
+
+
+def _sine_params(amplitude, offset=0.0, frequency_hz=60.0, phase=0.0):
+    return {**_triangle_params(amplitude, offset, frequency_hz), 'phase': _finite('phase', phase)}
 
 
 def _steps_params(levels, step_duration):
@@ -365,12 +352,12 @@ class Reference:
         Parameters
         ----------
         t : float or array_like
-            Time [s].
+            Time [s], passed to the kind's function.
 
         Returns
         -------
         float or numpy.ndarray
-            The signal at ``t``.
+            What the kind's function returns at ``t``.
 
         """
         return self._function(t, **self.params)
