@@ -103,15 +103,13 @@ def decode_float64(payloads, ros1=False):
     payloads : sequence of bytes
         Raw message payloads as stored in the bag.
     ros1 : bool, optional
-        True for ROS 1 serialization (a bare little-endian double).
+        As for :func:`decode_rows`.
 
     Returns
     -------
-    values : numpy.ndarray
-        Decoded values, float64; NaN where ``fallback`` is True.
-    fallback : numpy.ndarray
-        Boolean mask of the payloads that are not in the expected layout and
-        must be deserialized the slow way.
+    values, fallback : numpy.ndarray
+        As for :func:`decode_rows`, by payload; a payload of another
+        length than the layout's is a fallback too.
 
     """
     count = len(payloads)

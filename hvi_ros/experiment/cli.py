@@ -21,10 +21,10 @@ the lockstep one.
 """
 
 import argparse
-import os
 import sys
 import time
 
+from hvi_ros.experiment.arguments import add_domain_argument, progress
 from hvi_ros.experiment.design import IDENTIFICATION_DRIVE, REALTIME_RATE_HZ
 from hvi_ros.experiment.offline import run_offline
 from hvi_ros.experiment.report import format_table, write_outputs
@@ -51,9 +51,7 @@ def main(argv=None):
     parser.add_argument('--output', default='results', help='output folder (default results)')
     parser.add_argument('--offline', action='store_true',
                         help='use the offline loop instead of the ROS graph')
-    parser.add_argument('--domain-id', type=int,
-                        default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0),
-                        help='ROS domain of the graph (default: $ROS_DOMAIN_ID or 0)')
+    add_domain_argument(parser)
     parser.add_argument('--processes', action='store_true',
                         help='run every node in a process of its own (default: the five '
                              'nodes of the loop in one process)')
@@ -68,11 +66,7 @@ def main(argv=None):
         parser.error('--realtime runs through the ROS graph: it excludes --offline')
     if not args.realtime_rate > 0.0:
         parser.error(f'--realtime-rate must be > 0 Hz, got {args.realtime_rate:g}')
-
-    def say(line):
-        if not args.quiet:
-            print(line, file=sys.stderr, flush=True)
-
+    say = progress(args.quiet)
     started = time.monotonic()
     if args.offline:
         results, source = run_offline(say), 'offline loop'

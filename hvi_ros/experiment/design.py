@@ -144,16 +144,15 @@ def identification_setpoint(t, drive=IDENTIFICATION_DRIVE):
 
     Parameters
     ----------
-    t : array_like
-        Time [s].
-    drive : dict, optional
-        The run, as ``IDENTIFICATION_DRIVE``; the open-loop law divides the
-        setpoint by the same ``nominal_k_v``.
+    t, drive
+        As ``t`` and ``run`` of :func:`delay_run_setpoint`, with ``drive``
+        as ``IDENTIFICATION_DRIVE``.
 
     Returns
     -------
     numpy.ndarray
-        Setpoint [m].
+        Setpoint [m]: ``nominal_k_v`` times a sine from ``v_low`` to
+        ``v_high`` that starts at ``v_low``.
 
     """
     middle = 0.5 * (drive['v_low'] + drive['v_high'])

@@ -177,16 +177,13 @@ def record_lockstep_run(env, bag, steps, parameters, nodes=GRAPH_NODES, say=prin
 
     Parameters
     ----------
-    env : mapping
-        Environment of the processes (:func:`hvi_ros.ros.graph_processes.ros_environment`).
-    bag : str
-        Bag folder to write; an existing one is replaced.
+    env, bag
+        As for :func:`recorded_graph`.
     steps : int
         Samples to simulate.
-    parameters : mapping
-        Parameter values by node name.
-    nodes : sequence of str, optional
-        Nodes of the graph.
+    parameters, nodes
+        As for :func:`recorded_graph`; the plant's ``steps`` and
+        subscriber count are set here.
     say : callable, optional
         Takes a progress line.
     label : str, optional

@@ -11,11 +11,11 @@ loop), and passive. Writes ``isolation.json``, ``isolation.md`` and
 """
 
 import argparse
-import os
 from pathlib import Path
 import sys
 import time
 
+from hvi_ros.experiment.arguments import add_domain_argument, progress
 from hvi_ros.experiment.isolation_graph import IsolationGraphError, run_isolation_graph
 from hvi_ros.experiment.isolation_report import (
     attenuation_table, format_table, measured_latency, write_outputs,
@@ -70,7 +70,7 @@ def main(argv=None):
     Parameters
     ----------
     argv : list of str, optional
-        Arguments; defaults to ``sys.argv[1:]``.
+        As for :func:`hvi_ros.experiment.cli.main`.
 
     Returns
     -------
@@ -83,9 +83,7 @@ def main(argv=None):
                         help='platform description (default: the three-leg example)')
     parser.add_argument('--output', default='results/isolation',
                         help='output folder (default results/isolation)')
-    parser.add_argument('--domain-id', type=int,
-                        default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0),
-                        help='ROS domain of the graph (default: $ROS_DOMAIN_ID or 0)')
+    add_domain_argument(parser)
     parser.add_argument('--window', type=float, default=8.0,
                         help='seconds recorded of each way (default 8)')
     parser.add_argument('--settle', type=float, default=3.0,
@@ -100,11 +98,7 @@ def main(argv=None):
         parser.error('the platform file has no outer_loop')
     if not args.window > 0.0 or not args.settle >= 0.0:
         parser.error('--window must be > 0 s and --settle >= 0 s')
-
-    def say(line):
-        if not args.quiet:
-            print(line, file=sys.stderr, flush=True)
-
+    say = progress(args.quiet)
     started = time.monotonic()
     payload = payload_values(platform)
     tones = payload['floor_frequencies_hz']

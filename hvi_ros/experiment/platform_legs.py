@@ -76,7 +76,7 @@ def leg_model(name):
     Parameters
     ----------
     name : str
-        A key of :data:`LEG_STACKS`.
+        As for :func:`leg_stack`.
 
     Returns
     -------
@@ -99,7 +99,7 @@ def leg_file(name):
     Parameters
     ----------
     name : str
-        A key of :data:`LEG_STACKS`.
+        The leg, as for :func:`leg_stack` and :func:`leg_model`.
 
     Returns
     -------
