@@ -249,7 +249,7 @@ def params_file(verdict):
     Parameters
     ----------
     verdict : hvi_ros.core.identification.Verdict
-        The verdict of an identification.
+        The verdict of an identification, such as ``identify_bag(path).verdict``.
 
     Returns
     -------

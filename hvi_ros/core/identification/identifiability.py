@@ -160,12 +160,10 @@ def assess_identifiability(v, y, params, z0, max_dv=DEFAULT_MAX_DV):
 
     Parameters
     ----------
-    v, y : numpy.ndarray
-        Voltage [V] and measured displacement [m] of the record.
-    params : BoucWenParams
-        Identified parameters.
-    z0 : float
-        Identified hysteretic displacement at the first sample [m].
+    v, y, params, z0
+        The record and the identified parameters with their hysteretic
+        displacement at the first sample, as for
+        :func:`hvi_ros.core.identification.scoring.score`.
     max_dv : float, optional
         Integration sub-step [V].
 

@@ -65,10 +65,8 @@ def identify_nls(v, y, initial=None, *, z0=None, offset_run=None,
 
     Parameters
     ----------
-    v : array_like
-        Voltage samples [V].
-    y : array_like
-        Measured displacement [m].
+    v, y : array_like
+        The record: voltage [V] and displacement [m], as for ``identify_paper``.
     initial : BoucWenParams, optional
         Starting parameters; defaults to the analytical estimate.
     z0 : float, optional

@@ -22,10 +22,8 @@ def identify(v, y, method='nls', *, offset_run=None, max_dv=DEFAULT_MAX_DV, **nl
 
     Parameters
     ----------
-    v : array_like
-        Voltage samples [V].
-    y : array_like
-        Measured displacement [m].
+    v, y : array_like
+        The record: voltage [V] and displacement [m], as for ``identify_paper``.
     method : {'nls', 'paper'}, optional
         Preferred method.
     offset_run : tuple of array_like, optional
