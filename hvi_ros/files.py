@@ -46,7 +46,7 @@ def write_files_atomically(contents):
     Parameters
     ----------
     contents : mapping
-        Path to text.
+        Text to write, by path (str or path-like).
 
     Raises
     ------

@@ -41,6 +41,7 @@ import math
 
 from hvi_ros.core._jit import njit
 from hvi_ros.core.prediction import SetpointPredictor
+from hvi_ros.core.stepper import Stepper
 import numpy as np
 import scipy.linalg
 
@@ -158,21 +159,11 @@ def passive_stage_step(state, coeffs, w):
     return x_p
 
 
-class PassiveStage:
-    """
-    The payload on its passive mounts, stepped one sample at a time.
+class PassiveStage(Stepper):
+    """The payload on its passive mounts (a :class:`PassiveStageParams`), stepped per sample."""
 
-    Parameters
-    ----------
-    params : PassiveStageParams
-        The mounts.
-
-    """
-
-    def __init__(self, params):
-        self.params = params
-        self.coeffs = params.coeffs()
-        self.state = np.zeros(2)
+    params_type = PassiveStageParams
+    state_size = 2
 
     def reset(self, displacement=0.0):
         """

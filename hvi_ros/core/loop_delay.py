@@ -42,7 +42,7 @@ _MIN_TAIL = 10
 @dataclass(frozen=True)
 class LoopDelay:
     """
-    Identified delay from the drive to the measured output.
+    Delay from the drive to the measured output, identified from held voltage steps.
 
     Parameters
     ----------

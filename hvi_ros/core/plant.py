@@ -44,7 +44,7 @@ _V_MIN, _V_MAX, _AD, _BD = 7, 8, 9, 18
 @dataclass(frozen=True)
 class PlantParams:
     """
-    Parameters of the simulated piezo plant, SI units.
+    The simulated piezo plant: stack, amplifier, creep, output mode and sample period, SI units.
 
     Parameters
     ----------

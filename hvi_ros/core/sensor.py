@@ -174,7 +174,8 @@ class CapacitiveSensor(Stepper):
         Parameters
         ----------
         count : int
-            Number of samples.
+            Number of samples, >= 0; the noise of later calls of ``step``
+            follows on after them.
 
         Returns
         -------

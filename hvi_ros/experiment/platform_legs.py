@@ -76,7 +76,8 @@ def leg_model(name):
     Parameters
     ----------
     name : str
-        As for :func:`leg_stack`.
+        As for :func:`leg_stack`; the leg's ``seed`` seeds the sensor noise
+        of its identification run.
 
     Returns
     -------

@@ -36,7 +36,7 @@ _VOLTAGE_UNITS = ((1.0, None), (1e3, 'kilovolts'), (1e-3, 'millivolts'))
 @dataclass(frozen=True)
 class UnitCheck:
     """
-    Whether a record looks like metres and volts.
+    Whether a record's displacement and voltage look like metres and volts.
 
     Parameters
     ----------
