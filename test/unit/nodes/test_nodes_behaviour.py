@@ -344,13 +344,17 @@ def test_realtime_controller_freezes_the_integral_on_a_stale_sensor(rig):
                                             rig.publish('feedforward_voltage', 50.0)))
     assert spin_until(rig.executor, lambda: drive and drive[-1] == pytest.approx(50.0),
                       TIMEOUT)
-    rig.publish('measured_displacement', setpoint - error)
     # While the measurement is fresh the integral grows; once stale it holds.
+    measure = node.create_timer(0.02, lambda: rig.publish('measured_displacement',
+                                                          setpoint - error))
     assert spin_until(rig.executor, lambda: drive[-1] > 50.0 + 0.05, TIMEOUT)
-    rig.settle(1.2)
+    node.destroy_timer(measure)
+    grown = len(drive)
+    # However slowly the samples come on a busy machine, 40 in a row are the same.
+    assert spin_until(rig.executor, lambda: len(drive) > grown + 40 and max(
+        drive[-40:]) - min(drive[-40:]) < 1e-9, TIMEOUT), drive[grown - 5:]
     node.destroy_timer(feed)
-    held = drive[-40:]
-    assert max(held) - min(held) < 1e-9 and held[0] > 50.0 + 0.05
+    assert drive[-1] > 50.0 + 0.05
 
 
 def test_realtime_plant_and_sensor_run_on_their_timers(rig):
