@@ -213,14 +213,21 @@ def record_lockstep_run(env, bag, steps, parameters, nodes=GRAPH_NODES, say=prin
     with recorded_graph(env, bag, recorder, parameters, nodes, one_process, label,
                         ['displacement']) as (executor, values, processes):
         outputs = values['displacement']
-        seen = 0
-        while len(outputs) <= steps:
+        plant = processes['graph']['plant_simulator']
+
+        def finished():
+            # The plant logs once it has taken the last sample's drive.
+            return len(outputs) >= steps and f'finished {steps} samples' in plant.stderr()
+
+        seen = -1
+        while not finished():
             # A run that makes no progress for a while has failed.
-            if not spin_until(executor, lambda: len(outputs) > seen, _STALL_TIMEOUT_S):
+            if not spin_until(executor, lambda: len(outputs) > seen or finished(),
+                              _STALL_TIMEOUT_S):
                 raise RuntimeError(
                     f'{label}: no progress for {_STALL_TIMEOUT_S:.0f} s after {len(outputs)} '
-                    f'of {steps + 1} outputs; plant log:\n'
-                    f'{processes["graph"]["plant_simulator"].stderr()[-1500:]}\n'
+                    f'of {steps} outputs; plant log:\n'
+                    f'{plant.stderr()[-1500:]}\n'
                     f'recorder log:\n{processes["recorder"].stderr()[-1500:]}')
             seen = len(outputs)
         elapsed = time.monotonic() - started

@@ -12,9 +12,11 @@ arrives); publishes ``displacement`` [m], the true output of
 Lockstep (default): the node publishes ``/clock`` (rosgraph_msgs/Clock) and
 the output of sample 0, then advances exactly one sample per drive voltage
 it receives and publishes the next clock and output. Sample ``k`` has the
-time ``k / sample_rate_hz``. After ``steps`` samples (0 = no limit) it
-publishes the last output, logs the throughput and ignores further drive
-voltages. Start handshake: the first sample waits (if
+time ``k / sample_rate_hz``. After the drive of the last of ``steps``
+samples (0 = no limit) it logs the throughput and ignores further drive
+voltages; the output that drive leads to would open a sample that is not
+run, so it is not published, and every loop topic carries ``steps``
+messages, as in real time. Start handshake: the first sample waits (if
 ``wait_for_subscribers``) until ``displacement`` has
 ``expected_displacement_subscribers`` matched subscriptions, ``/clock`` has
 ``expected_clock_subscribers`` and ``drive_voltage`` has a matched
@@ -236,10 +238,10 @@ class PlantSimulator(QosReportingNode):
         self._step += 1
         if self._step == self._steps:
             self._finish()
-        else:
-            # The clock goes first: its path to the controller (reference,
-            # feedforward) is the longer one.
-            self._publish_clock()
+            return
+        # The clock goes first: its path to the controller (reference,
+        # feedforward) is the longer one.
+        self._publish_clock()
         self._displacement_pub.publish(self._output)
 
     def _on_drive(self, msg):

@@ -51,7 +51,8 @@ def identified(tmp_path_factory):
 
 
 def test_every_sample_was_recorded_and_paired(identified):
-    assert identified.n_samples == STEPS
+    # Every drive but the last has the output it leads to, the next sample's.
+    assert identified.n_samples == STEPS - 1
 
 
 def test_parameters_come_back_close_to_the_truth(identified):

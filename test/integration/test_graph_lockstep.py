@@ -111,7 +111,7 @@ def run(case):
                          for name, process in processes.items()}
             values['displacement'] = recorder.record('displacement')
             done = spin_until(executor, lambda: not alive() or (
-                len(values['displacement']) >= STEPS + 1
+                len(values['displacement']) >= STEPS
                 and len(values['drive_voltage']) >= STEPS), RUN_TIMEOUT)
             assert done and alive(), (
                 f'run incomplete: {len(values["drive_voltage"])} of {STEPS} drive voltages\n'
@@ -146,11 +146,10 @@ def offline(case):
 
 def test_every_sample_arrives_once(run):
     values = run['values']
-    assert len(values['displacement']) == STEPS + 1
-    for topic in TOPICS:
-        # The sensor also measures the output of the last sample.
-        expected = STEPS + 1 if topic == 'measured_displacement' else STEPS
-        assert len(values[topic]) == expected, topic
+    # One message per sample on every loop topic: the output the last drive
+    # leads to would open a sample that is not run.
+    for topic in ('displacement', *TOPICS):
+        assert len(values[topic]) == STEPS, topic
 
 
 def test_graph_reproduces_the_offline_loop(run, offline):

@@ -90,7 +90,7 @@ def run():
                 TIMEOUT) and alive()
             output = {graph: recorder.record(f'/{graph}/displacement') for graph in GRAPHS}
             assert spin_until(executor, lambda: not alive() or all(
-                len(output[graph]) >= STEPS + 1 and len(drive[graph]) >= STEPS
+                len(output[graph]) >= STEPS and len(drive[graph]) >= STEPS
                 for graph in GRAPHS), TIMEOUT) and alive()
             spin_until(executor, lambda: False, 0.5)
             clocks = {topic: recorder.count_publishers(topic)
@@ -116,7 +116,7 @@ def test_each_graph_has_its_own_clock(run):
 @pytest.mark.parametrize('graph', GRAPHS)
 def test_each_graph_reproduces_its_own_offline_loop(run, graph):
     drive, output = np.array(run['drive'][graph]), np.array(run['output'][graph])
-    assert drive.size == STEPS and output.size == STEPS + 1
+    assert drive.size == output.size == STEPS
     result = _offline(graph)
     np.testing.assert_allclose(drive, result.v, rtol=1e-9, atol=0.0)
     # Message k of the output is of the instant t_k, as sample k offline.

@@ -3,9 +3,8 @@ The launch file's recording, and Ctrl-C on it.
 
 ``record:=true`` starts bag_recorder inside the launch and makes the plant
 wait for it, so a run of ``steps`` samples leaves one message per sample on
-every loop topic: ``steps`` setpoints, feedforward and drive voltages, and
-``steps + 1`` displacements and measurements (sample 0's output comes before
-the first drive), each stamped with its sample's time. Ctrl-C (SIGINT to
+every loop topic (``steps`` setpoints, feedforward and drive voltages,
+displacements and measurements), each stamped with its sample's time. Ctrl-C (SIGINT to
 the process group) must end every node with status 0 and no traceback.
 
 The launch tests run the installed launch file under ``launch`` where both
@@ -125,8 +124,7 @@ def _assert_every_sample_recorded(bag, steps):
     """One message per sample on every loop topic, stamped with the sample's time."""
     recorded = read_float64_topics(bag, list(DEFAULT_TOPICS))
     counts = {series.topic: series.values.size for series in recorded.values()}
-    outputs = ('/displacement', '/measured_displacement')
-    assert counts == {f'/{topic}': steps + (f'/{topic}' in outputs) for topic in DEFAULT_TOPICS}
+    assert counts == {f'/{topic}': steps for topic in DEFAULT_TOPICS}
     expected = np.array([step_time_ns(k, SAMPLE_RATE_HZ) for k in range(steps)])
     for series in recorded.values():
         np.testing.assert_array_equal(series.t_ns[:steps], expected, err_msg=series.topic)

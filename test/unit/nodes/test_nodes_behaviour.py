@@ -130,13 +130,13 @@ def test_plant_steps_once_per_drive_and_stops(rig):
     drives = [20.0, 30.0, 40.0, 50.0]
     for drive in drives:
         rig.publish('drive_voltage', drive)
-    rig.wait(displacement, 4)
+    rig.wait(displacement, 3)
     rig.settle()
     plant = PiezoPlant(CALIBRATED_PLANT)
     plant.reset(INITIAL_VOLTAGE)
-    expected = [plant.displacement] + [plant.step(drive) for drive in drives[:3]]
-    assert displacement == expected
-    # Sample k at k / 10 kHz; none after the last sample.
+    # Sample k at k / 10 kHz, its output; none after the last sample, not
+    # even the output of its drive, which would open a fourth sample.
+    assert displacement == [plant.displacement] + [plant.step(drive) for drive in drives[:2]]
     assert rig.clock_ns == [0, 100_000, 200_000]
 
 
@@ -204,10 +204,11 @@ def test_plant_starts_from_the_initial_state_z0(rig):
     drives = [20.0, 30.0, 40.0]
     for drive in drives:
         rig.publish('drive_voltage', drive)
-    rig.wait(displacement, 4)
+    rig.wait(displacement, 3)
+    rig.settle()
     plant = PiezoPlant(CALIBRATED_PLANT)
     plant.reset(INITIAL_VOLTAGE, Z0)
-    assert displacement == [plant.displacement] + [plant.step(drive) for drive in drives]
+    assert displacement == [plant.displacement] + [plant.step(drive) for drive in drives[:2]]
 
 
 def test_inverse_feedforward_starts_from_the_initial_state_z0(rig):
