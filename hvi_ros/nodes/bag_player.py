@@ -50,9 +50,9 @@ from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
 from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.shutdown import STOP
-from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import CLOCK_TOPIC
-from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
+from hvi_ros.ros.usage import FLOAT64, TopicSpec
 import numpy as np
 from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
@@ -354,24 +354,7 @@ def _check(values):
     return values
 
 
-def main(args=None):
-    """
-    Run the bag player node.
-
-    Parameters
-    ----------
-    args : list of str, optional
-        The command line, program name first; defaults to ``sys.argv``.
-
-    Returns
-    -------
-    int
-        Process exit code: 0 after the end or a signal, 1 if the
-        parameters were refused, the bag could not be read or playback
-        failed.
-
-    """
-    return run_node(BagPlayer, args, usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS))
+main = node_main(BagPlayer, NODE_NAME, __doc__, PARAMETERS, TOPICS)
 
 
 if __name__ == '__main__':

@@ -81,9 +81,9 @@ from hvi_ros.bags.writer import STORAGES
 from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
 from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.shutdown import STOP
-from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock
-from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
+from hvi_ros.ros.usage import FLOAT64, TopicSpec
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import CallbackGroup
@@ -432,26 +432,10 @@ def _no_change(candidate, changed):
     """Every parameter is read-only: nothing changes while recording."""
 
 
-def main(args=None):
-    """
-    Run the bag recorder node until SIGINT, SIGTERM or ``stop_after_messages``.
-
-    Parameters
-    ----------
-    args : list of str, optional
-        The command line, program name first; defaults to ``sys.argv``.
-
-    Returns
-    -------
-    int
-        Process exit code: 0 after a clean stop, 1 if the parameters were
-        refused or the bag could not be created or written.
-
-    """
-    # The single-threaded executor: the EventsExecutor ignores callback
-    # groups and would dispatch the drained subscriptions.
-    return run_node(BagRecorder, args, usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS),
-                    executor_factory=SingleThreadedExecutor)
+# The single-threaded executor: the EventsExecutor ignores callback
+# groups and would dispatch the drained subscriptions.
+main = node_main(BagRecorder, NODE_NAME, __doc__, PARAMETERS, TOPICS,
+                 executor_factory=SingleThreadedExecutor)
 
 
 if __name__ == '__main__':

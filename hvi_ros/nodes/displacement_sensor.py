@@ -37,9 +37,9 @@ from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
-from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
-from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
+from hvi_ros.ros.usage import FLOAT64, TopicSpec
 from std_msgs.msg import Float64
 
 __all__ = ['DisplacementSensor', 'NODE_NAME', 'PARAMETERS', 'TOPICS', 'main']
@@ -162,23 +162,7 @@ class DisplacementSensor(QosReportingNode):
             self._measure(self._latest)
 
 
-def main(args=None):
-    """
-    Run the displacement sensor node.
-
-    Parameters
-    ----------
-    args : list of str, optional
-        The command line, program name first; defaults to ``sys.argv``.
-
-    Returns
-    -------
-    int
-        Process exit code.
-
-    """
-    return run_node(DisplacementSensor, args,
-                    usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS))
+main = node_main(DisplacementSensor, NODE_NAME, __doc__, PARAMETERS, TOPICS)
 
 
 if __name__ == '__main__':

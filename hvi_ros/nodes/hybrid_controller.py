@@ -93,9 +93,9 @@ from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, RELIABILITY_CHOICES, subscriptio
 from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
-from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
-from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
+from hvi_ros.ros.usage import FLOAT64, TopicSpec
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
@@ -490,23 +490,7 @@ class HybridController(QosReportingNode):
         return OK, 'running', values
 
 
-def main(args=None):
-    """
-    Run the hybrid controller node.
-
-    Parameters
-    ----------
-    args : list of str, optional
-        The command line, program name first; defaults to ``sys.argv``.
-
-    Returns
-    -------
-    int
-        Process exit code.
-
-    """
-    return run_node(HybridController, args,
-                    usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS))
+main = node_main(HybridController, NODE_NAME, __doc__, PARAMETERS, TOPICS)
 
 
 if __name__ == '__main__':

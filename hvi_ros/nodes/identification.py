@@ -61,9 +61,9 @@ from hvi_ros.files import unwritable_reason, write_files_atomically
 from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
 from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.shutdown import STOP
-from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import steady_clock
-from hvi_ros.ros.usage import format_usage, TopicSpec
+from hvi_ros.ros.usage import TopicSpec
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rcl_interfaces.srv import ListParameters, SetParametersAtomically
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
@@ -347,29 +347,10 @@ def _take_values(values, changed):
     """Nothing to rebuild: each identification reads the current values."""
 
 
-def main(args=None):
-    """
-    Run the identification node.
-
-    Parameters
-    ----------
-    args : list of str, optional
-        The command line, program name first; defaults to ``sys.argv``.
-
-    Returns
-    -------
-    int
-        Process exit code: 0 after a signal or a successful
-        ``exit_when_done`` run, 1 if the parameters were refused, the start
-        identification failed, or (with ``exit_when_done``) a target did not
-        take the values.
-
-    """
-    # Several threads: an identification waits for the answers of its
-    # targets, which another thread receives.
-    return run_node(BagIdentifier, args,
-                    usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS),
-                    executor_factory=partial(MultiThreadedExecutor, num_threads=3))
+# Several threads: an identification waits for the answers of its
+# targets, which another thread receives.
+main = node_main(BagIdentifier, NODE_NAME, __doc__, PARAMETERS, TOPICS,
+                 executor_factory=partial(MultiThreadedExecutor, num_threads=3))
 
 
 if __name__ == '__main__':

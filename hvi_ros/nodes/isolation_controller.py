@@ -33,8 +33,8 @@ from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
-from hvi_ros.ros.spin import run_node
-from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
+from hvi_ros.ros.spin import node_main
+from hvi_ros.ros.usage import FLOAT64, TopicSpec
 from std_msgs.msg import Float64
 
 __all__ = ['ISOLATION_MODES', 'IsolationController', 'NODE_NAME', 'PARAMETERS', 'TOPICS', 'main']
@@ -165,23 +165,7 @@ class IsolationController(QosReportingNode):
         return OK, 'running', report
 
 
-def main(args=None):
-    """
-    Run the isolation controller node.
-
-    Parameters
-    ----------
-    args : list of str, optional
-        The command line, program name first; defaults to ``sys.argv``.
-
-    Returns
-    -------
-    int
-        Process exit code.
-
-    """
-    return run_node(IsolationController, args,
-                    usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS))
+main = node_main(IsolationController, NODE_NAME, __doc__, PARAMETERS, TOPICS)
 
 
 if __name__ == '__main__':

@@ -28,8 +28,7 @@ from hvi_ros.core.bumpless import rested_hysteresis
 from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator, PARAMETERS, TOPICS
 from hvi_ros.ros.managed import LIFECYCLE_INTERFACES, managed_parameters, ManagedDrive
 from hvi_ros.ros.parameters import ParamSpec
-from hvi_ros.ros.spin import run_node
-from hvi_ros.ros.usage import format_usage
+from hvi_ros.ros.spin import node_main
 
 __all__ = ['MANAGED_PARAMETERS', 'MANAGED_TOPICS', 'ManagedFeedforwardCompensator', 'main']
 
@@ -108,23 +107,8 @@ class ManagedFeedforwardCompensator(ManagedDrive, FeedforwardCompensator):
             self._fail(f'displacement_setpoint rejected for more than {timeout_s:g} s')
 
 
-def main(args=None):
-    """
-    Run the managed feedforward compensator node.
-
-    Parameters
-    ----------
-    args : list of str, optional
-        The command line, program name first; defaults to ``sys.argv``.
-
-    Returns
-    -------
-    int
-        Process exit code.
-
-    """
-    return run_node(ManagedFeedforwardCompensator, args, usage=format_usage(
-        'managed_feedforward_compensator', __doc__, MANAGED_PARAMETERS, MANAGED_TOPICS))
+main = node_main(ManagedFeedforwardCompensator, 'managed_feedforward_compensator', __doc__,
+                 MANAGED_PARAMETERS, MANAGED_TOPICS)
 
 
 if __name__ == '__main__':

@@ -28,8 +28,7 @@ import time
 
 from hvi_ros.nodes.hybrid_controller import HybridController, PARAMETERS, TOPICS
 from hvi_ros.ros.managed import LIFECYCLE_INTERFACES, managed_parameters, ManagedDrive
-from hvi_ros.ros.spin import run_node
-from hvi_ros.ros.usage import format_usage
+from hvi_ros.ros.spin import node_main
 
 __all__ = ['MANAGED_PARAMETERS', 'MANAGED_TOPICS', 'ManagedHybridController', 'main']
 
@@ -112,23 +111,8 @@ class ManagedHybridController(ManagedDrive, HybridController):
             self._fail(f'no fresh measured_displacement for more than {timeout_s:g} s')
 
 
-def main(args=None):
-    """
-    Run the managed hybrid controller node.
-
-    Parameters
-    ----------
-    args : list of str, optional
-        The command line, program name first; defaults to ``sys.argv``.
-
-    Returns
-    -------
-    int
-        Process exit code.
-
-    """
-    return run_node(ManagedHybridController, args, usage=format_usage(
-        'managed_hybrid_controller', __doc__, MANAGED_PARAMETERS, MANAGED_TOPICS))
+main = node_main(ManagedHybridController, 'managed_hybrid_controller', __doc__, MANAGED_PARAMETERS,
+                 MANAGED_TOPICS)
 
 
 if __name__ == '__main__':

@@ -55,9 +55,9 @@ from hvi_ros.ros.qos import INPUT_QOS, LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
-from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock, step_time_ns
-from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
+from hvi_ros.ros.usage import FLOAT64, TopicSpec
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -262,23 +262,7 @@ class PlantSimulator(QosReportingNode):
             self._step, elapsed, self._step / elapsed if elapsed > 0.0 else float('inf')))
 
 
-def main(args=None):
-    """
-    Run the plant simulator node.
-
-    Parameters
-    ----------
-    args : list of str, optional
-        The command line, program name first; defaults to ``sys.argv``.
-
-    Returns
-    -------
-    int
-        Process exit code.
-
-    """
-    return run_node(PlantSimulator, args,
-                    usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS))
+main = node_main(PlantSimulator, NODE_NAME, __doc__, PARAMETERS, TOPICS)
 
 
 if __name__ == '__main__':

@@ -55,9 +55,9 @@ from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
-from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import clock_seconds, CLOCK_TOPIC, follow_sim_time
-from hvi_ros.ros.usage import FLOAT64, format_usage, TopicSpec
+from hvi_ros.ros.usage import FLOAT64, TopicSpec
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -227,23 +227,7 @@ class ReferenceGenerator(QosReportingNode):
         self._publish(index * self._sampling.grid.period_ns * 1e-9)
 
 
-def main(args=None):
-    """
-    Run the reference generator node.
-
-    Parameters
-    ----------
-    args : list of str, optional
-        The command line, program name first; defaults to ``sys.argv``.
-
-    Returns
-    -------
-    int
-        Process exit code.
-
-    """
-    return run_node(ReferenceGenerator, args,
-                    usage=format_usage(NODE_NAME, __doc__, PARAMETERS, TOPICS))
+main = node_main(ReferenceGenerator, NODE_NAME, __doc__, PARAMETERS, TOPICS)
 
 
 if __name__ == '__main__':

@@ -22,6 +22,9 @@ Entry-point plumbing shared by the node executables: help, start, spin, stop.
   :data:`TEARDOWN_LIMIT_S` (DDS can hang in a node's destruction), rather
   than a process that never ends.
 
+:func:`node_main` makes the ``main`` of a node module out of its node
+class and the tables of its help text.
+
 The nodes spin on the executor that ``--executor`` chooses
 (:mod:`hvi_ros.ros.executors`) unless the node's ``main`` gives its own,
 and their kernels run as Python: numba would double a node's memory and
@@ -39,6 +42,7 @@ from hvi_ros.ros.parameters import ParameterError
 from hvi_ros.ros.shutdown import (
     ignore_stop_signals, install_stop_handlers, STOP, StopInterrupt,
 )
+from hvi_ros.ros.usage import format_usage
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation
@@ -46,7 +50,7 @@ from rclpy.logging import get_logger
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-__all__ = ['HELP_FLAGS', 'TEARDOWN_LIMIT_S', 'run_node', 'run_nodes']
+__all__ = ['HELP_FLAGS', 'TEARDOWN_LIMIT_S', 'node_main', 'run_node', 'run_nodes']
 
 HELP_FLAGS = ('-h', '--help')
 """Arguments that ask for the help text."""
@@ -218,3 +222,40 @@ def _start_and_spin(run, factories, args, usage, executor_factory):
             traceback.print_exc()
         return 1
     return 0
+
+
+def node_main(factory, executable, docstring, parameters, topics, executor_factory=None):
+    """
+    Return the ``main(args=None)`` of a node executable.
+
+    Parameters
+    ----------
+    factory : callable
+        Builds the node, as for :func:`run_node`.
+    executable : str
+        The executable's name, e.g. ``'hybrid_controller'``.
+    docstring : str
+        Its module's docstring, whose first paragraph says what it does.
+    parameters : sequence of ParamSpec
+        Its parameters, for the help text.
+    topics : sequence of TopicSpec
+        Its topics and services, for the help text.
+    executor_factory : callable, optional
+        Returns the executor, instead of the one ``--executor`` chooses.
+
+    Returns
+    -------
+    callable
+        ``main(args=None)``: runs the node with the command line ``args``
+        (program name first, ``sys.argv`` by default) as :func:`run_node`
+        does, with the help text of :func:`hvi_ros.ros.usage.format_usage`,
+        and returns the exit code.
+
+    """
+    def main(args=None):
+        usage = format_usage(executable, docstring, parameters, topics)
+        return run_node(factory, args, usage=usage, executor_factory=executor_factory)
+
+    main.__doc__ = (f'Run the {executable} executable with the command line ``args`` '
+                    '(``sys.argv`` by default) and return its exit code.')
+    return main
