@@ -50,7 +50,7 @@ import time
 from hvi_ros.core.bumpless import ramp
 from hvi_ros.ros.health import ERROR, HealthReporter, OK
 from hvi_ros.ros.parameters import (
-    check_within_voltage_limits, INITIAL_VOLTAGE, ParameterError, ParamSpec, realtime_only_spec,
+    INITIAL_VOLTAGE, ParameterError, ParamSpec, realtime_only_spec, within_voltage_limits,
 )
 from hvi_ros.ros.usage import TopicSpec
 from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
@@ -105,22 +105,8 @@ def managed_parameters(specs, extra=()):
         *extra)
 
 
-def check_rest_voltage(values):
-    """
-    Check that ``rest_voltage`` lies within ``[v_min, v_max]``.
-
-    Parameters
-    ----------
-    values : dict
-        Checked parameter values.
-
-    Raises
-    ------
-    ValueError
-        If not, with the reason.
-
-    """
-    check_within_voltage_limits(values, 'rest_voltage')
+check_rest_voltage = within_voltage_limits('rest_voltage')
+"""Check that ``rest_voltage`` lies within ``[v_min, v_max]``."""
 
 
 def publish_paced(publish, values, period):
@@ -164,6 +150,11 @@ class ManagedDrive(LifecycleNodeMixin):
       (idempotent);
     * ``_park(voltage)``: put the core at rest at a voltage after the ramp;
     * ``_tear_down()``: remove the topics and timers of ``_set_up``.
+
+    Each transition callback ``on_<transition>(state)`` takes the
+    ``rclpy.lifecycle.LifecycleState`` before the transition and returns
+    ``rclpy.lifecycle.TransitionCallbackReturn.SUCCESS`` unless its
+    docstring says otherwise.
 
     """
 
@@ -211,20 +202,7 @@ class ManagedDrive(LifecycleNodeMixin):
         self._held = rest
 
     def on_configure(self, state):
-        """
-        Check the parameters, build the core objects and create the topics.
-
-        Parameters
-        ----------
-        state : rclpy.lifecycle.LifecycleState
-            The state before the transition.
-
-        Returns
-        -------
-        rclpy.lifecycle.TransitionCallbackReturn
-            ``SUCCESS``, or ``FAILURE`` if a parameter is refused (logged).
-
-        """
+        """Check the parameters, build the core objects and topics; FAILURE if refused (logged)."""
         try:
             self._node_parameters.load()
         except ParameterError as error:
@@ -239,40 +217,13 @@ class ManagedDrive(LifecycleNodeMixin):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state):
-        """
-        Start computing from the held drive and enable the output.
-
-        Parameters
-        ----------
-        state : rclpy.lifecycle.LifecycleState
-            The state before the transition.
-
-        Returns
-        -------
-        rclpy.lifecycle.TransitionCallbackReturn
-            ``SUCCESS``.
-
-        """
+        """Start computing from the held drive and enable the output."""
         self._start_loop()
         self._lifecycle_state = 'active'
         return LifecycleNodeMixin.on_activate(self, state)
 
     def on_deactivate(self, state):
-        """
-        Stop computing, ramp the output to rest and disable it.
-
-        Parameters
-        ----------
-        state : rclpy.lifecycle.LifecycleState
-            The state before the transition.
-
-        Returns
-        -------
-        rclpy.lifecycle.TransitionCallbackReturn
-            ``SUCCESS``, or ``ERROR`` after a fault (error processing then
-            parks the output).
-
-        """
+        """Stop computing, ramp the output to rest, disable it; ERROR after a fault."""
         if self._fault is not None:
             return TransitionCallbackReturn.ERROR
         self._stop_loop()
@@ -281,59 +232,20 @@ class ManagedDrive(LifecycleNodeMixin):
         return LifecycleNodeMixin.on_deactivate(self, state)
 
     def on_cleanup(self, state):
-        """
-        Remove the topics and the core objects.
-
-        Parameters
-        ----------
-        state : rclpy.lifecycle.LifecycleState
-            The state before the transition.
-
-        Returns
-        -------
-        rclpy.lifecycle.TransitionCallbackReturn
-            ``SUCCESS``.
-
-        """
+        """Remove the topics and the core objects."""
         self._tear_down()
         self._node_parameters.unload()
         self._lifecycle_state = 'unconfigured'
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state):
-        """
-        Park the output if it is live, then remove everything.
-
-        Parameters
-        ----------
-        state : rclpy.lifecycle.LifecycleState
-            The state before the transition.
-
-        Returns
-        -------
-        rclpy.lifecycle.TransitionCallbackReturn
-            ``SUCCESS``.
-
-        """
+        """Park the output if it is live, then remove everything."""
         self._release(state)
         self._lifecycle_state = 'finalized'
         return TransitionCallbackReturn.SUCCESS
 
     def on_error(self, state):
-        """
-        Park the output if it is live, remove everything, and be unconfigured.
-
-        Parameters
-        ----------
-        state : rclpy.lifecycle.LifecycleState
-            The state before the failed transition.
-
-        Returns
-        -------
-        rclpy.lifecycle.TransitionCallbackReturn
-            ``SUCCESS``: the node goes to unconfigured.
-
-        """
+        """Park the output if live, remove everything; the node goes to unconfigured."""
         self.get_logger().error(
             f'error processing from {state.label}: '
             + (self._fault or 'a transition failed with an error'))

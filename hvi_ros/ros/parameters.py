@@ -53,10 +53,10 @@ __all__ = [
     'DIAGNOSTICS_PERIOD_S', 'INITIAL_VOLTAGE', 'NodeParameters', 'ParamSpec', 'ParameterError',
     'SAMPLE_RATE_HZ',
     'bouc_wen_specs', 'check_initial_voltage', 'check_voltage_limits',
-    'check_within_voltage_limits', 'diagnostics_period_spec', 'follow_clock_spec',
+    'diagnostics_period_spec', 'follow_clock_spec',
     'horizon_samples', 'horizon_specs', 'initial_state_spec', 'initial_voltage_spec',
     'realtime_only_spec', 'sample_rate_spec', 'take_parameters', 'time_mode_spec',
-    'voltage_limit_specs', 'with_check',
+    'voltage_limit_specs', 'with_check', 'within_voltage_limits',
 ]
 
 SAMPLE_RATE_HZ = 10000.0
@@ -719,45 +719,33 @@ def check_voltage_limits(values):
                          f'{values["v_max"]!r} V')
 
 
-def check_within_voltage_limits(values, name):
+def within_voltage_limits(name):
     """
-    Check that a voltage parameter lies within ``[v_min, v_max]``.
+    Return the check that a voltage parameter lies within ``[v_min, v_max]``.
 
     Parameters
     ----------
-    values : dict
-        Checked parameter values.
     name : str
         The voltage parameter, e.g. ``'initial_voltage'``.
 
-    Raises
-    ------
-    ValueError
-        If not, with the reason.
+    Returns
+    -------
+    callable
+        ``check(values)`` on checked parameter values; raises
+        ``ValueError`` with the reason if the voltage lies outside.
 
     """
-    v_min, v_max, voltage = values['v_min'], values['v_max'], values[name]
-    if not v_min <= voltage <= v_max:
-        raise ValueError(f'{name} {voltage!r} V is outside [v_min, v_max] = '
-                         f'[{v_min!r}, {v_max!r}] V')
+    def check(values):
+        v_min, v_max, voltage = values['v_min'], values['v_max'], values[name]
+        if not v_min <= voltage <= v_max:
+            raise ValueError(f'{name} {voltage!r} V is outside [v_min, v_max] = '
+                             f'[{v_min!r}, {v_max!r}] V')
+
+    return check
 
 
-def check_initial_voltage(values):
-    """
-    Check that ``initial_voltage`` lies within ``[v_min, v_max]``.
-
-    Parameters
-    ----------
-    values : dict
-        Checked parameter values.
-
-    Raises
-    ------
-    ValueError
-        If not, with the reason.
-
-    """
-    check_within_voltage_limits(values, 'initial_voltage')
+check_initial_voltage = within_voltage_limits('initial_voltage')
+"""Check that ``initial_voltage`` lies within ``[v_min, v_max]``."""
 
 
 def with_check(build, check=None):
