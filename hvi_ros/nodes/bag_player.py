@@ -46,9 +46,9 @@ import time
 
 from hvi_ros.bags import bag_topics, BagError, FLOAT64_TYPE, read_float64_topics
 from hvi_ros.bags.writer import serialize_float64
-from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
+from hvi_ros.ros.parameter_node import ParameterNode
+from hvi_ros.ros.parameters import ParameterError, ParamSpec
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
-from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.shutdown import STOP
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import CLOCK_TOPIC
@@ -185,25 +185,16 @@ def load_playlist(path, topics=()):
     return Playlist(names, t_ns[order], index[order], serialize_float64(values[order]))
 
 
-class BagPlayer(QosReportingNode):
+class BagPlayer(ParameterNode):
     """
     The bag player.
 
-    Attributes
-    ----------
-    exit_code : int
-        0, or 1 if playback failed.
-
-    Raises
-    ------
-    hvi_ros.ros.parameters.ParameterError
-        If the parameters are refused or the bag cannot be read.
-
+    Its ``exit_code`` is 1 if playback failed; a bag that cannot be read is
+    refused as its parameters are, with a ``ParameterError``.
     """
 
     def __init__(self):
-        super().__init__(NODE_NAME)
-        self._node_parameters = NodeParameters(self, PARAMETERS, _check, self._apply)
+        super().__init__(NODE_NAME, PARAMETERS, _check)
         values = self._node_parameters.values
         if not values['bag_path']:
             raise ParameterError('bag_path is empty: give the bag to play',
@@ -226,7 +217,6 @@ class BagPlayer(QosReportingNode):
         self._lock = threading.Lock()
         self._rate = values['rate']
         self._anchor = (0, 0)
-        self.exit_code = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name='playback', daemon=True)
         self._thread.start()

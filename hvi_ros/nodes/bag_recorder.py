@@ -78,8 +78,8 @@ from hvi_ros.bags import BagError, Float64BagWriter
 from hvi_ros.bags.reader import decode_float64
 from hvi_ros.bags.recording import ClockHistory, default_output, TopicBuffer, write_ready
 from hvi_ros.bags.writer import STORAGES
-from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
-from hvi_ros.ros.qos_events import QosReportingNode
+from hvi_ros.ros.parameter_node import ParameterNode
+from hvi_ros.ros.parameters import ParameterError, ParamSpec
 from hvi_ros.ros.shutdown import STOP
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock
@@ -224,30 +224,27 @@ def _rcl_reason(error):
     return str(error).split(', at ')[0]
 
 
-class BagRecorder(QosReportingNode):
+class BagRecorder(ParameterNode):
     """
     The bag recorder.
+
+    Its ``exit_code`` is 1 if the bag could not be written completely; a bag
+    that cannot be created is refused as its parameters are, with a
+    ``ParameterError``.
 
     Attributes
     ----------
     finished : bool
         True once ``stop_after_messages`` is reached or writing failed.
-    exit_code : int
-        0, or 1 if the bag could not be written completely.
-
-    Raises
-    ------
-    hvi_ros.ros.parameters.ParameterError
-        If the parameters are refused or the bag cannot be created.
 
     """
 
     def __init__(self):
-        super().__init__(NODE_NAME)
-        self.exit_code = 0
+        # Every parameter is read-only: nothing changes while recording.
+        super().__init__(NODE_NAME, PARAMETERS, dict)
         self.finished = False
         self._bag = None
-        values = NodeParameters(self, PARAMETERS, dict, _no_change).values
+        values = self._node_parameters.values
         topics = values['topics']
         if not topics:
             raise ParameterError('topics is empty: give at least one topic to record',
@@ -426,10 +423,6 @@ class BagRecorder(QosReportingNode):
         if self._lost:
             lost = ', '.join(f'{topic}: {count}' for topic, count in sorted(self._lost.items()))
             self.get_logger().warning(f'messages lost before they reached the recorder: {lost}')
-
-
-def _no_change(candidate, changed):
-    """Every parameter is read-only: nothing changes while recording."""
 
 
 # The single-threaded executor: the EventsExecutor ignores callback

@@ -29,12 +29,12 @@ from hvi_ros.core.presets import DEFAULT_SENSOR
 from hvi_ros.core.sensor import CapacitiveSensor, SensorParams
 from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
+from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import (
-    diagnostics_period_spec, follow_clock_spec, NodeParameters, ParamSpec, sample_rate_spec,
+    diagnostics_period_spec, follow_clock_spec, ParamSpec, sample_rate_spec,
     take_parameters, time_mode_spec,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
-from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import node_main
@@ -87,26 +87,11 @@ def _build(values):
         **{name: values[name] for name in _SENSOR_FIELDS}, dt=1.0 / values['sample_rate_hz']))
 
 
-class DisplacementSensor(QosReportingNode):
-    """
-    The simulated displacement sensor.
-
-    Parameters
-    ----------
-    **kwargs
-        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
-        ``parameter_overrides``, ...).
-
-    Raises
-    ------
-    hvi_ros.ros.parameters.ParameterError
-        If the start-up parameters are refused.
-
-    """
+class DisplacementSensor(ParameterNode):
+    """The simulated displacement sensor."""
 
     def __init__(self, **kwargs):
-        super().__init__(NODE_NAME, **kwargs)
-        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply)
+        super().__init__(NODE_NAME, PARAMETERS, _build, **kwargs)
         values = self._node_parameters.values
         schedule_node(self, values)
         self._sensor = self._node_parameters.candidate

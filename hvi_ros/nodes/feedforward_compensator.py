@@ -52,13 +52,13 @@ from hvi_ros.core.prediction import MAX_PREDICTION_ORDER
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
 from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
+from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
     follow_clock_spec, horizon_samples, horizon_specs, initial_state_spec, initial_voltage_spec,
-    NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec, voltage_limit_specs, with_check,
+    ParamSpec, sample_rate_spec, time_mode_spec, voltage_limit_specs,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
-from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
@@ -117,31 +117,12 @@ def _build(values):
         prediction_order=values['prediction_order'])
 
 
-class FeedforwardCompensator(QosReportingNode):
-    """
-    The feedforward compensator of the loop.
-
-    Parameters
-    ----------
-    **kwargs
-        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
-        ``parameter_overrides``, ...).
-
-    Raises
-    ------
-    hvi_ros.ros.parameters.ParameterError
-        If the start-up parameters are refused.
-
-    """
+class FeedforwardCompensator(ParameterNode):
+    """The feedforward compensator of the loop."""
 
     def __init__(self, **kwargs):
-        super().__init__(NODE_NAME, **kwargs)
-        self._node_parameters = self._declare_parameters()
+        super().__init__(NODE_NAME, PARAMETERS, _build, check_initial_voltage, **kwargs)
         self._start()
-
-    def _declare_parameters(self, specs=PARAMETERS, check=None, deferred=False):
-        return NodeParameters(self, specs, with_check(_build, check), self._apply,
-                              check_start=check_initial_voltage, deferred=deferred)
 
     def _start(self):
         values = self._node_parameters.values

@@ -84,13 +84,13 @@ from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI
 from hvi_ros.ros.health import DIAGNOSTICS, ERROR, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
+from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
-    follow_clock_spec, initial_voltage_spec, NodeParameters, ParamSpec, sample_rate_spec,
-    time_mode_spec, voltage_limit_specs, with_check,
+    follow_clock_spec, initial_voltage_spec, ParamSpec, sample_rate_spec,
+    time_mode_spec, voltage_limit_specs,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, RELIABILITY_CHOICES, subscription_qos
-from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import node_main
@@ -202,26 +202,11 @@ def _build(values):
                             measurement_delay=_measurement_delay(values))
 
 
-class HybridController(QosReportingNode):
-    """
-    The drive-voltage controller of the loop.
-
-    Parameters
-    ----------
-    **kwargs
-        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
-        ``parameter_overrides``, ...).
-
-    Raises
-    ------
-    hvi_ros.ros.parameters.ParameterError
-        If the start-up parameters are refused.
-
-    """
+class HybridController(ParameterNode):
+    """The drive-voltage controller of the loop."""
 
     def __init__(self, **kwargs):
-        super().__init__(NODE_NAME, **kwargs)
-        self._node_parameters = self._declare_parameters()
+        super().__init__(NODE_NAME, PARAMETERS, _build, check_initial_voltage, **kwargs)
         self._law = None
         self._bleed = IntegralBleed()
         # A drive voltage to take over at the next computed sample, or None.
@@ -229,10 +214,6 @@ class HybridController(QosReportingNode):
         self._sampling = None
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._start()
-
-    def _declare_parameters(self, specs=PARAMETERS, check=None, deferred=False):
-        return NodeParameters(self, specs, with_check(_build, check), self._apply,
-                              check_start=check_initial_voltage, deferred=deferred)
 
     def _start(self):
         values = self._node_parameters.values

@@ -58,8 +58,8 @@ from hvi_ros.bags.identify_bag import (
 )
 from hvi_ros.core.identification import IdentificationError
 from hvi_ros.files import unwritable_reason, write_files_atomically
-from hvi_ros.ros.parameters import NodeParameters, ParameterError, ParamSpec
-from hvi_ros.ros.qos_events import QosReportingNode
+from hvi_ros.ros.parameter_node import ParameterNode
+from hvi_ros.ros.parameters import ParameterError, ParamSpec
 from hvi_ros.ros.shutdown import STOP
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import steady_clock
@@ -136,26 +136,11 @@ def _one_line(error):
     return ' '.join(str(error).split())
 
 
-class BagIdentifier(QosReportingNode):
-    """
-    The identification node.
-
-    Attributes
-    ----------
-    exit_code : int
-        Process exit code, once the node has done what it was started for.
-
-    Raises
-    ------
-    hvi_ros.ros.parameters.ParameterError
-        If the start-up parameters are refused.
-
-    """
+class BagIdentifier(ParameterNode):
+    """The identification node; each identification reads the current parameter values."""
 
     def __init__(self):
-        super().__init__(NODE_NAME)
-        self.exit_code = 0
-        self._node_parameters = NodeParameters(self, PARAMETERS, _check, _take_values)
+        super().__init__(NODE_NAME, PARAMETERS, _check)
         values = self._node_parameters.values
         if values['identify_on_start'] and not values['bag_path']:
             raise ParameterError('bag_path is empty: give the bag to identify from, or set '
@@ -341,10 +326,6 @@ class BagIdentifier(QosReportingNode):
                 return None
             time.sleep(_POLL_S)
         return future.result()
-
-
-def _take_values(values, changed):
-    """Nothing to rebuild: each identification reads the current values."""
 
 
 # Several threads: an identification waits for the answers of its

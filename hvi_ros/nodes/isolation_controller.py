@@ -26,11 +26,11 @@ from hvi_ros.core.prediction import MAX_PREDICTION_HORIZON, MAX_PREDICTION_ORDER
 from hvi_ros.nodes.payload_simulator import EXAMPLE_LEGS
 from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
+from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import (
-    diagnostics_period_spec, NodeParameters, ParamSpec, realtime_only_spec, sample_rate_spec,
+    diagnostics_period_spec, ParamSpec, realtime_only_spec, sample_rate_spec,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
-from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import node_main
@@ -90,26 +90,11 @@ def _build(values):
                         values['prediction_order'], values['max_command_m'])
 
 
-class IsolationController(QosReportingNode):
-    """
-    The outer loop that commands every leg's setpoint.
-
-    Parameters
-    ----------
-    **kwargs
-        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
-        ``parameter_overrides``, ...).
-
-    Raises
-    ------
-    hvi_ros.ros.parameters.ParameterError
-        If the start-up parameters are refused.
-
-    """
+class IsolationController(ParameterNode):
+    """The outer loop that commands every leg's setpoint."""
 
     def __init__(self, **kwargs):
-        super().__init__(NODE_NAME, **kwargs)
-        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply)
+        super().__init__(NODE_NAME, PARAMETERS, _build, **kwargs)
         values = self._node_parameters.values
         self._law = self._node_parameters.candidate
         self._guard = InputGuard('floor_displacement', self.get_logger())

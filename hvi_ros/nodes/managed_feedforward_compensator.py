@@ -44,28 +44,12 @@ MANAGED_TOPICS = TOPICS + LIFECYCLE_INTERFACES
 
 
 class ManagedFeedforwardCompensator(ManagedDrive, FeedforwardCompensator):
-    """
-    The feedforward compensator as a managed node, unconfigured after construction.
-
-    Parameters
-    ----------
-    **kwargs
-        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
-        ``parameter_overrides``, ...).
-
-    Raises
-    ------
-    hvi_ros.ros.parameters.ParameterError
-        If a parameter cannot be declared, or ``diagnostics_period_s`` is
-        refused (the diagnostics run in every state).
-
-    """
+    """The feedforward compensator as a managed node, unconfigured after construction."""
 
     MANAGED_PARAMETERS = MANAGED_PARAMETERS
 
     def __init__(self, **kwargs):
-        FeedforwardCompensator.__init__(self, **kwargs)
-        self._init_managed()
+        super().__init__(**kwargs)
         self._computing = False
         self._rejecting_since_ns = None
 

@@ -42,28 +42,9 @@ _MEASUREMENT = 2
 
 
 class ManagedHybridController(ManagedDrive, HybridController):
-    """
-    The hybrid controller as a managed node, unconfigured after construction.
-
-    Parameters
-    ----------
-    **kwargs
-        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
-        ``parameter_overrides``, ...).
-
-    Raises
-    ------
-    hvi_ros.ros.parameters.ParameterError
-        If a parameter cannot be declared, or ``diagnostics_period_s`` is
-        refused (the diagnostics run in every state).
-
-    """
+    """The hybrid controller as a managed node, unconfigured after construction."""
 
     MANAGED_PARAMETERS = MANAGED_PARAMETERS
-
-    def __init__(self, **kwargs):
-        HybridController.__init__(self, **kwargs)
-        self._init_managed()
 
     @property
     def _output_voltage(self):

@@ -28,11 +28,11 @@ from hvi_ros.core.isolation import PassiveStage, PassiveStageParams
 from hvi_ros.core.references import multisine
 from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
+from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import (
-    diagnostics_period_spec, NodeParameters, ParamSpec, realtime_only_spec, sample_rate_spec,
+    diagnostics_period_spec, ParamSpec, realtime_only_spec, sample_rate_spec,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
-from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import node_main
@@ -95,26 +95,11 @@ def _build(values):
                               1.0 / values['sample_rate_hz'])
 
 
-class PayloadSimulator(QosReportingNode):
-    """
-    The floor, the passive mounts and the payload, with their two sensors.
-
-    Parameters
-    ----------
-    **kwargs
-        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
-        ``parameter_overrides``, ...).
-
-    Raises
-    ------
-    hvi_ros.ros.parameters.ParameterError
-        If the start-up parameters are refused.
-
-    """
+class PayloadSimulator(ParameterNode):
+    """The floor, the passive mounts and the payload, with their two sensors."""
 
     def __init__(self, **kwargs):
-        super().__init__(NODE_NAME, **kwargs)
-        self._node_parameters = NodeParameters(self, PARAMETERS, _build, lambda *_: None)
+        super().__init__(NODE_NAME, PARAMETERS, _build, **kwargs)
         values = self._node_parameters.values
         self._stage = PassiveStage(self._node_parameters.candidate)
         self._tones = (values['floor_amplitudes_m'], values['floor_frequencies_hz'])

@@ -45,14 +45,14 @@ from hvi_ros.core.plant import PiezoPlant, PlantParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
 from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
+from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
-    initial_state_spec, initial_voltage_spec, NodeParameters, ParamSpec, sample_rate_spec,
+    initial_state_spec, initial_voltage_spec, ParamSpec, sample_rate_spec,
     take_parameters,
     time_mode_spec, voltage_limit_specs,
 )
 from hvi_ros.ros.qos import INPUT_QOS, LOOP_PUBLISHER_QOS, subscription_qos
-from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import node_main
@@ -122,27 +122,11 @@ def _build(values):
         dt=1.0 / values['sample_rate_hz']))
 
 
-class PlantSimulator(QosReportingNode):
-    """
-    The simulated plant; in lockstep also the time master.
-
-    Parameters
-    ----------
-    **kwargs
-        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
-        ``parameter_overrides``, ...).
-
-    Raises
-    ------
-    hvi_ros.ros.parameters.ParameterError
-        If the start-up parameters are refused.
-
-    """
+class PlantSimulator(ParameterNode):
+    """The simulated plant; in lockstep also the time master."""
 
     def __init__(self, **kwargs):
-        super().__init__(NODE_NAME, **kwargs)
-        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply,
-                                               check_start=check_initial_voltage)
+        super().__init__(NODE_NAME, PARAMETERS, _build, check_initial_voltage, **kwargs)
         values = self._node_parameters.values
         schedule_node(self, values)
         self._plant = self._node_parameters.candidate

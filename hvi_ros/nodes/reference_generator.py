@@ -47,12 +47,12 @@ import sys
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, PAPER_TEST
 from hvi_ros.core.references import CHIRP_METHODS, make_reference
 from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK
+from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import (
     diagnostics_period_spec, follow_clock_spec, horizon_samples, horizon_specs,
-    NodeParameters, ParamSpec, sample_rate_spec, time_mode_spec,
+    ParamSpec, sample_rate_spec, time_mode_spec,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
-from hvi_ros.ros.qos_events import QosReportingNode
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import node_main
@@ -155,26 +155,11 @@ def reference_from_values(values):
     return signals[values['kind']]
 
 
-class ReferenceGenerator(QosReportingNode):
-    """
-    The setpoint source of the loop.
-
-    Parameters
-    ----------
-    **kwargs
-        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
-        ``parameter_overrides``, ...).
-
-    Raises
-    ------
-    hvi_ros.ros.parameters.ParameterError
-        If the start-up parameters are refused.
-
-    """
+class ReferenceGenerator(ParameterNode):
+    """The setpoint source of the loop."""
 
     def __init__(self, **kwargs):
-        super().__init__(NODE_NAME, **kwargs)
-        self._node_parameters = NodeParameters(self, PARAMETERS, _build, self._apply)
+        super().__init__(NODE_NAME, PARAMETERS, _build, **kwargs)
         values = self._node_parameters.values
         schedule_node(self, values)
         self._apply(self._node_parameters.candidate, ())

@@ -50,7 +50,8 @@ import time
 from hvi_ros.core.bumpless import ramp
 from hvi_ros.ros.health import ERROR, HealthReporter, OK
 from hvi_ros.ros.parameters import (
-    INITIAL_VOLTAGE, ParameterError, ParamSpec, realtime_only_spec, within_voltage_limits,
+    INITIAL_VOLTAGE, ParameterError, ParamSpec, realtime_only_spec, with_check,
+    within_voltage_limits,
 )
 from hvi_ros.ros.usage import TopicSpec
 from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
@@ -137,11 +138,11 @@ class ManagedDrive(LifecycleNodeMixin):
     Lifecycle transitions of a node whose output drives the stack.
 
     A managed node derives from this class first and from the unmanaged
-    node class second; its constructor runs the node class's constructor,
-    which declares the class's ``MANAGED_PARAMETERS`` with
-    ``deferred=True`` (the start of the node class is replaced by one that
-    only creates :attr:`health`), then :meth:`_init_managed`. The node class
-    provides ``_declare_parameters(specs, check, deferred)``,
+    node class (a :class:`~hvi_ros.ros.parameter_node.ParameterNode`) second; its
+    constructor runs the node class's constructor, which declares the
+    class's ``MANAGED_PARAMETERS`` with ``deferred=True`` (the start of the
+    node class is replaced by one that only creates :attr:`health`), then
+    sets up the state machine, unconfigured. The node class provides
     ``_node_parameters``, ``_set_up(create_publisher)``, ``_publisher``,
     ``_publish(voltage)`` and ``_health()``; the managed node adds:
 
@@ -156,23 +157,38 @@ class ManagedDrive(LifecycleNodeMixin):
     ``rclpy.lifecycle.TransitionCallbackReturn.SUCCESS`` unless its
     docstring says otherwise.
 
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
+        ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    hvi_ros.ros.parameters.ParameterError
+        If a parameter cannot be declared, or ``diagnostics_period_s`` is
+        refused (the diagnostics run in every state).
+
     """
 
-    def _declare_parameters(self):
-        # The node class declares them, deferred: configure checks them.
-        return super()._declare_parameters(self.MANAGED_PARAMETERS, check_rest_voltage,
-                                           deferred=True)
+    def __init__(self, **kwargs):
+        # The node class first: the state machine needs the node.
+        super(LifecycleNodeMixin, self).__init__(**kwargs)
+        LifecycleNodeMixin.__init__(self)
+        self._lifecycle_state = 'unconfigured'
+        self._fault = None
+        self._held = None
+
+    def _declare_parameters(self, specs, build, check_start, deferred=False):
+        # The managed table instead, deferred: configure checks it.
+        return super()._declare_parameters(
+            self.MANAGED_PARAMETERS, with_check(build, check_rest_voltage), check_start,
+            deferred=True)
 
     def _start(self):
         # Unconfigured: only the health reports run, in every state.
         self.health = HealthReporter(
             self, self._node_parameters.current('diagnostics_period_s'), self._health)
-
-    def _init_managed(self):
-        LifecycleNodeMixin.__init__(self)
-        self._lifecycle_state = 'unconfigured'
-        self._fault = None
-        self._held = None
 
     def destroy_node(self):
         """Destroy the lifecycle state machine, then the node."""
