@@ -109,14 +109,10 @@ def run_node(factory, args=None, usage=None, executor_factory=None):
     Parameters
     ----------
     factory : callable
-        Builds the node, with no arguments; may raise
-        :class:`~hvi_ros.ros.parameters.ParameterError`.
-    args : list of str, optional
-        The command line, program name first; defaults to ``sys.argv``.
-    usage : str, optional
-        Help text for ``-h`` / ``--help`` (:func:`hvi_ros.ros.usage.format_usage`).
-    executor_factory : callable, optional
-        Returns the executor, instead of the one ``--executor`` chooses.
+        Builds the node, as each factory of :func:`run_nodes`.
+    args, usage, executor_factory : optional
+        As for :func:`run_nodes`; ``usage`` is usually made by
+        :func:`hvi_ros.ros.usage.format_usage`.
 
     Returns
     -------
