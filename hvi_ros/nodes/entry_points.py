@@ -1,11 +1,13 @@
 """
 Console entry points of the node executables: stop handlers first, then the node.
 
-``ros2 run hvi_ros <node>`` (and ``ros2 launch``) runs one of the functions
-below. Each installs the stop handlers of :mod:`hvi_ros.ros.shutdown`
-before it imports its node's module (numpy, rclpy and the compiled kernels
-take a second or more to load), so that a Ctrl-C during the start-up ends
-the process at once and as cleanly as one while it spins. ``python -m
+``ros2 run hvi_ros <node>`` (and ``ros2 launch``) runs the function
+``hvi_ros.nodes.entry_points.<node>``, one for each of
+:data:`NODE_EXECUTABLES`. Each installs the stop handlers of
+:mod:`hvi_ros.ros.shutdown` before it imports its node's module (numpy,
+rclpy and the compiled kernels take a second or more to load), so that a
+Ctrl-C during the start-up ends the process at once and as cleanly as one
+while it spins. ``python -m
 hvi_ros.nodes.entry_points <node> [arguments]`` does the same; the test
 harness starts its node processes that way.
 """
@@ -16,8 +18,6 @@ import sys
 
 from hvi_ros.ros.shutdown import ignore_stop_signals, install_stop_handlers, STOP
 
-__all__ = ['NODE_EXECUTABLES', 'run']
-
 NODE_EXECUTABLES = (
     'plant_simulator', 'displacement_sensor', 'reference_generator', 'feedforward_compensator',
     'hybrid_controller', 'identification', 'bag_recorder', 'bag_player',
@@ -25,6 +25,8 @@ NODE_EXECUTABLES = (
     'isolation_controller', 'one_process',
 )
 """The node executables, each the module of the same name in :mod:`hvi_ros.nodes`."""
+
+__all__ = ['NODE_EXECUTABLES', 'run', *NODE_EXECUTABLES]
 
 
 def run(node, args=None):
@@ -59,28 +61,18 @@ def run(node, args=None):
         return 0
 
 
-def _entry_point(node):
+def __getattr__(name):
+    # The console script of each executable (setup.py points at
+    # entry_points:<node>), made when it is looked up.
+    if name not in NODE_EXECUTABLES:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+
     def main():
-        return run(node)
+        return run(name)
 
-    main.__name__ = main.__qualname__ = node
-    main.__doc__ = f'Run the {node} node; the console script of that name.'
+    main.__name__ = main.__qualname__ = name
+    main.__doc__ = f'Run the {name} node; the console script of that name.'
     return main
-
-
-plant_simulator = _entry_point('plant_simulator')
-displacement_sensor = _entry_point('displacement_sensor')
-reference_generator = _entry_point('reference_generator')
-feedforward_compensator = _entry_point('feedforward_compensator')
-hybrid_controller = _entry_point('hybrid_controller')
-identification = _entry_point('identification')
-bag_recorder = _entry_point('bag_recorder')
-bag_player = _entry_point('bag_player')
-managed_feedforward_compensator = _entry_point('managed_feedforward_compensator')
-managed_hybrid_controller = _entry_point('managed_hybrid_controller')
-payload_simulator = _entry_point('payload_simulator')
-isolation_controller = _entry_point('isolation_controller')
-one_process = _entry_point('one_process')
 
 
 if __name__ == '__main__':
