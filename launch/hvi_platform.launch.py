@@ -38,18 +38,30 @@ qualified name (``/leg_a/hybrid_controller``).
 Example: ``ros2 launch hvi_ros hvi_platform.launch.py outer_loop:=true``.
 """
 
+from hvi_ros.ros.launch_arguments import declare_arguments
 from hvi_ros.ros.platform_description import load_platform, NODE_NAMES, OUTER_LOOP_EXECUTABLES
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
+from launch.actions import EmitEvent, OpaqueFunction, RegisterEventHandler
 from launch.events import matches_action
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import LifecycleNode, Node
 from launch_ros.event_handlers import OnStateTransition
 from launch_ros.events.lifecycle import ChangeState
-from launch_ros.substitutions import FindPackageShare
 from lifecycle_msgs.msg import Transition
 
 OUTPUT = {'output': 'screen', 'emulate_tty': True}
+
+PLATFORM_FILE_ARGUMENT = ('platform_file', 'hvi_platform.yaml',
+                          'Platform description: legs, namespaces, parameter files')
+"""The launch argument of the platform file, by default the package's."""
+
+ARGUMENTS = (
+    ('outer_loop', 'false', 'Drive the legs from the example outer isolation loop',
+     ('true', 'false')),
+    ('record', 'true', 'Record every leg with one bag_recorder', ('true', 'false')),
+    ('bag', '', 'Output folder of the recorder'),
+)
+"""The further launch arguments: name, default, description and the choices, if any."""
 
 
 def _change(node, transition):
@@ -119,19 +131,5 @@ def generate_launch_description():
         launch runs, so the file may be given on the command line).
 
     """
-    return LaunchDescription([
-        DeclareLaunchArgument(
-            'platform_file',
-            default_value=PathJoinSubstitution(
-                [FindPackageShare('hvi_ros'), 'config', 'hvi_platform.yaml']),
-            description='Platform description: legs, namespaces, parameter files'),
-        DeclareLaunchArgument(
-            'outer_loop', default_value='false', choices=['true', 'false'],
-            description='Drive the legs from the example outer isolation loop'),
-        DeclareLaunchArgument(
-            'record', default_value='true', choices=['true', 'false'],
-            description='Record every leg with one bag_recorder'),
-        DeclareLaunchArgument(
-            'bag', default_value='', description='Output folder of the recorder'),
-        OpaqueFunction(function=_platform),
-    ])
+    return LaunchDescription(declare_arguments(PLATFORM_FILE_ARGUMENT, ARGUMENTS)
+                             + [OpaqueFunction(function=_platform)])

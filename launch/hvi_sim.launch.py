@@ -43,16 +43,32 @@ Examples: ``ros2 launch hvi_ros hvi_sim.launch.py namespace:=a one_process:=true
 import tempfile
 
 from hvi_ros.ros.graph_processes import recording_parameters, RECORDING_PLANT
+from hvi_ros.ros.launch_arguments import declare_arguments
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.actions import OpaqueFunction
+from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-from launch_ros.substitutions import FindPackageShare
 
 NODES = ('plant_simulator', 'displacement_sensor', 'reference_generator',
          'feedforward_compensator', 'hybrid_controller')
 
 _TRUE = ('true', '1', 'yes')
+
+PARAMS_FILE_ARGUMENT = ('params_file', 'hvi_sim.yaml', 'Parameter file for every node of the loop')
+"""The launch argument of the parameter file, by default the package's."""
+
+ARGUMENTS = (
+    ('namespace', '', 'Namespace of the graph; the lockstep clock moves into it'),
+    ('one_process', 'false', 'true: the five nodes in one process, on one executor'),
+    ('executor', 'events', 'Executor of every node process', ('events', 'single_threaded')),
+    ('time_mode', '', "time_mode of every node; empty: the parameter file's",
+     ('', 'lockstep', 'realtime')),
+    ('sample_rate_hz', '', "sample_rate_hz of every node [Hz]; empty: the parameter file's"),
+    ('steps', '', "Samples the plant simulates; empty: the parameter file's"),
+    ('record', 'false', 'true: record the loop with bag_recorder, from the first sample'),
+    ('bag', '', 'Bag folder of record; empty: hvi_bag_<date>-<time> here'),
+)
+"""The further launch arguments: name, default, description and the choices, if any."""
 
 
 def _nodes(context):
@@ -101,35 +117,5 @@ def generate_launch_description():
         The arguments and the nodes, one process each or all in one.
 
     """
-    arguments = [
-        DeclareLaunchArgument(
-            'params_file',
-            default_value=PathJoinSubstitution(
-                [FindPackageShare('hvi_ros'), 'config', 'hvi_sim.yaml']),
-            description='Parameter file for every node of the loop'),
-        DeclareLaunchArgument(
-            'namespace', default_value='',
-            description='Namespace of the graph; the lockstep clock moves into it'),
-        DeclareLaunchArgument(
-            'one_process', default_value='false',
-            description='true: the five nodes in one process, on one executor'),
-        DeclareLaunchArgument(
-            'executor', default_value='events', choices=['events', 'single_threaded'],
-            description='Executor of every node process'),
-        DeclareLaunchArgument(
-            'time_mode', default_value='', choices=['', 'lockstep', 'realtime'],
-            description="time_mode of every node; empty: the parameter file's"),
-        DeclareLaunchArgument(
-            'sample_rate_hz', default_value='',
-            description="sample_rate_hz of every node [Hz]; empty: the parameter file's"),
-        DeclareLaunchArgument(
-            'steps', default_value='',
-            description="Samples the plant simulates; empty: the parameter file's"),
-        DeclareLaunchArgument(
-            'record', default_value='false',
-            description='true: record the loop with bag_recorder, from the first sample'),
-        DeclareLaunchArgument(
-            'bag', default_value='',
-            description='Bag folder of record; empty: hvi_bag_<date>-<time> here'),
-    ]
-    return LaunchDescription(arguments + [OpaqueFunction(function=_nodes)])
+    return LaunchDescription(declare_arguments(PARAMS_FILE_ARGUMENT, ARGUMENTS)
+                             + [OpaqueFunction(function=_nodes)])

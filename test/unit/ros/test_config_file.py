@@ -174,6 +174,11 @@ def _launch_tree():
     return ast.parse((PACKAGE_ROOT / 'launch' / 'hvi_sim.launch.py').read_text())
 
 
+def _launch_arguments_tree():
+    # The declarations of the arguments, shared by the launch files.
+    return ast.parse((PACKAGE_ROOT / 'hvi_ros' / 'ros' / 'launch_arguments.py').read_text())
+
+
 def test_launch_file_defines_its_description_and_nodes():
     tree = _launch_tree()
     functions = [node.name for node in tree.body if isinstance(node, ast.FunctionDef)]
@@ -181,7 +186,7 @@ def test_launch_file_defines_its_description_and_nodes():
     (nodes,) = [node.value for node in tree.body if isinstance(node, ast.Assign)
                 and [target.id for target in node.targets] == ['NODES']]
     assert ast.literal_eval(nodes) == GRAPH_NODES
-    strings = {node.value for node in ast.walk(tree)
+    strings = {node.value for node in [*ast.walk(tree), *ast.walk(_launch_arguments_tree())]
                if isinstance(node, ast.Constant) and isinstance(node.value, str)}
     assert {'params_file', 'namespace', 'one_process', 'executor', 'time_mode',
             'sample_rate_hz', 'steps', 'record', 'bag', 'bag_recorder', 'hvi_sim.yaml',
@@ -189,7 +194,8 @@ def test_launch_file_defines_its_description_and_nodes():
 
 
 def test_launch_file_uses_the_launch_api_of_jazzy_and_the_package():
-    imported = {(node.module, alias.name) for node in ast.walk(_launch_tree())
+    imported = {(node.module, alias.name)
+                for tree in (_launch_tree(), _launch_arguments_tree()) for node in ast.walk(tree)
                 if isinstance(node, ast.ImportFrom) for alias in node.names}
     package = {(module, name) for module, name in imported if module.startswith('hvi_ros')}
     for module, name in package:

@@ -140,10 +140,14 @@ def test_the_platform_launch_file_declares_its_arguments():
     # It cannot run here (no launch package): checked by its syntax tree, and
     # with the real `ros2 launch` on a Jazzy machine.
     tree = _launch_tree()
-    declared = [node.args[0].value for node in ast.walk(tree)
-                if isinstance(node, ast.Call) and getattr(node.func, 'id', '') ==
-                'DeclareLaunchArgument']
+    tables = {target.id: ast.literal_eval(node.value) for node in tree.body
+              if isinstance(node, ast.Assign) for target in node.targets
+              if target.id in ('PLATFORM_FILE_ARGUMENT', 'ARGUMENTS')}
+    declared = [tables['PLATFORM_FILE_ARGUMENT'][0]] + [row[0] for row in tables['ARGUMENTS']]
     assert declared == ['platform_file', 'outer_loop', 'record', 'bag']
+    calls = [[argument.id for argument in node.args] for node in ast.walk(tree)
+             if isinstance(node, ast.Call) and getattr(node.func, 'id', '') == 'declare_arguments']
+    assert calls == [['PLATFORM_FILE_ARGUMENT', 'ARGUMENTS']]
     functions = {node.name for node in ast.walk(tree) if isinstance(node, ast.FunctionDef)}
     assert 'generate_launch_description' in functions
 
