@@ -33,7 +33,6 @@ from hvi_ros.ros.parameters import INITIAL_VOLTAGE
 from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
 import numpy as np
 import pytest
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from ros_test_env import module_domain_id, scaled
 
@@ -83,49 +82,44 @@ def case(request):
 
 
 @pytest.fixture(scope='module')
-def run(case):
+def run(case, context):
     """Run the graph on an executor; return what was recorded and how the nodes ended."""
     executor_name, mode, layout = case
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        context = rclpy.Context()
-        rclpy.init(context=context, domain_id=DOMAIN_ID)
-        recorder = TopicRecorder(context=context)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(recorder)
-        values = {topic: recorder.record(topic) for topic in TOPICS}
-        processes = start_graph(ros_environment(DOMAIN_ID), parameters={
-            'plant_simulator': {'steps': STEPS, 'expected_displacement_subscribers': 2,
-                                **MODES[mode].get('plant_simulator', {})},
-            **{node: values for node, values in MODES[mode].items()
-               if node != 'plant_simulator'}}, executor=executor_name,
-            one_process=layout == 'one_process')
-        try:
-            def alive():
-                return all(process.returncode is None for process in processes.values())
+    recorder = TopicRecorder(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(recorder)
+    values = {topic: recorder.record(topic) for topic in TOPICS}
+    processes = start_graph(ros_environment(DOMAIN_ID), parameters={
+        'plant_simulator': {'steps': STEPS, 'expected_displacement_subscribers': 2,
+                            **MODES[mode].get('plant_simulator', {})},
+        **{node: values for node, values in MODES[mode].items()
+           if node != 'plant_simulator'}}, executor=executor_name,
+        one_process=layout == 'one_process')
+    try:
+        def alive():
+            return all(process.returncode is None for process in processes.values())
 
-            connected = spin_until(executor, lambda: not alive() or all(
-                recorder.publisher_count(topic) >= 1 for topic in TOPICS), START_TIMEOUT)
-            assert connected and alive(), 'graph did not come up\n' + _logs(processes)
-            libraries = {name: _shared_libraries(process.pid)
-                         for name, process in processes.items()}
-            values['displacement'] = recorder.record('displacement')
-            done = spin_until(executor, lambda: not alive() or (
-                len(values['displacement']) >= STEPS
-                and len(values['drive_voltage']) >= STEPS), RUN_TIMEOUT)
-            assert done and alive(), (
-                f'run incomplete: {len(values["drive_voltage"])} of {STEPS} drive voltages\n'
-                + _logs(processes))
-            # Nothing may follow the last sample.
-            spin_until(executor, lambda: False, 0.5)
-        finally:
-            codes = {name: process.stop(signal.SIGINT) for name, process in processes.items()}
-            logs = {name: process.stderr() for name, process in processes.items()}
-            for process in processes.values():
-                process.close()
-            executor.remove_node(recorder)
-            recorder.destroy_node()
-            rclpy.shutdown(context=context)
+        connected = spin_until(executor, lambda: not alive() or all(
+            recorder.publisher_count(topic) >= 1 for topic in TOPICS), START_TIMEOUT)
+        assert connected and alive(), 'graph did not come up\n' + _logs(processes)
+        libraries = {name: _shared_libraries(process.pid)
+                     for name, process in processes.items()}
+        values['displacement'] = recorder.record('displacement')
+        done = spin_until(executor, lambda: not alive() or (
+            len(values['displacement']) >= STEPS
+            and len(values['drive_voltage']) >= STEPS), RUN_TIMEOUT)
+        assert done and alive(), (
+            f'run incomplete: {len(values["drive_voltage"])} of {STEPS} drive voltages\n'
+            + _logs(processes))
+        # Nothing may follow the last sample.
+        spin_until(executor, lambda: False, 0.5)
+    finally:
+        codes = {name: process.stop(signal.SIGINT) for name, process in processes.items()}
+        logs = {name: process.stderr() for name, process in processes.items()}
+        for process in processes.values():
+            process.close()
+        executor.remove_node(recorder)
+        recorder.destroy_node()
     yield {'values': {topic: np.array(data) for topic, data in values.items()},
            'codes': codes, 'logs': logs, 'libraries': libraries}
 

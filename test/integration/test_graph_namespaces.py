@@ -25,7 +25,6 @@ from hvi_ros.ros.parameters import INITIAL_VOLTAGE
 from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
 import numpy as np
 import pytest
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from ros_test_env import module_domain_id, scaled
 
@@ -66,46 +65,41 @@ def _offline(graph):
 
 
 @pytest.fixture(scope='module')
-def run():
+def run(context):
     """Run both graphs at once; return the recordings, clock publishers and exits."""
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        context = rclpy.Context()
-        rclpy.init(context=context, domain_id=DOMAIN_ID)
-        recorder = TopicRecorder(context=context)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(recorder)
-        env = ros_environment(DOMAIN_ID)
-        drive = {graph: recorder.record(f'/{graph}/drive_voltage') for graph in GRAPHS}
-        processes = {graph: start_graph(env, namespace=f'/{graph}', parameters=parameters,
-                                        remaps=[('/clock', 'clock')])
-                     for graph, parameters in GRAPHS.items()}
-        everything = [process for graph in processes.values() for process in graph.values()]
-        try:
-            def alive():
-                return all(process.returncode is None for process in everything)
+    recorder = TopicRecorder(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(recorder)
+    env = ros_environment(DOMAIN_ID)
+    drive = {graph: recorder.record(f'/{graph}/drive_voltage') for graph in GRAPHS}
+    processes = {graph: start_graph(env, namespace=f'/{graph}', parameters=parameters,
+                                    remaps=[('/clock', 'clock')])
+                 for graph, parameters in GRAPHS.items()}
+    everything = [process for graph in processes.values() for process in graph.values()]
+    try:
+        def alive():
+            return all(process.returncode is None for process in everything)
 
-            assert spin_until(executor, lambda: not alive() or all(
-                recorder.publisher_count(f'/{graph}/drive_voltage') >= 1 for graph in GRAPHS),
-                TIMEOUT) and alive()
-            output = {graph: recorder.record(f'/{graph}/displacement') for graph in GRAPHS}
-            assert spin_until(executor, lambda: not alive() or all(
-                len(output[graph]) >= STEPS and len(drive[graph]) >= STEPS
-                for graph in GRAPHS), TIMEOUT) and alive()
-            spin_until(executor, lambda: False, 0.5)
-            clocks = {topic: recorder.count_publishers(topic)
-                      for topic in ('/clock', '/a/clock', '/b/clock')}
-        finally:
-            codes = {graph: {name: process.stop(STOP_SIGNALS[graph])
-                             for name, process in nodes.items()}
-                     for graph, nodes in processes.items()}
-            logs = {graph: {name: process.stderr() for name, process in nodes.items()}
-                    for graph, nodes in processes.items()}
-            for process in everything:
-                process.close()
-            executor.remove_node(recorder)
-            recorder.destroy_node()
-            rclpy.shutdown(context=context)
+        assert spin_until(executor, lambda: not alive() or all(
+            recorder.publisher_count(f'/{graph}/drive_voltage') >= 1 for graph in GRAPHS),
+            TIMEOUT) and alive()
+        output = {graph: recorder.record(f'/{graph}/displacement') for graph in GRAPHS}
+        assert spin_until(executor, lambda: not alive() or all(
+            len(output[graph]) >= STEPS and len(drive[graph]) >= STEPS
+            for graph in GRAPHS), TIMEOUT) and alive()
+        spin_until(executor, lambda: False, 0.5)
+        clocks = {topic: recorder.count_publishers(topic)
+                  for topic in ('/clock', '/a/clock', '/b/clock')}
+    finally:
+        codes = {graph: {name: process.stop(STOP_SIGNALS[graph])
+                         for name, process in nodes.items()}
+                 for graph, nodes in processes.items()}
+        logs = {graph: {name: process.stderr() for name, process in nodes.items()}
+                for graph, nodes in processes.items()}
+        for process in everything:
+            process.close()
+        executor.remove_node(recorder)
+        recorder.destroy_node()
     yield {'drive': drive, 'output': output, 'clocks': clocks, 'codes': codes, 'logs': logs}
 
 

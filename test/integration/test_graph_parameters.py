@@ -25,7 +25,6 @@ from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
 from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
 import pytest
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 from ros_test_env import module_domain_id, scaled
@@ -90,36 +89,31 @@ class Client:
 
 
 @pytest.fixture(scope='module')
-def ros():
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        context = rclpy.Context()
-        rclpy.init(context=context, domain_id=DOMAIN_ID)
-        executor = SingleThreadedExecutor(context=context)
-        env = ros_environment(DOMAIN_ID)
-        lockstep = {'time_mode': 'lockstep'}
-        processes = {
-            'hybrid_controller': NodeProcess('hybrid_controller', env, namespace='/p',
-                                             parameters=lockstep),
-            'feedforward_compensator': NodeProcess('feedforward_compensator', env,
-                                                   namespace='/q', parameters=lockstep),
-        }
-        clients = {
-            'hybrid_controller': Client(context, executor, '/p', 'hybrid_controller',
-                                        ['drive_voltage']),
-            'feedforward_compensator': Client(context, executor, '/q',
-                                              'feedforward_compensator',
-                                              ['feedforward_voltage']),
-        }
-        try:
-            yield clients, processes, context, executor
-        finally:
-            for process in processes.values():
-                process.close()
-            for client in clients.values():
-                executor.remove_node(client.node)
-                client.node.destroy_node()
-            rclpy.shutdown(context=context)
+def ros(context):
+    executor = SingleThreadedExecutor(context=context)
+    env = ros_environment(DOMAIN_ID)
+    lockstep = {'time_mode': 'lockstep'}
+    processes = {
+        'hybrid_controller': NodeProcess('hybrid_controller', env, namespace='/p',
+                                         parameters=lockstep),
+        'feedforward_compensator': NodeProcess('feedforward_compensator', env,
+                                               namespace='/q', parameters=lockstep),
+    }
+    clients = {
+        'hybrid_controller': Client(context, executor, '/p', 'hybrid_controller',
+                                    ['drive_voltage']),
+        'feedforward_compensator': Client(context, executor, '/q',
+                                          'feedforward_compensator',
+                                          ['feedforward_voltage']),
+    }
+    try:
+        yield clients, processes, context, executor
+    finally:
+        for process in processes.values():
+            process.close()
+        for client in clients.values():
+            executor.remove_node(client.node)
+            client.node.destroy_node()
 
 
 def _sample(setpoint, feedforward, measurement=None):

@@ -20,7 +20,6 @@ from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
 from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
 import pytest
 from rcl_interfaces.srv import SetParameters
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from ros_test_env import module_domain_id, scaled
@@ -70,13 +69,8 @@ class Feeder(TopicRecorder):
 
 
 @pytest.fixture(scope='module')
-def ros():
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        context = rclpy.Context()
-        rclpy.init(context=context, domain_id=DOMAIN_ID)
-        yield context, SingleThreadedExecutor(context=context)
-        rclpy.shutdown(context=context)
+def ros(context):
+    yield context, SingleThreadedExecutor(context=context)
 
 
 @pytest.fixture

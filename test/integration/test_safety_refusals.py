@@ -17,7 +17,6 @@ from hvi_ros.nodes import (
 )
 from hvi_ros.ros.graph_processes import NodeProcess, ros_environment
 import pytest
-import rclpy
 from rclpy.parameter import Parameter
 from ros_test_env import module_domain_id, scaled
 
@@ -30,17 +29,12 @@ NODES = {'hybrid_controller': hybrid_controller.HybridController,
 
 
 @pytest.fixture(scope='module')
-def nodes():
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        context = rclpy.Context()
-        rclpy.init(context=context, domain_id=DOMAIN_ID)
-        built = {name: cls(context=context, parameter_overrides=[
-            Parameter('diagnostics_period_s', value=0.0)]) for name, cls in NODES.items()}
-        yield built
-        for node in built.values():
-            node.destroy_node()
-        rclpy.shutdown(context=context)
+def nodes(context):
+    built = {name: cls(context=context, parameter_overrides=[
+        Parameter('diagnostics_period_s', value=0.0)]) for name, cls in NODES.items()}
+    yield built
+    for node in built.values():
+        node.destroy_node()
 
 
 @pytest.mark.parametrize('node, changes, words', [
