@@ -194,13 +194,9 @@ def test_sigint_ends_the_nodes_cleanly(ros):
                                  'parameters': {'method': 'inverse'}}, 'not monotone'),
     ('plant_simulator', {'parameters': {'initial_voltage': 160.0}}, 'initial_voltage'),
 ])
-def test_bad_start_up_parameters_exit_with_one_error_line(node, options, reason):
-    process = NodeProcess(node, ros_environment(DOMAIN_ID), namespace='/startup', **options)
-    try:
-        code = process.wait(TIMEOUT)
-        log = process.stderr()
-    finally:
-        process.close()
+def test_bad_start_up_parameters_exit_with_one_error_line(start_process, node, options, reason):
+    process = start_process(node, ros_environment(DOMAIN_ID), namespace='/startup', **options)
+    code, log = process.wait(TIMEOUT), process.stderr()
     assert code == 1, log
     lines = [line for line in log.splitlines() if line.strip()]
     assert len(lines) == 1 and 'invalid parameters' in lines[0] and reason in lines[0], log

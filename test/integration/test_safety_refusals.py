@@ -15,7 +15,7 @@ from hvi_ros.core.presets import PAPER_PRINTED_HYSTERESIS
 from hvi_ros.nodes import (
     displacement_sensor, feedforward_compensator, hybrid_controller, plant_simulator,
 )
-from hvi_ros.ros.graph_processes import NodeProcess, ros_environment
+from hvi_ros.ros.graph_processes import ros_environment
 import pytest
 from rclpy.parameter import Parameter
 from ros_test_env import module_domain_id, scaled
@@ -80,17 +80,13 @@ def _one_error_line(log):
     ("/**:\n  ros__parameters:\n    cpu_affinity: '1-'\n", 'cpu_affinity must be a CPU list'),
     ('/**:\n  ros__parameters:\n    realtime_priority: 100\n', 'realtime_priority'),
 ])
-def test_bad_params_files_end_with_one_line_and_exit_1(tmp_path, text, words):
+def test_bad_params_files_end_with_one_line_and_exit_1(tmp_path, start_process, text, words):
     """Not YAML (rcl's reason, no rcl line of its own), a wrong type, an unknown choice or text."""
     path = tmp_path / 'bad.yaml'
     path.write_text(text)
-    process = NodeProcess('hybrid_controller', ros_environment(DOMAIN_ID),
-                          namespace='/refusals', params_files=[str(path)])
-    try:
-        code = process.wait(TIMEOUT)
-        log = process.stderr()
-    finally:
-        process.close()
+    process = start_process('hybrid_controller', ros_environment(DOMAIN_ID),
+                            namespace='/refusals', params_files=[str(path)])
+    code, log = process.wait(TIMEOUT), process.stderr()
     assert code == 1, log
     assert words in _one_error_line(log)
 

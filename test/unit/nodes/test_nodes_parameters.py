@@ -43,19 +43,9 @@ MODEL_NAMES = ('k_v', 'A', 'beta', 'gamma', 'n', 'y0')
 
 
 @pytest.fixture
-def make_node(context):
-    """Build nodes with parameter overrides; destroy them after the test."""
-    nodes = []
-
-    def make(module, **overrides):
-        node = NODE_CLASSES[module](context=context, parameter_overrides=[
-            Parameter(name, value=value) for name, value in overrides.items()])
-        nodes.append(node)
-        return node
-
-    yield make
-    for node in nodes:
-        node.destroy_node()
+def make_node(make_node):
+    """Build the node of a module, by the module's name (conftest's ``make_node``)."""
+    return lambda module, **overrides: make_node(NODE_CLASSES[module], **overrides)
 
 
 def _defaults(module):

@@ -18,7 +18,6 @@ from hvi_ros.nodes.reference_generator import ReferenceGenerator
 from hvi_ros.ros.health import OK, WARN
 from hvi_ros.ros.parameters import INITIAL_VOLTAGE
 import pytest
-from rclpy.parameter import Parameter
 from ros_test_env import module_domain_id
 from std_msgs.msg import Float64
 
@@ -37,18 +36,9 @@ class Recorder:
 
 
 @pytest.fixture
-def make(context):
-    nodes = []
-
-    def build(node_class, **overrides):
-        node = node_class(context=context, parameter_overrides=[
-            Parameter(name, value=value) for name, value in overrides.items()])
-        nodes.append(node)
-        return node
-
-    yield build
-    for node in nodes:
-        node.destroy_node()
+def make(make_node):
+    """Build a node with parameter overrides (conftest's ``make_node``)."""
+    return make_node
 
 
 def _report(node):
