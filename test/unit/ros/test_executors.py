@@ -54,13 +54,23 @@ def test_each_name_makes_its_executor(context):
         make_executor('multi_threaded', context)
 
 
-@pytest.mark.parametrize('name', EXECUTORS)
-def test_spin_runs_callbacks_until_the_context_shuts_down(name):
+@pytest.fixture
+def spun(name):
+    """Return a context of the test's own, a node and the named executor spinning it."""
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=DOMAIN_ID)
     node = Node('spun', context=context)
     executor = make_executor(name, context)
     executor.add_node(node)
+    yield context, node, executor
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.parametrize('name', EXECUTORS)
+def test_spin_runs_callbacks_until_the_context_shuts_down(name, spun):
+    context, node, executor = spun
     ticks = []
 
     def tick():
@@ -84,18 +94,12 @@ def test_spin_runs_callbacks_until_the_context_shuts_down(name):
     spinner.join(TIMEOUT)
     assert ended, f'{name}: the spin did not end after the shutdown'
     assert len(ticks) >= 3
-    executor.shutdown()
-    node.destroy_node()
 
 
 @pytest.mark.parametrize('name', EXECUTORS)
-def test_a_busy_spin_ends_when_a_stop_is_asked(name):
+def test_a_busy_spin_ends_when_a_stop_is_asked(name, spun):
     """A callback that always has a next one (a lockstep graph in one process) cannot hold it."""
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=DOMAIN_ID)
-    node = Node('busy', context=context)
-    executor = make_executor(name, context)
-    executor.add_node(node)
+    context, node, executor = spun
     publisher = node.create_publisher(Float64, 'busy_loop', 10)
     taken = []
 
@@ -113,9 +117,6 @@ def test_a_busy_spin_ends_when_a_stop_is_asked(name):
     spinner.join(TIMEOUT)
     assert not spinner.is_alive(), f'{name}: the busy spin did not end'
     assert list(node.timers) == [], 'the spin leaves no timer behind'
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.shutdown(context=context)
 
 
 def spin_until_busy(publisher, taken):
