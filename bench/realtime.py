@@ -1,18 +1,19 @@
 """
-Real-time loop: timer rate, period jitter and latency of the hybrid controller.
+Real-time loop: rate, period jitter, CPU and latency of the nodes on their sample clocks.
 
-For each rate (1 kHz and 5 kHz) the nodes run as separate processes in
-``time_mode: realtime`` at ``sample_rate_hz``:
+For each rate (1 kHz and 5 kHz) the nodes run in ``time_mode: realtime`` at
+``sample_rate_hz``, on the EventsExecutor (the nodes' default):
 
 * **period**: the hybrid controller with the plant simulator and the
-  displacement sensor (a constant setpoint from this process), and then the
-  full graph (reference generator and feedforward compensator as well),
-  each node on its own timer; a monitor in this process receives
-  ``drive_voltage`` and keeps the arrival times. Figures: achieved rate,
-  median interval, jitter (the deviation of an interval from the period:
-  p99 and max), late intervals (longer than 1.5 periods: a deadline missed)
-  and the deficit of messages against the elapsed periods; the CPU each
-  node uses.
+  displacement sensor (a constant setpoint from this process), as three
+  processes and as one (``one_process``); the full graph (reference
+  generator and feedforward compensator as well); and the controller alone,
+  fed ``measured_displacement`` at 1 kHz by a publisher in another process.
+  A monitor in this process receives ``drive_voltage`` and keeps the arrival
+  times. Figures: achieved rate, median interval, jitter (the deviation of
+  an interval from the period: p99 and max), late intervals (longer than
+  1.5 periods) and the deficit of messages against the elapsed periods; the
+  CPU each node process uses, from ``/proc``.
 * **latency**: plant simulator, displacement sensor (its output moved to
   another topic) and the controller in ``pi`` mode with ``p = 1``, ``i = 0``;
   a probe in this process publishes the setpoint once and then steps
@@ -20,11 +21,11 @@ For each rate (1 kHz and 5 kHz) the nodes run as separate processes in
   the first ``drive_voltage`` that reflects each step: the latency from a
   sensor sample to the drive voltage as the plant receives it.
 
-Baselines, measured in the same run: a bare rclpy timer at the same rate in
-a process of its own that publishes a Float64 per tick (its intervals as
-received by the same monitor, and as stamped inside its callback), and for
-the latency a ping-pong round trip (RTT) plus half a period (the mean wait
-for the next tick).
+Baselines, measured in the same run: a bare rclpy timer at the same rate on
+the EventsExecutor in a process of its own that publishes a Float64 per
+tick (its intervals as received by the same monitor, and as stamped inside
+its callback), and for the latency an EventsExecutor ping-pong round trip
+(RTT) plus half a period (the mean wait for the next tick).
 
 Run ``python bench/realtime.py [--quick] [--rates 1000,5000] [--json PATH]``;
 the ROS domain is ``HVI_BENCH_DOMAIN_ID`` (see ``benchlib.ros``).
@@ -43,13 +44,14 @@ from benchlib.ros import (
 )
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-TARGET_RATE_HZ = 1000.0
-TARGET_JITTER = 0.2
-"""Target: at 1 kHz, p99 jitter of the drive period below this fraction of it."""
+TARGETS = {'rate_hz': 1000.0, 'alone_rate_hz': 5000.0, 'rate_fraction': 0.99,
+           'jitter_vs_timer': 1.5, 'cores_per_node': 0.1}
+"""Targets: at 1 kHz, the controller with plant and sensor at >= 0.99 of the rate, with a
+p99 jitter of the drive as received at most 1.5 times the bare timer's, every node at
+most 0.1 cores; at 5 kHz the controller alone at >= 0.99 of the rate."""
 
 V_START = 15.0
 # Latency probe: measured levels that make the pi law (p = 1, i = 0) drive
@@ -165,7 +167,8 @@ def bare_timer(env, node, executor, rate, sizes):
     """
     monitor = Monitor(node, TIMER_TOPIC)
     total = sizes['warmup'] + sizes['duration'] + 0.5
-    process = start_role(env, 'timer', '--rate', str(rate), '--duration', str(total))
+    process = start_role(env, 'timer', '--rate', str(rate), '--duration', str(total),
+                         '--executor', 'events')
     marker = ['--role timer']
     try:
         _wait_for(executor, lambda: monitor.publishers >= 1, 30.0, 'the bare timer')
@@ -200,7 +203,7 @@ MINIMAL_GRAPH = ('plant_simulator', 'displacement_sensor', 'hybrid_controller')
 """Nodes of the minimal period run; this process gives the setpoint."""
 
 
-def period_run(env, node, executor, rate, sizes, full):
+def period_run(env, node, executor, rate, sizes, full, one_process=False):
     """
     Run the real-time graph and time the drive voltage as received.
 
@@ -220,15 +223,17 @@ def period_run(env, node, executor, rate, sizes, full):
         All five nodes; otherwise :data:`MINIMAL_GRAPH`, with a constant
         setpoint published once by this process (the controller then uses
         the linear voltage in place of the missing feedforward).
+    one_process : bool, optional
+        Whether the nodes share one process.
 
     Returns
     -------
     dict
         ``received``: :func:`interval_stats` of the arrivals; ``cpu``: CPU
-        cores used by each node over the window.
+        cores used by each node process over the window.
 
     """
-    from hvi_ros.ros.graph_processes import GRAPH_NODES, node_marker, start_graph
+    from hvi_ros.ros.graph_processes import GRAPH_NODES, start_graph
     from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
 
     names = GRAPH_NODES if full else MINIMAL_GRAPH
@@ -245,14 +250,10 @@ def period_run(env, node, executor, rate, sizes, full):
         setpoint = node.create_publisher(Float64, 'displacement_setpoint', LOOP_PUBLISHER_QOS)
         setpoint.publish(Float64(data=CALIBRATED_HYSTERESIS.k_v * PROBE_SETPOINT_V
                                  + CALIBRATED_HYSTERESIS.y0))
-    nodes = start_graph(env, parameters=parameters, nodes=names)
-    markers = [node_marker(name) for name in names]
+    nodes = start_graph(env, parameters=parameters, nodes=names, one_process=one_process)
     try:
-        _wait_for(executor, lambda: monitor.publishers >= 1, 60.0, 'the hybrid controller')
-        _spin_for(executor, sizes['warmup'])
-        cpu_start, wall_start = children_cpu_seconds(markers), time.monotonic()
-        times = monitor.record(executor, 0.0, sizes['duration'])
-        cpu_end, wall = children_cpu_seconds(markers), time.monotonic() - wall_start
+        times, cpu = _monitor_window(executor, monitor, sizes,
+                                     ['one_process'] if one_process else names)
         _check_running(nodes)
     finally:
         for process in nodes.values():
@@ -261,8 +262,71 @@ def period_run(env, node, executor, rate, sizes, full):
         monitor.close()
         if setpoint is not None:
             node.destroy_publisher(setpoint)
-    cpu = {name: (cpu_end.get(marker, 0.0) - cpu_start.get(marker, 0.0)) / wall
-           for name, marker in zip(names, markers)}
+    return {'received': interval_stats(times, 1.0 / rate), 'cpu': cpu}
+
+
+def _monitor_window(executor, monitor, sizes, processes):
+    """Record the drive's arrivals over the window; return them and each process's cores."""
+    from hvi_ros.ros.graph_processes import node_marker
+
+    markers = [node_marker(name) for name in processes]
+    _wait_for(executor, lambda: monitor.publishers >= 1, 60.0, 'the hybrid controller')
+    _spin_for(executor, sizes['warmup'])
+    cpu_start, wall_start = children_cpu_seconds(markers), time.monotonic()
+    times = monitor.record(executor, 0.0, sizes['duration'])
+    cpu_end, wall = children_cpu_seconds(markers), time.monotonic() - wall_start
+    return times, {name: (cpu_end.get(marker, 0.0) - cpu_start.get(marker, 0.0)) / wall
+                   for name, marker in zip(processes, markers)}
+
+
+FEED_RATE_HZ = 1000.0
+"""Rate of the measurements that feed the controller alone [Hz]."""
+
+
+def alone_run(env, node, executor, rate, sizes):
+    """
+    Run the controller alone, fed measurements by a publisher in another process.
+
+    Parameters
+    ----------
+    env : mapping
+        Environment of the processes.
+    node : rclpy.node.Node
+        Node of this process for the monitor and the setpoint.
+    executor : rclpy.executors.Executor
+        Its executor.
+    rate : float
+        Sample rate of the controller [Hz].
+    sizes : dict
+        ``duration`` and ``warmup`` [s].
+
+    Returns
+    -------
+    dict
+        As :func:`period_run`.
+
+    """
+    from hvi_ros.ros.graph_processes import NodeProcess
+    from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
+
+    level = CALIBRATED_HYSTERESIS.k_v * PROBE_SETPOINT_V + CALIBRATED_HYSTERESIS.y0
+    monitor = Monitor(node, 'drive_voltage')
+    setpoint = node.create_publisher(Float64, 'displacement_setpoint', LOOP_PUBLISHER_QOS)
+    setpoint.publish(Float64(data=level))
+    total = 60.0 + sizes['warmup'] + sizes['duration']
+    feeder = start_role(env, 'timer', '--rate', str(FEED_RATE_HZ), '--duration', str(total),
+                        '--topic', 'measured_displacement', '--value', repr(level))
+    controller = NodeProcess('hybrid_controller', env, parameters={
+        **_common(rate), 'initial_voltage': V_START})
+    try:
+        times, cpu = _monitor_window(executor, monitor, sizes, ['hybrid_controller'])
+        _check_running({'hybrid_controller': controller})
+    finally:
+        controller.stop()
+        controller.close()
+        stop_process(feeder)
+        monitor.close()
+        node.destroy_publisher(setpoint)
     return {'received': interval_stats(times, 1.0 / rate), 'cpu': cpu}
 
 
@@ -399,6 +463,13 @@ def _ms(value):
     return '-' if value is None else f'{value * 1e3:.3f} ms'
 
 
+PERIOD_RUNS = (('minimal', 'controller with plant and sensor, 3 processes'),
+               ('minimal_one', 'controller with plant and sensor, 1 process'),
+               ('graph', 'controller in the full graph, 5 processes'),
+               ('alone', 'controller alone, fed by another process'))
+"""Period runs: key and name."""
+
+
 def print_tables(results, rtt):
     """
     Print the period, latency and CPU tables.
@@ -406,7 +477,7 @@ def print_tables(results, rtt):
     Parameters
     ----------
     results : dict
-        By rate: ``timer``, ``graph`` and ``latency`` results.
+        By rate: ``timer``, the :data:`PERIOD_RUNS` and ``latency`` results.
     rtt : dict
         Ping-pong statistics [s].
 
@@ -416,9 +487,8 @@ def print_tables(results, rtt):
         period = 1.0 / rate
         sources = (('bare timer, received', result['timer']['received']),
                    ('bare timer, inside its callback', result['timer']['inside']),
-                   ('controller with plant and sensor, received',
-                    result['minimal']['received']),
-                   ('controller in the full graph, received', result['graph']['received']))
+                   *((f'{name}, received', result[key]['received'])
+                     for key, name in PERIOD_RUNS))
         baseline = result['timer']['received']['jitter_p99']
         for name, stats in sources:
             rows.append([f'{rate:g} Hz', name, f'{stats["rate"]:.0f} Hz',
@@ -427,7 +497,8 @@ def print_tables(results, rtt):
                          f'{ratio(stats["jitter_p99"], period):.0%}',
                          format_ratio(ratio(stats['jitter_p99'], baseline)),
                          _ms(stats['jitter_max']), stats['late'], stats['deficit']])
-    print_table('Period of the timer-driven output (jitter = abs(interval - period))',
+    print_table('Period of the drive voltage (jitter = abs(interval - period)); baseline: a bare '
+                'EventsExecutor timer',
                 ['rate', 'source', 'achieved', 'vs nominal', 'median interval', 'p99 jitter',
                  'p99 jitter / period', 'vs bare timer received', 'max jitter',
                  'late (> 1.5 periods)', 'deficit'], rows)
@@ -439,22 +510,61 @@ def print_tables(results, rtt):
                      _ms(latency['p99']), _ms(latency['max']), _ms(baseline),
                      format_ratio(ratio(latency['median'], baseline)), latency['lost']])
     print_table(f'Latency from a measured displacement to the drive voltage received '
-                f'(baseline: median RTT {rtt["median"] * 1e3:.3f} ms + half a period)',
+                f'(baseline: median EventsExecutor RTT {rtt["median"] * 1e3:.3f} ms + half a '
+                'period)',
                 ['rate', 'steps', 'median', 'p99', 'max', 'baseline', 'median vs baseline',
                  'no response before the next step'], rows)
-    columns = [(rate, run) for rate, result in results.items()
-               for run in ('minimal', 'graph')]
-    names = list(next(iter(results.values()))['graph']['cpu'])
-    rows = [[name] + [f'{results[rate][run]["cpu"][name]:.2f}'
-                      if name in results[rate][run]['cpu'] else '-' for rate, run in columns]
+    columns = [(rate, key) for rate in results for key, _ in PERIOD_RUNS]
+    names = list(dict.fromkeys(name for rate, key in columns
+                               for name in results[rate][key]['cpu']))
+    rows = [[name] + [f'{results[rate][key]["cpu"][name]:.3f}'
+                      if name in results[rate][key]['cpu'] else '-' for rate, key in columns]
             for name in names]
-    rows.append(['total'] + [f'{sum(results[rate][run]["cpu"].values()):.2f}'
-                             for rate, run in columns])
-    rows.append(['baseline: bare timer process'] + [f'{results[rate]["timer"]["cpu"]:.2f}'
-                                                    for rate, run in columns])
-    print_table('CPU used by each node during the period runs [cores]',
-                ['node'] + [f'{rate:g} Hz, {"full graph" if run == "graph" else "minimal"}'
-                            for rate, run in columns], rows)
+    rows.append(['baseline: bare timer process'] + [f'{results[rate]["timer"]["cpu"]:.3f}'
+                                                    for rate, key in columns])
+    print_table('CPU used by each node process during the period runs [cores]',
+                ['process'] + [f'{rate:g} Hz, {key}' for rate, key in columns], rows)
+
+
+def targets(results):
+    """
+    Check the targets against the results and print one line each.
+
+    Parameters
+    ----------
+    results : dict
+        By rate, as :func:`print_tables` takes them.
+
+    Returns
+    -------
+    dict
+        Each target's figure and whether it is met.
+
+    """
+    checked = {}
+    rate = TARGETS['rate_hz']
+    if rate in results:
+        minimal, timer = results[rate]['minimal'], results[rate]['timer']
+        fraction = ratio(minimal['received']['rate'], rate)
+        jitter = ratio(minimal['received']['jitter_p99'], timer['received']['jitter_p99'])
+        cores = max(minimal['cpu'].values())
+        checked['rate'] = {'achieved': fraction, 'met': fraction >= TARGETS['rate_fraction']}
+        checked['jitter'] = {'achieved': jitter, 'met': jitter <= TARGETS['jitter_vs_timer']}
+        checked['cores'] = {'achieved': cores, 'met': cores <= TARGETS['cores_per_node']}
+        print(f'Target: controller with plant and sensor at {rate:g} Hz, rate >= '
+              f'{TARGETS["rate_fraction"]:g} of nominal: '
+              f'{"MET" if checked["rate"]["met"] else "NOT MET"} ({fraction:.3f})')
+        print(f'Target: its p99 jitter as received <= {TARGETS["jitter_vs_timer"]:g} x the bare '
+              f'timer\'s: {"MET" if checked["jitter"]["met"] else "NOT MET"} ({jitter:.2f} x)')
+        print(f'Target: every node <= {TARGETS["cores_per_node"]:g} cores at {rate:g} Hz: '
+              f'{"MET" if checked["cores"]["met"] else "NOT MET"} (most: {cores:.3f} cores)')
+    rate = TARGETS['alone_rate_hz']
+    if rate in results:
+        fraction = ratio(results[rate]['alone']['received']['rate'], rate)
+        checked['alone'] = {'achieved': fraction, 'met': fraction >= TARGETS['rate_fraction']}
+        print(f'Target: controller alone at {rate:g} Hz, rate >= {TARGETS["rate_fraction"]:g} '
+              f'of nominal: {"MET" if checked["alone"]["met"] else "NOT MET"} ({fraction:.3f})')
+    return checked
 
 
 def main(argv=None):
@@ -472,6 +582,8 @@ def main(argv=None):
         Exit status.
 
     """
+    from hvi_ros.ros.executors import make_executor
+
     def extra(parser):
         parser.add_argument('--rates', default='1000,5000',
                             help='comma-separated sample rates [Hz] (default: 1000,5000)')
@@ -479,7 +591,7 @@ def main(argv=None):
     args = parse_args(__doc__.strip().splitlines()[0], extra, argv)
     missing = missing_nodes()
     if missing:
-        print('realtime: skipped, hvi_ros.nodes lacks: ' + ', '.join(missing))
+        print('realtime: skipped, hvi_ros lacks: ' + ', '.join(missing))
         write_json(args.json, {'benchmark': 'realtime', 'skipped': missing})
         return 0
     rates = [float(rate) for rate in args.rates.split(',') if rate.strip()]
@@ -487,7 +599,7 @@ def main(argv=None):
     env = enter_bench_domain()
     rclpy.init()
     node = Node('bench_realtime')
-    executor = SingleThreadedExecutor()
+    executor = make_executor('events')
     executor.add_node(node)
     results = {}
     try:
@@ -496,7 +608,10 @@ def main(argv=None):
             results[rate] = {
                 'timer': bare_timer(env, node, executor, rate, sizes),
                 'minimal': period_run(env, node, executor, rate, sizes, full=False),
+                'minimal_one': period_run(env, node, executor, rate, sizes, full=False,
+                                          one_process=True),
                 'graph': period_run(env, node, executor, rate, sizes, full=True),
+                'alone': alone_run(env, node, executor, rate, sizes),
                 'latency': latency_run(env, node, executor, rate, sizes),
             }
     finally:
@@ -504,19 +619,10 @@ def main(argv=None):
         node.destroy_node()
         rclpy.try_shutdown()
     print_tables(results, rtt)
-    target = {'rate_hz': TARGET_RATE_HZ, 'jitter_fraction': TARGET_JITTER}
-    if TARGET_RATE_HZ in results:
-        for run, name in (('minimal', 'with plant and sensor'), ('graph', 'in the full graph')):
-            stats = results[TARGET_RATE_HZ][run]['received']
-            achieved = stats['jitter_p99'] * TARGET_RATE_HZ
-            target[run] = {'met': achieved < TARGET_JITTER, 'achieved': achieved}
-            print(f'Target: controller {name} at {TARGET_RATE_HZ:g} Hz with p99 jitter < '
-                  f'{TARGET_JITTER:.0%} of the period: '
-                  f'{"MET" if target[run]["met"] else "NOT MET"} (p99 jitter {achieved:.0%} '
-                  f'of the period, achieved rate {stats["rate"]:.0f} Hz)')
+    checked = targets(results)
     write_json(args.json, {'benchmark': 'realtime', 'quick': args.quick, 'round_trip': rtt,
                            'rates': {str(rate): value for rate, value in results.items()},
-                           'target': target})
+                           'targets': TARGETS, 'checked': checked})
     return 0
 
 

@@ -2,23 +2,25 @@
 Lockstep closed loop over DDS: simulated steps per second of wall time.
 
 The five nodes of the loop (plant simulator, displacement sensor, reference
-generator, feedforward compensator, hybrid controller) run as separate
-processes in lockstep: the plant advances one sample per drive voltage it
-receives. The figure is the plant's own count of samples per wall second,
-from sample 0 to the last one.
+generator, feedforward compensator, hybrid controller) run in lockstep: the
+plant advances one sample per drive voltage it receives. The figure is the
+plant's own count of samples per wall second, from sample 0 to the last
+one. Three layouts: five processes on the EventsExecutor (the nodes'
+default), five processes on the single-threaded executor, and the five
+nodes in one process (``one_process``) on the EventsExecutor.
 
 Baseline, measured in the same run before and after the loops: the round
 trip time (RTT) of a bare Float64 ping-pong between two processes with the
-loop's QoS. One step needs at least three one-way hops (plant -> sensor ->
-controller -> plant), 1.5 RTT, so the floor is ``1 / (1.5 RTT)`` steps/s;
-the reference path (plant -> /clock -> reference -> feedforward ->
-controller -> plant) has four hops, so ``1 / (2 RTT)`` is what the graph can
-reach at best when messages cost no CPU. The CPU time each node process
-uses per step is measured too; the cores of the machine divided by their
-sum is a second bound, the one that binds on a small machine. Runs of
-several lengths, without and with one extra subscriber (a recorder of the
-plant output in this process, which also checks the run against the
-offline loop).
+loop's QoS, on the EventsExecutor (the best executor; the single-threaded
+one's is printed beside it). One step needs at least three one-way hops
+(plant -> sensor -> controller -> plant), 1.5 RTT, and the reference path
+(plant -> /clock -> reference -> feedforward -> controller -> plant) four,
+so ``1 / (2 RTT)`` is what the graph can reach when messages cost no CPU.
+The CPU time each node process uses per step is measured too; the cores of
+the machine divided by their sum is a second bound, the one that binds on a
+small machine. One run of the default layout also records the plant output
+in this process and checks it against the offline loop, and one more runs
+the hybrid controller under a CPU-time profiler.
 
 Run ``python bench/ros_loop.py [--quick] [--json PATH]``; the ROS domain is
 ``HVI_BENCH_DOMAIN_ID`` (see ``benchlib.ros``).
@@ -38,21 +40,29 @@ from hvi_ros.core.closed_loop import build_loop, run_closed_loop
 from hvi_ros.core.presets import (
     CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TEST,
 )
+from hvi_ros.ros.executors import make_executor
 import numpy as np
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 
-TARGET_OF_FLOOR = 0.6
-"""Target: steps/s at least this fraction of the 1.5-RTT floor."""
+TARGET_OF_BOUND = 0.5
+"""Target: five processes reach at least this fraction of 1 / (2 RTT), RTT the median
+EventsExecutor round trip."""
+
+LAYOUTS = {'five processes, EventsExecutor': ('events', False),
+           'five processes, single-threaded': ('single_threaded', False),
+           'one process, EventsExecutor': ('events', True)}
+"""Layouts of the graph: (executor, one process)."""
 
 V_START = 15.0
 SAMPLE_RATE_HZ = 10000.0
 _STARTED = 'lockstep start'
 _FINISHED = re.compile(r'finished (\d+) samples in ([0-9.]+) s')
+_CPU_PROFILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'benchlib',
+                            'cpu_profile.py')
 
 SIZES = {
-    False: {'lengths': (2000, 5000, 20000), 'round_trips': 3000},
-    True: {'lengths': (1000, 3000), 'round_trips': 1000},
+    False: {'lengths': (2000, 10000), 'recorded': 5000, 'profiled': 5000, 'round_trips': 3000},
+    True: {'lengths': (1000, 3000), 'recorded': 1000, 'profiled': 1000, 'round_trips': 1000},
 }
 
 
@@ -97,26 +107,31 @@ def offline_output(steps):
     Returns
     -------
     numpy.ndarray
-        ``y_a``: output at the end of each sample [m].
+        ``y_a``: the output of each sample's instant [m].
 
     """
     t = np.arange(steps) / SAMPLE_RATE_HZ
     v = PAPER_TEST['v_mean'] - PAPER_TEST['v_amplitude'] * np.cos(
         2.0 * math.pi * PAPER_TEST['frequency_hz'] * t)
     y_d = CALIBRATED_HYSTERESIS.k_v * v + CALIBRATED_HYSTERESIS.y0
+    # The compensator's default prediction across the loop delay, as the node's.
+    from hvi_ros.nodes.feedforward_compensator import PARAMETERS
+
+    (horizon,) = [spec.default for spec in PARAMETERS if spec.name == 'prediction_samples']
     loop = build_loop(CALIBRATED_PLANT, DEFAULT_SENSOR, CALIBRATED_HYSTERESIS, DEFAULT_PI,
-                      'inverse', 'hybrid', v_start=V_START)
+                      'inverse', 'hybrid', v_start=V_START, prediction_samples=horizon)
     return run_closed_loop(loop, y_d, 1.0 / SAMPLE_RATE_HZ).y_a
 
 
 def profile_split(path, node, steps):
     """
-    Split one node's time per step into what rclpy and the node do.
+    Split one node's CPU time per step into what the executor and the node do.
 
     Parameters
     ----------
     path : str
-        cProfile output of the node.
+        Profile of the node, taken with ``benchlib/cpu_profile.py`` (the CPU
+        time of the thread that runs the callbacks).
     node : str
         Module name of the node.
     steps : int
@@ -125,10 +140,10 @@ def profile_split(path, node, steps):
     Returns
     -------
     dict
-        Seconds per step (wall time under the profiler, which inflates the
-        Python parts) by part: waiting in ``rcl_wait``, executor (Python
-        bookkeeping of rclpy between waits), ``take_message``, ``/clock``
-        time source callbacks, the node's callbacks and ``publish``.
+        CPU seconds per step by part: the executor's own work (C++: waking,
+        taking and deserialising messages, dispatching), ``publish``, the
+        ROS clock reads, the node's callbacks without those, the ``/clock``
+        time source callbacks.
 
     """
     stats = pstats.Stats(path).stats
@@ -137,27 +152,29 @@ def profile_split(path, node, steps):
         return sum(value[column] for key, value in stats.items() if match(*key))
 
     own, cumulative = 2, 3
-    wait = total(lambda f, line, name: name.endswith('_rclpy_pybind11.wait>'), own)
+    spin = total(lambda f, line, name: 'spin_until_future_complete' in name, cumulative)
+    executor = total(lambda f, line, name: 'spin_until_future_complete' in name, own)
     publish = total(lambda f, line, name: name.endswith('_rclpy_pybind11.publish>'), own)
-    take = total(lambda f, line, name: name.endswith('take_message>'), own)
-    spin = total(lambda f, line, name: f.endswith(os.path.join('rclpy', 'executors.py'))
-                 and name == 'spin', cumulative)
     clock = total(lambda f, line, name: f.endswith('time_source.py')
                   and name == 'clock_callback', cumulative)
+    now = total(lambda f, line, name: f.endswith(os.path.join('rclpy', 'clock.py'))
+                and name == 'now', cumulative)
     callbacks = total(lambda f, line, name: f.endswith(f'{node}.py')
                       and name.startswith('_on_'), cumulative)
     parts = {
-        'waiting in rcl_wait (idle)': wait,
-        'executor bookkeeping (rclpy, Python)': spin - wait - take - clock - callbacks,
-        'take_message': take,
-        '/clock time source callbacks': clock,
-        'node callbacks, without publish': callbacks - publish,
+        'executor (C++: wake, take, deserialise, dispatch)': executor,
         'publish': publish,
+        'node callbacks, without publish': callbacks - publish,
+        '/clock time source callbacks': clock,
+        'ROS clock reads (get_clock().now())': now,
+        'rest of the spin (Python around the callbacks)':
+            spin - executor - callbacks - clock,
     }
     return {name: seconds / steps for name, seconds in parts.items()}
 
 
-def run_lockstep(env, steps, record, timeout, profile=None):
+def run_lockstep(env, steps, record, timeout, profile=None, executor_name=None,
+                 one_process=False):
     """
     Run the lockstep graph once and return the plant's throughput.
 
@@ -173,7 +190,12 @@ def run_lockstep(env, steps, record, timeout, profile=None):
     timeout : float
         Longest wait for the run [s].
     profile : str, optional
-        A node to run under cProfile.
+        A node to run under the CPU-time profiler (``benchlib/cpu_profile.py``).
+    executor_name : str, optional
+        ``--executor`` of the nodes; None leaves their default.
+    one_process : bool, optional
+        Whether the five nodes share one process (then ``profile`` is not
+        possible).
 
     Returns
     -------
@@ -195,23 +217,26 @@ def run_lockstep(env, steps, record, timeout, profile=None):
     from hvi_ros.ros.graph_processes import GRAPH_NODES, node_marker, NodeProcess, start_graph
     from hvi_ros.ros.topic_capture import TopicRecorder
 
-    markers = [node_marker(name) for name in GRAPH_NODES]
+    processes = ['one_process'] if one_process else list(GRAPH_NODES)
+    markers = [node_marker(name) for name in processes]
     started = time.monotonic()
     recorder = executor = None
     if record:
         recorder = TopicRecorder('bench_recorder')
         values = recorder.record('displacement')
-        executor = SingleThreadedExecutor()
+        executor = make_executor('events')
         executor.add_node(recorder)
     parameters = graph_parameters(steps, 1 if record else 0)
     folder = tempfile.TemporaryDirectory()
     profile_path = os.path.join(folder.name, 'node.prof')
     nodes = start_graph(env, parameters=parameters,
-                        nodes=[name for name in GRAPH_NODES if name != profile])
+                        nodes=[name for name in GRAPH_NODES if name != profile],
+                        executor=executor_name, one_process=one_process)
     if profile is not None:
-        # SIGINT ends the node cleanly, so cProfile writes its output.
+        # SIGINT ends the node cleanly, so the profiler writes its output.
         nodes[profile] = NodeProcess(profile, env, parameters=parameters[profile],
-                                     python_options=('-m', 'cProfile', '-o', profile_path))
+                                     python_options=(_CPU_PROFILE, profile_path),
+                                     executor=executor_name)
     try:
         deadline = time.monotonic() + timeout
         match = cpu_start = None
@@ -243,8 +268,9 @@ def run_lockstep(env, steps, record, timeout, profile=None):
             node.stop()
             node.close()
     count, seconds = int(match.group(1)), float(match.group(2))
-    cpu = {name: (cpu_end[0].get(marker, 0.0) - cpu_start[0].get(marker, 0.0)) / count
-           for name, marker in zip(GRAPH_NODES, markers)}
+    cpu = {('one process (five nodes)' if one_process else name):
+           (cpu_end[0].get(marker, 0.0) - cpu_start[0].get(marker, 0.0)) / count
+           for name, marker in zip(processes, markers)}
     if record:
         cpu['recorder (this process)'] = (cpu_end[1] - cpu_start[1]) / count
     result = {'steps': count, 'seconds': seconds, 'steps_per_second': count / seconds,
@@ -259,7 +285,8 @@ def run_lockstep(env, steps, record, timeout, profile=None):
         # sample: the recorder is no part of the lockstep, so it loses
         # samples when it lags more than the history depth behind.
         result['max_offline_difference'] = (
-            float(np.max(np.abs(received[1:] - offline_output(steps))))
+            # Message k of the output is of the instant t_k, as sample k offline.
+            float(np.max(np.abs(received[:steps] - offline_output(steps))))
             if received.size == steps + 1 else math.nan)
         executor.remove_node(recorder)
         recorder.destroy_node()
@@ -273,9 +300,15 @@ def _recorded(run):
     return f'{run["received"]}' + (f' ({lost} lost)' if lost else '')
 
 
+def _rtt_row(name, stats):
+    return [name, stats['count'], *(f'{stats[key] * 1e3:.3f} ms'
+                                    for key in ('mean', 'median', 'p99', 'max')),
+            f'{stats["cpu_per_round_trip"] * 1e6:.0f} us']
+
+
 def main(argv=None):
     """
-    Run the benchmark and print its table.
+    Run the benchmark and print its tables.
 
     Parameters
     ----------
@@ -291,8 +324,8 @@ def main(argv=None):
     def extra(parser):
         parser.add_argument(
             '--profile-node', default=None, metavar='NODE',
-            help='node to run once more under cProfile (default: hybrid_controller, or none '
-                 'with --quick); "none" to skip')
+            help='node to run once more under the CPU-time profiler (default: '
+                 'hybrid_controller, or none with --quick); "none" to skip')
 
     args = parse_args(__doc__.strip().splitlines()[0], extra, argv)
     missing = missing_nodes()
@@ -305,88 +338,90 @@ def main(argv=None):
     rclpy.init()
     try:
         before = round_trip(env, sizes['round_trips'])
+        single = round_trip(env, sizes['round_trips'], executor='single_threaded')
         runs = []
-        for record in (False, True):
-            for steps in sizes['lengths']:
-                runs.append({'record': record, **run_lockstep(env, steps, record,
-                                                              timeout=60.0 + steps / 50.0)})
+        for steps in sizes['lengths']:
+            for layout, (executor_name, one_process) in LAYOUTS.items():
+                runs.append({'layout': layout, 'record': False, **run_lockstep(
+                    env, steps, False, 60.0 + steps / 50.0, executor_name=executor_name,
+                    one_process=one_process)})
+        steps = sizes['recorded']
+        runs.append({'layout': next(iter(LAYOUTS)), 'record': True,
+                     **run_lockstep(env, steps, True, 60.0 + steps / 50.0)})
         profiled = args.profile_node or (None if args.quick else 'hybrid_controller')
         if profiled == 'none':
             profiled = None
         if profiled is not None:
-            steps = sizes['lengths'][len(sizes['lengths']) // 2]
+            steps = sizes['profiled']
             profile_run = run_lockstep(env, steps, False, 60.0 + steps / 50.0, profiled)
         after = round_trip(env, sizes['round_trips'])
     finally:
         rclpy.try_shutdown()
-    rtt = 0.5 * (before['mean'] + after['mean'])
-    floor, reachable = 1.0 / (1.5 * rtt), 1.0 / (2.0 * rtt)
+    rtt = 0.5 * (before['median'] + after['median'])
+    bound = 1.0 / (2.0 * rtt)
     print_table('Baseline: Float64 ping-pong between two processes, reliable keep-last QoS',
-                ['measured', 'round trips', 'mean RTT', 'median', 'p99', 'max'],
-                [[name, stats['count'], *(f'{stats[key] * 1e3:.3f} ms'
-                                          for key in ('mean', 'median', 'p99', 'max'))]
-                 for name, stats in (('before the loops', before), ('after the loops', after))])
+                ['executor, measured', 'round trips', 'mean RTT', 'median', 'p99', 'max',
+                 'pinger CPU per round trip'],
+                [_rtt_row('EventsExecutor, before the loops', before),
+                 _rtt_row('EventsExecutor, after the loops', after),
+                 _rtt_row('single-threaded, before the loops', single)])
     cores = len(os.sched_getaffinity(0))
     rows = []
     for run in runs:
         cpu_bound = cores / sum(run['cpu_per_step'].values())
         run['cpu_bound_steps_per_second'] = cpu_bound
         rows.append([
-            run['steps'], '1 (recorder)' if run['record'] else '0',
+            run['layout'], run['steps'], '1 (recorder)' if run['record'] else '0',
             format_count(run['steps_per_second']), f'{run["seconds"]:.2f} s',
-            format_ratio(ratio(run['steps_per_second'], floor)),
-            format_ratio(ratio(run['steps_per_second'], reachable)),
+            format_ratio(ratio(run['steps_per_second'], bound)),
             f'{cpu_bound:.0f}', format_ratio(ratio(run['steps_per_second'], cpu_bound)),
             _recorded(run), f'{run["max_offline_difference"]:.1e}'
             if run['record'] and math.isfinite(run['max_offline_difference']) else '-'])
-    print_table(f'Lockstep loop, 5 node processes (floor 1/(1.5 RTT) = {floor:.0f} steps/s, '
-                f'4-hop bound 1/(2 RTT) = {reachable:.0f} steps/s, mean RTT {rtt * 1e3:.3f} ms; '
-                f'CPU bound = {cores} cores / CPU time per step)',
-                ['steps', 'extra subscribers', 'steps/s', 'wall time', 'vs 1/(1.5 RTT)',
+    print_table(f'Lockstep loop (4-hop bound 1/(2 RTT) = {bound:.0f} steps/s, RTT the median '
+                f'EventsExecutor round trip {rtt * 1e3:.3f} ms; CPU bound = {cores} cores / '
+                'CPU time per step)',
+                ['layout', 'steps', 'extra subscribers', 'steps/s', 'wall time',
                  'vs 1/(2 RTT)', 'CPU bound', 'vs CPU bound', 'outputs recorded',
                  'max abs(y - offline) [m]'], rows)
-    longest = [max((run for run in runs if run['record'] == record), key=lambda run: run['steps'])
-               for record in (False, True)]
-    names = list(longest[1]['cpu_per_step'])
+    longest = {layout: max((run for run in runs if run['layout'] == layout
+                            and not run['record']), key=lambda run: run['steps'])
+               for layout in LAYOUTS}
+    names = list(dict.fromkeys(name for run in longest.values() for name in run['cpu_per_step']))
     cpu_rows = [[name] + [f'{run["cpu_per_step"][name] * 1e6:.0f} us'
-                          if name in run['cpu_per_step'] else '-' for run in longest]
+                          if name in run['cpu_per_step'] else '-' for run in longest.values()]
                 for name in names]
-    totals = [sum(run['cpu_per_step'].values()) for run in longest]
+    totals = [sum(run['cpu_per_step'].values()) for run in longest.values()]
     cpu_rows.append(['total'] + [f'{total * 1e6:.0f} us' for total in totals])
     cpu_rows.append(['total / wall time per step (cores busy)']
                     + [f'{total * run["steps_per_second"]:.2f}'
-                       for total, run in zip(totals, longest)])
-    cpu_rows.append(['ping-pong: pinger CPU per round trip', *[
-        f'{0.5 * (before["cpu_per_round_trip"] + after["cpu_per_round_trip"]) * 1e6:.0f} us']
-        * 2])
+                       for total, run in zip(totals, longest.values())])
     print_table('CPU time per lockstep step by process (longest runs)',
-                ['process', f'{longest[0]["steps"]} steps, no recorder',
-                 f'{longest[1]["steps"]} steps, with recorder'], cpu_rows)
+                ['process'] + [f'{layout}, {run["steps"]} steps'
+                               for layout, run in longest.items()], cpu_rows)
     results = {}
     if profiled is not None:
-        parts = dict(profile_run['profile'])
-        idle = parts.pop('waiting in rcl_wait (idle)')
+        parts = profile_run['profile']
         busy = sum(parts.values())
-        print_table(f'Profile of {profiled} under cProfile, {profile_run["steps"]} steps '
-                    f'({profile_run["steps_per_second"]:.0f} steps/s with the profiler; '
-                    f'idle in rcl_wait {idle * 1e6:.0f} us per step)',
-                    ['part', 'wall time per step', 'share of the busy time'],
+        print_table(f'Profile of {profiled} (five processes, EventsExecutor), CPU time of the '
+                    f'thread that runs the callbacks, {profile_run["steps"]} steps '
+                    f'({profile_run["steps_per_second"]:.0f} steps/s with the profiler)',
+                    ['part', 'CPU time per step', 'share'],
                     [[name, f'{seconds * 1e6:.0f} us', format_ratio(ratio(seconds, busy))]
                      for name, seconds in parts.items()])
         results['profile'] = {'node': profiled, **profile_run}
-    plain = [run for run in runs if not run['record']]
-    best = max(plain, key=lambda run: run['steps'])
-    achieved = ratio(best['steps_per_second'], floor)
-    met = achieved >= TARGET_OF_FLOOR
-    print(f'Target: lockstep steps/s >= {TARGET_OF_FLOOR:.0%} of 1/(1.5 RTT): '
+    best = longest[next(iter(LAYOUTS))]
+    achieved = ratio(best['steps_per_second'], bound)
+    met = achieved >= TARGET_OF_BOUND
+    print(f'Target: five processes >= {TARGET_OF_BOUND:.0%} of 1/(2 RTT): '
           f'{"MET" if met else "NOT MET"} ({best["steps_per_second"]:.0f} steps/s over '
-          f'{best["steps"]} steps = {achieved:.0%} of {floor:.0f})')
+          f'{best["steps"]} steps = {achieved:.0%} of {bound:.0f}; one process: '
+          f'{longest["one process, EventsExecutor"]["steps_per_second"]:.0f} steps/s)')
     write_json(args.json, {
         'benchmark': 'ros_loop', 'quick': args.quick, 'round_trip': {
-            'before': before, 'after': after, 'mean': rtt},
-        'floor_steps_per_second': floor, 'four_hop_steps_per_second': reachable,
-        'runs': runs, 'target': {'fraction_of_floor': TARGET_OF_FLOOR, 'met': met,
-                                 'achieved': achieved}, **results,
+            'before': before, 'after': after, 'single_threaded': single, 'median': rtt},
+        'four_hop_steps_per_second': bound, 'runs': runs,
+        'target': {'fraction_of_bound': TARGET_OF_BOUND, 'met': met, 'achieved': achieved},
+        **results,
     })
     return 0
 

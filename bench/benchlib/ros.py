@@ -12,11 +12,13 @@ Run as a script, this module is one baseline process:
 * ``--role ping --count N``: sends N pings, one after the other, and prints
   the round-trip times as JSON;
 * ``--role timer --rate R --duration S``: a bare rclpy timer at R Hz that
-  publishes a Float64 on ``bench_timer`` per tick and prints the intervals
-  between its callbacks as JSON.
+  publishes a Float64 on ``bench_timer`` (or ``--topic``; the tick count, or
+  ``--value``) per tick and prints the intervals between its callbacks as
+  JSON.
 
 Both ends use the QoS of the lockstep loop topics (reliable, keep last,
-transient local) and the single-threaded executor the nodes use.
+transient local) and the executor of ``--executor`` (the nodes' choice,
+:mod:`hvi_ros.ros.executors`; default ``events``), spun as the nodes spin it.
 """
 
 import argparse
@@ -30,8 +32,9 @@ import sys
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.task import Future
 from std_msgs.msg import Float64
 
 __all__ = [
@@ -48,8 +51,10 @@ DEFAULT_DOMAIN_ID = 87
 
 PING_TOPIC, PONG_TOPIC, TIMER_TOPIC = 'bench_ping', 'bench_pong', 'bench_timer'
 
-_NODE_MODULES = ('harness', 'qos', 'plant_simulator', 'displacement_sensor',
-                 'reference_generator', 'feedforward_compensator', 'hybrid_controller')
+_NODE_MODULES = ('hvi_ros.ros.graph_processes', 'hvi_ros.ros.qos', 'hvi_ros.ros.executors',
+                 *(f'hvi_ros.nodes.{name}' for name in (
+                     'plant_simulator', 'displacement_sensor', 'reference_generator',
+                     'feedforward_compensator', 'hybrid_controller', 'one_process')))
 
 
 def missing_nodes():
@@ -65,7 +70,7 @@ def missing_nodes():
     missing = []
     for name in _NODE_MODULES:
         try:
-            found = importlib.util.find_spec(f'hvi_ros.nodes.{name}') is not None
+            found = importlib.util.find_spec(name) is not None
         except ImportError:
             found = False
         if not found:
@@ -178,7 +183,7 @@ def _result_of(process, timeout):
     return json.loads(lines[-1])
 
 
-def round_trip(env, count, warmup=200, timeout=120.0):
+def round_trip(env, count, warmup=200, timeout=120.0, executor='events'):
     """
     Measure the round-trip time of a Float64 ping-pong between two processes.
 
@@ -192,6 +197,8 @@ def round_trip(env, count, warmup=200, timeout=120.0):
         Round trips before the timing starts.
     timeout : float, optional
         Longest wait [s].
+    executor : str, optional
+        Executor of both ends (:data:`hvi_ros.ros.executors.EXECUTORS`).
 
     Returns
     -------
@@ -206,9 +213,10 @@ def round_trip(env, count, warmup=200, timeout=120.0):
         If a process fails or does not finish.
 
     """
-    echo = start_role(env, 'echo')
+    echo = start_role(env, 'echo', '--executor', executor)
     try:
-        ping = start_role(env, 'ping', '--count', str(count), '--warmup', str(warmup))
+        ping = start_role(env, 'ping', '--count', str(count), '--warmup', str(warmup),
+                          '--executor', executor)
         return _result_of(ping, timeout)
     finally:
         stop_process(echo)
@@ -322,11 +330,12 @@ def _round_trip_stats(rtts):
 
 
 def _run_role(args):
+    from hvi_ros.ros.executors import make_executor, spin_until_shutdown
     from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 
     rclpy.init()
     node = Node(f'bench_{args.role}')
-    executor = SingleThreadedExecutor()
+    executor = make_executor(args.executor)
     executor.add_node(node)
     result = None
     try:
@@ -334,12 +343,13 @@ def _run_role(args):
             pong = node.create_publisher(Float64, PONG_TOPIC, LOOP_PUBLISHER_QOS)
             node.create_subscription(Float64, PING_TOPIC, pong.publish,
                                      subscription_qos('lockstep'))
-            executor.spin()
+            spin_until_shutdown(executor, rclpy.get_default_context())
         elif args.role == 'ping':
             result = _ping(node, executor, args.count, args.warmup, LOOP_PUBLISHER_QOS,
                            subscription_qos('lockstep'))
         else:
-            result = _timer(node, executor, args.rate, args.duration, LOOP_PUBLISHER_QOS)
+            result = _timer(node, executor, args.rate, args.duration, LOOP_PUBLISHER_QOS,
+                            args.topic, args.value)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -360,10 +370,17 @@ def _ping(node, executor, count, warmup, publisher_qos, subscription_qos):
         sent.append(time.perf_counter())
         ping.publish(message)
 
+    cpu_start = []
+    done = Future()
+
     def on_pong(msg):
         received.append(time.perf_counter())
+        if len(received) == warmup:
+            cpu_start.append(time.process_time())
         if len(received) < warmup + count:
             send()
+        elif not done.done():
+            done.set_result(None)
 
     pong = node.create_subscription(Float64, PONG_TOPIC, on_pong, subscription_qos)
     while ping.get_subscription_count() < 1 or pong.get_publisher_count() < 1:
@@ -372,25 +389,25 @@ def _ping(node, executor, count, warmup, publisher_qos, subscription_qos):
     end = time.monotonic() + 0.5
     while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.05)
+    if warmup == 0:
+        cpu_start.append(time.process_time())
     send()
-    cpu_start = None
-    while len(received) < warmup + count:
-        if cpu_start is None and len(received) >= warmup:
-            cpu_start = time.process_time()
-        executor.spin_once(timeout_sec=1.0)
-    cpu = time.process_time() - (cpu_start or 0.0)
+    # As the nodes spin: slices that run many callbacks each.
+    while not done.done():
+        executor.spin_until_future_complete(done, timeout_sec=1.0)
+    cpu = time.process_time() - cpu_start[0]
     rtts = [back - out for out, back in zip(sent[warmup:], received[warmup:])]
     return {**_round_trip_stats(rtts), 'cpu_per_round_trip': cpu / count}
 
 
-def _timer(node, executor, rate, duration, publisher_qos):
-    publisher = node.create_publisher(Float64, TIMER_TOPIC, publisher_qos)
+def _timer(node, executor, rate, duration, publisher_qos, topic, value):
+    publisher = node.create_publisher(Float64, topic, publisher_qos)
     stamps = []
     message = Float64()
 
     def on_tick():
         stamps.append(time.perf_counter())
-        message.data = float(len(stamps))
+        message.data = float(len(stamps)) if value is None else value
         publisher.publish(message)
 
     # Wait for the measuring subscriber, so that it sees every tick.
@@ -398,8 +415,9 @@ def _timer(node, executor, rate, duration, publisher_qos):
         executor.spin_once(timeout_sec=0.05)
     node.create_timer(1.0 / rate, on_tick)
     end = time.monotonic() + duration
+    never = Future()
     while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.1)
+        executor.spin_until_future_complete(never, timeout_sec=min(0.1, end - time.monotonic()))
     return interval_stats(stamps, 1.0 / rate)
 
 
@@ -410,6 +428,10 @@ def _main():
     parser.add_argument('--warmup', type=int, default=200)
     parser.add_argument('--rate', type=float, default=1000.0)
     parser.add_argument('--duration', type=float, default=5.0)
+    parser.add_argument('--topic', default=TIMER_TOPIC)
+    parser.add_argument('--value', type=float, default=None,
+                        help='value of every message (default: the tick count)')
+    parser.add_argument('--executor', choices=('events', 'single_threaded'), default='events')
     _run_role(parser.parse_args())
 
 
