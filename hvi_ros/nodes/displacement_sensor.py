@@ -34,7 +34,7 @@ from hvi_ros.ros.parameters import (
     diagnostics_period_spec, follow_clock_spec, ParamSpec, sample_rate_spec,
     take_parameters, time_mode_spec,
 )
-from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.qos import publisher_qos, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import node_main
@@ -104,7 +104,7 @@ class DisplacementSensor(ParameterNode):
         time_mode = values['time_mode']
         follow_sim_time(self, time_mode, values['follow_clock'])
         self._publisher = self.create_publisher(Float64, 'measured_displacement',
-                                                LOOP_PUBLISHER_QOS)
+                                                publisher_qos(time_mode))
         lockstep = time_mode == 'lockstep'
         self.create_subscription(
             Float64, 'displacement', self._on_displacement_lockstep if lockstep

@@ -58,7 +58,7 @@ from hvi_ros.ros.parameters import (
     follow_clock_spec, horizon_samples, horizon_specs, initial_state_spec, initial_voltage_spec,
     ParamSpec, sample_rate_spec, time_mode_spec, voltage_limit_specs,
 )
-from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.qos import publisher_qos, subscription_qos
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
@@ -146,7 +146,8 @@ class FeedforwardCompensator(ParameterNode):
         self._saturated = 0
         self._output = Float64()
         follow_sim_time(self, values['time_mode'], values['follow_clock'])
-        self._publisher = create_publisher(Float64, 'feedforward_voltage', LOOP_PUBLISHER_QOS)
+        self._publisher = create_publisher(Float64, 'feedforward_voltage',
+                                           publisher_qos(values['time_mode']))
         self._setpoint_subscription = self.create_subscription(
             Float64, topic, self._on_setpoint, subscription_qos(values['time_mode']))
 

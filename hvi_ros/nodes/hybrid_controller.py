@@ -90,7 +90,7 @@ from hvi_ros.ros.parameters import (
     follow_clock_spec, initial_voltage_spec, ParamSpec, sample_rate_spec,
     time_mode_spec, voltage_limit_specs,
 )
-from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, RELIABILITY_CHOICES, subscription_qos
+from hvi_ros.ros.qos import publisher_qos, RELIABILITY_CHOICES, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import node_main
@@ -245,7 +245,7 @@ class HybridController(ParameterNode):
         self._output = Float64()
         time_mode = values['time_mode']
         follow_sim_time(self, time_mode, values['follow_clock'])
-        self._publisher = create_publisher(Float64, 'drive_voltage', LOOP_PUBLISHER_QOS)
+        self._publisher = create_publisher(Float64, 'drive_voltage', publisher_qos(time_mode))
         loop_qos = subscription_qos(time_mode)
         topics = (('displacement_setpoint', loop_qos), ('feedforward_voltage', loop_qos),
                   ('measured_displacement',

@@ -52,7 +52,7 @@ from hvi_ros.ros.parameters import (
     take_parameters,
     time_mode_spec, voltage_limit_specs,
 )
-from hvi_ros.ros.qos import INPUT_QOS, LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.qos import INPUT_QOS, publisher_qos, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import node_main
@@ -149,7 +149,7 @@ class PlantSimulator(ParameterNode):
         self._sampling = None
         self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)
         self._displacement_pub = self.create_publisher(Float64, 'displacement',
-                                                       LOOP_PUBLISHER_QOS)
+                                                       publisher_qos(values['time_mode']))
         self._drive_sub = self.create_subscription(
             Float64, 'drive_voltage', self._on_drive_lockstep if lockstep else self._on_drive,
             subscription_qos(values['time_mode']))
@@ -158,7 +158,7 @@ class PlantSimulator(ParameterNode):
             self._started_at = time.perf_counter()
             self._sampling = SampleLoop(self, self._rate, self._on_sample)
             return
-        self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, LOOP_PUBLISHER_QOS)
+        self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, publisher_qos('lockstep'))
         self._expected = (values['expected_displacement_subscribers'],
                           values['expected_clock_subscribers'])
         if values['wait_for_subscribers']:

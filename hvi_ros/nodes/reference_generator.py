@@ -52,7 +52,7 @@ from hvi_ros.ros.parameters import (
     diagnostics_period_spec, follow_clock_spec, horizon_samples, horizon_specs,
     ParamSpec, sample_rate_spec, time_mode_spec,
 )
-from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
+from hvi_ros.ros.qos import publisher_qos, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
 from hvi_ros.ros.spin import node_main
@@ -169,12 +169,12 @@ class ReferenceGenerator(ParameterNode):
         time_mode = values['time_mode']
         follow_sim_time(self, time_mode, values['follow_clock'])
         self._publisher = self.create_publisher(Float64, 'displacement_setpoint',
-                                                LOOP_PUBLISHER_QOS)
+                                                publisher_qos(time_mode))
         self._preview_publisher = None
         if values['publish_preview']:
             self._preview_output = Float64()
             self._preview_publisher = self.create_publisher(
-                Float64, 'displacement_setpoint_preview', LOOP_PUBLISHER_QOS)
+                Float64, 'displacement_setpoint_preview', publisher_qos(time_mode))
         lockstep = time_mode == 'lockstep'
         self._sampling = None
         self.health = HealthReporter(self, values['diagnostics_period_s'], self._health)

@@ -3,8 +3,9 @@ Quality-of-service profiles of the loop topics, defined once for every node.
 
 Every loop topic (``displacement``, ``measured_displacement``,
 ``displacement_setpoint``, ``feedforward_voltage``, ``drive_voltage`` and the
-lockstep ``/clock``) is published with :data:`LOOP_PUBLISHER_QOS`: reliable,
-keep last 100, transient local.
+lockstep ``/clock``) is published with :func:`publisher_qos`: reliable,
+transient local, keep last 100 in real time (:data:`LOOP_PUBLISHER_QOS`) and
+keep last 10 000 in lockstep (:data:`LOCKSTEP_PUBLISHER_QOS`).
 
 * **Reliable**: in lockstep every sample is one step of the simulation; a
   dropped message stops the loop, and a reordered one would pair inputs of
@@ -14,6 +15,12 @@ keep last 100, transient local.
   time it absorbs a burst of a few milliseconds at 10 kHz without growing
   without bound. An observer outside the loop (a recorder) that falls more
   than 100 samples behind loses the oldest ones.
+* **Keep last 10 000 in lockstep**: the graph in one process runs thousands
+  of samples a second. A sample that did not reach an observer outside the
+  loop (its middleware thread held up on a loaded machine, the packet
+  dropped) is sent again from the writer's history when the observer asks;
+  with 100 samples the history had moved on within tens of milliseconds,
+  and the experiment's observer lost outputs. 10 000 samples cover seconds.
 * **Transient local** (both ends in lockstep): the nodes are separate
   processes that discover each other in any order. The time master can see
   only its own connections, not whether, say, the sensor's publisher has
@@ -45,12 +52,15 @@ from rclpy.qos import (
 )
 
 __all__ = [
-    'INPUT_QOS', 'LOOP_DEPTH', 'LOOP_PUBLISHER_QOS', 'OBSERVER_QOS', 'RELIABILITY_CHOICES',
-    'subscription_qos',
+    'INPUT_QOS', 'LOCKSTEP_DEPTH', 'LOCKSTEP_PUBLISHER_QOS', 'LOOP_DEPTH', 'LOOP_PUBLISHER_QOS',
+    'OBSERVER_QOS', 'RELIABILITY_CHOICES', 'publisher_qos', 'subscription_qos',
 ]
 
 LOOP_DEPTH = 100
 """History depth of the loop topics [messages]."""
+
+LOCKSTEP_DEPTH = 10000
+"""History depth of the loop topics' publishers in lockstep [messages]."""
 
 RELIABILITY_CHOICES = ('reliable', 'best_effort')
 """Accepted values of a node's subscription reliability parameter."""
@@ -58,7 +68,12 @@ RELIABILITY_CHOICES = ('reliable', 'best_effort')
 LOOP_PUBLISHER_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=LOOP_DEPTH,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""Publisher profile of every loop topic."""
+"""Publisher profile of every loop topic in real time."""
+
+LOCKSTEP_PUBLISHER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=LOCKSTEP_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Publisher profile of every loop topic in lockstep."""
 
 _LOCKSTEP_SUBSCRIPTION_QOS = LOOP_PUBLISHER_QOS
 
@@ -110,3 +125,21 @@ def subscription_qos(time_mode, reliability='reliable'):
             raise ValueError('lockstep needs every sample: best_effort is for real time only')
         return qos_profile_sensor_data
     return _LOCKSTEP_SUBSCRIPTION_QOS if time_mode == 'lockstep' else _REALTIME_SUBSCRIPTION_QOS
+
+
+def publisher_qos(time_mode):
+    """
+    Return the publisher profile of a loop topic.
+
+    Parameters
+    ----------
+    time_mode : str
+        ``'lockstep'`` or ``'realtime'``.
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        :data:`LOCKSTEP_PUBLISHER_QOS` or :data:`LOOP_PUBLISHER_QOS`.
+
+    """
+    return LOCKSTEP_PUBLISHER_QOS if time_mode == 'lockstep' else LOOP_PUBLISHER_QOS
