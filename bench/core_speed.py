@@ -30,8 +30,8 @@ from benchlib.kernels import (
     dependent_powers, feedforward_only, law_only, plant_only, sensor_only,
 )
 from benchlib.report import (
-    cpu_time, format_count, format_ratio, format_seconds, machine, parse_args, print_table,
-    ratio, write_json,
+    cpu_time, format_count, format_ratio, format_seconds, machine, print_table, ratio,
+    run_benchmark,
 )
 from hvi_ros.core._jit import JIT_AVAILABLE
 from hvi_ros.core.bouc_wen import DEFAULT_MAX_DV, simulate_hysteresis
@@ -532,30 +532,17 @@ def print_profile(report):
                  'feedforward max abs v error [V]'], rows)
 
 
-def main(argv=None):
-    """
-    Run the benchmark and print its tables.
+def _options(parser):
+    parser.add_argument('--pure-python', type=int, default=None, help=argparse.SUPPRESS)
+    parser.add_argument('--repeats', type=int, default=None, help=argparse.SUPPRESS)
 
-    Parameters
-    ----------
-    argv : list of str, optional
-        Command-line arguments.
 
-    Returns
-    -------
-    int
-        Exit status.
-
-    """
-    def extra(parser):
-        parser.add_argument('--pure-python', type=int, default=None, help=argparse.SUPPRESS)
-        parser.add_argument('--repeats', type=int, default=None, help=argparse.SUPPRESS)
-
-    args = parse_args(__doc__.strip().splitlines()[0], extra, argv)
+def _measure(args):
+    """Time the kernels, the offline loop and the step objects; print the tables."""
     if args.pure_python is not None:
         # Subprocess of pure_python(): the kernels are plain Python here.
         print(json.dumps(time_paths(args.pure_python, args.repeats or 1)))
-        return 0
+        return None
     sizes = SIZES[args.quick]
     repeats, budget = sizes['repeats'], BUDGET[args.quick]
     load = machine()['load_average']
@@ -597,9 +584,8 @@ def main(argv=None):
             **profile_report,
             'max_dv': {str(step): value for step, value in profile_report['max_dv'].items()},
         }
-    write_json(args.json, results)
-    return 0
+    return results
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_benchmark(__doc__, _measure, _options))

@@ -21,7 +21,7 @@ import sys
 import tempfile
 import time
 
-from benchlib.report import format_ratio, parse_args, print_table, ratio, write_json
+from benchlib.report import format_ratio, print_table, ratio, run_benchmark
 from benchlib.ros import bench_environment
 
 REPEATS = {False: 2, True: 1}
@@ -68,26 +68,13 @@ def time_demo(command, env):
     return elapsed
 
 
-def main(argv=None):
-    """
-    Run the benchmark and print its table.
+def _options(parser):
+    parser.add_argument('--compare', metavar='DIR', default=None,
+                        help='another checkout of hvi_ros to time in the same run')
 
-    Parameters
-    ----------
-    argv : list of str, optional
-        Command-line arguments.
 
-    Returns
-    -------
-    int
-        Exit status.
-
-    """
-    def extra(parser):
-        parser.add_argument('--compare', metavar='DIR', default=None,
-                            help='another checkout of hvi_ros to time in the same run')
-
-    args = parse_args(__doc__.strip().splitlines()[0], extra, argv)
+def _measure(args):
+    """Time the experiment of each checkout and layout; print the table."""
     env = bench_environment()
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     runs = {'this checkout': (_command(here), env),
@@ -114,10 +101,9 @@ def main(argv=None):
         fraction = ratio(best['this checkout'], reference)
         print("Target: make demo within a third of the compared checkout's wall time: "
               + ('MET' if fraction <= 1.0 / 3.0 else 'NOT MET') + f' ({fraction:.2f})')
-    write_json(args.json, {'benchmark': 'demo_time', 'quick': args.quick, 'times': times,
-                           'best': best, 'compare': args.compare})
-    return 0
+    return {'benchmark': 'demo_time', 'quick': args.quick, 'times': times,
+            'best': best, 'compare': args.compare}
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_benchmark(__doc__, _measure, _options))

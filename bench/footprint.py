@@ -24,8 +24,8 @@ import statistics
 import sys
 import time
 
-from benchlib.report import format_ratio, parse_args, print_table, ratio, write_json
-from benchlib.ros import enter_bench_domain, missing_nodes, start_role, stop_process, TIMER_TOPIC
+from benchlib.report import format_ratio, print_table, ratio, run_benchmark
+from benchlib.ros import enter_bench_domain, skipped, start_role, stop_process, TIMER_TOPIC
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
 import rclpy
 from rclpy.node import Node
@@ -113,30 +113,14 @@ def measure(node, executor, start, output, feed=None):
             node.destroy_publisher(publisher)
 
 
-def main(argv=None):
-    """
-    Run the benchmark and print its table.
-
-    Parameters
-    ----------
-    argv : list of str, optional
-        Command-line arguments.
-
-    Returns
-    -------
-    int
-        Exit status.
-
-    """
+def _measure(args):
+    """Start every node process and the bare baseline; print the table."""
     from hvi_ros.ros.executors import make_executor
     from hvi_ros.ros.graph_processes import NodeProcess
 
-    args = parse_args(__doc__.strip().splitlines()[0], None, argv)
-    missing = missing_nodes()
-    if missing:
-        print('footprint: skipped, hvi_ros lacks: ' + ', '.join(missing))
-        write_json(args.json, {'benchmark': 'footprint', 'skipped': missing})
-        return 0
+    skip = skipped('footprint')
+    if skip:
+        return skip
     env = enter_bench_domain()
     rclpy.init()
     node = Node('bench_footprint')
@@ -198,10 +182,9 @@ def main(argv=None):
           f'{"MET" if met["rss"] else "NOT MET"} (largest {largest:.1f} MB)')
     print(f'Target: every node\'s first output within {TARGETS["first_output_s"]:g} s '
           f'(median): {"MET" if met["first_output"] else "NOT MET"} (slowest {slowest:.2f} s)')
-    write_json(args.json, {'benchmark': 'footprint', 'quick': args.quick, 'results': results,
-                           'summary': summary, 'targets': TARGETS, 'met': met})
-    return 0
+    return {'benchmark': 'footprint', 'quick': args.quick, 'results': results,
+            'summary': summary, 'targets': TARGETS, 'met': met}
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_benchmark(__doc__, _measure))

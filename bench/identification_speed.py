@@ -41,7 +41,7 @@ import sys
 import tempfile
 import time
 
-from benchlib.report import format_ratio, parse_args, print_table, ratio, write_json
+from benchlib.report import format_ratio, print_table, ratio, run_benchmark
 from hvi_ros.bags import Float64BagWriter, read_float64_topics
 from hvi_ros.bags.identify_bag import identify_bag
 from hvi_ros.bags.writer import STORAGES
@@ -191,19 +191,7 @@ def write_package(path, record, storage):
 
 
 def write_plain(path, record, storage):
-    """
-    Write the recording with a plain rosbags loop: the baseline writer.
-
-    Parameters
-    ----------
-    path : pathlib.Path
-        Bag directory to create.
-    record : dict
-        From :func:`recording`.
-    storage : str
-        ``'mcap'`` or ``'sqlite3'``.
-
-    """
+    """Write the recording as :func:`write_package` does, with a plain rosbags loop (baseline)."""
     typestore = get_typestore(Stores.ROS2_JAZZY)
     message = typestore.types[FLOAT64]
     with Writer(path, version=9, storage_plugin=STORAGES[storage]) as writer:
@@ -216,38 +204,12 @@ def write_plain(path, record, storage):
 
 
 def read_package(path):
-    """
-    Read both topics with the package's reader.
-
-    Parameters
-    ----------
-    path : pathlib.Path
-        Bag directory.
-
-    Returns
-    -------
-    dict
-        ``TopicSeries`` by topic.
-
-    """
+    """Read both topics of a bag directory with the package's reader: ``TopicSeries`` by topic."""
     return read_float64_topics(path, TOPICS)
 
 
 def read_plain(path):
-    """
-    Read both topics with a plain rosbags loop: the baseline reader.
-
-    Parameters
-    ----------
-    path : pathlib.Path
-        Bag directory.
-
-    Returns
-    -------
-    dict
-        ``(stamps [ns], values)`` arrays by topic name in the bag.
-
-    """
+    """Read the bag with a plain rosbags loop, the baseline: ``(stamps [ns], values)`` by topic."""
     typestore = get_typestore(Stores.ROS2_JAZZY)
     stamps, values = {}, {}
     with AnyReader([path], default_typestore=typestore) as reader:
@@ -321,20 +283,7 @@ def in_process(bag, repeats, tree=PACKAGE_ROOT):
 
 
 def bag_size(path):
-    """
-    Return the size of a bag directory.
-
-    Parameters
-    ----------
-    path : pathlib.Path
-        Bag directory.
-
-    Returns
-    -------
-    int
-        Bytes of all its files.
-
-    """
+    """Return the size of a bag directory: the bytes of all its files."""
     return sum(file.stat().st_size for file in path.rglob('*') if file.is_file())
 
 
@@ -344,12 +293,8 @@ def time_in_this_process(path, record, storage, repeats, folder):
 
     Parameters
     ----------
-    path : pathlib.Path
-        Bag directory to create.
-    record : dict
-        From :func:`recording`.
-    storage : str
-        Storage format.
+    path, record, storage
+        The bag to write, as :func:`write_package` takes them.
     repeats : int
         Timed repeats of each read and identification.
     folder : str
@@ -551,28 +496,15 @@ def print_tables(runs, storage):
                  'identify_bag nls', 'ratio'], rows)
 
 
-def main(argv=None):
-    """
-    Run the benchmark and print its tables.
+def _options(parser):
+    parser.add_argument('--storage', choices=tuple(STORAGES), default='mcap',
+                        help='storage format of the bags (default: mcap)')
+    parser.add_argument('--compare', metavar='DIR', type=Path, default=None,
+                        help='another checkout of the package to measure alongside')
 
-    Parameters
-    ----------
-    argv : list of str, optional
-        Command-line arguments.
 
-    Returns
-    -------
-    int
-        Exit status.
-
-    """
-    def extra(parser):
-        parser.add_argument('--storage', choices=tuple(STORAGES), default='mcap',
-                            help='storage format of the bags (default: mcap)')
-        parser.add_argument('--compare', metavar='DIR', type=Path, default=None,
-                            help='another checkout of the package to measure alongside')
-
-    args = parse_args(__doc__.strip().splitlines()[0], extra, argv)
+def _measure(args):
+    """Time writing, reading and identifying the bags; print the tables."""
     sizes = SIZES[args.quick]
     warm_up()
     with tempfile.TemporaryDirectory() as folder:
@@ -600,10 +532,9 @@ def main(argv=None):
         print(f'Target: peak memory for {largest[0]["process"]["samples"]:,} samples per topic '
               f'<= {TARGET_PEAK_MB:g} MB: {"MET" if target["memory"] else "NOT MET"} '
               f'({peak:.0f} MB)')
-    write_json(args.json, {'benchmark': 'identification_speed', 'quick': args.quick,
-                           'storage': args.storage, 'runs': runs, 'target': target})
-    return 0
+    return {'benchmark': 'identification_speed', 'quick': args.quick,
+            'storage': args.storage, 'runs': runs, 'target': target}
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_benchmark(__doc__, _measure, _options))

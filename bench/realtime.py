@@ -37,10 +37,10 @@ import random
 import sys
 import time
 
-from benchlib.report import format_ratio, parse_args, print_table, ratio, write_json
+from benchlib.report import format_ratio, print_table, ratio, run_benchmark
 from benchlib.ros import (
-    children_cpu_seconds, enter_bench_domain, interval_stats, missing_nodes, percentile,
-    round_trip, start_role, stop_process, TIMER_TOPIC,
+    children_cpu_seconds, enter_bench_domain, interval_stats, percentile,
+    round_trip, skipped, start_role, stop_process, TIMER_TOPIC,
 )
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
 import rclpy
@@ -65,10 +65,39 @@ SIZES = {
 }
 
 
-def _spin_for(executor, seconds):
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.01)
+class Bench:
+    """
+    What every run of this benchmark works with.
+
+    Parameters
+    ----------
+    env : mapping
+        Environment of the processes the runs start.
+    node : rclpy.node.Node
+        Node of this process for monitors, probes and inputs.
+    executor : rclpy.executors.Executor
+        Executor of ``node``.
+    sizes : dict
+        ``duration`` (recording window) and ``warmup`` [s].
+
+    """
+
+    def __init__(self, env, node, executor, sizes):
+        self.env, self.node, self.executor, self.sizes = env, node, executor, sizes
+
+    def spin_for(self, seconds):
+        """Spin this process's node for a while [s]."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def wait_for(self, condition, timeout, what):
+        """Spin until ``condition()`` holds; raise RuntimeError naming ``what`` after timeout."""
+        end = time.monotonic() + timeout
+        while not condition():
+            if time.monotonic() > end:
+                raise RuntimeError(f'timed out waiting for {what}')
+            self.executor.spin_once(timeout_sec=0.05)
 
 
 class Monitor:
@@ -106,18 +135,14 @@ class Monitor:
         """Return the number of matched publishers of the topic."""
         return self._subscription.get_publisher_count()
 
-    def record(self, executor, warmup, duration):
+    def record(self, bench):
         """
-        Record arrivals over a window after a warm-up.
+        Record the arrivals over the recording window of a benchmark.
 
         Parameters
         ----------
-        executor : rclpy.executors.Executor
-            Executor of the monitor's node.
-        warmup : float
-            Time spun before recording [s].
-        duration : float
-            Recording window [s].
+        bench : Bench
+            Spins the monitor's node for ``sizes['duration']``.
 
         Returns
         -------
@@ -125,37 +150,22 @@ class Monitor:
             Arrival times [s].
 
         """
-        _spin_for(executor, warmup)
         self.times, self.recording = [], True
-        _spin_for(executor, duration)
+        bench.spin_for(bench.sizes['duration'])
         self.recording = False
         return list(self.times)
 
 
-def _wait_for(executor, condition, timeout, what):
-    end = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > end:
-            raise RuntimeError(f'timed out waiting for {what}')
-        executor.spin_once(timeout_sec=0.05)
-
-
-def bare_timer(env, node, executor, rate, sizes):
+def bare_timer(bench, rate):
     """
     Run the baseline: a bare rclpy timer in its own process.
 
     Parameters
     ----------
-    env : mapping
-        Environment of the process.
-    node : rclpy.node.Node
-        Node of this process for the monitor.
-    executor : rclpy.executors.Executor
-        Its executor.
+    bench : Bench
+        The benchmark's environment, node and sizes.
     rate : float
         Timer rate [Hz].
-    sizes : dict
-        ``duration`` and ``warmup`` [s].
 
     Returns
     -------
@@ -165,25 +175,20 @@ def bare_timer(env, node, executor, rate, sizes):
         CPU cores it used over the window.
 
     """
-    monitor = Monitor(node, TIMER_TOPIC)
-    total = sizes['warmup'] + sizes['duration'] + 0.5
-    process = start_role(env, 'timer', '--rate', str(rate), '--duration', str(total),
+    monitor = Monitor(bench.node, TIMER_TOPIC)
+    total = bench.sizes['warmup'] + bench.sizes['duration'] + 0.5
+    process = start_role(bench.env, 'timer', '--rate', str(rate), '--duration', str(total),
                          '--executor', 'events')
-    marker = ['--role timer']
     try:
-        _wait_for(executor, lambda: monitor.publishers >= 1, 30.0, 'the bare timer')
-        _spin_for(executor, sizes['warmup'])
-        cpu_start, wall_start = children_cpu_seconds(marker), time.monotonic()
-        times = monitor.record(executor, 0.0, sizes['duration'])
-        cpu = children_cpu_seconds(marker).get(marker[0], math.nan) - cpu_start.get(
-            marker[0], math.nan)
-        cpu /= time.monotonic() - wall_start
+        times, cpu = _monitor_window(bench, monitor, {'timer': '--role timer'},
+                                     'the bare timer')
         output, _ = process.communicate(timeout=30.0)
     finally:
         stop_process(process)
         monitor.close()
     inside = json.loads([line for line in output.splitlines() if line.startswith('{')][-1])
-    return {'received': interval_stats(times, 1.0 / rate), 'inside': inside, 'cpu': cpu}
+    return {'received': interval_stats(times, 1.0 / rate), 'inside': inside,
+            'cpu': cpu['timer']}
 
 
 def _check_running(processes):
@@ -203,22 +208,16 @@ MINIMAL_GRAPH = ('plant_simulator', 'displacement_sensor', 'hybrid_controller')
 """Nodes of the minimal period run; this process gives the setpoint."""
 
 
-def period_run(env, node, executor, rate, sizes, full, one_process=False):
+def period_run(bench, rate, full, one_process=False):
     """
     Run the real-time graph and time the drive voltage as received.
 
     Parameters
     ----------
-    env : mapping
-        Environment of the node processes.
-    node : rclpy.node.Node
-        Node of this process for the monitor.
-    executor : rclpy.executors.Executor
-        Its executor.
+    bench : Bench
+        The benchmark's environment, node (the monitor's) and sizes.
     rate : float
         Sample rate of every node [Hz].
-    sizes : dict
-        ``duration`` and ``warmup`` [s].
     full : bool
         All five nodes; otherwise :data:`MINIMAL_GRAPH`, with a constant
         setpoint published once by this process (the controller then uses
@@ -243,6 +242,7 @@ def period_run(env, node, executor, rate, sizes, full, one_process=False):
                                              'initial_voltage': V_START}
     for name in ('plant_simulator', 'hybrid_controller'):
         parameters[name]['initial_voltage'] = V_START
+    node = bench.node
     monitor = Monitor(node, 'drive_voltage')
     setpoint = None
     if not full:
@@ -250,10 +250,10 @@ def period_run(env, node, executor, rate, sizes, full, one_process=False):
         setpoint = node.create_publisher(Float64, 'displacement_setpoint', LOOP_PUBLISHER_QOS)
         setpoint.publish(Float64(data=CALIBRATED_HYSTERESIS.k_v * PROBE_SETPOINT_V
                                  + CALIBRATED_HYSTERESIS.y0))
-    nodes = start_graph(env, parameters=parameters, nodes=names, one_process=one_process)
+    nodes = start_graph(bench.env, parameters=parameters, nodes=names, one_process=one_process)
     try:
-        times, cpu = _monitor_window(executor, monitor, sizes,
-                                     ['one_process'] if one_process else names)
+        times, cpu = _monitor_window(bench, monitor, _markers(
+            ['one_process'] if one_process else names), 'the hybrid controller')
         _check_running(nodes)
     finally:
         for process in nodes.values():
@@ -265,40 +265,39 @@ def period_run(env, node, executor, rate, sizes, full, one_process=False):
     return {'received': interval_stats(times, 1.0 / rate), 'cpu': cpu}
 
 
-def _monitor_window(executor, monitor, sizes, processes):
-    """Record the drive's arrivals over the window; return them and each process's cores."""
+def _markers(processes):
+    """Return the command-line marker of each node process, by name."""
     from hvi_ros.ros.graph_processes import node_marker
 
-    markers = [node_marker(name) for name in processes]
-    _wait_for(executor, lambda: monitor.publishers >= 1, 60.0, 'the hybrid controller')
-    _spin_for(executor, sizes['warmup'])
-    cpu_start, wall_start = children_cpu_seconds(markers), time.monotonic()
-    times = monitor.record(executor, 0.0, sizes['duration'])
-    cpu_end, wall = children_cpu_seconds(markers), time.monotonic() - wall_start
-    return times, {name: (cpu_end.get(marker, 0.0) - cpu_start.get(marker, 0.0)) / wall
-                   for name, marker in zip(processes, markers)}
+    return {name: node_marker(name) for name in processes}
+
+
+def _monitor_window(bench, monitor, markers, what):
+    """Record the monitored arrivals over the window; return them and each process's cores."""
+    bench.wait_for(lambda: monitor.publishers >= 1, 60.0, what)
+    bench.spin_for(bench.sizes['warmup'])
+    cpu_start, wall_start = children_cpu_seconds(markers.values()), time.monotonic()
+    times = monitor.record(bench)
+    cpu_end = children_cpu_seconds(markers.values())
+    wall = time.monotonic() - wall_start
+    return times, {name: (cpu_end.get(marker, math.nan) - cpu_start.get(marker, math.nan))
+                   / wall for name, marker in markers.items()}
 
 
 FEED_RATE_HZ = 1000.0
 """Rate of the measurements that feed the controller alone [Hz]."""
 
 
-def alone_run(env, node, executor, rate, sizes):
+def alone_run(bench, rate):
     """
     Run the controller alone, fed measurements by a publisher in another process.
 
     Parameters
     ----------
-    env : mapping
-        Environment of the processes.
-    node : rclpy.node.Node
-        Node of this process for the monitor and the setpoint.
-    executor : rclpy.executors.Executor
-        Its executor.
+    bench : Bench
+        The benchmark's environment, node (monitor and setpoint) and sizes.
     rate : float
         Sample rate of the controller [Hz].
-    sizes : dict
-        ``duration`` and ``warmup`` [s].
 
     Returns
     -------
@@ -309,17 +308,19 @@ def alone_run(env, node, executor, rate, sizes):
     from hvi_ros.ros.graph_processes import NodeProcess
     from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
 
+    node, sizes = bench.node, bench.sizes
     level = CALIBRATED_HYSTERESIS.k_v * PROBE_SETPOINT_V + CALIBRATED_HYSTERESIS.y0
     monitor = Monitor(node, 'drive_voltage')
     setpoint = node.create_publisher(Float64, 'displacement_setpoint', LOOP_PUBLISHER_QOS)
     setpoint.publish(Float64(data=level))
     total = 60.0 + sizes['warmup'] + sizes['duration']
-    feeder = start_role(env, 'timer', '--rate', str(FEED_RATE_HZ), '--duration', str(total),
-                        '--topic', 'measured_displacement', '--value', repr(level))
-    controller = NodeProcess('hybrid_controller', env, parameters={
+    feeder = start_role(bench.env, 'timer', '--rate', str(FEED_RATE_HZ), '--duration',
+                        str(total), '--topic', 'measured_displacement', '--value', repr(level))
+    controller = NodeProcess('hybrid_controller', bench.env, parameters={
         **_common(rate), 'initial_voltage': V_START})
     try:
-        times, cpu = _monitor_window(executor, monitor, sizes, ['hybrid_controller'])
+        times, cpu = _monitor_window(bench, monitor, _markers(['hybrid_controller']),
+                                     'the hybrid controller')
         _check_running({'hybrid_controller': controller})
     finally:
         controller.stop()
@@ -406,22 +407,16 @@ class Probe:
             executor.spin_once(timeout_sec=max(0.0, min(0.001, next_step - time.monotonic())))
 
 
-def latency_run(env, node, executor, rate, sizes):
+def latency_run(bench, rate):
     """
     Measure the latency from a measured displacement to the drive voltage.
 
     Parameters
     ----------
-    env : mapping
-        Environment of the node processes.
-    node : rclpy.node.Node
-        Node of this process for the probe.
-    executor : rclpy.executors.Executor
-        Its executor.
+    bench : Bench
+        The benchmark's environment, node (the probe's) and sizes.
     rate : float
         Sample rate of the nodes [Hz].
-    sizes : dict
-        ``duration`` and ``warmup`` [s].
 
     Returns
     -------
@@ -435,6 +430,7 @@ def latency_run(env, node, executor, rate, sizes):
     common = _common(rate)
     controller = {**common, 'mode': 'pi', 'p': 1.0, 'i': 0.0, 'initial_voltage': 0.0,
                   'sensor_timeout_s': 1.0}
+    env = bench.env
     processes = {
         'plant_simulator': NodeProcess('plant_simulator', env, parameters=dict(common)),
         'displacement_sensor': NodeProcess(
@@ -442,11 +438,11 @@ def latency_run(env, node, executor, rate, sizes):
             remaps=[('measured_displacement', 'measured_displacement_unused')]),
         'hybrid_controller': NodeProcess('hybrid_controller', env, parameters=controller),
     }
-    probe = Probe(node)
+    probe = Probe(bench.node)
     try:
-        _wait_for(executor, probe.connected, 60.0, 'the hybrid controller')
-        _spin_for(executor, sizes['warmup'])
-        probe.run(executor, sizes['duration'])
+        bench.wait_for(probe.connected, 60.0, 'the hybrid controller')
+        bench.spin_for(bench.sizes['warmup'])
+        probe.run(bench.executor, bench.sizes['duration'])
         _check_running(processes)
     finally:
         for process in processes.values():
@@ -567,33 +563,18 @@ def targets(results):
     return checked
 
 
-def main(argv=None):
-    """
-    Run the benchmark and print its tables.
+def _options(parser):
+    parser.add_argument('--rates', default='1000,5000',
+                        help='comma-separated sample rates [Hz] (default: 1000,5000)')
 
-    Parameters
-    ----------
-    argv : list of str, optional
-        Command-line arguments.
 
-    Returns
-    -------
-    int
-        Exit status.
-
-    """
+def _measure(args):
+    """Run the real-time graphs and their baselines; print the tables."""
     from hvi_ros.ros.executors import make_executor
 
-    def extra(parser):
-        parser.add_argument('--rates', default='1000,5000',
-                            help='comma-separated sample rates [Hz] (default: 1000,5000)')
-
-    args = parse_args(__doc__.strip().splitlines()[0], extra, argv)
-    missing = missing_nodes()
-    if missing:
-        print('realtime: skipped, hvi_ros lacks: ' + ', '.join(missing))
-        write_json(args.json, {'benchmark': 'realtime', 'skipped': missing})
-        return 0
+    skip = skipped('realtime')
+    if skip:
+        return skip
     rates = [float(rate) for rate in args.rates.split(',') if rate.strip()]
     sizes = SIZES[args.quick]
     env = enter_bench_domain()
@@ -601,18 +582,18 @@ def main(argv=None):
     node = Node('bench_realtime')
     executor = make_executor('events')
     executor.add_node(node)
+    bench = Bench(env, node, executor, sizes)
     results = {}
     try:
         rtt = round_trip(env, sizes['round_trips'])
         for rate in rates:
             results[rate] = {
-                'timer': bare_timer(env, node, executor, rate, sizes),
-                'minimal': period_run(env, node, executor, rate, sizes, full=False),
-                'minimal_one': period_run(env, node, executor, rate, sizes, full=False,
-                                          one_process=True),
-                'graph': period_run(env, node, executor, rate, sizes, full=True),
-                'alone': alone_run(env, node, executor, rate, sizes),
-                'latency': latency_run(env, node, executor, rate, sizes),
+                'timer': bare_timer(bench, rate),
+                'minimal': period_run(bench, rate, full=False),
+                'minimal_one': period_run(bench, rate, full=False, one_process=True),
+                'graph': period_run(bench, rate, full=True),
+                'alone': alone_run(bench, rate),
+                'latency': latency_run(bench, rate),
             }
     finally:
         executor.remove_node(node)
@@ -620,11 +601,10 @@ def main(argv=None):
         rclpy.try_shutdown()
     print_tables(results, rtt)
     checked = targets(results)
-    write_json(args.json, {'benchmark': 'realtime', 'quick': args.quick, 'round_trip': rtt,
-                           'rates': {str(rate): value for rate, value in results.items()},
-                           'targets': TARGETS, 'checked': checked})
-    return 0
+    return {'benchmark': 'realtime', 'quick': args.quick, 'round_trip': rtt,
+            'rates': {str(rate): value for rate, value in results.items()},
+            'targets': TARGETS, 'checked': checked}
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_benchmark(__doc__, _measure, _options))

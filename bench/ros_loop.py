@@ -34,8 +34,8 @@ import sys
 import tempfile
 import time
 
-from benchlib.report import format_count, format_ratio, parse_args, print_table, ratio, write_json
-from benchlib.ros import children_cpu_seconds, enter_bench_domain, missing_nodes, round_trip
+from benchlib.report import format_count, format_ratio, print_table, ratio, run_benchmark
+from benchlib.ros import children_cpu_seconds, enter_bench_domain, round_trip, skipped
 from hvi_ros.core.closed_loop import build_loop, run_closed_loop
 from hvi_ros.core.presets import (
     CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TEST,
@@ -306,33 +306,18 @@ def _rtt_row(name, stats):
             f'{stats["cpu_per_round_trip"] * 1e6:.0f} us']
 
 
-def main(argv=None):
-    """
-    Run the benchmark and print its tables.
+def _options(parser):
+    parser.add_argument(
+        '--profile-node', default=None, metavar='NODE',
+        help='node to run once more under the CPU-time profiler (default: '
+             'hybrid_controller, or none with --quick); "none" to skip')
 
-    Parameters
-    ----------
-    argv : list of str, optional
-        Command-line arguments.
 
-    Returns
-    -------
-    int
-        Exit status.
-
-    """
-    def extra(parser):
-        parser.add_argument(
-            '--profile-node', default=None, metavar='NODE',
-            help='node to run once more under the CPU-time profiler (default: '
-                 'hybrid_controller, or none with --quick); "none" to skip')
-
-    args = parse_args(__doc__.strip().splitlines()[0], extra, argv)
-    missing = missing_nodes()
-    if missing:
-        print('ros_loop: skipped, hvi_ros.nodes lacks: ' + ', '.join(missing))
-        write_json(args.json, {'benchmark': 'ros_loop', 'skipped': missing})
-        return 0
+def _measure(args):
+    """Run the lockstep layouts and the round trips; print the tables."""
+    skip = skipped('ros_loop')
+    if skip:
+        return skip
     sizes = SIZES[args.quick]
     env = enter_bench_domain()
     rclpy.init()
@@ -416,15 +401,14 @@ def main(argv=None):
           f'{"MET" if met else "NOT MET"} ({best["steps_per_second"]:.0f} steps/s over '
           f'{best["steps"]} steps = {achieved:.0%} of {bound:.0f}; one process: '
           f'{longest["one process, EventsExecutor"]["steps_per_second"]:.0f} steps/s)')
-    write_json(args.json, {
+    return {
         'benchmark': 'ros_loop', 'quick': args.quick, 'round_trip': {
             'before': before, 'after': after, 'single_threaded': single, 'median': rtt},
         'four_hop_steps_per_second': bound, 'runs': runs,
         'target': {'fraction_of_bound': TARGET_OF_BOUND, 'met': met, 'achieved': achieved},
         **results,
-    })
-    return 0
+    }
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run_benchmark(__doc__, _measure, _options))

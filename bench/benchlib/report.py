@@ -14,8 +14,8 @@ import platform
 import time
 
 __all__ = [
-    'best_time', 'format_count', 'format_ratio', 'format_seconds', 'machine',
-    'parse_args', 'print_table', 'ratio', 'write_json',
+    'best_time', 'cpu_time', 'format_count', 'format_ratio', 'format_seconds', 'machine',
+    'parse_args', 'print_table', 'ratio', 'run_benchmark', 'write_json',
 ]
 
 
@@ -46,6 +46,36 @@ def parse_args(description, add_arguments=None, argv=None):
     if add_arguments is not None:
         add_arguments(parser)
     return parser.parse_args(argv)
+
+
+def run_benchmark(docstring, measure, add_arguments=None, argv=None):
+    """
+    Run a benchmark script from the command line.
+
+    Parameters
+    ----------
+    docstring : str
+        The script's docstring; its first line is the text of ``--help``.
+    measure : callable
+        Called with the options (:func:`parse_args`); prints the tables and
+        returns the results, a JSON-ready dict, that ``--json`` writes
+        (None: nothing to write).
+    add_arguments : callable, optional
+        Adds the script's own options, as for :func:`parse_args`.
+    argv : list of str, optional
+        Arguments; defaults to ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit status, 0: a failed measurement raises.
+
+    """
+    args = parse_args(docstring.strip().splitlines()[0], add_arguments, argv)
+    results = measure(args)
+    if results is not None:
+        write_json(args.json, results)
+    return 0
 
 
 def best_time(function, repeats, setup=None, clock=time.perf_counter, budget=0.0,
@@ -136,67 +166,33 @@ def ratio(value, baseline):
     return float(value) / float(baseline)
 
 
-def format_count(value):
-    """
-    Format a rate or a count with three significant digits.
+class _Figure:
+    """A formatter of a figure that gives ``'-'`` when the figure is missing (None, NaN)."""
 
-    Parameters
-    ----------
-    value : float or None
-        The number.
+    def __init__(self, render):
+        self._render = render
 
-    Returns
-    -------
-    str
-        E.g. ``'1.23e+06'``, or ``'-'`` when missing.
-
-    """
-    if value is None or not math.isfinite(value):
-        return '-'
-    return f'{value:.3g}' if abs(value) < 1e4 else f'{value:.3e}'
+    def __call__(self, value):
+        if value is None or not math.isfinite(value):
+            return '-'
+        return self._render(float(value))
 
 
-def format_ratio(value):
-    """
-    Format a ratio to its baseline.
-
-    Parameters
-    ----------
-    value : float or None
-        The ratio.
-
-    Returns
-    -------
-    str
-        E.g. ``'12.3x'``, or ``'-'`` when missing.
-
-    """
-    if value is None or not math.isfinite(value):
-        return '-'
-    return f'{value:.3g}x'
-
-
-def format_seconds(value):
-    """
-    Format a duration in the unit that suits it.
-
-    Parameters
-    ----------
-    value : float or None
-        Duration [s].
-
-    Returns
-    -------
-    str
-        E.g. ``'12.3 us'``, or ``'-'`` when missing.
-
-    """
-    if value is None or not math.isfinite(value):
-        return '-'
+def _seconds(value):
     for scale, unit in ((1.0, 's'), (1e-3, 'ms'), (1e-6, 'us')):
         if abs(value) >= scale:
             return f'{value / scale:.3g} {unit}'
     return f'{value / 1e-9:.3g} ns'
+
+
+format_count = _Figure(lambda value: f'{value:.3g}' if abs(value) < 1e4 else f'{value:.3e}')
+"""Format a rate or a count with three significant digits: ``'1.23e+06'``."""
+
+format_ratio = _Figure(lambda value: f'{value:.3g}x')
+"""Format a ratio to its baseline: ``'12.3x'``."""
+
+format_seconds = _Figure(_seconds)
+"""Format a duration [s] in the unit that suits it: ``'12.3 us'``."""
 
 
 def print_table(title, headers, rows):

@@ -40,7 +40,7 @@ from std_msgs.msg import Float64
 __all__ = [
     'DEFAULT_DOMAIN_ID', 'DOMAIN_VARIABLE', 'PING_TOPIC', 'PONG_TOPIC', 'TIMER_TOPIC',
     'bench_environment', 'children_cpu_seconds', 'enter_bench_domain', 'interval_stats',
-    'missing_nodes', 'percentile', 'round_trip', 'start_role', 'stop_process',
+    'missing_nodes', 'percentile', 'round_trip', 'skipped', 'start_role', 'stop_process',
 ]
 
 DOMAIN_VARIABLE = 'HVI_BENCH_DOMAIN_ID'
@@ -76,6 +76,29 @@ def missing_nodes():
         if not found:
             missing.append(name)
     return missing
+
+
+def skipped(benchmark):
+    """
+    Tell why a ROS benchmark cannot run here, if it cannot.
+
+    Parameters
+    ----------
+    benchmark : str
+        Name of the benchmark, printed and recorded.
+
+    Returns
+    -------
+    dict or None
+        The results of a skipped run, after printing why (node modules that
+        :func:`missing_nodes` finds missing); None when it can run.
+
+    """
+    missing = missing_nodes()
+    if not missing:
+        return None
+    print(f'{benchmark}: skipped, hvi_ros lacks: ' + ', '.join(missing))
+    return {'benchmark': benchmark, 'skipped': missing}
 
 
 def bench_environment():
