@@ -44,15 +44,16 @@ Time stamps are receive times of the node clock:
 
 Start of a lockstep run. The loop's topics are transient local, so a
 sample published before the recorder matched its publisher is still
-delivered, but only the last 100. A lockstep plant waits for its own
-``displacement`` subscribers only; with ``subscribe_last:=displacement``
-the recorder subscribes that topic only once every other recorded topic
-has a publisher, so the plant starts when the recorder hears the whole
-loop and every sample from 0 on is recorded.
+delivered, but only the last 10 000 (the publishers' lockstep history). A
+lockstep plant waits for its own ``displacement`` subscribers only; with
+``subscribe_last:=displacement`` the recorder subscribes that topic only
+once every other recorded topic has a publisher, so the plant starts when
+the recorder hears the whole loop and every sample from 0 on is recorded.
 
-Lost messages. The loop's publishers keep the last 100 messages for a
-reliable reader that falls behind; a recorder process starved of CPU for
-longer than that (a loaded machine) misses messages even so. DDS reports
+Lost messages. The loop's publishers keep the last 100 messages (10 000 in
+lockstep) for a reliable reader that falls behind; a recorder process
+starved of CPU for longer than that (a loaded machine) misses messages even
+so. DDS reports
 them: the node logs the first loss of each topic and the counts at the
 end, so a bag with a gap says so (the events run in the callback group of
 :class:`hvi_ros.ros.qos_events.QosReportingNode`, which the executor does
