@@ -33,10 +33,13 @@ the ROS domain is ``HVI_BENCH_DOMAIN_ID`` (see ``benchlib.ros``).
 
 import json
 import math
+import os
 import random
 import sys
+import tempfile
 import time
 
+from benchlib.cpu_profile import CPU_PROFILE, profile_split
 from benchlib.report import format_ratio, print_table, ratio, run_benchmark
 from benchlib.ros import (
     children_cpu_seconds, enter_bench_domain, interval_stats, percentile,
@@ -60,7 +63,7 @@ PROBE_SETPOINT_V, PROBE_LEVELS_V, PROBE_THRESHOLD_V = 60.0, (10.0, 50.0), 30.0
 PROBE_GAP_S = (0.02, 0.03)
 
 SIZES = {
-    False: {'duration': 10.0, 'warmup': 1.0, 'round_trips': 2000},
+    False: {'duration': 5.0, 'warmup': 1.0, 'round_trips': 2000},
     True: {'duration': 3.0, 'warmup': 0.5, 'round_trips': 500},
 }
 
@@ -117,6 +120,7 @@ class Monitor:
         from hvi_ros.ros.qos import subscription_qos
 
         self.times = []
+        self.count = 0
         self.recording = False
         self._node = node
         self._subscription = node.create_subscription(Float64, topic, self._on_message,
@@ -127,6 +131,7 @@ class Monitor:
         self._node.destroy_subscription(self._subscription)
 
     def _on_message(self, msg):
+        self.count += 1
         if self.recording:
             self.times.append(time.perf_counter())
 
@@ -208,7 +213,7 @@ MINIMAL_GRAPH = ('plant_simulator', 'displacement_sensor', 'hybrid_controller')
 """Nodes of the minimal period run; this process gives the setpoint."""
 
 
-def period_run(bench, rate, full, one_process=False):
+def period_run(bench, rate, full, one_process=False, profiled=None):
     """
     Run the real-time graph and time the drive voltage as received.
 
@@ -224,15 +229,20 @@ def period_run(bench, rate, full, one_process=False):
         the linear voltage in place of the missing feedforward).
     one_process : bool, optional
         Whether the nodes share one process.
+    profiled : str, optional
+        A node (not in one process) to run under the CPU-time profiler
+        (``benchlib/cpu_profile.py``) for its whole life.
 
     Returns
     -------
     dict
         ``received``: :func:`interval_stats` of the arrivals; ``cpu``: CPU
-        cores used by each node process over the window.
+        cores used by each node process over the window; with ``profiled``,
+        ``profile``: :func:`benchlib.cpu_profile.profile_split` per drive
+        voltage received, and ``profiled``.
 
     """
-    from hvi_ros.ros.graph_processes import GRAPH_NODES, start_graph
+    from hvi_ros.ros.graph_processes import GRAPH_NODES, NodeProcess, start_graph
     from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
 
     names = GRAPH_NODES if full else MINIMAL_GRAPH
@@ -250,11 +260,19 @@ def period_run(bench, rate, full, one_process=False):
         setpoint = node.create_publisher(Float64, 'displacement_setpoint', LOOP_PUBLISHER_QOS)
         setpoint.publish(Float64(data=CALIBRATED_HYSTERESIS.k_v * PROBE_SETPOINT_V
                                  + CALIBRATED_HYSTERESIS.y0))
-    nodes = start_graph(bench.env, parameters=parameters, nodes=names, one_process=one_process)
+    folder = tempfile.TemporaryDirectory()
+    profile_path = os.path.join(folder.name, 'node.prof')
+    nodes = start_graph(bench.env, parameters=parameters, one_process=one_process,
+                        nodes=[name for name in names if name != profiled])
+    if profiled is not None:
+        # SIGINT ends the node cleanly, so the profiler writes its output.
+        nodes[profiled] = NodeProcess(profiled, bench.env, parameters=parameters[profiled],
+                                      python_options=(CPU_PROFILE, profile_path))
     try:
         times, cpu = _monitor_window(bench, monitor, _markers(
             ['one_process'] if one_process else names), 'the hybrid controller')
         _check_running(nodes)
+        count = monitor.count
     finally:
         for process in nodes.values():
             process.stop()
@@ -262,7 +280,11 @@ def period_run(bench, rate, full, one_process=False):
         monitor.close()
         if setpoint is not None:
             node.destroy_publisher(setpoint)
-    return {'received': interval_stats(times, 1.0 / rate), 'cpu': cpu}
+    result = {'received': interval_stats(times, 1.0 / rate), 'cpu': cpu}
+    if profiled is not None:
+        result.update(profiled=profiled, profile=profile_split(profile_path, profiled, count))
+    folder.cleanup()
+    return result
 
 
 def _markers(processes):
@@ -563,9 +585,26 @@ def targets(results):
     return checked
 
 
+def _print_profile(run, rate):
+    parts = run['profile']
+    busy = sum(parts.values())
+    print_table(f'Profile of {run["profiled"]} at {rate:g} Hz (controller with plant and sensor, '
+                '3 processes), CPU time of the thread that runs the callbacks, per drive voltage '
+                f'received ({run["received"]["rate"]:.0f} Hz with the profiler)',
+                ['part', 'CPU time per sample', 'cores at the rate', 'share'],
+                [[name, f'{seconds * 1e6:.0f} us', f'{seconds * rate:.3f}',
+                  format_ratio(ratio(seconds, busy))] for name, seconds in parts.items()]
+                + [['total', f'{busy * 1e6:.0f} us', f'{busy * rate:.3f}', '1x']])
+
+
 def _options(parser):
     parser.add_argument('--rates', default='1000,5000',
                         help='comma-separated sample rates [Hz] (default: 1000,5000)')
+    parser.add_argument('--profile-node', default=None, metavar='NODE',
+                        choices=(*MINIMAL_GRAPH, 'none'),
+                        help='node of the 1 kHz graph to run once more under the CPU-time '
+                             'profiler (default: hybrid_controller, or none with --quick); '
+                             '"none" to skip')
 
 
 def _measure(args):
@@ -583,7 +622,7 @@ def _measure(args):
     executor = make_executor('events')
     executor.add_node(node)
     bench = Bench(env, node, executor, sizes)
-    results = {}
+    results, profile_run = {}, None
     try:
         rtt = round_trip(env, sizes['round_trips'])
         for rate in rates:
@@ -595,15 +634,20 @@ def _measure(args):
                 'alone': alone_run(bench, rate),
                 'latency': latency_run(bench, rate),
             }
+        profiled = args.profile_node or (None if args.quick else 'hybrid_controller')
+        if profiled not in (None, 'none') and TARGETS['rate_hz'] in results:
+            profile_run = period_run(bench, TARGETS['rate_hz'], full=False, profiled=profiled)
     finally:
         executor.remove_node(node)
         node.destroy_node()
         rclpy.try_shutdown()
     print_tables(results, rtt)
+    if profile_run is not None:
+        _print_profile(profile_run, TARGETS['rate_hz'])
     checked = targets(results)
     return {'benchmark': 'realtime', 'quick': args.quick, 'round_trip': rtt,
             'rates': {str(rate): value for rate, value in results.items()},
-            'targets': TARGETS, 'checked': checked}
+            'targets': TARGETS, 'checked': checked, 'profile': profile_run}
 
 
 if __name__ == '__main__':

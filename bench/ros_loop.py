@@ -28,12 +28,12 @@ Run ``python bench/ros_loop.py [--quick] [--json PATH]``; the ROS domain is
 
 import math
 import os
-import pstats
 import re
 import sys
 import tempfile
 import time
 
+from benchlib.cpu_profile import CPU_PROFILE, profile_split
 from benchlib.report import format_count, format_ratio, print_table, ratio, run_benchmark
 from benchlib.ros import children_cpu_seconds, enter_bench_domain, round_trip, skipped
 from hvi_ros.core.closed_loop import build_loop, run_closed_loop
@@ -48,17 +48,20 @@ TARGET_OF_BOUND = 0.5
 """Target: five processes reach at least this fraction of 1 / (2 RTT), RTT the median
 EventsExecutor round trip."""
 
-LAYOUTS = {'five processes, EventsExecutor': ('events', False),
-           'five processes, single-threaded': ('single_threaded', False),
-           'one process, EventsExecutor': ('events', True)}
-"""Layouts of the graph: (executor, one process)."""
+LAYOUTS = {'five processes, EventsExecutor': ('events', False, True),
+           'five processes, single-threaded': ('single_threaded', False, True),
+           'five processes, EventsExecutor, follow_clock false': ('events', False, False),
+           'one process, EventsExecutor': ('events', True, True)}
+"""Layouts of the graph: (executor, one process, ``follow_clock`` of the nodes that have it:
+false spares them the ``/clock`` time-source callback of every step)."""
+
+_FOLLOWERS = ('displacement_sensor', 'reference_generator', 'feedforward_compensator',
+              'hybrid_controller')
 
 V_START = 15.0
 SAMPLE_RATE_HZ = 10000.0
 _STARTED = 'lockstep start'
 _FINISHED = re.compile(r'finished (\d+) samples in ([0-9.]+) s')
-_CPU_PROFILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'benchlib',
-                            'cpu_profile.py')
 
 SIZES = {
     False: {'lengths': (2000, 10000), 'recorded': 5000, 'profiled': 5000, 'round_trips': 3000},
@@ -66,7 +69,7 @@ SIZES = {
 }
 
 
-def graph_parameters(steps, extra_subscribers):
+def graph_parameters(steps, extra_subscribers, follow_clock=True):
     """
     Return the node parameters of a lockstep run of the paper's test.
 
@@ -77,6 +80,8 @@ def graph_parameters(steps, extra_subscribers):
     extra_subscribers : int
         Subscribers of ``displacement`` besides the sensor, that the plant
         waits for before sample 0.
+    follow_clock : bool, optional
+        ``follow_clock`` of every node that has it; true is their default.
 
     Returns
     -------
@@ -85,7 +90,7 @@ def graph_parameters(steps, extra_subscribers):
 
     """
     common = {'time_mode': 'lockstep', 'sample_rate_hz': SAMPLE_RATE_HZ}
-    return {
+    parameters = {
         'plant_simulator': {**common, 'steps': steps, 'initial_voltage': V_START,
                             'expected_displacement_subscribers': 1 + extra_subscribers},
         'displacement_sensor': dict(common),
@@ -93,6 +98,10 @@ def graph_parameters(steps, extra_subscribers):
         'feedforward_compensator': {'time_mode': 'lockstep', 'initial_voltage': V_START},
         'hybrid_controller': {**common, 'initial_voltage': V_START},
     }
+    if not follow_clock:
+        for name in _FOLLOWERS:
+            parameters[name]['follow_clock'] = False
+    return parameters
 
 
 def offline_output(steps):
@@ -123,58 +132,8 @@ def offline_output(steps):
     return run_closed_loop(loop, y_d, 1.0 / SAMPLE_RATE_HZ).y_a
 
 
-def profile_split(path, node, steps):
-    """
-    Split one node's CPU time per step into what the executor and the node do.
-
-    Parameters
-    ----------
-    path : str
-        Profile of the node, taken with ``benchlib/cpu_profile.py`` (the CPU
-        time of the thread that runs the callbacks).
-    node : str
-        Module name of the node.
-    steps : int
-        Steps of the run.
-
-    Returns
-    -------
-    dict
-        CPU seconds per step by part: the executor's own work (C++: waking,
-        taking and deserialising messages, dispatching), ``publish``, the
-        ROS clock reads, the node's callbacks without those, the ``/clock``
-        time source callbacks.
-
-    """
-    stats = pstats.Stats(path).stats
-
-    def total(match, column):
-        return sum(value[column] for key, value in stats.items() if match(*key))
-
-    own, cumulative = 2, 3
-    spin = total(lambda f, line, name: 'spin_until_future_complete' in name, cumulative)
-    executor = total(lambda f, line, name: 'spin_until_future_complete' in name, own)
-    publish = total(lambda f, line, name: name.endswith('_rclpy_pybind11.publish>'), own)
-    clock = total(lambda f, line, name: f.endswith('time_source.py')
-                  and name == 'clock_callback', cumulative)
-    now = total(lambda f, line, name: f.endswith(os.path.join('rclpy', 'clock.py'))
-                and name == 'now', cumulative)
-    callbacks = total(lambda f, line, name: f.endswith(f'{node}.py')
-                      and name.startswith('_on_'), cumulative)
-    parts = {
-        'executor (C++: wake, take, deserialise, dispatch)': executor,
-        'publish': publish,
-        'node callbacks, without publish': callbacks - publish,
-        '/clock time source callbacks': clock,
-        'ROS clock reads (get_clock().now())': now,
-        'rest of the spin (Python around the callbacks)':
-            spin - executor - callbacks - clock,
-    }
-    return {name: seconds / steps for name, seconds in parts.items()}
-
-
 def run_lockstep(env, steps, record, timeout, profile=None, executor_name=None,
-                 one_process=False):
+                 one_process=False, follow_clock=True):
     """
     Run the lockstep graph once and return the plant's throughput.
 
@@ -196,6 +155,8 @@ def run_lockstep(env, steps, record, timeout, profile=None, executor_name=None,
     one_process : bool, optional
         Whether the five nodes share one process (then ``profile`` is not
         possible).
+    follow_clock : bool, optional
+        As for :func:`graph_parameters`.
 
     Returns
     -------
@@ -226,7 +187,7 @@ def run_lockstep(env, steps, record, timeout, profile=None, executor_name=None,
         values = recorder.record('displacement')
         executor = make_executor('events')
         executor.add_node(recorder)
-    parameters = graph_parameters(steps, 1 if record else 0)
+    parameters = graph_parameters(steps, 1 if record else 0, follow_clock)
     folder = tempfile.TemporaryDirectory()
     profile_path = os.path.join(folder.name, 'node.prof')
     nodes = start_graph(env, parameters=parameters,
@@ -235,7 +196,7 @@ def run_lockstep(env, steps, record, timeout, profile=None, executor_name=None,
     if profile is not None:
         # SIGINT ends the node cleanly, so the profiler writes its output.
         nodes[profile] = NodeProcess(profile, env, parameters=parameters[profile],
-                                     python_options=(_CPU_PROFILE, profile_path),
+                                     python_options=(CPU_PROFILE, profile_path),
                                      executor=executor_name)
     try:
         deadline = time.monotonic() + timeout
@@ -326,10 +287,10 @@ def _measure(args):
         single = round_trip(env, sizes['round_trips'], executor='single_threaded')
         runs = []
         for steps in sizes['lengths']:
-            for layout, (executor_name, one_process) in LAYOUTS.items():
+            for layout, (executor_name, one_process, follow_clock) in LAYOUTS.items():
                 runs.append({'layout': layout, 'record': False, **run_lockstep(
                     env, steps, False, 60.0 + steps / 50.0, executor_name=executor_name,
-                    one_process=one_process)})
+                    one_process=one_process, follow_clock=follow_clock)})
         steps = sizes['recorded']
         runs.append({'layout': next(iter(LAYOUTS)), 'record': True,
                      **run_lockstep(env, steps, True, 60.0 + steps / 50.0)})
