@@ -2,30 +2,49 @@
 Wall time of ``make demo``: the experiment through the ROS graph, start to end.
 
 ``hvi-experiment`` (what ``make demo`` runs) is timed as a whole, from the
-start of its process to its exit, output into a temporary folder: with the
-five nodes of each run in one process (the default) and with one process
-per node (``--processes``). With ``--compare DIR`` the experiment of
-another checkout of the package (for instance an earlier commit, ``git
-worktree add DIR <commit>``) is timed in the same run, as that checkout
-runs it, so the two can be set side by side. The runs take turns; each is
-repeated (twice, once with ``--quick``) and the best is kept: the first run
-of a checkout may compile numba's cache.
+start of its process to its exit, output into a temporary folder, with the
+five nodes of each run in one process (its default; ``--processes`` adds a
+run with one process per node). Once more with ``--realtime`` (the paper's
+test again with every node in real time, :mod:`hvi_ros.experiment.realtime`):
+its hybrid row's maximum error (eq. 22, true output) against the lockstep
+row of the same run, with the rate it used and the rates the plant and the
+controller achieved.
 
-Run ``python bench/demo_time.py [--quick] [--compare DIR] [--json PATH]``;
-the ROS domain is ``HVI_BENCH_DOMAIN_ID`` (see ``benchlib.ros``).
+Baseline, in the same run: the experiment of the package as it was before
+the work on real time (commit :data:`BASELINE_REV`, checked out by ``git
+worktree`` into a temporary folder; ``--compare-rev REV`` another commit,
+``none`` or ``--quick`` none), or of another checkout (``--compare DIR``),
+timed as that checkout runs it. Each checkout first runs its experiment
+with ``--offline``, untimed, which fills numba's cache of its kernels (a
+fresh checkout compiles them); then every run is timed once. A run that
+fails (on a loaded machine a process can be starved long enough for a
+recording to miss samples) is tried once more, and its failure is printed.
+
+Run ``python bench/demo_time.py [--quick] [--processes] [--compare DIR |
+--compare-rev REV] [--json PATH]``; the ROS domain is
+``HVI_BENCH_DOMAIN_ID`` (see ``benchlib.ros``).
 """
 
+import contextlib
+import json
 import os
 import subprocess
 import sys
 import tempfile
 import time
 
-from benchlib.report import format_ratio, print_table, ratio, run_benchmark
+from benchlib.report import format_ratio, format_seconds, print_table, ratio, run_benchmark
 from benchlib.ros import bench_environment
 
-REPEATS = {False: 2, True: 1}
+BASELINE_REV = '9a7a348'
+"""The last commit before the executor, one-process and footprint work: its ``make demo``
+is the one the target is a third of."""
+
 _TIMEOUT_S = 1800.0
+REALTIME_ROW = 'hybrid'
+"""Row of the real-time experiment held against the lockstep one: inverse and PI."""
+REALTIME_TARGET = 3.0
+"""Target: the real-time row's maximum error at most this many times the lockstep row's."""
 
 
 def _command(checkout):
@@ -37,7 +56,7 @@ def _command(checkout):
 
 def time_demo(command, env):
     """
-    Run one experiment and return its wall time.
+    Run one experiment and return its wall time and its tables.
 
     Parameters
     ----------
@@ -48,8 +67,11 @@ def time_demo(command, env):
 
     Returns
     -------
-    float
+    seconds : float
         Wall time from the start of the process to its exit [s].
+    tables : dict
+        The JSON tables it wrote (``table1``, and ``table1_realtime`` with
+        ``--realtime``), by name.
 
     Raises
     ------
@@ -62,15 +84,94 @@ def time_demo(command, env):
         result = subprocess.run([*command, '--output', folder, '--quiet'], env=dict(env),
                                 capture_output=True, text=True, timeout=_TIMEOUT_S)
         elapsed = time.monotonic() - started
-    if result.returncode != 0:
-        raise RuntimeError(f'{" ".join(command)} failed ({result.returncode}):\n'
-                           f'{result.stderr[-3000:]}')
-    return elapsed
+        if result.returncode != 0:
+            raise RuntimeError(f'{" ".join(command)} failed ({result.returncode}):\n'
+                               f'{result.stderr[-3000:]}')
+        tables = {}
+        for name in ('table1', 'table1_realtime'):
+            path = os.path.join(folder, f'{name}.json')
+            if os.path.exists(path):
+                with open(path, encoding='utf-8') as table:
+                    tables[name] = json.load(table)
+    return elapsed, tables
+
+
+def realtime_row(tables):
+    """
+    Set the real-time experiment's row beside the lockstep one of the same run.
+
+    Parameters
+    ----------
+    tables : dict
+        From :func:`time_demo` of a ``--realtime`` run.
+
+    Returns
+    -------
+    dict
+        ``rate_hz`` and ``frequency_hz`` of the real-time runs, the
+        ``lockstep`` and ``realtime`` maximum errors of :data:`REALTIME_ROW`
+        (true output, eq. 22) [m], their ``ratio``, ``met`` and the achieved
+        ``plant_rate_hz`` and ``drive_rate_hz``.
+
+    """
+    def row(name):
+        return next(row for row in tables[name]['rows'] if row['control'] == REALTIME_ROW)
+
+    lockstep, realtime = row('table1'), row('table1_realtime')
+    errors = (lockstep['true']['max_error_m'], realtime['true']['max_error_m'])
+    fraction = ratio(errors[1], errors[0])
+    return {'rate_hz': tables['table1_realtime']['rate_hz'],
+            'frequency_hz': tables['table1_realtime']['frequency_hz'],
+            'lockstep': errors[0], 'realtime': errors[1], 'ratio': fraction,
+            'met': fraction <= REALTIME_TARGET, 'plant_rate_hz': realtime['plant_rate_hz'],
+            'drive_rate_hz': realtime['drive_rate_hz']}
+
+
+@contextlib.contextmanager
+def baseline_checkout(args, here):
+    """
+    Yield the folder of the baseline checkout, or None when there is none.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``compare`` (a folder) or ``compare_rev`` (a commit to check out for
+        the run; ``'none'`` for none) and ``quick`` (no default baseline).
+    here : str
+        This checkout, whose git history holds the commit.
+
+    Yields
+    ------
+    str or None
+        The checkout to compare with.
+
+    """
+    if args.compare is not None:
+        yield os.path.abspath(args.compare)
+        return
+    rev = args.compare_rev or (None if args.quick else BASELINE_REV)
+    if rev in (None, 'none'):
+        yield None
+        return
+    with tempfile.TemporaryDirectory() as folder:
+        checkout = os.path.join(folder, rev)
+        subprocess.run(['git', '-C', here, 'worktree', 'add', '--quiet', '--detach', checkout,
+                        rev], check=True)
+        try:
+            yield checkout
+        finally:
+            subprocess.run(['git', '-C', here, 'worktree', 'remove', '--force', checkout],
+                           check=False)
 
 
 def _options(parser):
     parser.add_argument('--compare', metavar='DIR', default=None,
                         help='another checkout of hvi_ros to time in the same run')
+    parser.add_argument('--compare-rev', metavar='REV', default=None,
+                        help=f'commit to check out and time in the same run (default '
+                             f'{BASELINE_REV}, none with --quick; "none" for none)')
+    parser.add_argument('--processes', action='store_true',
+                        help='also time the experiment with one process per node')
 
 
 def _measure(args):
@@ -78,31 +179,67 @@ def _measure(args):
     env = bench_environment()
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     runs = {'this checkout': (_command(here), env),
-            'this checkout, --processes': ([*_command(here), '--processes'], env)}
-    if args.compare is not None:
-        checkout = os.path.abspath(args.compare)
-        other = dict(env, PYTHONPATH=os.pathsep.join(
-            [checkout] + [path for path in env.get('PYTHONPATH', '').split(os.pathsep)
-                          if path]))
-        runs[f'{checkout}'] = (_command(checkout), other)
+            'this checkout, --realtime': ([*_command(here), '--realtime'], env)}
+    if args.processes:
+        runs['this checkout, --processes'] = ([*_command(here), '--processes'], env)
     times = {name: [] for name in runs}
-    for _ in range(REPEATS[args.quick]):
+    tables = {}
+    with baseline_checkout(args, here) as checkout:
+        baseline = None
+        if checkout is not None:
+            baseline = (f'commit {args.compare_rev or BASELINE_REV}' if args.compare is None
+                        else checkout)
+            other = dict(env, PYTHONPATH=os.pathsep.join(
+                [checkout] + [path for path in env.get('PYTHONPATH', '').split(os.pathsep)
+                              if path]))
+            runs[baseline], times[baseline] = (_command(checkout), other), []
+        failures = {name: [] for name in runs}
+        for name in ('this checkout', baseline):
+            if name is not None:
+                time_demo([*runs[name][0], '--offline'], runs[name][1])
         for name, (command, run_env) in runs.items():
-            times[name].append(time_demo(command, run_env))
-    best = {name: min(values) for name, values in times.items()}
-    reference = best[f'{os.path.abspath(args.compare)}'] if args.compare else None
-    print_table('Wall time of the experiment through the ROS graph (make demo), best of '
-                f'{REPEATS[args.quick]} runs',
-                ['experiment', 'wall time', 'runs', 'vs --compare'],
-                [[name, f'{seconds:.1f} s', ', '.join(f'{value:.1f} s' for value in times[name]),
-                  format_ratio(ratio(seconds, reference)) if reference else '-']
-                 for name, seconds in best.items()])
+            # A failed run (a process starved on a loaded machine) is tried once more,
+            # and reported.
+            for _ in range(2):
+                try:
+                    seconds, tables[name] = time_demo(command, run_env)
+                except RuntimeError as error:
+                    failures[name].append(str(error).strip().splitlines()[-1])
+                    continue
+                times[name].append(seconds)
+                break
+    best = {name: values[0] if values else None for name, values in times.items()}
+    reference = best[baseline] if baseline else None
+    print_table('Wall time of the experiment through the ROS graph (make demo: "this '
+                'checkout"; numba caches filled by an --offline run before)',
+                ['experiment', 'wall time', 'vs baseline', 'failed runs'],
+                [[name, format_seconds(seconds), format_ratio(ratio(seconds, reference)),
+                  len(failures[name])] for name, seconds in best.items()])
+    for name, errors in failures.items():
+        for error in errors:
+            print(f'failed: {name}: {error}')
     if reference is not None:
         fraction = ratio(best['this checkout'], reference)
-        print("Target: make demo within a third of the compared checkout's wall time: "
+        print(f'Target: make demo within a third of the wall time of {baseline}: '
               + ('MET' if fraction <= 1.0 / 3.0 else 'NOT MET') + f' ({fraction:.2f})')
+    if 'this checkout, --realtime' not in tables:
+        return {'benchmark': 'demo_time', 'quick': args.quick, 'times': times, 'best': best,
+                'baseline': baseline, 'failures': failures}
+    realtime = realtime_row(tables['this checkout, --realtime'])
+    print_table(f'The experiment in real time (every node at {realtime["rate_hz"]:g} Hz, drive '
+                f'at {realtime["frequency_hz"]:g} Hz) against lockstep, same run, row '
+                f'{REALTIME_ROW!r}',
+                ['time mode', 'max error, true output (eq. 22)', 'vs lockstep',
+                 'plant rate achieved', 'controller rate achieved'],
+                [['lockstep', f'{realtime["lockstep"] * 1e6:.4f} um', '1x', '-', '-'],
+                 [f'real time, {realtime["rate_hz"]:g} Hz', f'{realtime["realtime"] * 1e6:.4f} um',
+                  format_ratio(realtime['ratio']), f'{realtime["plant_rate_hz"]:.0f} Hz',
+                  f'{realtime["drive_rate_hz"]:.0f} Hz']])
+    print(f'Target: real-time hybrid row within {REALTIME_TARGET:g}x of the max error of the '
+          f'lockstep row: {"MET" if realtime["met"] else "NOT MET"} ({realtime["ratio"]:.2f}x at '
+          f'{realtime["rate_hz"]:g} Hz)')
     return {'benchmark': 'demo_time', 'quick': args.quick, 'times': times,
-            'best': best, 'compare': args.compare}
+            'best': best, 'baseline': baseline, 'failures': failures, 'realtime': realtime}
 
 
 if __name__ == '__main__':
