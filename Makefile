@@ -2,7 +2,7 @@
 #
 #   make demo    run the closed-loop experiment, writing into results/
 #   make test    run the test suite
-#   make bench   run every bench/*.py script in order
+#   make bench   run every bench/*.py script in order (BENCH_ARGS=--quick: short)
 #   make lint    ament_flake8 and ament_pep257, as ROS CI runs them
 #   make clean   remove generated files (keeps .venv); distclean removes it too
 #
@@ -25,6 +25,7 @@ STAMP := $(VENV)/.installed-$(ENV_HASH)
 
 PYTEST_ARGS ?= -q
 DEMO_ARGS ?=
+BENCH_ARGS ?=
 # Output folders that lint skips and clean removes (results/: demo and bench).
 GENERATED := build install log results
 
@@ -50,12 +51,16 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(VENV_PYTHON) -m pytest $(PYTEST_ARGS) test
 
+# BENCH_ARGS go to every script: `make bench BENCH_ARGS=--quick` for a short run.
 bench: $(STAMP)
 	@shopt -s nullglob; scripts=(bench/*.py); \
 	if (( $${#scripts[@]} == 0 )); then echo 'no bench/*.py scripts'; exit 0; fi; \
+	started=$$SECONDS; \
 	for script in "$${scripts[@]}"; do \
-	    echo "== $$script"; $(VENV_PYTHON) "$$script"; \
-	done
+	    echo "== $$script"; begun=$$SECONDS; $(VENV_PYTHON) "$$script" $(BENCH_ARGS); \
+	    echo "== $$script took $$((SECONDS - begun)) s"; \
+	done; \
+	echo "== make bench took $$((SECONDS - started)) s"
 
 # Both linters check every Python file of the checkout, as test_flake8 and
 # test_pep257 do; both run even when the first one fails.
