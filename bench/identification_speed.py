@@ -71,7 +71,7 @@ FLOAT64 = 'std_msgs/msg/Float64'
 METHODS = ('paper', 'nls')
 
 SIZES = {
-    False: {'durations': (10.0, 30.0, 60.0, MEMORY_BAG_S), 'repeats': 2, 'process_repeats': 3},
+    False: {'durations': (10.0, 60.0, MEMORY_BAG_S), 'repeats': 1, 'process_repeats': 2},
     True: {'durations': (2.0, 5.0), 'repeats': 1, 'process_repeats': 1},
 }
 
