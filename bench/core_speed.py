@@ -55,7 +55,7 @@ V_START = 15.0
 MAX_DV_INDEX = 6
 RTOLS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
 
-BUDGET = {False: 0.5, True: 0.1}
+BUDGET = {False: 0.3, True: 0.1}
 """Least CPU time spent on each timed figure [s], by ``--quick``."""
 
 SIZES = {

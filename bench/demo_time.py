@@ -14,14 +14,16 @@ Baseline, in the same run: the experiment of the package as it was before
 the work on real time (commit :data:`BASELINE_REV`, checked out by ``git
 worktree`` into a temporary folder; ``--compare-rev REV`` another commit,
 ``none`` or ``--quick`` none), or of another checkout (``--compare DIR``),
-timed as that checkout runs it. Each checkout first runs its experiment
-with ``--offline``, untimed, which fills numba's cache of its kernels (a
-fresh checkout compiles them); then every run is timed once. A run that
-fails (on a loaded machine a process can be starved long enough for a
-recording to miss samples) is tried once more, and its failure is printed.
+timed as that checkout runs it. The ``make demo`` runs of the two
+checkouts take turns, twice (once with ``--quick``), and the best of each
+is kept: a change of the machine's load during the run weighs on both, and
+the first run of a fresh checkout, which compiles numba's cache of its
+kernels, is not the one kept. The other runs are timed once. A run that fails (on a loaded
+machine a process can be starved long enough for a recording to miss
+samples) is tried once more, and its failure is printed.
 
-Run ``python bench/demo_time.py [--quick] [--processes] [--compare DIR |
---compare-rev REV] [--json PATH]``; the ROS domain is
+Run ``python bench/demo_time.py [--quick] [--processes] [--realtime-rate HZ]
+[--compare DIR | --compare-rev REV] [--json PATH]``; the ROS domain is
 ``HVI_BENCH_DOMAIN_ID`` (see ``benchlib.ros``).
 """
 
@@ -35,6 +37,9 @@ import time
 
 from benchlib.report import format_ratio, format_seconds, print_table, ratio, run_benchmark
 from benchlib.ros import bench_environment
+
+REPEATS = {False: 2, True: 1}
+"""Timed ``make demo`` runs of each checkout, by ``--quick``."""
 
 BASELINE_REV = '9a7a348'
 """The last commit before the executor, one-process and footprint work: its ``make demo``
@@ -172,14 +177,19 @@ def _options(parser):
                              f'{BASELINE_REV}, none with --quick; "none" for none)')
     parser.add_argument('--processes', action='store_true',
                         help='also time the experiment with one process per node')
+    parser.add_argument('--realtime-rate', type=float, default=None, metavar='HZ',
+                        help="--realtime-rate of the real-time run (default: the experiment's)")
 
 
 def _measure(args):
     """Time the experiment of each checkout and layout; print the table."""
     env = bench_environment()
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    realtime_command = [*_command(here), '--realtime']
+    if args.realtime_rate is not None:
+        realtime_command += ['--realtime-rate', repr(args.realtime_rate)]
     runs = {'this checkout': (_command(here), env),
-            'this checkout, --realtime': ([*_command(here), '--realtime'], env)}
+            'this checkout, --realtime': (realtime_command, env)}
     if args.processes:
         runs['this checkout, --processes'] = ([*_command(here), '--processes'], env)
     times = {name: [] for name in runs}
@@ -194,10 +204,10 @@ def _measure(args):
                               if path]))
             runs[baseline], times[baseline] = (_command(checkout), other), []
         failures = {name: [] for name in runs}
-        for name in ('this checkout', baseline):
-            if name is not None:
-                time_demo([*runs[name][0], '--offline'], runs[name][1])
-        for name, (command, run_env) in runs.items():
+        demos = [name for name in (baseline, 'this checkout') if name is not None]
+        order = demos * REPEATS[args.quick] + [name for name in runs if name not in demos]
+        for name in order:
+            command, run_env = runs[name]
             # A failed run (a process starved on a loaded machine) is tried once more,
             # and reported.
             for _ in range(2):
@@ -208,13 +218,15 @@ def _measure(args):
                     continue
                 times[name].append(seconds)
                 break
-    best = {name: values[0] if values else None for name, values in times.items()}
+    best = {name: min(values) if values else None for name, values in times.items()}
     reference = best[baseline] if baseline else None
     print_table('Wall time of the experiment through the ROS graph (make demo: "this '
-                'checkout"; numba caches filled by an --offline run before)',
-                ['experiment', 'wall time', 'vs baseline', 'failed runs'],
-                [[name, format_seconds(seconds), format_ratio(ratio(seconds, reference)),
-                  len(failures[name])] for name, seconds in best.items()])
+                'checkout"; best of the runs)',
+                ['experiment', 'wall time', 'runs', 'vs baseline', 'failed runs'],
+                [[name, format_seconds(seconds),
+                  ', '.join(f'{value:.1f} s' for value in times[name]),
+                  format_ratio(ratio(seconds, reference)), len(failures[name])]
+                 for name, seconds in best.items()])
     for name, errors in failures.items():
         for error in errors:
             print(f'failed: {name}: {error}')

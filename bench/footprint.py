@@ -5,7 +5,7 @@ Each node of the loop starts as its own process (``time_mode: realtime``,
 1 kHz), and a monitor in this process, up for a while already, times the
 first message on the node's output topic from the moment the process is
 started (inputs the node needs are published by this process meanwhile).
-Three seconds later the process's resident set (``VmRSS``) and its peak
+Two seconds later the process's resident set (``VmRSS``) and its peak
 (``VmHWM``) are read from ``/proc``. The same for the five nodes in one
 process (``one_process``). Each start is repeated (three times, once with
 ``--quick``), the processes taking turns; the table gives the median and the
@@ -35,7 +35,7 @@ TARGETS = {'rss_mb': 120.0, 'first_output_s': 1.5}
 """Targets: at most 120 MB resident per node process, first output within 1.5 s."""
 
 RATE_HZ = 1000.0
-_SETTLE_S = 3.0
+_SETTLE_S = 2.0
 _TIMEOUT_S = 60.0
 REPEATS = {False: 3, True: 1}
 _SETPOINT = CALIBRATED_HYSTERESIS.k_v * 60.0 + CALIBRATED_HYSTERESIS.y0

@@ -7,8 +7,9 @@ For each rate (1 kHz and 5 kHz) the nodes run in ``time_mode: realtime`` at
 * **period**: the hybrid controller with the plant simulator and the
   displacement sensor (a constant setpoint from this process), as three
   processes and as one (``one_process``); the full graph (reference
-  generator and feedforward compensator as well); and the controller alone,
-  fed ``measured_displacement`` at 1 kHz by a publisher in another process.
+  generator and feedforward compensator as well), these three up to 1 kHz,
+  the rate of their target; and the controller alone, fed
+  ``measured_displacement`` at 1 kHz by a publisher in another process.
   A monitor in this process receives ``drive_voltage`` and keeps the arrival
   times. Figures: achieved rate, median interval, jitter (the deviation of
   an interval from the period: p99 and max), late intervals (longer than
@@ -506,7 +507,7 @@ def print_tables(results, rtt):
         sources = (('bare timer, received', result['timer']['received']),
                    ('bare timer, inside its callback', result['timer']['inside']),
                    *((f'{name}, received', result[key]['received'])
-                     for key, name in PERIOD_RUNS))
+                     for key, name in PERIOD_RUNS if key in result))
         baseline = result['timer']['received']['jitter_p99']
         for name, stats in sources:
             rows.append([f'{rate:g} Hz', name, f'{stats["rate"]:.0f} Hz',
@@ -532,7 +533,7 @@ def print_tables(results, rtt):
                 'period)',
                 ['rate', 'steps', 'median', 'p99', 'max', 'baseline', 'median vs baseline',
                  'no response before the next step'], rows)
-    columns = [(rate, key) for rate in results for key, _ in PERIOD_RUNS]
+    columns = [(rate, key) for rate in results for key, _ in PERIOD_RUNS if key in results[rate]]
     names = list(dict.fromkeys(name for rate, key in columns
                                for name in results[rate][key]['cpu']))
     rows = [[name] + [f'{results[rate][key]["cpu"][name]:.3f}'
@@ -626,14 +627,14 @@ def _measure(args):
     try:
         rtt = round_trip(env, sizes['round_trips'])
         for rate in rates:
-            results[rate] = {
-                'timer': bare_timer(bench, rate),
-                'minimal': period_run(bench, rate, full=False),
-                'minimal_one': period_run(bench, rate, full=False, one_process=True),
-                'graph': period_run(bench, rate, full=True),
-                'alone': alone_run(bench, rate),
-                'latency': latency_run(bench, rate),
-            }
+            results[rate] = {'timer': bare_timer(bench, rate)}
+            # Above the rate of the graph's target only the controller alone has one.
+            if rate <= TARGETS['rate_hz']:
+                results[rate].update(
+                    minimal=period_run(bench, rate, full=False),
+                    minimal_one=period_run(bench, rate, full=False, one_process=True),
+                    graph=period_run(bench, rate, full=True))
+            results[rate].update(alone=alone_run(bench, rate), latency=latency_run(bench, rate))
         profiled = args.profile_node or (None if args.quick else 'hybrid_controller')
         if profiled not in (None, 'none') and TARGETS['rate_hz'] in results:
             profile_run = period_run(bench, TARGETS['rate_hz'], full=False, profiled=profiled)

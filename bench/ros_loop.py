@@ -64,7 +64,7 @@ _STARTED = 'lockstep start'
 _FINISHED = re.compile(r'finished (\d+) samples in ([0-9.]+) s')
 
 SIZES = {
-    False: {'lengths': (2000, 10000), 'recorded': 5000, 'profiled': 5000, 'round_trips': 3000},
+    False: {'lengths': (2000, 6000), 'recorded': 5000, 'profiled': 5000, 'round_trips': 3000},
     True: {'lengths': (1000, 3000), 'recorded': 1000, 'profiled': 1000, 'round_trips': 1000},
 }
 
