@@ -15,7 +15,9 @@ loop's QoS, on the EventsExecutor (the best executor; the single-threaded
 one's is printed beside it). One step needs at least three one-way hops
 (plant -> sensor -> controller -> plant), 1.5 RTT, and the reference path
 (plant -> /clock -> reference -> feedforward -> controller -> plant) four,
-so ``1 / (2 RTT)`` is what the graph can reach when messages cost no CPU.
+so ``1 / (2 RTT)`` is what the graph can reach when messages cost no CPU;
+RTT is the better of the two medians (before and after), the bound least
+disturbed by other work on the machine.
 The CPU time each node process uses per step is measured too; the cores of
 the machine divided by their sum is a second bound, the one that binds on a
 small machine. One run of the default layout also records the plant output
@@ -303,7 +305,7 @@ def _measure(args):
         after = round_trip(env, sizes['round_trips'])
     finally:
         rclpy.try_shutdown()
-    rtt = 0.5 * (before['median'] + after['median'])
+    rtt = min(before['median'], after['median'])
     bound = 1.0 / (2.0 * rtt)
     print_table('Baseline: Float64 ping-pong between two processes, reliable keep-last QoS',
                 ['executor, measured', 'round trips', 'mean RTT', 'median', 'p99', 'max',
@@ -323,9 +325,9 @@ def _measure(args):
             f'{cpu_bound:.0f}', format_ratio(ratio(run['steps_per_second'], cpu_bound)),
             _recorded(run), f'{run["max_offline_difference"]:.1e}'
             if run['record'] and math.isfinite(run['max_offline_difference']) else '-'])
-    print_table(f'Lockstep loop (4-hop bound 1/(2 RTT) = {bound:.0f} steps/s, RTT the median '
-                f'EventsExecutor round trip {rtt * 1e3:.3f} ms; CPU bound = {cores} cores / '
-                'CPU time per step)',
+    print_table(f'Lockstep loop (4-hop bound 1/(2 RTT) = {bound:.0f} steps/s, RTT the better '
+                f'median EventsExecutor round trip {rtt * 1e3:.3f} ms; CPU bound = {cores} '
+                'cores / CPU time per step)',
                 ['layout', 'steps', 'extra subscribers', 'steps/s', 'wall time',
                  'vs 1/(2 RTT)', 'CPU bound', 'vs CPU bound', 'outputs recorded',
                  'max abs(y - offline) [m]'], rows)
