@@ -90,8 +90,9 @@ def time_demo(command, env):
                                 capture_output=True, text=True, timeout=_TIMEOUT_S)
         elapsed = time.monotonic() - started
         if result.returncode != 0:
-            raise RuntimeError(f'{" ".join(command)} failed ({result.returncode}):\n'
-                               f'{result.stderr[-3000:]}')
+            # The temporary folder is no part of what went wrong.
+            log = result.stderr[-3000:].replace(folder, '<output>')
+            raise RuntimeError(f'{" ".join(command)} failed ({result.returncode}):\n{log}')
         tables = {}
         for name in ('table1', 'table1_realtime'):
             path = os.path.join(folder, f'{name}.json')
