@@ -167,7 +167,7 @@ def run_lockstep(env, steps, record, timeout, profile=None, executor_name=None,
         ``start_seconds`` (from process start to the end of the run, minus
         the run), ``cpu_per_step`` (CPU seconds per step by process, over
         the run) and, when recording, ``received`` and
-        ``max_offline_difference`` [m] (NaN unless all ``steps + 1`` outputs
+        ``max_offline_difference`` [m] (NaN unless all ``steps`` outputs
         were received); with ``profile``, ``profile``: the
         split of :func:`profile_split`.
 
@@ -224,7 +224,7 @@ def run_lockstep(env, steps, record, timeout, profile=None, executor_name=None,
         cpu_end = (children_cpu_seconds(markers), time.process_time())
         if executor is not None:
             end = time.monotonic() + 5.0
-            while len(values) < steps + 1 and time.monotonic() < end:
+            while len(values) < steps and time.monotonic() < end:
                 executor.spin_once(timeout_sec=0.02)
     finally:
         for node in nodes.values():
@@ -250,7 +250,7 @@ def run_lockstep(env, steps, record, timeout, profile=None, executor_name=None,
         result['max_offline_difference'] = (
             # Message k of the output is of the instant t_k, as sample k offline.
             float(np.max(np.abs(received[:steps] - offline_output(steps))))
-            if received.size == steps + 1 else math.nan)
+            if received.size == steps else math.nan)
         executor.remove_node(recorder)
         recorder.destroy_node()
     return result
@@ -259,7 +259,7 @@ def run_lockstep(env, steps, record, timeout, profile=None, executor_name=None,
 def _recorded(run):
     if not run['record']:
         return '-'
-    lost = run['steps'] + 1 - run['received']
+    lost = run['steps'] - run['received']
     return f'{run["received"]}' + (f' ({lost} lost)' if lost else '')
 
 
