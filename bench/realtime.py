@@ -436,10 +436,9 @@ def latency_run(bench, rate):
 
     Parameters
     ----------
-    bench : Bench
-        The benchmark's environment, node (the probe's) and sizes.
-    rate : float
-        Sample rate of the nodes [Hz].
+    bench, rate
+        The benchmark (its node holds the probe) and the nodes' sample rate
+        [Hz], as for :func:`period_run`.
 
     Returns
     -------
