@@ -150,8 +150,12 @@ def recorded_graph(env, bag, recorder_parameters, parameters, nodes, one_process
     graph = start_graph(env, parameters=parameters, nodes=nodes, one_process=one_process)
     try:
         yield executor, values, {'graph': graph, 'recorder': recorder}
-        # Let the recorder take what is still in flight before it closes.
-        spin_until(executor, lambda: False, _DRAIN_S)
+        if recorder_parameters.get('stop_after_messages'):
+            # It stops by itself once it has every sample, however long a
+            # recorder starved of CPU takes to get there.
+            spin_until(executor, lambda: recorder.returncode is not None, _STALL_TIMEOUT_S)
+        else:  # Let it take what is still in flight before it closes.
+            spin_until(executor, lambda: False, _DRAIN_S)
         code = recorder.stop()
         if code != 0:
             raise RuntimeError(f'{label}: the bag recorder ended with {code}:\n'
@@ -202,7 +206,9 @@ def record_lockstep_run(env, bag, steps, parameters, nodes=GRAPH_NODES, say=prin
               if topic != 'feedforward_voltage' or 'feedforward_compensator' in nodes]
     # The recorder subscribes to the plant's output only once it hears every
     # other topic, and the plant starts only once the recorder subscribes.
-    recorder = {**recording_parameters(), 'topics': topics}
+    # The last message of a run is the last sample's drive.
+    recorder = {**recording_parameters(), 'topics': topics, 'stop_after_messages': steps,
+                'stop_topic': 'drive_voltage'}
     parameters = {node: dict(values) for node, values in parameters.items()}
     # The plant starts once the sensor, the recorder and the observer below
     # subscribe to its output.
@@ -324,7 +330,9 @@ def run_graph(output, identification, say, domain_id, one_process=True):
     open_loop_nodes = [node for node in GRAPH_NODES if node != 'feedforward_compensator']
     say(f'[1/4] identification run through the ROS graph: {id_steps} samples, open loop')
     id_bag = os.path.join(bags, 'identification')
-    record_lockstep_run(env, id_bag, id_steps, {
+    # One sample more: the bag then holds the output of the drive of every
+    # one of the id_steps samples that the identification pairs.
+    record_lockstep_run(env, id_bag, id_steps + 1, {
         'plant_simulator': {'initial_voltage': drive['v_low']},
         'reference_generator': sine_setpoint(
             nominal, 0.0, 0.5 * (drive['v_low'] + drive['v_high']),
