@@ -15,9 +15,10 @@ __all__ = ['DELAY_REMOVAL', 'DELAY_RUN', 'EXPERIMENT_ROWS', 'IDENTIFICATION_DRIV
            'NOMINAL_K_V', 'PAPER_ROW_OF', 'PAPER_TABLE1', 'REALTIME_RATE_HZ', 'ROW_LABELS',
            'delay_run_samples', 'delay_run_setpoint', 'identification_setpoint']
 
-REALTIME_RATE_HZ = 1000.0
-"""Sample rate of every node in the real-time runs [Hz]: the highest that the five
-nodes hold on this 2-core machine (``bench/realtime.py``)."""
+REALTIME_RATE_HZ = 500.0
+"""Sample rate of every node in the real-time runs [Hz]: near the highest that the five
+nodes in one process held on a 2-core machine (at 1 kHz they reached about 590 Hz;
+``bench/demo_time.py`` prints what a run achieved)."""
 
 DELAY_REMOVAL = {
     'none': 'none',
