@@ -26,8 +26,9 @@ publisher, so no drive leaves the node outside the active state.
   limit take over; the compensator's model is at rest at the held voltage.
 * **deactivate** ramps the output from its last value to ``rest_voltage``
   at ``max_slew_rate``, one sample per period of ``sample_rate_hz`` (one
-  sample if ``max_slew_rate`` is 0), answers the service after the last
-  sample, then stops publishing. ``rest_voltage`` is then the held drive.
+  sample if ``max_slew_rate`` is 0), answers the service once its
+  subscribers have acknowledged the last sample (1 s at most), then stops
+  publishing. ``rest_voltage`` is then the held drive.
 * **error processing** (a transition that fails with an error, or a fault
   while active: an input that was there lost or rejected for longer than
   ``fault_timeout_s``, after which the node deactivates itself with an
@@ -54,6 +55,7 @@ from hvi_ros.ros.parameters import (
     within_voltage_limits,
 )
 from hvi_ros.ros.usage import TopicSpec
+from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 
 __all__ = ['DEFAULT_FAULT_TIMEOUT_S', 'LIFECYCLE_INTERFACES', 'ManagedDrive', 'check_rest_voltage',
@@ -75,6 +77,8 @@ DEFAULT_FAULT_TIMEOUT_S = 0.5
 """Default time an input may stay lost or rejected while active [s]."""
 
 _REALTIME_ONLY = realtime_only_spec('Managed nodes')
+
+_ACK_TIMEOUT = Duration(seconds=1.0)
 
 
 def managed_parameters(specs, extra=()):
@@ -214,6 +218,9 @@ class ManagedDrive(LifecycleNodeMixin):
         rest, rate = values['rest_voltage'], values['sample_rate_hz']
         publish_paced(self._publish, ramp(self._output_voltage, rest,
                                           values['max_slew_rate'] / rate), 1.0 / rate)
+        # The drive is at rest once its subscribers have the ramp's end: an
+        # error or a shutdown removes the publisher right after.
+        self._publisher.wait_for_all_acked(_ACK_TIMEOUT)
         self._park(rest)
         self._held = rest
 
