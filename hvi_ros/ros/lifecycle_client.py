@@ -8,13 +8,28 @@ until the answer comes or a timeout passes, which is how a test, a
 benchmark or a small supervisor without ``ros2 lifecycle`` uses them.
 :func:`bring_up` configures a set of nodes and then activates them, in
 order.
+
+A service's answer can be lost: the client sees the service once the
+server's request reader has matched it, which may be before the server's
+response writer has matched the client (discovery is asymmetric, and slow
+on a loaded machine). A call that has no answer after :data:`ATTEMPT_S` is
+therefore asked again until the timeout: ``get_state`` as it is, and a
+transition only if ``get_state`` shows that it has not taken place.
 """
+
+import time
 
 from hvi_ros.ros.topic_capture import spin_until
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 
-__all__ = ['LifecycleClient', 'LifecycleError', 'bring_up']
+__all__ = ['ATTEMPT_S', 'LifecycleClient', 'LifecycleError', 'bring_up']
+
+ATTEMPT_S = 5.0
+"""Wait for one answer before a call is made again [s]."""
+
+_GOAL_STATES = {'configure': 'inactive', 'activate': 'active', 'deactivate': 'inactive',
+                'cleanup': 'unconfigured'}
 
 
 class LifecycleError(RuntimeError):
@@ -39,13 +54,23 @@ class LifecycleClient:
         self._change_state = node.create_client(ChangeState, f'{target}/change_state')
         self._get_state = node.create_client(GetState, f'{target}/get_state')
 
-    def _call(self, client, request, executor, timeout):
+    def _call(self, client, request, executor, timeout, again=lambda: True):
+        deadline = time.monotonic() + timeout
         if not spin_until(executor, client.service_is_ready, timeout):
             raise LifecycleError(f'{client.srv_name} is not available')
-        future = client.call_async(request)
-        if not spin_until(executor, future.done, timeout):
+        while True:
+            future = client.call_async(request)
+            left = deadline - time.monotonic()
+            if spin_until(executor, future.done, max(0.0, min(ATTEMPT_S, left))):
+                return future.result()
+            client.remove_pending_request(future)
+            if time.monotonic() >= deadline or not again():
+                return None
+
+    def _answer(self, answer, client, timeout):
+        if answer is None:
             raise LifecycleError(f'{client.srv_name} did not answer in {timeout:g} s')
-        return future.result()
+        return answer
 
     def change_state(self, executor, transition, timeout):
         """
@@ -72,7 +97,18 @@ class LifecycleClient:
 
         """
         request = ChangeState.Request(transition=Transition(label=transition))
-        return self._call(self._change_state, request, executor, timeout).success
+        goal = _GOAL_STATES.get(transition)
+        taken = []
+
+        def not_taken():
+            # Its answer may be lost while the transition took place.
+            taken.append(goal is not None and self.get_state(executor, timeout) == goal)
+            return goal is not None and not taken[-1]
+
+        answer = self._call(self._change_state, request, executor, timeout, not_taken)
+        if answer is None and taken and taken[-1]:
+            return True
+        return self._answer(answer, self._change_state, timeout).success
 
     def get_state(self, executor, timeout):
         """
@@ -96,8 +132,8 @@ class LifecycleClient:
             If the service is not there or does not answer in time.
 
         """
-        return self._call(self._get_state, GetState.Request(), executor,
-                          timeout).current_state.label
+        answer = self._call(self._get_state, GetState.Request(), executor, timeout)
+        return self._answer(answer, self._get_state, timeout).current_state.label
 
 
 def bring_up(clients, executor, timeout):
