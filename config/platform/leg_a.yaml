@@ -29,24 +29,24 @@
 /**/feedforward_compensator:
   ros__parameters:
     # Linear gain from voltage to displacement of the identified model [m/V], > 0
-    k_v: 2.6534570277818617e-07
+    k_v: 2.6534367069279533e-07
     # Bouc-Wen hysteresis slope at z = 0 of the identified model [m/V]
-    A: -7.564099080300515e-08
+    A: -7.563948837411749e-08
     # Bouc-Wen shape coefficient beta of the identified model [m^(1-n)/V]
-    beta: 6.793952138324855
+    beta: 6.797889749290853
     # Bouc-Wen shape coefficient gamma of the identified model [m^(1-n)/V]
-    gamma: 1.6813241110569637
+    gamma: 1.6826790702953915
     # Bouc-Wen exponent of the identified model [-], > 0
-    n: 1.4223224257411287
+    n: 1.4223602451928077
     # Displacement at zero voltage and zero hysteresis of the identified model [m]
-    y0: -2.594264642831207e-08
+    y0: -2.5795852641557628e-08
 
 /**/hybrid_controller:
   ros__parameters:
     # Linear gain from voltage to displacement of the identified model [m/V], > 0
-    k_v: 2.6534570277818617e-07
+    k_v: 2.6534367069279533e-07
     # Displacement at zero voltage and zero hysteresis of the identified model [m]
-    y0: -2.594264642831207e-08
+    y0: -2.5795852641557628e-08
 
 /**/reference_generator:
   ros__parameters:
@@ -55,7 +55,7 @@
     # Peak amplitude: sine, triangle, chirp [m]
     amplitude_m: 2.0e-06
     # Mean value: sine, triangle, chirp, multisine [m]
-    offset_m: 1.987498506193565e-05
+    offset_m: 1.987497944931809e-05
     # Frequency: sine, triangle [Hz]
     frequency_hz: 1.0
     # Phase at t = 0: sine [rad]

@@ -29,24 +29,24 @@
 /**/feedforward_compensator:
   ros__parameters:
     # Linear gain from voltage to displacement of the identified model [m/V], > 0
-    k_v: 2.5453794870983835e-07
+    k_v: 2.5453559770157777e-07
     # Bouc-Wen hysteresis slope at z = 0 of the identified model [m/V]
-    A: -8.314785201485089e-08
+    A: -8.314646588780185e-08
     # Bouc-Wen shape coefficient beta of the identified model [m^(1-n)/V]
-    beta: 8.14660899265623
+    beta: 8.153821842315947
     # Bouc-Wen shape coefficient gamma of the identified model [m^(1-n)/V]
-    gamma: 2.0229193680296764
+    gamma: 2.025173365256187
     # Bouc-Wen exponent of the identified model [-], > 0
-    n: 1.431507243369711
+    n: 1.431568180080148
     # Displacement at zero voltage and zero hysteresis of the identified model [m]
-    y0: 3.909847659247495e-07
+    y0: 3.9114808939810316e-07
 
 /**/hybrid_controller:
   ros__parameters:
     # Linear gain from voltage to displacement of the identified model [m/V], > 0
-    k_v: 2.5453794870983835e-07
+    k_v: 2.5453559770157777e-07
     # Displacement at zero voltage and zero hysteresis of the identified model [m]
-    y0: 3.909847659247495e-07
+    y0: 3.9114808939810316e-07
 
 /**/reference_generator:
   ros__parameters:
@@ -55,7 +55,7 @@
     # Peak amplitude: sine, triangle, chirp [m]
     amplitude_m: 1.5e-06
     # Mean value: sine, triangle, chirp, multisine [m]
-    offset_m: 1.9481330919162625e-05
+    offset_m: 1.9481317917016435e-05
     # Frequency: sine, triangle [Hz]
     frequency_hz: 1.4
     # Phase at t = 0: sine [rad]

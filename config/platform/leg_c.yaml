@@ -29,24 +29,24 @@
 /**/feedforward_compensator:
   ros__parameters:
     # Linear gain from voltage to displacement of the identified model [m/V], > 0
-    k_v: 2.760061808947051e-07
+    k_v: 2.7600486014957155e-07
     # Bouc-Wen hysteresis slope at z = 0 of the identified model [m/V]
-    A: -6.821075504810784e-08
+    A: -6.820954718396813e-08
     # Bouc-Wen shape coefficient beta of the identified model [m^(1-n)/V]
-    beta: 6.041646943870122
+    beta: 6.043075986633221
     # Bouc-Wen shape coefficient gamma of the identified model [m^(1-n)/V]
-    gamma: 1.4998304852502287
+    gamma: 1.500442930374224
     # Bouc-Wen exponent of the identified model [-], > 0
-    n: 1.420370266690271
+    n: 1.4203837367102372
     # Displacement at zero voltage and zero hysteresis of the identified model [m]
-    y0: -3.323040929680142e-07
+    y0: -3.322051589984641e-07
 
 /**/hybrid_controller:
   ros__parameters:
     # Linear gain from voltage to displacement of the identified model [m/V], > 0
-    k_v: 2.760061808947051e-07
+    k_v: 2.7600486014957155e-07
     # Displacement at zero voltage and zero hysteresis of the identified model [m]
-    y0: -3.323040929680142e-07
+    y0: -3.322051589984641e-07
 
 /**/reference_generator:
   ros__parameters:
@@ -55,7 +55,7 @@
     # Peak amplitude: sine, triangle, chirp [m]
     amplitude_m: 1.0e-06
     # Mean value: sine, triangle, chirp, multisine [m]
-    offset_m: 2.0368159474134868e-05
+    offset_m: 2.03681593522194e-05
     # Frequency: sine, triangle [Hz]
     frequency_hz: 2.2
     # Phase at t = 0: sine [rad]

@@ -14,4 +14,4 @@
     # Namespaces of the legs whose displacement_setpoint is commanded [-]; read-only
     legs: [/leg_a, /leg_b, /leg_c]
     # Each leg's setpoint at rest, one per leg [m]
-    leg_rest_setpoints_m: [1.987498506193565e-05, 1.9481330919162625e-05, 2.0368159474134868e-05]
+    leg_rest_setpoints_m: [1.987497944931809e-05, 1.9481317917016435e-05, 2.03681593522194e-05]

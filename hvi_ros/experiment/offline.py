@@ -51,7 +51,9 @@ def identify_plant(plant, sensor=DEFAULT_SENSOR):
     """
     drive = IDENTIFICATION_DRIVE
     nominal = plant.hysteresis.replace(k_v=drive['nominal_k_v'])
-    t_id = _times(drive['frequency_hz'], drive['cycles'], plant.dt)
+    # One sample more than the drive's cycles, as the graph's identification
+    # run records it: the pairs then hold the output of every cycle's drive.
+    t_id = np.arange(_times(drive['frequency_hz'], drive['cycles'], plant.dt).size + 1) * plant.dt
     loop = build_loop(plant, sensor, nominal, DEFAULT_PI, 'none', 'open_loop',
                       v_start=drive['v_low'])
     record = run_closed_loop(loop, identification_setpoint(t_id), plant.dt)

@@ -9,6 +9,7 @@ table and the claims around it are brought up to date together.
 """
 
 import json
+from pathlib import Path
 
 from hvi_ros.core.plant import linear_discretization
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, PAPER_TEST
@@ -26,21 +27,21 @@ PINNED = {
     'feedforward_paper_predicted': {
         'true': (0.7396, 2.677, 0.4523), 'measured': (0.7395, 2.676, 0.4519)},
     'feedforward_inverse': {
-        'true': (0.3725, 1.338, 0.2491), 'measured': (0.3755, 1.349, 0.2488)},
+        'true': (0.3724, 1.338, 0.2491), 'measured': (0.3755, 1.349, 0.2488)},
     'feedforward_inverse_predicted': {
-        'true': (0.04865, 0.1748, 0.02316), 'measured': (0.05288, 0.19, 0.02317)},
+        'true': (0.04863, 0.1747, 0.02313), 'measured': (0.05286, 0.1899, 0.02315)},
     'pi_only': {
         'true': (1.106, 3.974, 0.7877), 'measured': (1.112, 3.995, 0.7873)},
     'hybrid_paper': {
-        'true': (0.212, 0.7608, 0.08095), 'measured': (0.2118, 0.7602, 0.08085)},
+        'true': (0.2118, 0.7601, 0.08093), 'measured': (0.2119, 0.7605, 0.08084)},
     'hybrid_paper_predicted': {
-        'true': (0.1739, 0.6248, 0.0627), 'measured': (0.1738, 0.6244, 0.06265)},
+        'true': (0.174, 0.6249, 0.06268), 'measured': (0.1739, 0.6247, 0.06265)},
     'hybrid': {
-        'true': (0.06677, 0.2396, 0.02515), 'measured': (0.0703, 0.2523, 0.02541)},
+        'true': (0.06682, 0.2398, 0.02515), 'measured': (0.07035, 0.2525, 0.02541)},
     'hybrid_predicted': {
-        'true': (0.01596, 0.05732, 0.004931), 'measured': (0.0213, 0.0765, 0.006811)},
+        'true': (0.01616, 0.05804, 0.004928), 'measured': (0.02135, 0.07671, 0.006804)},
     'hybrid_previewed': {
-        'true': (0.01599, 0.05745, 0.004951), 'measured': (0.0213, 0.0765, 0.006813)},
+        'true': (0.01622, 0.05828, 0.004952), 'measured': (0.02135, 0.07671, 0.006809)},
 }
 """Every row of the offline experiment: (max error [um], non-linearity [%], RMS [um])."""
 
@@ -130,3 +131,11 @@ def test_markdown_table_shows_the_json_rows_and_figures_are_written(table):
     assert len(markdown.splitlines()) > len(EXPERIMENT_ROWS) + 2
     names = {path.name for path in (folder / 'figures').glob('*.png')}
     assert names == {'identification.png', *(f'{row}.png' for row in EXPERIMENT_ROWS)}
+
+
+def test_the_readme_shows_the_table_that_the_experiment_prints(table):
+    # The lockstep graph (make demo) equals the offline loop to ~1e-14, so its
+    # printed table is this one, digit for digit.
+    _, document = table
+    readme = (Path(__file__).resolve().parents[3] / 'README.md').read_text()
+    assert format_table(document['rows']) in readme
