@@ -340,10 +340,9 @@ def profile(count, repeats, budget):
 
     """
     y_d = setpoint(count)
-    y_rest = float(new_loop().plant.state[3])
     noise = new_loop().sensor.draw_noise(count)
     run = run_closed_loop(new_loop(), y_d, DT, noise=noise)
-    y_true = np.concatenate([[y_rest], run.y_a[:-1]])
+    y_true = run.y_a
     out = np.empty(count)
 
     def alone(kernel, arrays):

@@ -117,14 +117,16 @@ def test_initial_states_of_plant_and_model_enter_the_loop():
                    damping_ratio=1.0)
     exact = replace(DEFAULT_SENSOR, noise_rms_m=0.0, resolution_m=0.0)
     y_d = paper_test_setpoint(T[:600], CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0)
+    # The setpoint one sample ahead, where each drive shows in the output.
+    ahead = paper_test_setpoint(T[:600] + DT, CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0)
     errors = {}
     for model_z0 in (z0, 0.0):
         loop = build_loop(fast, exact, CALIBRATED_HYSTERESIS, DEFAULT_PI, 'inverse',
                           'feedforward', v_start=V_START, plant_z0=z0, model_z0=model_z0)
         assert loop.plant.state[1] == z0 and loop.feedforward.state[1] == model_z0
-        run = run_closed_loop(loop, y_d, DT)
-        # Without prediction the drive for setpoint k shows at sample k + 1.
-        errors[model_z0] = np.max(np.abs(run.y_a[1:] - run.y_d[:-1])[:100])
+        run = run_closed_loop(loop, y_d, DT, preview=ahead)
+        # From sample 1, the first that a drive reaches.
+        errors[model_z0] = np.max(np.abs(run.y_a - run.y_d)[1:101])
     # The model that knows the state meets the setpoint; the one that does not is off by z0.
     assert errors[z0] < 0.01e-6
     assert errors[0.0] > 0.5e-6
