@@ -181,8 +181,10 @@ class FeedforwardCompensator(ParameterNode):
         self._set_limits(self._node_parameters.values)
 
     def _on_setpoint(self, msg):
-        setpoint = self._guard.check(msg.data)
-        self._publish(self._compensator.step(setpoint, setpoint if self._preview else math.nan))
+        self._publish(self._feedforward(self._guard.check(msg.data)))
+
+    def _feedforward(self, setpoint):
+        return self._compensator.step(setpoint, setpoint if self._preview else math.nan)
 
     def _publish(self, voltage):
         self._samples += 1

@@ -23,7 +23,9 @@ publisher, so no drive leaves the node outside the active state.
 * **activate** starts from the held drive without a jump: the controller's
   first drive is the held voltage (in ``pi`` and ``hybrid`` the integral is
   set so that ``v_ff + p e + I`` equals it), then the law and the slew
-  limit take over; the compensator's model is at rest at the held voltage.
+  limit take over; the compensator's model is at rest at the held voltage,
+  and its output moves from there at ``max_slew_rate`` until it meets the
+  inverse of the setpoint.
 * **deactivate** ramps the output from its last value to ``rest_voltage``
   at ``max_slew_rate``, one sample per period of ``sample_rate_hz`` (one
   sample if ``max_slew_rate`` is 0), answers the service once its

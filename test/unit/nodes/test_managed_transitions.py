@@ -171,3 +171,29 @@ def test_compensator_parks_its_model_where_the_ramp_leaves_the_stack(make_node):
     node.trigger_deactivate()
     v, z = node._compensator.state[:2]
     assert v == 15.0 and z > 0.0 and not math.isclose(z, 0.0)
+
+
+def test_compensator_joins_a_setpoint_away_from_rest_at_the_slew_limit(make_node):
+    rate, slew, held = 1000.0, 2e4, 15.0
+    node = make_node(ManagedFeedforwardCompensator, initial_voltage=held, max_slew_rate=slew,
+                     sample_rate_hz=rate)
+    unlimited = make_node(ManagedFeedforwardCompensator, initial_voltage=held,
+                          sample_rate_hz=rate)
+    outputs = []
+    for compensator in (node, unlimited):
+        compensator.trigger_configure()
+        compensator.trigger_activate()
+    node._publish = outputs.append
+    unlimited._publish = lambda voltage: None
+    # The inverse of this setpoint is near 100 V: 85 V away, 4.25 steps of 20 V.
+    setpoint = Float64(data=CALIBRATED_HYSTERESIS.y0 + K_V * 100.0)
+    for _ in range(8):
+        node._on_setpoint(setpoint)
+        unlimited._on_setpoint(setpoint)
+    steps = np.diff([held, *outputs])
+    np.testing.assert_allclose(steps[:4], slew / rate)
+    assert abs(steps[4]) < slew / rate
+    # Once joined it is the inverse itself, the model where the ramp left the stack.
+    target = unlimited._compensator.voltage
+    assert outputs[-1] == pytest.approx(target, abs=0.5) and outputs[-1] > 99.0
+    assert outputs[-1] == outputs[-2]
