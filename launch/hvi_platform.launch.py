@@ -39,7 +39,7 @@ Example: ``ros2 launch hvi_ros hvi_platform.launch.py outer_loop:=true``.
 """
 
 from hvi_ros.ros.launch_arguments import declare_arguments
-from hvi_ros.ros.platform_description import load_platform, NODE_NAMES, OUTER_LOOP_EXECUTABLES
+from hvi_ros.ros.platform_description import load_platform
 from launch import LaunchDescription
 from launch.actions import EmitEvent, OpaqueFunction, RegisterEventHandler
 from launch.events import matches_action
@@ -76,18 +76,9 @@ def _when(node, start_state, goal_state, *entities):
         entities=list(entities)))
 
 
-def _leg(platform, leg, setpoints):
-    files = [str(platform.params_file), str(leg.params_file)]
-    actions, managed = [], {}
-    for executable in platform.leg_executables(setpoints):
-        name = NODE_NAMES.get(executable, executable)
-        node_class = LifecycleNode if executable in NODE_NAMES else Node
-        node = node_class(package='hvi_ros', executable=executable, name=name,
-                          namespace=leg.namespace, parameters=files, **OUTPUT)
-        managed[name] = node
-        actions.append(node)
-    compensator, controller = managed['feedforward_compensator'], managed['hybrid_controller']
-    return actions + [
+def _bring_up(compensator, controller):
+    """Configure and activate a leg's compensator, then its controller."""
+    return [
         _when(compensator, 'configuring', 'inactive',
               _change(compensator, Transition.TRANSITION_ACTIVATE)),
         _when(compensator, 'activating', 'active',
@@ -101,22 +92,20 @@ def _leg(platform, leg, setpoints):
 def _platform(context):
     platform = load_platform(LaunchConfiguration('platform_file').perform(context))
     outer_loop = LaunchConfiguration('outer_loop').perform(context).lower() == 'true'
-    setpoints = 'outer_loop' if outer_loop else 'reference'
-    actions = []
+    record = LaunchConfiguration('record').perform(context).lower() == 'true'
+    nodes = {}
+    for node in platform.nodes('outer_loop' if outer_loop else 'reference',
+                               LaunchConfiguration('bag').perform(context) if record else None):
+        node_class = LifecycleNode if node.managed else Node
+        nodes[node.namespace, node.name] = node_class(
+            package='hvi_ros', executable=node.executable, name=node.name,
+            namespace=node.namespace,
+            parameters=[str(path) for path in node.params_files]
+            + ([node.parameters] if node.parameters else []), **OUTPUT)
+    actions = list(nodes.values())
     for leg in platform.legs:
-        actions += _leg(platform, leg, setpoints)
-    if outer_loop:
-        actions += [Node(package='hvi_ros', executable=executable, name=executable,
-                         namespace=platform.namespace,
-                         parameters=[str(path) for path in platform.outer_loop_params_files()],
-                         **OUTPUT)
-                    for executable in OUTER_LOOP_EXECUTABLES]
-    if LaunchConfiguration('record').perform(context).lower() == 'true':
-        actions.append(Node(
-            package='hvi_ros', executable='bag_recorder', name='bag_recorder',
-            namespace=platform.namespace,
-            parameters=[{'topics': platform.recorder_topics(setpoints),
-                         'output': LaunchConfiguration('bag').perform(context)}], **OUTPUT))
+        actions += _bring_up(nodes[leg.namespace, 'feedforward_compensator'],
+                             nodes[leg.namespace, 'hybrid_controller'])
     return actions
 
 

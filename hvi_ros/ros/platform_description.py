@@ -29,8 +29,8 @@ and one ``bag_recorder`` for all legs;
 its fully qualified name (``/leg_a/hybrid_controller``).
 
 ``launch/hvi_platform.launch.py`` and :func:`start_platform` (tests and
-``hvi-isolation``, without ``ros2 launch``) start the same nodes from the
-same description. Nothing here imports rclpy.
+``hvi-isolation``, without ``ros2 launch``) start the same nodes, those of
+:meth:`Platform.nodes`. Nothing here imports rclpy.
 """
 
 from dataclasses import dataclass
@@ -41,8 +41,8 @@ import yaml
 
 __all__ = [
     'LEG_EXECUTABLES', 'LEG_TOPICS', 'Leg', 'MANAGED_NODES', 'NODE_NAMES',
-    'OUTER_LOOP_EXECUTABLES', 'OUTER_LOOP_TOPICS', 'Platform', 'SETPOINT_SOURCES',
-    'load_platform', 'start_platform',
+    'OUTER_LOOP_EXECUTABLES', 'OUTER_LOOP_TOPICS', 'Platform', 'PlatformNode',
+    'SETPOINT_SOURCES', 'load_platform', 'start_platform',
 ]
 
 SETPOINT_SOURCES = ('reference', 'outer_loop')
@@ -142,6 +142,38 @@ class Leg:
 
 
 @dataclass(frozen=True)
+class PlatformNode:
+    """
+    One node that a platform runs, as the launch file and :func:`start_platform` start it.
+
+    Parameters
+    ----------
+    executable : str
+        Its executable in the package.
+    name : str
+        Its node name.
+    namespace : str
+        Its absolute namespace.
+    params_files : tuple of pathlib.Path
+        Its parameter files, in the order they apply.
+    parameters : dict
+        Parameter values after the files, by name.
+
+    """
+
+    executable: str
+    name: str
+    namespace: str
+    params_files: tuple
+    parameters: dict
+
+    @property
+    def managed(self):
+        """Whether the node is a lifecycle node, brought up by its supervisor."""
+        return self.executable in NODE_NAMES
+
+
+@dataclass(frozen=True)
 class Platform:
     """
     A platform description, as :func:`load_platform` reads it.
@@ -237,6 +269,46 @@ class Platform:
                              f'got {setpoints!r}')
         return LEG_EXECUTABLES + (('reference_generator',) if setpoints == 'reference' else ())
 
+    def nodes(self, setpoints, record=None):
+        """
+        Return every node of the platform, in start order.
+
+        Parameters
+        ----------
+        setpoints : str
+            One of :data:`SETPOINT_SOURCES`; ``outer_loop`` adds
+            :data:`OUTER_LOOP_EXECUTABLES` in the platform namespace, after
+            the legs.
+        record : str, optional
+            Output folder of one ``bag_recorder`` in the platform namespace,
+            last, that records :meth:`recorder_topics` (``''``: its default
+            name); None records nothing.
+
+        Returns
+        -------
+        tuple of PlatformNode
+            Leg by leg, each leg's :meth:`leg_executables` with the common
+            file then the leg's; then the outer loop's, then the recorder.
+
+        Raises
+        ------
+        ValueError
+            If ``setpoints`` is unknown.
+
+        """
+        groups = [(leg.namespace, (self.params_file, leg.params_file),
+                   self.leg_executables(setpoints)) for leg in self.legs]
+        if setpoints == 'outer_loop':
+            groups.append((self.namespace, self.outer_loop_params_files(),
+                           OUTER_LOOP_EXECUTABLES))
+        nodes = [PlatformNode(executable, NODE_NAMES.get(executable, executable), namespace,
+                              files, {})
+                 for namespace, files, executables in groups for executable in executables]
+        if record is not None:
+            nodes.append(PlatformNode('bag_recorder', 'bag_recorder', self.namespace, (), {
+                'topics': self.recorder_topics(setpoints), 'output': str(record)}))
+        return tuple(nodes)
+
 
 def load_platform(path):
     """
@@ -329,20 +401,7 @@ def start_platform(platform, env, setpoints='reference', parameters=None, record
 
     """
     parameters = parameters or {}
-    processes = {}
-    groups = [(leg.namespace, (platform.params_file, leg.params_file),
-               platform.leg_executables(setpoints)) for leg in platform.legs]
-    if setpoints == 'outer_loop':
-        groups.append((platform.namespace, platform.outer_loop_params_files(),
-                       OUTER_LOOP_EXECUTABLES))
-    for namespace, files, executables in groups:
-        for executable in executables:
-            processes[namespace, executable] = NodeProcess(
-                executable, env, namespace=namespace, params_files=files,
-                parameters=parameters.get(executable))
-    if record is not None:
-        processes[platform.namespace, 'bag_recorder'] = NodeProcess(
-            'bag_recorder', env, namespace=platform.namespace,
-            parameters={'topics': platform.recorder_topics(setpoints), 'output': str(record),
-                        **parameters.get('bag_recorder', {})})
-    return processes
+    return {(node.namespace, node.executable): NodeProcess(
+        node.executable, env, namespace=node.namespace, params_files=node.params_files,
+        parameters={**node.parameters, **parameters.get(node.executable, {})} or None)
+        for node in platform.nodes(setpoints, record)}

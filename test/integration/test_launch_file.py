@@ -1,5 +1,5 @@
 """
-The launch file's recording, and Ctrl-C on it.
+The launch files: the loop's recording and Ctrl-C on it; the platform's bring-up.
 
 ``record:=true`` starts bag_recorder inside the launch and makes the plant
 wait for it, so a run of ``steps`` samples leaves one message per sample on
@@ -10,10 +10,14 @@ the process group) must end every node with status 0 and no traceback.
 The launch tests run the installed launch file under ``launch`` where both
 are available (a ROS machine, ``colcon test``) and are skipped otherwise;
 the recording test also runs by hand, with the processes and parameters
-that the launch file's ``record`` option uses.
+that the launch file's ``record`` option uses. ``hvi_platform.launch.py``
+must bring every leg's managed nodes to active by its lifecycle events,
+record every leg, and stop cleanly on Ctrl-C; without launch, the nodes it
+starts are those of ``Platform.nodes``, which ``test_platform.py`` runs.
 """
 
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
@@ -25,9 +29,14 @@ from hvi_ros.nodes.bag_recorder import DEFAULT_TOPICS
 from hvi_ros.ros.graph_processes import (
     GRAPH_NODES, recording_parameters, RECORDING_PLANT, ros_environment, start_graph,
 )
+from hvi_ros.ros.lifecycle_client import LifecycleClient
+from hvi_ros.ros.platform_description import load_platform
 from hvi_ros.ros.timing import step_time_ns
+from hvi_ros.ros.topic_capture import spin_until
 import numpy as np
 import pytest
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 from ros_test_env import module_domain_id, scaled
 
 DOMAIN_ID = module_domain_id(__file__)
@@ -36,6 +45,7 @@ RUN_TIMEOUT = scaled(120.0)
 STOP_TIMEOUT = scaled(30.0)
 STEPS = 2000
 SAMPLE_RATE_HZ = 10000.0
+PLATFORM = load_platform(Path(__file__).resolve().parents[2] / 'config' / 'hvi_platform.yaml')
 
 _LAUNCH = """
     import sys
@@ -52,8 +62,8 @@ _LAUNCH = """
 """What ``ros2 launch`` does with a launch file and its arguments."""
 
 
-def _installed_launch_file():
-    """Return the installed launch file of hvi_ros, or skip without launch."""
+def _installed_launch_file(name):
+    """Return an installed launch file of hvi_ros, or skip without launch."""
     pytest.importorskip('launch')
     pytest.importorskip('launch_ros')
     packages = pytest.importorskip('ament_index_python.packages')
@@ -61,16 +71,16 @@ def _installed_launch_file():
         share = packages.get_package_share_directory('hvi_ros')
     except packages.PackageNotFoundError:
         pytest.skip('hvi_ros is not installed in an ament prefix (colcon build, source it)')
-    return os.path.join(share, 'launch', 'hvi_sim.launch.py')
+    return os.path.join(share, 'launch', name)
 
 
 class Launch:
     """The launch file running under launch, its own process group, output in a file."""
 
-    def __init__(self, tmp_path, *arguments):
+    def __init__(self, tmp_path, name, *arguments):
         self._log = open(tmp_path / 'launch.log', 'w+')
         self.process = subprocess.Popen(
-            [sys.executable, '-c', textwrap.dedent(_LAUNCH), _installed_launch_file(),
+            [sys.executable, '-c', textwrap.dedent(_LAUNCH), _installed_launch_file(name),
              *arguments], env=ros_environment(DOMAIN_ID), cwd=tmp_path, stdout=self._log,
             stderr=subprocess.STDOUT, text=True, process_group=0)
 
@@ -102,11 +112,11 @@ class Launch:
 
 @pytest.fixture
 def launch(tmp_path, terminal_signals):
-    """Start the launch file with some arguments; kill what is left after the test."""
+    """Start a launch file (the loop's by default) with arguments; kill what is left after."""
     started = []
 
-    def start(*arguments):
-        started.append(Launch(tmp_path, *arguments))
+    def start(*arguments, name='hvi_sim.launch.py'):
+        started.append(Launch(tmp_path, name, *arguments))
         return started[-1]
 
     yield start
@@ -166,3 +176,30 @@ def test_recording_as_the_launch_file_does_it_loses_no_sample(tmp_path, start_pr
         for process in graph.values():
             process.close()
     _assert_every_sample_recorded(bag, STEPS)
+
+
+def test_the_platform_launch_brings_every_leg_up_records_it_and_stops_cleanly(
+        launch, tmp_path, context):
+    bag = tmp_path / 'platform'
+    platform = launch('record:=true', f'bag:={bag}', name='hvi_platform.launch.py')
+    probe = Node('platform_probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    clients = [LifecycleClient(probe, name) for name in PLATFORM.managed_nodes()]
+    try:
+        for client in clients:
+            assert spin_until(executor, lambda: platform.process.poll() is not None
+                              or client.get_state(executor, START_TIMEOUT) == 'active',
+                              START_TIMEOUT), (client.target, platform.output())
+            assert platform.process.poll() is None, platform.output()
+        time.sleep(scaled(3.0))
+    finally:
+        executor.remove_node(probe)
+        probe.destroy_node()
+    output = platform.ctrl_c()
+    _assert_clean_stop(output, len(PLATFORM.nodes('reference', record=str(bag))))
+    recorded = read_float64_topics(bag, PLATFORM.recorder_topics('reference'))
+    for leg in PLATFORM.legs:
+        drive = recorded[leg.topic('drive_voltage')].values
+        # Active: the drive follows the leg's own reference about its rest voltage.
+        assert drive.size > 50 and np.ptp(drive) > 1.0, (leg.name, drive[-5:])

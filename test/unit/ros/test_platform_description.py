@@ -14,7 +14,7 @@ from pathlib import Path
 from hvi_ros.nodes.managed_feedforward_compensator import ManagedFeedforwardCompensator
 from hvi_ros.nodes.managed_hybrid_controller import ManagedHybridController
 from hvi_ros.ros.platform_description import (
-    LEG_EXECUTABLES, LEG_TOPICS, load_platform, OUTER_LOOP_TOPICS,
+    LEG_EXECUTABLES, LEG_TOPICS, load_platform, OUTER_LOOP_EXECUTABLES, OUTER_LOOP_TOPICS,
 )
 import pytest
 import rclpy
@@ -161,3 +161,34 @@ def test_the_platform_launch_file_brings_each_compensator_up_before_its_controll
         ('compensator', 'configuring', 'inactive', 'compensator', 'TRANSITION_ACTIVATE'),
         ('compensator', 'activating', 'active', 'controller', 'TRANSITION_CONFIGURE'),
         ('controller', 'configuring', 'inactive', 'controller', 'TRANSITION_ACTIVATE')]
+    # What sets it going: the compensator's configure, once per leg, at start.
+    (bring_up,) = [node for node in ast.walk(_launch_tree())
+                   if isinstance(node, ast.FunctionDef) and node.name == '_bring_up']
+    (listed,) = [node.value for node in bring_up.body if isinstance(node, ast.Return)]
+    first = listed.elts[-1]
+    assert (first.func.id, first.args[0].id, first.args[1].attr) == (
+        '_change', 'compensator', 'TRANSITION_CONFIGURE')
+
+
+@pytest.mark.parametrize('setpoints', ['reference', 'outer_loop'])
+def test_the_platform_nodes_are_each_legs_chain_then_the_outer_loop_and_recorder(setpoints):
+    nodes = PLATFORM.nodes(setpoints, record='run1')
+    common = CONFIG / 'platform' / 'common.yaml'
+    chain = LEG_EXECUTABLES + (('reference_generator',) if setpoints == 'reference' else ())
+    legs = [(leg.namespace, executable, (common, leg.params_file))
+            for leg in PLATFORM.legs for executable in chain]
+    outer = [('/platform', executable, (common, CONFIG / 'platform' / 'outer_loop.yaml'))
+             for executable in OUTER_LOOP_EXECUTABLES] if setpoints == 'outer_loop' else []
+    assert [(node.namespace, node.executable, node.params_files)
+            for node in nodes[:-1]] == legs + outer
+    assert all(not node.parameters for node in nodes[:-1])
+    # The managed nodes go by the unmanaged nodes' names, which the bring-up uses.
+    managed = {(node.namespace, node.name) for node in nodes if node.managed}
+    assert managed == {(leg.namespace, name) for leg in PLATFORM.legs
+                       for name in ('feedforward_compensator', 'hybrid_controller')}
+    recorder = nodes[-1]
+    assert (recorder.executable, recorder.namespace, recorder.params_files) == (
+        'bag_recorder', '/platform', ())
+    assert recorder.parameters == {'topics': PLATFORM.recorder_topics(setpoints),
+                                   'output': 'run1'}
+    assert PLATFORM.nodes(setpoints) == nodes[:-1]
