@@ -7,7 +7,9 @@ example) with its outer loop, every node its own process in real time
 vibration at each floor tone, in dB against the passive mounts alone: with
 the legs linearized by hvi_ros (hybrid), with the legs uncompensated (open
 loop), and passive. Writes ``isolation.json``, ``isolation.md`` and
-``figures/isolation.png`` into ``--output``.
+``figures/isolation.png`` into ``--output``. Exit status 1 if the graph
+fails, or if the hybrid legs did not isolate better than the uncompensated
+ones at every tone (the tones are named).
 """
 
 import argparse
@@ -18,7 +20,7 @@ import time
 from hvi_ros.experiment.arguments import add_domain_argument, progress
 from hvi_ros.experiment.isolation_graph import IsolationGraphError, run_isolation_graph
 from hvi_ros.experiment.isolation_report import (
-    attenuation_table, format_table, measured_latency, write_outputs,
+    attenuation_table, format_table, margin_verdict, measured_latency, write_outputs,
 )
 from hvi_ros.ros.config_file import node_specs
 from hvi_ros.ros.lifecycle_client import LifecycleError
@@ -117,10 +119,10 @@ def main(argv=None):
     print(f'latency of the outer loop, measured end to end and predicted across: '
           f'{table["latency_s"] * 1e3:.1f} ms ({table["latency_s"] * table["rate_hz"]:.2f} '
           f'samples at {table["rate_hz"]:g} Hz)')
-    print(f'hybrid legs better than uncompensated ones at every tone by at least '
-          f'{table["smallest_margin_db"]:.1f} dB')
+    better, finding = margin_verdict(table)
+    print(finding)
     print(f'written to {args.output}/ in {time.monotonic() - started:.1f} s')
-    return 0
+    return 0 if better else 1
 
 
 if __name__ == '__main__':

@@ -25,8 +25,8 @@ from hvi_ros.experiment import isolation_plots
 from hvi_ros.files import write_files_atomically
 import numpy as np
 
-__all__ = ['WAY_LABELS', 'attenuation_table', 'format_table', 'measured_latency', 'transfer',
-           'write_outputs']
+__all__ = ['WAY_LABELS', 'attenuation_table', 'format_table', 'margin_verdict',
+           'measured_latency', 'transfer', 'write_outputs']
 
 WAY_LABELS = {
     'passive': 'passive mounts only (legs at rest)',
@@ -125,6 +125,34 @@ def attenuation_table(result, frequencies_hz, natural_frequency_hz, damping_rati
         'margin_db': margin.tolist(), 'smallest_margin_db': float(np.min(margin)),
         'latency_s': result['latency_s'], 'rate_hz': result['rate_hz'],
     }
+
+
+def margin_verdict(table):
+    """
+    Say whether the hybrid legs isolated better than the uncompensated ones at every tone.
+
+    Parameters
+    ----------
+    table : dict
+        The table of :func:`attenuation_table`, of which the tones and
+        their margins count.
+
+    Returns
+    -------
+    better : bool
+        True if the margin is above 0 dB at every tone.
+    line : str
+        The finding, with the smallest margin, or the tones where the hybrid
+        legs did no better.
+
+    """
+    worse = [f'{tone:g} Hz ({margin:+.1f} dB)' for tone, margin
+             in zip(table['frequencies_hz'], table['margin_db']) if not margin > 0.0]
+    if worse:
+        return False, ('hybrid legs NOT better than uncompensated ones at '
+                       + ', '.join(worse) + ': a loaded machine spoils real-time runs')
+    return True, ('hybrid legs better than uncompensated ones at every tone by at least '
+                  f'{table["smallest_margin_db"]:.1f} dB')
 
 
 def format_table(table):

@@ -15,7 +15,9 @@ from pathlib import Path
 
 from hvi_ros.experiment.isolation_cli import payload_values
 from hvi_ros.experiment.isolation_graph import run_isolation_graph
-from hvi_ros.experiment.isolation_report import attenuation_table, measured_latency
+from hvi_ros.experiment.isolation_report import (
+    attenuation_table, margin_verdict, measured_latency,
+)
 from hvi_ros.ros.platform_description import load_platform
 import numpy as np
 import pytest
@@ -58,4 +60,6 @@ def test_hybrid_legs_isolate_better_than_uncompensated_ones(table):
     # At the lowest tones the latency left over is small and the legs' linearity
     # decides: some 20 dB on an idle machine, less when its cores are shared.
     assert np.mean(table['margin_db'][:2]) > 6.0, table['db']
+    # What hvi-isolation claims, or it exits with status 1.
+    assert margin_verdict(table)[0], table['db']
     assert max(table['db']['hybrid'][:2]) < -15.0, table['db']

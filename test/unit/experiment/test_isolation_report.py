@@ -4,7 +4,8 @@ import json
 
 from hvi_ros.core.isolation import transmissibility
 from hvi_ros.experiment.isolation_report import (
-    attenuation_table, format_table, measured_latency, transfer, WAY_LABELS, write_outputs,
+    attenuation_table, format_table, margin_verdict, measured_latency, transfer, WAY_LABELS,
+    write_outputs,
 )
 import numpy as np
 import pytest
@@ -71,6 +72,15 @@ def test_the_table_gives_each_way_against_passive_and_the_margin():
                                table['transmissibility']['model'], rtol=1e-9)
     np.testing.assert_allclose(table['transmissibility']['model'],
                                transmissibility(TONES, FN, ZETA))
+
+
+def test_the_margin_verdict_names_the_tones_where_hybrid_legs_do_no_better():
+    table = attenuation_table(_series(0.018, 0.99, 0.7), TONES, FN, ZETA)
+    assert margin_verdict(table) == (
+        True, 'hybrid legs better than uncompensated ones at every tone by at least 29.5 dB')
+    table['margin_db'][1:3] = [-0.4, 0.0]
+    better, line = margin_verdict(table)
+    assert not better and 'NOT better' in line and '1 Hz (-0.4 dB), 2 Hz (+0.0 dB)' in line
 
 
 def test_the_outputs_hold_the_table_and_the_figure(tmp_path):
