@@ -422,14 +422,17 @@ def _read(reader, path, requested, progress, roles):
     if not reader.message_count:
         raise BagError(f'bag {path} is empty (no messages)')
     names = _resolve_all(requested, roles, infos)
-    for name in set(names.values()):
-        msgtype = infos[name].msgtype
-        if msgtype != FLOAT64_TYPE:
-            raise BagError(f'topic {name!r} has type {msgtype}, expected {FLOAT64_TYPE}')
+    # Each topic once, in the order requested, so that errors name them stably.
+    topics = list(dict.fromkeys(names.values()))
+    mistyped = [f'topic {name!r} has type {infos[name].msgtype}' for name in topics
+                if infos[name].msgtype != FLOAT64_TYPE]
+    if mistyped:
+        raise BagError(f'{" and ".join(mistyped)}, expected {FLOAT64_TYPE}')
+    for name in topics:
         if not infos[name].msgcount:
             raise BagError(f'topic {name!r} has no messages')
-    connections = [c for name in set(names.values()) for c in infos[name].connections]
-    total = sum(infos[name].msgcount for name in set(names.values()))
+    connections = [c for name in topics for c in infos[name].connections]
+    total = sum(infos[name].msgcount for name in topics)
     chunks = {name: _TopicChunks(name, reader, infos[name].msgcount)
               for name in names.values()}
     storages = mcap_storages(reader)

@@ -390,6 +390,28 @@ def test_wrong_message_type(tmp_path):
         read_float64_topics(tmp_path / 'bag', ['drive_voltage'])
 
 
+def test_every_wrong_message_type_is_named_in_the_order_requested(tmp_path):
+    """Two mistyped topics and a good one: one error names both, each with its type."""
+    string, int32 = JAZZY.types['std_msgs/msg/String'], JAZZY.types['std_msgs/msg/Int32']
+    write_foreign_bag(tmp_path / 'bag', {
+        '/drive_voltage': ('std_msgs/msg/String', [(1, string(data='10 V'))]),
+        '/good': ('std_msgs/msg/Float64', [(1, JAZZY.types['std_msgs/msg/Float64'](data=1.0))]),
+        '/measured_displacement': ('std_msgs/msg/Int32', [(1, int32(data=3))])})
+    expected = {
+        ('drive_voltage', 'measured_displacement'):
+            "topic '/drive_voltage' has type std_msgs/msg/String and topic "
+            "'/measured_displacement' has type std_msgs/msg/Int32, expected "
+            'std_msgs/msg/Float64',
+        ('measured_displacement', 'good', 'drive_voltage'):
+            "topic '/measured_displacement' has type std_msgs/msg/Int32 and topic "
+            "'/drive_voltage' has type std_msgs/msg/String, expected std_msgs/msg/Float64",
+    }
+    for requested, message in expected.items():
+        with pytest.raises(BagError) as raised:
+            read_float64_topics(tmp_path / 'bag', list(requested))
+        assert str(raised.value) == message
+
+
 @pytest.mark.parametrize('storage, suffix, reason', [
     ('mcap', '.mcap', 'truncated'), ('sqlite3', '.db3', 'malformed')])
 def test_truncated_storage(tmp_path, storage, suffix, reason):

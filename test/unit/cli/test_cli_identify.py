@@ -161,17 +161,16 @@ def test_runs_as_a_module(bag, tmp_path):
     assert 'chosen: nls' in done.stdout
 
 
-def _write_string_topic_bag(path):
+def _write_mistyped_bag(path):
     from rosbags.rosbag2 import Writer
     from rosbags.typesys import get_typestore, Stores
     typestore = get_typestore(Stores.ROS2_JAZZY)
-    string = typestore.types['std_msgs/msg/String']
     with Writer(path, version=9) as writer:
-        for topic in ('/drive_voltage', '/measured_displacement'):
-            connection = writer.add_connection(topic, 'std_msgs/msg/String',
-                                               typestore=typestore)
-            writer.write(connection, 1, typestore.serialize_cdr(string(data='1'),
-                                                                'std_msgs/msg/String'))
+        for topic, msgtype, data in (('/drive_voltage', 'std_msgs/msg/String', '1'),
+                                     ('/measured_displacement', 'std_msgs/msg/Int32', 1)):
+            connection = writer.add_connection(topic, msgtype, typestore=typestore)
+            message = typestore.types[msgtype](data=data)
+            writer.write(connection, 1, typestore.serialize_cdr(message, msgtype))
 
 
 def _truncated_bag(path):
@@ -184,7 +183,9 @@ def _truncated_bag(path):
     (None, [], 2, 'no such file'),
     (lambda path: path.write_text('not a bag'), [], 2, 'not a bag'),
     (write_recording, ['--voltage-topic', 'volts'], 2, "'volts' is not in the bag"),
-    (_write_string_topic_bag, [], 2, 'std_msgs/msg/String, expected'),
+    (_write_mistyped_bag, [], 2,
+     "topic '/drive_voltage' has type std_msgs/msg/String and topic '/measured_displacement' "
+     'has type std_msgs/msg/Int32, expected std_msgs/msg/Float64'),
     (_truncated_bag, [], 2, 'truncated'),
     (write_recording, ['--method', 'magic'], 2, "invalid choice: 'magic'"),
     (lambda path: write_recording(path, voltage=np.full(SAMPLES, 10.0)), [], 1,
