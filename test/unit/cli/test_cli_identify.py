@@ -252,6 +252,12 @@ def _printed(path):
     write_response(path, drive(), simulate_output(drive(), PRINTED) + noise())
 
 
+def _undetermined(path):
+    # Two loops under 0.3 um of noise: too little to pin the loop's shape down.
+    voltage = drive(334)
+    write_response(path, voltage, simulate_output(voltage, TRUTH) + 15.0 * noise(voltage.size))
+
+
 @pytest.mark.parametrize('make, message', [
     (_micrometres, 'the displacement spans 25.2 m, above 1 mm and k_v = 0.31 m/V is outside '
      '1e-10 to 1e-05 m/V, almost certainly a unit mistake: the displacement looks like '
@@ -262,14 +268,17 @@ def _printed(path):
     (_noise, 'the displacement does not follow the voltage: its spread'),
     (_tenth, 'the voltage and the displacement both exist over only 10% of the record'),
     (_printed, 'the model is not monotone over the recorded 0 to 90 V'),
-], ids=['micrometres', 'kilovolts', 'too-small', 'noise', 'tenth-covered', 'not-monotone'])
+    (_undetermined, 'beta, gamma, n are not determined by the data (95 % intervals too wide; '
+     'Jacobian condition '),
+], ids=['micrometres', 'kilovolts', 'too-small', 'noise', 'tenth-covered', 'not-monotone',
+        'undetermined'])
 def test_refused_model_keeps_the_existing_output(tmp_path, capsys, make, message):
     """
     Exit 1 with the reason; the report says why; a good parameter file stays.
 
     Each bag is one of the ways a recording misleads: units, a displacement
     of noise, a displacement over a tenth of the drive, a loop with no
-    inverse.
+    inverse, a record too short and noisy to determine the loop's shape.
     """
     make(tmp_path / 'bag')
     params_file, report_file = tmp_path / 'params.yaml', tmp_path / 'report.json'

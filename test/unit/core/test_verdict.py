@@ -170,6 +170,28 @@ def test_non_monotone_model_is_refused():
     assert verdict.monotonicity['min_slope'] < 0.0
 
 
+def test_shape_the_record_cannot_determine_is_refused():
+    """
+    Two loops of 300 samples under 0.3 um of noise: the shape is not determined.
+
+    The loop is there (no straight line fits as well), but the intervals of
+    beta, gamma and n are wider than their limits, so the model is refused
+    with those names, and k_v and A, which the record does determine, are
+    not among them.
+    """
+    v = drive(300, cycles=2.0)
+    y = simulate_output(v, STACK) + 15.0 * noise(v.size)
+    verdict = verdict_of(v, y)
+    assert verdict.status == REFUSED and not verdict.accepted
+    assert verdict.identifiability.undetermined == ('beta', 'gamma', 'n')
+    assert verdict.identifiability.at_bounds == {}
+    assert verdict.identifiability.ci95['n'] > 0.25
+    assert len(verdict.reasons) == 1
+    assert verdict.reasons[0].startswith('beta, gamma, n are not determined by the data (95 % '
+                                         'intervals too wide; Jacobian condition ')
+    assert verdict.summary() == 'refused: ' + verdict.reasons[0]
+
+
 def test_displacement_of_noise_is_refused_as_noise():
     """A displacement that ignores the voltage: refused for that, not for its units."""
     v = drive()
