@@ -6,6 +6,8 @@ last but one, in one line (``verdict: accepted (...)``, ``verdict: linear:
 ...`` or ``verdict: refused: ...``), followed by its measures, one line each.
 """
 
+from hvi_ros.bags.identify_bag import INPUT_DELAY_NOTE
+
 __all__ = ['format_summary', 'format_verdict']
 
 _ROWS = (('k_v', 'um/V'), ('A', 'um/V'), ('beta', 'um^(1-n)/V'), ('gamma', 'um^(1-n)/V'),
@@ -54,7 +56,7 @@ def _delay(scan):
         return f'none pays (fit RMS for 0 to {len(scan.rms_by_delay) - 1} samples: {errors} nm)'
     return (f'{scan.samples} samples, fitted and offered: fit RMS {_um(scan.rms_by_delay[0])} '
             f'-> {_um(scan.refined.rms_error_m)} (for 0 to {len(scan.rms_by_delay) - 1} '
-            f'samples: {errors} nm)')
+            f'samples: {errors} nm); {INPUT_DELAY_NOTE}')
 
 
 def format_verdict(verdict):

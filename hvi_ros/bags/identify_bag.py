@@ -27,8 +27,8 @@ import numpy as np
 
 __all__ = [
     'ALIGNMENTS', 'BagIdentification', 'DEFAULT_DISPLACEMENT_TOPIC', 'DEFAULT_VOLTAGE_TOPIC',
-    'INITIAL_STATE_KEY', 'INPUT_DELAY_KEY', 'PARAM_UNITS', 'identify_bag', 'params_file',
-    'params_yaml',
+    'INITIAL_STATE_KEY', 'INPUT_DELAY_KEY', 'INPUT_DELAY_NOTE', 'PARAM_UNITS', 'identify_bag',
+    'params_file', 'params_yaml',
 ]
 
 ALIGNMENTS = ('stamps', 'sequence')
@@ -51,6 +51,11 @@ INITIAL_STATE_KEY = 'z0'
 
 INPUT_DELAY_KEY = 'input_delay_samples'
 """Key of an identified input delay in the parameter file [samples]."""
+
+INPUT_DELAY_NOTE = ('no node applies it: it is part of the delay from a drive to the output, '
+                    "which the compensator's prediction horizon (prediction_samples, "
+                    'prediction_horizon_s) should cover')
+"""What becomes of an identified input delay, said wherever it is reported."""
 
 
 @dataclass(frozen=True)
@@ -291,9 +296,11 @@ def params_yaml(params, node='/**', z0=None, v_start=None, input_delay_samples=0
         Voltage at which ``z0`` was identified [V], for a comment.
     input_delay_samples : int, optional
         An input delay the identification found and fitted the model with
-        [samples], written as :data:`INPUT_DELAY_KEY` when not 0. No node
-        declares it, so every node loads the file as before; it says how
-        far the compensator's prediction has to reach beyond the pairing.
+        [samples], written as :data:`INPUT_DELAY_KEY` when not 0, with
+        :data:`INPUT_DELAY_NOTE` as a comment. No node declares or applies
+        it, so every node loads the file as before; the offered model was
+        fitted with it, so the compensator's prediction horizon has to
+        cover it.
 
     Returns
     -------
@@ -312,6 +319,6 @@ def params_yaml(params, node='/**', z0=None, v_start=None, input_delay_samples=0
         lines.append(f'    {INITIAL_STATE_KEY}: {_yaml_float(z0)}')
     if input_delay_samples:
         lines.append(f'    # {INPUT_DELAY_KEY}: the output follows the drive this many samples '
-                     f'later than paired; no node declares it')
+                     f'later than paired; {INPUT_DELAY_NOTE}')
         lines.append(f'    {INPUT_DELAY_KEY}: {int(input_delay_samples)}')
     return '\n'.join(lines) + '\n'

@@ -358,10 +358,42 @@ def test_input_delay_that_pays_is_written(tmp_path, capsys):
     assert main([str(tmp_path / 'bag'), '--output', str(params_file)]) == 0
     out = capsys.readouterr().out
     assert '; with an input delay of 3 samples)' in out
-    assert '  input delay: 3 samples, fitted and offered: fit RMS ' in out
-    values = yaml.safe_load(params_file.read_text())['/**']['ros__parameters']
+    reported = [line for line in out.splitlines() if line.startswith('  input delay: ')]
+    assert reported[0].startswith('  input delay: 3 samples, fitted and offered: fit RMS ')
+    # No node applies the delay: where it is reported, the user is told what covers it.
+    note = ('no node applies it: it is part of the delay from a drive to the output, which '
+            "the compensator's prediction horizon (prediction_samples, prediction_horizon_s) "
+            'should cover')
+    assert reported[0].endswith(f' nm); {note}')
+    comment = ('    # input_delay_samples: the output follows the drive this many samples later '
+               f'than paired; {note}\n')
+    text = params_file.read_text()
+    assert comment in text
+    values = yaml.safe_load(text)['/**']['ros__parameters']
     assert values['input_delay_samples'] == 3
     assert_near_truth(values)
+
+
+def test_record_without_delay_reports_that_none_pays(tmp_path, capsys):
+    """
+    A slow vibration the model lacks: the delays are scanned, and none pays.
+
+    The fit leaves several noise floors, so the scan runs; its error is
+    smallest at no delay, so nothing is refitted and the file has no delay.
+    """
+    vibration = 1e-7 * np.sin(2.0 * np.pi * 5.0 * np.arange(SAMPLES) / SAMPLES)
+    write_response(tmp_path / 'bag', drive(), simulate_output(drive(), TRUTH) + vibration
+                   + noise())
+    params_file, report_file = tmp_path / 'params.yaml', tmp_path / 'report.json'
+    assert main([str(tmp_path / 'bag'), '--output', str(params_file), '--report',
+                 str(report_file)]) == 0
+    out = capsys.readouterr().out
+    assert '  input delay: none pays (fit RMS for 0 to 8 samples: ' in out
+    assert 'with an input delay' not in out and 'no node applies it' not in out
+    delay = json.loads(report_file.read_text())['verdict']['delay']
+    assert delay['samples'] == 0 and delay['refined'] is None
+    assert int(np.argmin(delay['rms_by_delay_m'])) == 0
+    assert 'input_delay_samples' not in params_file.read_text()
 
 
 def test_unwritable_output_is_refused_before_reading(bag, tmp_path, capsys):

@@ -267,6 +267,11 @@ def test_output_the_model_lacks_draws_a_warning():
     assert len(verdict.warnings) == 1
     assert 'times the noise floor: the record holds something the model lacks' in (
         verdict.warnings[0])
+    # The delays are scanned for what the model lacks, and none pays.
+    assert verdict.delay.samples == 0 and verdict.delay.refined is None
+    assert int(np.argmin(verdict.delay.rms_by_delay)) == 0
+    assert verdict.params == verdict.judged
+    assert 'input delay' not in verdict.summary()
 
 
 def test_a_lag_the_model_lacks_is_taken_up_as_an_input_delay():
