@@ -40,17 +40,11 @@
     creep_gain: 0.01
     # Time constant of the creep [s], > 0
     creep_time_constant_s: 0.5
-    # Sample rate of the loop; the same on every node [Hz]; read-only
-    sample_rate_hz: 10000.0
     # Voltage the loop rests at before the first sample, from v_min to v_max [V]; read-only
     initial_voltage: 15.0
     # Hysteretic displacement z of the simulated stack at rest at initial_voltage: its initial
     #   state, as identified [m]; read-only
     z0: 0.0
-    # realtime: timers on the node clock, as on a real stage; lockstep: one sample per message,
-    #   /clock from plant_simulator, as the simulation's params file and launch file set it
-    #   [-]; read-only; one of lockstep, realtime
-    time_mode: lockstep
     # Samples to simulate before stopping; 0 = no limit [-]; read-only
     steps: 0
     # Lockstep: hold sample 0 until the expected subscribers have matched [-]; read-only
@@ -59,6 +53,12 @@
     expected_displacement_subscribers: 1
     # Lockstep start: matched subscriptions of /clock to wait for [-]; read-only
     expected_clock_subscribers: 1
+    # Sample rate of the loop; the same on every node [Hz]; read-only
+    sample_rate_hz: 10000.0
+    # realtime: timers on the node clock, as on a real stage; lockstep: one sample per message,
+    #   /clock from plant_simulator, as the simulation's params file and launch file set it
+    #   [-]; read-only; one of lockstep, realtime
+    time_mode: lockstep
     # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
     diagnostics_period_s: 1.0
     # CPUs the process runs on, e.g. '1' or '0,2-3'; empty = all [-]; read-only
@@ -184,11 +184,11 @@
     preview: false
     # Voltage the loop rests at before the first sample, from v_min to v_max [V]; read-only
     initial_voltage: 15.0
-    # Sample rate of the loop; the same on every node [Hz]; read-only
-    sample_rate_hz: 10000.0
     # Hysteretic displacement z of the identified model at rest at initial_voltage: its initial
     #   state, as identified [m]; read-only
     z0: 0.0
+    # Sample rate of the loop; the same on every node [Hz]; read-only
+    sample_rate_hz: 10000.0
     # realtime: timers on the node clock, as on a real stage; lockstep: one sample per message,
     #   /clock from plant_simulator, as the simulation's params file and launch file set it
     #   [-]; read-only; one of lockstep, realtime
@@ -236,12 +236,18 @@
     #   with the setpoint of its own instant. 0 in lockstep, where both are of one instant; at
     #   most 8 samples [s]
     measurement_delay_s: 0.0
-    # Sample rate of the loop; the same on every node [Hz]; read-only
-    sample_rate_hz: 10000.0
     # Voltage the loop rests at before the first sample, from v_min to v_max [V]; read-only
     initial_voltage: 15.0
     # Real time: age beyond which a measurement or feedforward voltage is stale [s], > 0
     sensor_timeout_s: 0.01
+    # Diagnostics: a drive at a voltage limit, or an input the mode needs stale, without a
+    #   break for longer than this is an ERROR (a WARN before); 0 = never [s]
+    error_after_s: 1.0
+    # Reliability of the measured_displacement subscription; best_effort connects to
+    #   sensor-data publishers (real time only) [-]; read-only; one of reliable, best_effort
+    measurement_qos: reliable
+    # Sample rate of the loop; the same on every node [Hz]; read-only
+    sample_rate_hz: 10000.0
     # realtime: timers on the node clock, as on a real stage; lockstep: one sample per message,
     #   /clock from plant_simulator, as the simulation's params file and launch file set it
     #   [-]; read-only; one of lockstep, realtime
@@ -249,12 +255,6 @@
     # Lockstep: set use_sim_time, so that the node clock follows /clock; false saves a /clock
     #   callback per sample [-]; read-only
     follow_clock: true
-    # Diagnostics: a drive at a voltage limit, or an input the mode needs stale, without a
-    #   break for longer than this is an ERROR (a WARN before); 0 = never [s]
-    error_after_s: 1.0
-    # Reliability of the measured_displacement subscription; best_effort connects to
-    #   sensor-data publishers (real time only) [-]; read-only; one of reliable, best_effort
-    measurement_qos: reliable
     # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
     diagnostics_period_s: 1.0
     # CPUs the process runs on, e.g. '1' or '0,2-3'; empty = all [-]; read-only

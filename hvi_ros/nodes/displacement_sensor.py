@@ -31,12 +31,11 @@ from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import (
-    diagnostics_period_spec, follow_clock_spec, ParamSpec, sample_rate_spec,
-    take_parameters, time_mode_spec,
+    loop_specs, ParamSpec, take_parameters,
 )
 from hvi_ros.ros.qos import publisher_qos, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
-from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
+from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
 from hvi_ros.ros.usage import FLOAT64, TopicSpec
@@ -61,11 +60,7 @@ PARAMETERS = (
               'Upper end of the measuring range, > range_min_m [m]'),
     ParamSpec('seed', DEFAULT_SENSOR.seed, 'Seed of the noise generator [-]', low=0,
               read_only=True),
-    sample_rate_spec(),
-    time_mode_spec(),
-    follow_clock_spec(),
-    diagnostics_period_spec(),
-    *scheduling_specs(),
+    *loop_specs(),
 )
 """Parameters of the node, SI units."""
 

@@ -54,12 +54,11 @@ from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import (
-    bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
-    follow_clock_spec, horizon_samples, horizon_specs, initial_state_spec, initial_voltage_spec,
-    ParamSpec, sample_rate_spec, time_mode_spec, voltage_limit_specs,
+    bouc_wen_specs, check_initial_voltage, check_voltage_limits, horizon_samples, horizon_specs,
+    initial_state_spec, initial_voltage_spec, loop_specs, ParamSpec, voltage_limit_specs,
 )
 from hvi_ros.ros.qos import publisher_qos, subscription_qos
-from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
+from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
 from hvi_ros.ros.usage import FLOAT64, TopicSpec
@@ -88,12 +87,8 @@ PARAMETERS = (
               'Invert displacement_setpoint_preview, the setpoint at the horizon from the '
               'source, instead of predicting it [-]', read_only=True),
     initial_voltage_spec(),
-    sample_rate_spec(),
     initial_state_spec('identified model'),
-    time_mode_spec(),
-    follow_clock_spec(),
-    diagnostics_period_spec(),
-    *scheduling_specs(),
+    *loop_specs(),
 )
 """Parameters of the node, SI units."""
 

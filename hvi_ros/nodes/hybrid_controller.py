@@ -86,13 +86,12 @@ from hvi_ros.ros.health import DIAGNOSTICS, ERROR, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import (
-    bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
-    follow_clock_spec, initial_voltage_spec, ParamSpec, sample_rate_spec,
-    time_mode_spec, voltage_limit_specs,
+    bouc_wen_specs, check_initial_voltage, check_voltage_limits, initial_voltage_spec,
+    loop_specs, ParamSpec, voltage_limit_specs,
 )
 from hvi_ros.ros.qos import publisher_qos, RELIABILITY_CHOICES, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
-from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
+from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
 from hvi_ros.ros.usage import FLOAT64, TopicSpec
@@ -128,14 +127,11 @@ PARAMETERS = (
               'compares it with the setpoint of its own instant. 0 in lockstep, where both '
               f'are of one instant; at most {MAX_MEASUREMENT_DELAY:g} samples [s]',
               low=0.0),
-    sample_rate_spec(),
     initial_voltage_spec(),
     ParamSpec('sensor_timeout_s', 0.01,
               'Real time: age beyond which a measurement or feedforward voltage is stale '
               '[s], > 0',
               low=0.0),
-    time_mode_spec(),
-    follow_clock_spec(),
     ParamSpec('error_after_s', 1.0,
               'Diagnostics: a drive at a voltage limit, or an input the mode needs stale, '
               'without a break for longer than this is an ERROR (a WARN before); 0 = never '
@@ -144,8 +140,7 @@ PARAMETERS = (
               'Reliability of the measured_displacement subscription; best_effort connects '
               'to sensor-data publishers (real time only) [-]',
               read_only=True, choices=RELIABILITY_CHOICES),
-    diagnostics_period_spec(),
-    *scheduling_specs(),
+    *loop_specs(),
 )
 """Parameters of the node, SI units."""
 

@@ -27,12 +27,10 @@ from hvi_ros.nodes.payload_simulator import EXAMPLE_LEGS
 from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameter_node import ParameterNode
-from hvi_ros.ros.parameters import (
-    diagnostics_period_spec, ParamSpec, realtime_only_spec, sample_rate_spec,
-)
+from hvi_ros.ros.parameters import loop_specs, ParamSpec, REALTIME_ONLY
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
-from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
+from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.usage import FLOAT64, TopicSpec
 from std_msgs.msg import Float64
@@ -61,10 +59,7 @@ PARAMETERS = (
               low=0.0),
     ParamSpec('floor_timeout_s', 0.1, 'Age beyond which the floor measurement is stale and the '
               'legs are held at rest [s], > 0', low=0.0),
-    sample_rate_spec(),
-    realtime_only_spec('The payload simulator and the outer loop'),
-    *scheduling_specs(),
-    diagnostics_period_spec(),
+    *loop_specs(REALTIME_ONLY, follow_clock=False),
 )
 """Parameters of the node, SI units."""
 

@@ -29,12 +29,10 @@ from hvi_ros.core.references import multisine
 from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameter_node import ParameterNode
-from hvi_ros.ros.parameters import (
-    diagnostics_period_spec, ParamSpec, realtime_only_spec, sample_rate_spec,
-)
+from hvi_ros.ros.parameters import loop_specs, ParamSpec, REALTIME_ONLY
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
-from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
+from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.usage import FLOAT64, TopicSpec
 import numpy as np
@@ -63,10 +61,7 @@ PARAMETERS = (
     ParamSpec('payload_noise_rms_m', 1e-9, 'White noise of the payload sensor [m]', low=0.0,
               read_only=True),
     ParamSpec('seed', 0, "Seed of the sensors' noise [-]", low=0, read_only=True),
-    sample_rate_spec(),
-    realtime_only_spec('The payload simulator and the outer loop'),
-    *scheduling_specs(),
-    diagnostics_period_spec(),
+    *loop_specs(REALTIME_ONLY, follow_clock=False),
 )
 """Parameters of the node, SI units."""
 

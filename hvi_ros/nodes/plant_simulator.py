@@ -47,14 +47,12 @@ from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import (
-    bouc_wen_specs, check_initial_voltage, check_voltage_limits, diagnostics_period_spec,
-    initial_state_spec, initial_voltage_spec, ParamSpec, sample_rate_spec,
-    take_parameters,
-    time_mode_spec, voltage_limit_specs,
+    bouc_wen_specs, check_initial_voltage, check_voltage_limits, initial_state_spec,
+    initial_voltage_spec, loop_specs, ParamSpec, take_parameters, voltage_limit_specs,
 )
 from hvi_ros.ros.qos import INPUT_QOS, publisher_qos, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
-from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
+from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock, step_time_ns
 from hvi_ros.ros.usage import FLOAT64, TopicSpec
@@ -78,10 +76,8 @@ PARAMETERS = (
               'Creep as a fraction of the quasi-static displacement; 0 = none [-]', low=0.0),
     ParamSpec('creep_time_constant_s', CALIBRATED_PLANT.creep_time_constant_s,
               'Time constant of the creep [s], > 0', low=0.0),
-    sample_rate_spec(),
     initial_voltage_spec(),
     initial_state_spec('simulated stack'),
-    time_mode_spec(),
     ParamSpec('steps', 0, 'Samples to simulate before stopping; 0 = no limit [-]',
               low=0, read_only=True),
     ParamSpec('wait_for_subscribers', True,
@@ -93,8 +89,7 @@ PARAMETERS = (
     ParamSpec('expected_clock_subscribers', 1,
               'Lockstep start: matched subscriptions of /clock to wait for [-]',
               low=0, read_only=True),
-    diagnostics_period_spec(),
-    *scheduling_specs(),
+    *loop_specs(follow_clock=False),
 )
 """Parameters of the node, SI units."""
 

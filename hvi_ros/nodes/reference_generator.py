@@ -49,12 +49,11 @@ from hvi_ros.core.references import CHIRP_METHODS, make_reference
 from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK
 from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import (
-    diagnostics_period_spec, follow_clock_spec, horizon_samples, horizon_specs,
-    ParamSpec, sample_rate_spec, time_mode_spec,
+    horizon_samples, horizon_specs, loop_specs, ParamSpec,
 )
 from hvi_ros.ros.qos import publisher_qos, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
-from hvi_ros.ros.scheduling import schedule_node, scheduling_specs
+from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import clock_seconds, CLOCK_TOPIC, follow_sim_time
 from hvi_ros.ros.usage import FLOAT64, TopicSpec
@@ -103,11 +102,7 @@ PARAMETERS = (
               'Also publish displacement_setpoint_preview, the setpoint at the preview '
               'horizon [-]', read_only=True),
     *horizon_specs('preview', 'how far after each sample the previewed setpoint is'),
-    sample_rate_spec(),
-    time_mode_spec(),
-    follow_clock_spec(),
-    diagnostics_period_spec(),
-    *scheduling_specs(),
+    *loop_specs(),
 )
 """Parameters of the node, SI units."""
 

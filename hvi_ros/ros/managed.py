@@ -53,7 +53,7 @@ import time
 from hvi_ros.core.bumpless import ramp
 from hvi_ros.ros.health import ERROR, HealthReporter, OK
 from hvi_ros.ros.parameters import (
-    INITIAL_VOLTAGE, ParameterError, ParamSpec, realtime_only_spec, with_check,
+    INITIAL_VOLTAGE, ParameterError, ParamSpec, REALTIME_ONLY, with_check,
     within_voltage_limits,
 )
 from hvi_ros.ros.usage import TopicSpec
@@ -78,8 +78,6 @@ LIFECYCLE_INTERFACES = (
 DEFAULT_FAULT_TIMEOUT_S = 0.5
 """Default time an input may stay lost or rejected while active [s]."""
 
-_REALTIME_ONLY = realtime_only_spec('Managed nodes')
-
 _ACK_TIMEOUT = Duration(seconds=1.0)
 
 
@@ -102,7 +100,7 @@ def managed_parameters(specs, extra=()):
         ``rest_voltage``, ``fault_timeout_s`` and ``extra``.
 
     """
-    return tuple(_REALTIME_ONLY if spec.name == 'time_mode' else spec for spec in specs) + (
+    return tuple(REALTIME_ONLY if spec.name == 'time_mode' else spec for spec in specs) + (
         ParamSpec('rest_voltage', float(INITIAL_VOLTAGE),
                   'Voltage the output ramps to on deactivation and on an error, and holds '
                   'while inactive; from v_min to v_max [V]'),

@@ -42,6 +42,7 @@ import re
 
 from hvi_ros.core.prediction import MAX_PREDICTION_HORIZON
 from hvi_ros.core.presets import PAPER_TEST
+from hvi_ros.ros.scheduling import MAX_PRIORITY, parse_cpu_list
 from hvi_ros.ros.timing import TIME_MODES
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult,
@@ -51,11 +52,10 @@ from rclpy.parameter import Parameter
 
 __all__ = [
     'DIAGNOSTICS_PERIOD_S', 'INITIAL_VOLTAGE', 'NodeParameters', 'ParamSpec', 'ParameterError',
-    'SAMPLE_RATE_HZ',
+    'REALTIME_ONLY', 'SAMPLE_RATE_HZ',
     'bouc_wen_specs', 'check_initial_voltage', 'check_voltage_limits',
-    'diagnostics_period_spec', 'follow_clock_spec',
     'horizon_samples', 'horizon_specs', 'initial_state_spec', 'initial_voltage_spec',
-    'realtime_only_spec', 'sample_rate_spec', 'take_parameters', 'time_mode_spec',
+    'loop_specs', 'take_parameters',
     'voltage_limit_specs', 'with_check', 'within_voltage_limits',
 ]
 
@@ -451,89 +451,68 @@ def take_parameters(step_object, candidate):
     step_object.coeffs = candidate.coeffs
 
 
-def time_mode_spec():
+_SAMPLE_RATE = ParamSpec('sample_rate_hz', SAMPLE_RATE_HZ,
+                         'Sample rate of the loop; the same on every node [Hz]',
+                         low=1.0, high=1e6, read_only=True)
+
+# A node started on its own serves a real stage and takes ordinary
+# (volatile) publishers; the simulation's params file and launch file choose
+# lockstep.
+_TIME_MODE = ParamSpec('time_mode', 'realtime',
+                       'realtime: timers on the node clock, as on a real stage; lockstep: one '
+                       "sample per message, /clock from plant_simulator, as the simulation's "
+                       'params file and launch file set it [-]',
+                       read_only=True, choices=TIME_MODES)
+
+REALTIME_ONLY = ParamSpec('time_mode', 'realtime',
+                          'The node runs in real time only: timers on the node clock [-]',
+                          read_only=True, choices=('realtime',))
+"""``time_mode`` of a node that runs in real time only (the outer loop, the managed nodes)."""
+
+_FOLLOW_CLOCK = ParamSpec('follow_clock', True,
+                          'Lockstep: set use_sim_time, so that the node clock follows /clock; '
+                          'false saves a /clock callback per sample [-]', read_only=True)
+
+_DIAGNOSTICS_PERIOD = ParamSpec(
+    'diagnostics_period_s', DIAGNOSTICS_PERIOD_S,
+    'Period of the health reports on /diagnostics, steady time; 0 = none [s]',
+    low=0.0, read_only=True)
+
+_CPU_AFFINITY = ParamSpec('cpu_affinity', '',
+                          "CPUs the process runs on, e.g. '1' or '0,2-3'; empty = all [-]",
+                          read_only=True, parse=parse_cpu_list)
+
+_REALTIME_PRIORITY = ParamSpec(
+    'realtime_priority', 0, 'SCHED_FIFO priority of the process, 1-99; 0 = normal scheduler [-]',
+    low=0, high=MAX_PRIORITY, read_only=True)
+
+
+def loop_specs(time_mode=_TIME_MODE, follow_clock=True):
     """
-    Return the spec of ``time_mode``.
-
-    Returns
-    -------
-    ParamSpec
-        Read-only choice of :data:`~hvi_ros.ros.timing.TIME_MODES`, default
-        ``'realtime'``: a node started on its own serves a real stage and
-        takes ordinary (volatile) publishers; the simulation's params file
-        and launch file choose lockstep.
-
-    """
-    return ParamSpec('time_mode', 'realtime',
-                     'realtime: timers on the node clock, as on a real stage; lockstep: one '
-                     "sample per message, /clock from plant_simulator, as the simulation's "
-                     'params file and launch file set it [-]',
-                     read_only=True, choices=TIME_MODES)
-
-
-def follow_clock_spec():
-    """
-    Return the spec of ``follow_clock``.
-
-    Returns
-    -------
-    ParamSpec
-        Read-only switch of ``use_sim_time`` in lockstep, default true.
-
-    """
-    return ParamSpec('follow_clock', True,
-                     'Lockstep: set use_sim_time, so that the node clock follows /clock; false '
-                     'saves a /clock callback per sample [-]', read_only=True)
-
-
-def diagnostics_period_spec():
-    """
-    Return the spec of ``diagnostics_period_s``.
-
-    Returns
-    -------
-    ParamSpec
-        Read-only report period of :mod:`hvi_ros.ros.health`, default
-        :data:`DIAGNOSTICS_PERIOD_S`.
-
-    """
-    return ParamSpec('diagnostics_period_s', DIAGNOSTICS_PERIOD_S,
-                     'Period of the health reports on /diagnostics, steady time; 0 = none [s]',
-                     low=0.0, read_only=True)
-
-
-def realtime_only_spec(who):
-    """
-    Return the spec of ``time_mode`` for a node that runs in real time only.
+    Return the specs that every node of the loop ends its table with.
 
     Parameters
     ----------
-    who : str
-        Which nodes, for the description, e.g. ``'Managed nodes'``.
+    time_mode : ParamSpec, optional
+        The node's ``time_mode``: by default a read-only choice of
+        :data:`~hvi_ros.ros.timing.TIME_MODES`, ``'realtime'`` unless set;
+        :data:`REALTIME_ONLY` for a node without lockstep.
+    follow_clock : bool, optional
+        False for a node that has no ``follow_clock``: one that never
+        follows ``/clock``.
 
     Returns
     -------
-    ParamSpec
-        Read-only ``time_mode`` whose only choice is ``realtime``.
+    tuple of ParamSpec
+        ``sample_rate_hz``, ``time_mode``, ``follow_clock`` (read-only switch
+        of ``use_sim_time`` in lockstep, default true), ``diagnostics_period_s``
+        (the report period of :mod:`hvi_ros.ros.health`), and the OS
+        scheduling of :func:`hvi_ros.ros.scheduling.schedule_node`:
+        ``cpu_affinity`` and ``realtime_priority``, both off by default.
 
     """
-    return ParamSpec('time_mode', 'realtime', f'{who} run in real time: timers on the node '
-                     'clock [-]', read_only=True, choices=('realtime',))
-
-
-def sample_rate_spec():
-    """
-    Return the spec of ``sample_rate_hz``.
-
-    Returns
-    -------
-    ParamSpec
-        Read-only sample rate, default :data:`SAMPLE_RATE_HZ`.
-
-    """
-    return ParamSpec('sample_rate_hz', SAMPLE_RATE_HZ,
-                     'Sample rate of the loop; the same on every node [Hz]',
-                     low=1.0, high=1e6, read_only=True)
+    return (_SAMPLE_RATE, time_mode, *((_FOLLOW_CLOCK,) if follow_clock else ()),
+            _DIAGNOSTICS_PERIOD, _CPU_AFFINITY, _REALTIME_PRIORITY)
 
 
 def horizon_specs(prefix, what, default_samples=1.0):

@@ -1,8 +1,9 @@
 """
 Optional OS scheduling of a node process: CPU affinity and SCHED_FIFO priority.
 
-Two read-only parameters, off by default, for a real-time node on a machine
-that allows them:
+Two read-only parameters of every node of the loop
+(:func:`hvi_ros.ros.parameters.loop_specs`), off by default, for a real-time
+node on a machine that allows them:
 
 * ``cpu_affinity``: the CPUs the process may run on, in the kernel's list
   format (``'1'``, ``'0,2-3'``); empty leaves it alone;
@@ -20,57 +21,10 @@ the normal scheduler, as the line says.
 
 import os
 
-from hvi_ros.ros.parameters import ParamSpec
+__all__ = ['MAX_PRIORITY', 'apply_scheduling', 'parse_cpu_list', 'schedule_node']
 
-__all__ = [
-    'apply_scheduling', 'cpu_affinity_spec', 'parse_cpu_list', 'realtime_priority_spec',
-    'schedule_node', 'scheduling_specs',
-]
-
-_MAX_PRIORITY = 99
-
-
-def cpu_affinity_spec():
-    """
-    Return the spec of ``cpu_affinity``.
-
-    Returns
-    -------
-    ParamSpec
-        Read-only CPU list, empty by default.
-
-    """
-    return ParamSpec('cpu_affinity', '',
-                     "CPUs the process runs on, e.g. '1' or '0,2-3'; empty = all [-]",
-                     read_only=True, parse=parse_cpu_list)
-
-
-def realtime_priority_spec():
-    """
-    Return the spec of ``realtime_priority``.
-
-    Returns
-    -------
-    ParamSpec
-        Read-only SCHED_FIFO priority, 0 (off) by default.
-
-    """
-    return ParamSpec('realtime_priority', 0,
-                     'SCHED_FIFO priority of the process, 1-99; 0 = normal scheduler [-]',
-                     low=0, high=_MAX_PRIORITY, read_only=True)
-
-
-def scheduling_specs():
-    """
-    Return the specs of both scheduling parameters.
-
-    Returns
-    -------
-    tuple of ParamSpec
-        ``cpu_affinity`` and ``realtime_priority``.
-
-    """
-    return cpu_affinity_spec(), realtime_priority_spec()
+MAX_PRIORITY = 99
+"""Highest SCHED_FIFO priority."""
 
 
 def parse_cpu_list(text):
@@ -140,8 +94,8 @@ def apply_scheduling(logger, cpu_affinity='', realtime_priority=0):
 
     """
     cpus = parse_cpu_list(cpu_affinity)
-    if not 0 <= realtime_priority <= _MAX_PRIORITY:
-        raise ValueError(f'realtime_priority must be 0 to {_MAX_PRIORITY}, '
+    if not 0 <= realtime_priority <= MAX_PRIORITY:
+        raise ValueError(f'realtime_priority must be 0 to {MAX_PRIORITY}, '
                          f'got {realtime_priority!r}')
     if cpus:
         try:

@@ -12,7 +12,8 @@ import subprocess
 import sys
 import textwrap
 
-from hvi_ros.ros.scheduling import cpu_affinity_spec, parse_cpu_list
+from hvi_ros.ros.parameters import loop_specs
+from hvi_ros.ros.scheduling import parse_cpu_list
 import pytest
 
 
@@ -27,8 +28,9 @@ def test_cpu_lists_are_read_as_the_kernel_writes_them(text, cpus):
 def test_a_malformed_cpu_list_is_refused_with_the_reason(text):
     with pytest.raises(ValueError, match='cpu_affinity'):
         parse_cpu_list(text)
+    (spec,) = [spec for spec in loop_specs() if spec.name == 'cpu_affinity']
     with pytest.raises(ValueError, match='cpu_affinity'):
-        cpu_affinity_spec().check(text)
+        spec.check(text)
 
 
 def _apply(cpu_affinity, priority, prefix=()):
