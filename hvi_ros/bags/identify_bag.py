@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import os
 
 from hvi_ros.bags.reader import read_float64_topics
+from hvi_ros.core.choices import require_choice
 from hvi_ros.core.identification import (
     align_sequence, align_zero_order_hold, data_refusals, describe_excitation,
     IdentificationError, identify, judge,
@@ -199,8 +200,7 @@ def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
         If the method or the alignment is unknown.
 
     """
-    if align not in ALIGNMENTS:
-        raise ValueError(f'align must be one of {", ".join(ALIGNMENTS)}, got {align!r}')
+    require_choice('align', align, ALIGNMENTS)
 
     def say(text):
         if progress is not None:

@@ -30,6 +30,7 @@ writes everything and the metadata. If the writing process is killed:
 from pathlib import Path
 
 from hvi_ros.bags.reader import BagError, CDR_LE, FLOAT64_TYPE
+from hvi_ros.core.choices import require_choice
 import numpy as np
 from rosbags.interfaces import (
     Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime,
@@ -110,8 +111,7 @@ class Float64BagWriter:
     """
 
     def __init__(self, path, topics, storage='mcap'):
-        if storage not in STORAGES:
-            raise ValueError(f'storage must be one of {", ".join(STORAGES)}, got {storage!r}')
+        require_choice('storage', storage, STORAGES)
         self.path = Path(path)
         self.topics = list(dict.fromkeys(_absolute(topic) for topic in topics))
         if not self.topics:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import math
 
 from hvi_ros.core._jit import njit
+from hvi_ros.core.choices import require_choice
 from hvi_ros.core.controller import hybrid_step, HybridControlLaw
 from hvi_ros.core.feedforward import (
     inverse_feedforward_step, InverseFeedforward, paper_feedforward_step, PaperFeedforward,
@@ -139,9 +140,7 @@ def build_loop(plant_params, sensor_params, model, pi_params, feedforward='inver
         If the feedforward method is unknown or a part refuses its values.
 
     """
-    if feedforward not in FEEDFORWARD_METHODS:
-        raise ValueError(f'feedforward must be one of {", ".join(FEEDFORWARD_METHODS)}, '
-                         f'got {feedforward!r}')
+    require_choice('feedforward', feedforward, FEEDFORWARD_METHODS)
     v_min, v_max = plant_params.v_min, plant_params.v_max
     v_start = v_min if v_start is None else float(v_start)
     plant = PiezoPlant(plant_params)

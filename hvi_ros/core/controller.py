@@ -37,6 +37,7 @@ its integral and drops its proportional term, so the command is
 import math
 
 from hvi_ros.core._jit import njit
+from hvi_ros.core.choices import require_choice
 from hvi_ros.core.pi import pi_step, PIController
 from hvi_ros.core.stepper import state_value
 import numpy as np
@@ -164,8 +165,7 @@ class HybridControlLaw:
 
     def __init__(self, mode, k_v, pi, v_min=0.0, v_max=150.0, y0=0.0, max_slew_rate=0.0,
                  measurement_delay=0.0):
-        if mode not in CONTROL_MODES:
-            raise ValueError(f'mode must be one of {", ".join(CONTROL_MODES)}, got {mode!r}')
+        require_choice('mode', mode, CONTROL_MODES)
         checks = [
             (math.isfinite(k_v) and k_v > 0.0, f'k_v must be > 0 m/V, got {k_v!r}'),
             (math.isfinite(v_min) and math.isfinite(v_max) and v_min < v_max,

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import math
 
 from hvi_ros.core._jit import njit
+from hvi_ros.core.choices import require_choice
 from hvi_ros.core.stepper import ParamsRecord, require_type, state_value, Stepper
 import numpy as np
 
@@ -105,9 +106,7 @@ class PIParams(ParamsRecord):
             if getattr(self, low) > getattr(self, high):
                 raise ValueError(f'need {low} <= {high}, got {getattr(self, low)!r} and '
                                  f'{getattr(self, high)!r}')
-        if self.antiwindup_strategy not in ANTIWINDUP_STRATEGIES:
-            raise ValueError(f'antiwindup_strategy must be one of {ANTIWINDUP_STRATEGIES}, '
-                             f'got {self.antiwindup_strategy!r}')
+        require_choice('antiwindup_strategy', self.antiwindup_strategy, ANTIWINDUP_STRATEGIES)
 
     @property
     def effective_tracking_time_constant(self):

@@ -13,6 +13,7 @@ import inspect
 import math
 import numbers
 
+from hvi_ros.core.choices import require_choice
 import numpy as np
 
 __all__ = [
@@ -143,18 +144,17 @@ def chirp(t, amplitude, offset, f0_hz, f1_hz, duration, method='linear'):
         If ``method`` is unknown.
 
     """
+    require_choice('chirp method', method, CHIRP_METHODS)
     time = _time(t)
     inside = np.clip(time, 0.0, duration)
     if method == 'linear':
         sweep = f0_hz * inside + 0.5 * (f1_hz - f0_hz) * inside ** 2 / duration
-    elif method == 'logarithmic':
+    else:
         ratio = f1_hz / f0_hz
         if ratio == 1.0:
             sweep = f0_hz * inside
         else:
             sweep = f0_hz * duration / math.log(ratio) * (ratio ** (inside / duration) - 1.0)
-    else:
-        raise ValueError(f'chirp method must be one of {CHIRP_METHODS}, got {method!r}')
     # Constant frequency outside the sweep: f0 before it, f1 after it.
     cycles = sweep + f0_hz * np.minimum(time, 0.0) + f1_hz * np.maximum(time - duration, 0.0)
     return _same_shape(t, offset + amplitude * np.sin(2.0 * math.pi * cycles))
@@ -268,12 +268,6 @@ def _vector(name, values, check):
     return tuple(check(f'{name}[{k}]', value) for k, value in enumerate(values))
 
 
-def _method(name, value):
-    if value not in CHIRP_METHODS:
-        raise ValueError(f'{name} must be one of {CHIRP_METHODS}, got {value!r}')
-    return value
-
-
 def _triangle_params(amplitude, offset=0.0, frequency_hz=1.0):
     return {'amplitude': _non_negative('amplitude', amplitude),
             'offset': _finite('offset', offset),
@@ -295,7 +289,7 @@ def _chirp_params(amplitude, offset, f0_hz, f1_hz, duration, method='linear'):
             'offset': _finite('offset', offset),
             'f0_hz': check('f0_hz', f0_hz), 'f1_hz': check('f1_hz', f1_hz),
             'duration': _positive('duration', duration),
-            'method': _method('method', method)}
+            'method': require_choice('method', method, CHIRP_METHODS)}
 
 
 def _multisine_params(amplitudes, frequencies_hz, offset=0.0, phases=None):

@@ -99,7 +99,7 @@ from std_msgs.msg import Float64
 
 __all__ = [
     'DEFAULT_TOPICS', 'NODE_NAME', 'PARAMETERS', 'QOS_CHOICES', 'RECORD_DEPTH', 'TOPICS',
-    'BagRecorder', 'main', 'record_qos',
+    'BagRecorder', 'main',
 ]
 
 NODE_NAME = 'bag_recorder'
@@ -115,8 +115,16 @@ Far deeper than the loop's: the queues are taken in batches, and a queue
 must hold what arrives while the recorder writes.
 """
 
-QOS_CHOICES = ('loop', 'reliable', 'best_effort')
-"""Accepted values of the ``qos`` parameter, see :func:`record_qos`."""
+# The subscriptions' reliability and durability by qos choice; the parameter's
+# description says what each matches.
+_RELIABILITY_AND_DURABILITY = {
+    'loop': (ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL),
+    'reliable': (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE),
+    'best_effort': (qos_profile_sensor_data.reliability, qos_profile_sensor_data.durability),
+}
+
+QOS_CHOICES = tuple(_RELIABILITY_AND_DURABILITY)
+"""Accepted values of the ``qos`` parameter."""
 
 PARAMETERS = (
     ParamSpec('topics', DEFAULT_TOPICS, 'Float64 topics to record; relative names resolve in '
@@ -154,39 +162,6 @@ TOPICS = (
 
 _NS_PER_S = 1_000_000_000
 _DRAIN_PERIOD_S = 0.05
-
-
-def record_qos(choice):
-    """
-    Return the subscription profile of a ``qos`` choice.
-
-    Parameters
-    ----------
-    choice : str
-        One of :data:`QOS_CHOICES`.
-
-    Returns
-    -------
-    rclpy.qos.QoSProfile
-        The profile, with a history of :data:`RECORD_DEPTH` messages.
-
-    Raises
-    ------
-    ValueError
-        If the choice is unknown.
-
-    """
-    if choice not in QOS_CHOICES:
-        raise ValueError(f'qos must be one of {", ".join(QOS_CHOICES)}, got {choice!r}')
-    if choice == 'best_effort':
-        reliability = qos_profile_sensor_data.reliability
-        durability = qos_profile_sensor_data.durability
-    else:
-        reliability = ReliabilityPolicy.RELIABLE
-        durability = (DurabilityPolicy.TRANSIENT_LOCAL if choice == 'loop'
-                      else DurabilityPolicy.VOLATILE)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RECORD_DEPTH,
-                      reliability=reliability, durability=durability)
 
 
 class _TakenByTheNode(CallbackGroup):
@@ -276,7 +251,9 @@ class BagRecorder(ParameterNode):
         except (BagError, OSError, ValueError) as error:
             raise ParameterError(f'cannot create bag {output}: {error}',
                                  self.get_logger().name) from None
-        self._qos = record_qos(values['qos'])
+        reliability, durability = _RELIABILITY_AND_DURABILITY[values['qos']]
+        self._qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RECORD_DEPTH,
+                               reliability=reliability, durability=durability)
         self._drained = _TakenByTheNode()
         self._held = None
         for stream in self._streams:

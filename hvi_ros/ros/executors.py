@@ -31,6 +31,7 @@ parameter services, ``/clock`` time sources, several nodes on one executor,
 single-threaded executor.
 """
 
+from hvi_ros.core.choices import require_choice
 from hvi_ros.ros.arguments import take_option
 from hvi_ros.ros.timing import steady_clock
 from rclpy.executors import SingleThreadedExecutor
@@ -79,8 +80,7 @@ def make_executor(name=DEFAULT_EXECUTOR, context=None):
         If the name is unknown.
 
     """
-    if name not in _CLASSES:
-        raise ValueError(f'executor must be one of {", ".join(EXECUTORS)}, got {name!r}')
+    require_choice('executor', name, EXECUTORS)
     return _CLASSES[name](context=context)
 
 
@@ -112,9 +112,7 @@ def take_executor_option(args):
     except ValueError:
         name, rest = '', args
     name = DEFAULT_EXECUTOR if name is None else name
-    if name not in EXECUTORS:
-        raise ValueError(f'{EXECUTOR_OPTION} must be one of {", ".join(EXECUTORS)}, '
-                         f'got {name!r}')
+    require_choice(EXECUTOR_OPTION, name, EXECUTORS)
     return name, rest
 
 

@@ -13,6 +13,8 @@ comparison and an increment per sample, so it costs the loop next to nothing.
 
 import math
 
+from hvi_ros.core.choices import require_choice
+
 __all__ = ['InputGuard', 'OUT_OF_RANGE_ACTIONS']
 
 OUT_OF_RANGE_ACTIONS = ('reject', 'clamp', 'pass')
@@ -57,12 +59,9 @@ class InputGuard:
 
     def __init__(self, name, logger, initial=math.nan, low=-math.inf, high=math.inf,
                  out_of_range='reject'):
-        if out_of_range not in OUT_OF_RANGE_ACTIONS:
-            raise ValueError(f'out_of_range must be one of {", ".join(OUT_OF_RANGE_ACTIONS)}, '
-                             f'got {out_of_range!r}')
         self.name = name
         self._logger = logger
-        self._action = out_of_range
+        self._action = require_choice('out_of_range', out_of_range, OUT_OF_RANGE_ACTIONS)
         self.last_good = initial
         self.low, self.high = low, high
         self.rejected = 0

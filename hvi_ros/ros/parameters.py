@@ -40,6 +40,7 @@ import math
 import numbers
 import re
 
+from hvi_ros.core.choices import require_choice
 from hvi_ros.core.prediction import MAX_PREDICTION_HORIZON
 from hvi_ros.core.presets import PAPER_TEST
 from hvi_ros.ros.scheduling import MAX_PRIORITY, parse_cpu_list
@@ -242,9 +243,8 @@ class ParamSpec:
             return value
         if not isinstance(value, str):
             raise ValueError(f'{self.name} must be a string, got {value!r}')
-        if self.choices and value not in self.choices:
-            raise ValueError(f'{self.name} must be one of {", ".join(self.choices)}, '
-                             f'got {value!r}')
+        if self.choices:
+            require_choice(self.name, value, self.choices)
         if self.parse is not None:
             self.parse(value)
         return value

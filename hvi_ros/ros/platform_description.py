@@ -36,6 +36,7 @@ its fully qualified name (``/leg_a/hybrid_controller``).
 from dataclasses import dataclass
 from pathlib import Path
 
+from hvi_ros.core.choices import require_choice
 from hvi_ros.ros.graph_processes import NodeProcess
 import yaml
 
@@ -264,9 +265,7 @@ class Platform:
             If ``setpoints`` is unknown.
 
         """
-        if setpoints not in SETPOINT_SOURCES:
-            raise ValueError(f'setpoints must be one of {", ".join(SETPOINT_SOURCES)}, '
-                             f'got {setpoints!r}')
+        require_choice('setpoints', setpoints, SETPOINT_SOURCES)
         return LEG_EXECUTABLES + (('reference_generator',) if setpoints == 'reference' else ())
 
     def nodes(self, setpoints, record=None):

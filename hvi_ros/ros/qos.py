@@ -47,6 +47,7 @@ external inputs whose latest value is held, such as the plant's
 ``disturbance``.
 """
 
+from hvi_ros.core.choices import require_choice
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy,
 )
@@ -117,9 +118,7 @@ def subscription_qos(time_mode, reliability='reliable'):
         If ``reliability`` is unknown, or best effort is asked in lockstep.
 
     """
-    if reliability not in RELIABILITY_CHOICES:
-        raise ValueError(f'reliability must be one of {", ".join(RELIABILITY_CHOICES)}, '
-                         f'got {reliability!r}')
+    require_choice('reliability', reliability, RELIABILITY_CHOICES)
     if reliability == 'best_effort':
         if time_mode == 'lockstep':
             raise ValueError('lockstep needs every sample: best_effort is for real time only')
