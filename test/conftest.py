@@ -46,7 +46,7 @@ def context(request):
 
 
 @pytest.fixture
-def start_process():
+def start_process(request):
     """
     Return a function that starts a node process, closed after the test.
 
@@ -57,20 +57,16 @@ def start_process():
         :class:`hvi_ros.ros.graph_processes.NodeProcess`.
 
     """
-    started = []
-
     def start(node, env, **options):
         process = NodeProcess(node, env, **options)
-        started.append(process)
+        request.addfinalizer(process.close)
         return process
 
-    yield start
-    for process in started:
-        process.close()
+    return start
 
 
 @pytest.fixture
-def make_node(context):
+def make_node(context, request):
     """
     Return a function that builds a node in the module's context, destroyed after the test.
 
@@ -81,17 +77,13 @@ def make_node(context):
         parameter values by name.
 
     """
-    built = []
-
     def make(node_class, **overrides):
         node = node_class(context=context, parameter_overrides=[
             Parameter(name, value=value) for name, value in overrides.items()])
-        built.append(node)
+        request.addfinalizer(node.destroy_node)
         return node
 
-    yield make
-    for node in built:
-        node.destroy_node()
+    return make
 
 
 @pytest.fixture
