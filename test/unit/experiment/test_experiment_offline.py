@@ -1,11 +1,12 @@
 """
 The offline experiment: Table 1 at the same instant, its goals, and a pin of every row.
 
-The pins are what ``hvi-experiment --offline`` prints (true and measured
-output: max error [um], non-linearity [%], RMS error [um]); the runs are
-deterministic. A row 5 % off its pin fails, so a regression of 10 % cannot
-pass unseen; an improvement fails too, and then the pins, the README's
-table and the claims around it are brought up to date together.
+The pins, in ``offline_pins.json``, are what ``hvi-experiment --offline``
+prints (true and measured output: max error [um], non-linearity [%], RMS
+error [um]); the runs are deterministic. A row 5 % off its pin fails, so a
+regression of 10 % cannot pass unseen; an improvement fails too, and then
+the pins, the README's table and the claims around it are brought up to
+date together.
 """
 
 import json
@@ -19,31 +20,8 @@ from hvi_ros.experiment.report import format_table
 import numpy as np
 import pytest
 
-PINNED = {
-    'open_loop': {
-        'true': (2.816, 11.21, 2.133), 'measured': (2.818, 11.22, 2.133)},
-    'feedforward_paper': {
-        'true': (1.055, 3.819, 0.6765), 'measured': (1.057, 3.825, 0.6761)},
-    'feedforward_paper_predicted': {
-        'true': (0.7396, 2.677, 0.4523), 'measured': (0.7395, 2.676, 0.4519)},
-    'feedforward_inverse': {
-        'true': (0.3724, 1.338, 0.2491), 'measured': (0.3755, 1.349, 0.2488)},
-    'feedforward_inverse_predicted': {
-        'true': (0.04863, 0.1747, 0.02313), 'measured': (0.05286, 0.1899, 0.02315)},
-    'pi_only': {
-        'true': (1.106, 3.974, 0.7877), 'measured': (1.112, 3.995, 0.7873)},
-    'hybrid_paper': {
-        'true': (0.2118, 0.7601, 0.08093), 'measured': (0.2119, 0.7605, 0.08084)},
-    'hybrid_paper_predicted': {
-        'true': (0.174, 0.6249, 0.06268), 'measured': (0.1739, 0.6247, 0.06265)},
-    'hybrid': {
-        'true': (0.06682, 0.2398, 0.02515), 'measured': (0.07035, 0.2525, 0.02541)},
-    'hybrid_predicted': {
-        'true': (0.01616, 0.05804, 0.004928), 'measured': (0.02135, 0.07671, 0.006804)},
-    'hybrid_previewed': {
-        'true': (0.01622, 0.05828, 0.004952), 'measured': (0.02135, 0.07671, 0.006809)},
-}
-"""Every row of the offline experiment: (max error [um], non-linearity [%], RMS [um])."""
+PINNED = json.loads(Path(__file__).with_name('offline_pins.json').read_text())
+"""The pin of every row: true and measured (max error [um], non-linearity [%], RMS [um])."""
 
 _METRICS = ('max_error_m', 'nonlinearity_pct', 'rms_error_m')
 _SCALE = (1e6, 1.0, 1e6)
@@ -74,8 +52,7 @@ def test_every_run_has_a_row_of_true_and_measured_metrics(table):
 @pytest.mark.parametrize('control', list(PINNED))
 def test_every_row_stays_at_its_pin(rows, control):
     for output in ('true', 'measured'):
-        found = tuple(rows[control][output][name] * scale
-                      for name, scale in zip(_METRICS, _SCALE))
+        found = [rows[control][output][name] * scale for name, scale in zip(_METRICS, _SCALE)]
         assert found == pytest.approx(PINNED[control][output], rel=0.05), output
 
 
