@@ -139,6 +139,16 @@ def record(context):
         assert spin_until(executor, lambda: samples and samples[-1][1] == REST, TIMEOUT), (
             topic, samples[-5:], supervisor.transitions, result['answers'])
 
+    def wait_out_the_fault(target, transitions, topic, after):
+        # Error processing has run once the target has made that many transitions;
+        # its state then is recorded under the name of the phase that follows.
+        assert spin_until(executor, lambda: len(supervisor.transitions[target]) >= transitions,
+                          TIMEOUT), supervisor.transitions
+        result['states'][after] = state(target)
+        wait_parked(topic)
+        supervisor.phase = after
+        wait_ticks(40)
+
     try:
         answers = result['answers']
         supervisor.phase = 'unconfigured'
@@ -169,20 +179,10 @@ def record(context):
         wait_ticks(40)
         supervisor.phase = 'sensor lost'
         result['sensor exit'] = processes['displacement_sensor'].stop(signal.SIGTERM)
-        assert spin_until(executor, lambda: len(supervisor.transitions[CONTROLLER]) >= 13,
-                          TIMEOUT), supervisor.transitions
-        result['states']['after fault'] = state(CONTROLLER)
-        wait_parked('drive_voltage')
-        supervisor.phase = 'after fault'
-        wait_ticks(40)
+        wait_out_the_fault(CONTROLLER, 13, 'drive_voltage', 'after fault')
         supervisor.phase = 'nan setpoints'
         supervisor.setpoint = math.nan
-        assert spin_until(executor, lambda: len(supervisor.transitions[COMPENSATOR]) >= 7,
-                          TIMEOUT), supervisor.transitions
-        result['states']['compensator after fault'] = state(COMPENSATOR)
-        wait_parked('feedforward_voltage')
-        supervisor.phase = 'after compensator fault'
-        wait_ticks(40)
+        wait_out_the_fault(COMPENSATOR, 7, 'feedforward_voltage', 'compensator after fault')
     finally:
         result['codes'] = {name: process.stop(signal.SIGINT)
                            for name, process in processes.items()}
@@ -268,30 +268,34 @@ def test_reset_clears_the_integral_without_a_jump(record):
     _assert_slew_limited([before] + after)
 
 
+_ACTIVE_UNTIL_A_FAULT = [
+    ('inactive', 'activating'), ('activating', 'active'), ('active', 'deactivating'),
+    ('deactivating', 'errorprocessing'), ('errorprocessing', 'unconfigured')]
+"""The transitions from an activation to the end of the error processing of a fault."""
+
+
+def _assert_parked(record, topic, fault, after):
+    """Assert that the output ramped to rest in the fault's phase, then stopped."""
+    output = _voltages(record, topic, fault)
+    assert output[-1] == REST
+    _assert_slew_limited(output)
+    assert _voltages(record, topic, after) == []
+
+
 def test_lost_sensor_parks_the_drive_through_error_processing(record):
     assert record['sensor exit'] == 0
-    assert record['transitions'][CONTROLLER][8:] == [
-        ('inactive', 'activating'), ('activating', 'active'), ('active', 'deactivating'),
-        ('deactivating', 'errorprocessing'), ('errorprocessing', 'unconfigured')]
+    assert record['transitions'][CONTROLLER][8:] == _ACTIVE_UNTIL_A_FAULT
     assert record['states']['after fault'] == 'unconfigured'
-    drive = _voltages(record, 'drive_voltage', 'sensor lost')
-    assert drive[-1] == REST
-    _assert_slew_limited(drive)
-    assert _voltages(record, 'drive_voltage', 'after fault') == []
+    _assert_parked(record, 'drive_voltage', 'sensor lost', 'after fault')
     assert 'fault: no fresh measured_displacement for more than 0.5 s' in record['logs'][
         'managed_hybrid_controller']
 
 
 def test_rejected_setpoints_park_the_feedforward_through_error_processing(record):
     assert record['transitions'][COMPENSATOR] == [
-        ('unconfigured', 'configuring'), ('configuring', 'inactive'),
-        ('inactive', 'activating'), ('activating', 'active'), ('active', 'deactivating'),
-        ('deactivating', 'errorprocessing'), ('errorprocessing', 'unconfigured')]
+        ('unconfigured', 'configuring'), ('configuring', 'inactive'), *_ACTIVE_UNTIL_A_FAULT]
     assert record['states']['compensator after fault'] == 'unconfigured'
-    feedforward = _voltages(record, 'feedforward_voltage', 'nan setpoints')
-    assert feedforward[-1] == REST
-    _assert_slew_limited(feedforward)
-    assert _voltages(record, 'feedforward_voltage', 'after compensator fault') == []
+    _assert_parked(record, 'feedforward_voltage', 'nan setpoints', 'after compensator fault')
 
 
 def test_every_process_ends_cleanly(record):
