@@ -205,44 +205,63 @@ def _run_python(code, env, stop_after_s=None):
     return process.returncode, stderr
 
 
-def test_an_error_in_a_callback_ends_the_process_with_status_1_and_its_traceback(env):
-    """An exception in a callback is a failure, not a stop."""
-    code, stderr = _run_python("""
-        from hvi_ros.ros.spin import run_node
-        from rclpy.node import Node
+_BROKEN_NODE = """
+import time
 
-        class Failing(Node):
-            def __init__(self):
-                super().__init__('failing')
-                self.create_timer(0.05, self.fail)
+from hvi_ros.ros import spin
+from rclpy.node import Node
 
-            def fail(self):
-                raise ValueError('broken callback')
+spin.TEARDOWN_LIMIT_S = 1.0
 
-        raise SystemExit(run_node(Failing, ['failing']))
-        """, env)
+
+class Ticking(Node):
+    def __init__(self):
+        super().__init__('broken')
+        self.create_timer(0.05, self.on_timer)
+
+    def on_timer(self):
+        pass
+
+
+class Broken(Ticking):
+{override}
+
+raise SystemExit(spin.run_node(Broken, ['broken']))
+"""
+"""A node with a timer, run as an executable runs it, with one of its methods overridden."""
+
+_FAILURES = {
+    'a callback raises': ("""
+        def on_timer(self):
+            raise ValueError('broken callback')
+        """, None, ('Traceback', 'ValueError: broken callback')),
+    'the teardown after Ctrl-C raises': ("""
+        def destroy_node(self):
+            super().destroy_node()
+            raise OSError('could not close')
+        """, 0.5, ('OSError: could not close',)),
+    'the teardown hangs': ("""
+        def destroy_node(self):
+            time.sleep(3600)
+        """, 0.5, ('in destroy_node',)),
+}
+"""The failing method, when to send SIGINT (None: never), what stderr must say."""
+
+
+@pytest.mark.parametrize('failure', list(_FAILURES))
+def test_a_failing_node_ends_its_process_with_status_1_and_says_where(env, failure):
+    """
+    A callback that raises is a failure, not a stop; so is a teardown that raises or hangs.
+
+    The traceback, or the stacks of a teardown that outlives its limit, say
+    where it failed.
+    """
+    override, stop_after_s, said = _FAILURES[failure]
+    methods = textwrap.indent(textwrap.dedent(override).strip('\n'), '    ')
+    code, stderr = _run_python(_BROKEN_NODE.format(override=methods), env, stop_after_s)
     assert code == 1, stderr
-    assert 'Traceback' in stderr and 'ValueError: broken callback' in stderr
-
-
-def test_an_error_during_the_teardown_after_ctrl_c_is_reported_as_a_failure(env):
-    """A requested stop whose teardown raises ends with status 1, not 0."""
-    code, stderr = _run_python("""
-        from hvi_ros.ros.spin import run_node
-        from rclpy.node import Node
-
-        class BrokenTeardown(Node):
-            def __init__(self):
-                super().__init__('broken_teardown')
-
-            def destroy_node(self):
-                super().destroy_node()
-                raise OSError('could not close')
-
-        raise SystemExit(run_node(BrokenTeardown, ['broken_teardown']))
-        """, env, stop_after_s=0.5)
-    assert code == 1, stderr
-    assert 'OSError: could not close' in stderr
+    for text in said:
+        assert text in stderr, stderr
 
 
 def test_a_stop_signal_before_the_node_spins_is_a_clean_stop(env):
@@ -265,25 +284,3 @@ def test_a_stop_signal_before_the_node_spins_is_a_clean_stop(env):
         """, env)
     assert code == 0, stderr
     assert 'Traceback' not in stderr, stderr
-
-
-def test_a_teardown_that_hangs_ends_with_status_1_and_the_stacks(env):
-    """A node whose destruction never returns: the process still ends, and says where it hung."""
-    code, stderr = _run_python("""
-        import time
-
-        from hvi_ros.ros import spin
-        from rclpy.node import Node
-
-        class Hanging(Node):
-            def __init__(self):
-                super().__init__('hanging')
-
-            def destroy_node(self):
-                time.sleep(3600)
-
-        spin.TEARDOWN_LIMIT_S = 1.0
-        raise SystemExit(spin.run_node(Hanging, ['hanging']))
-        """, env, stop_after_s=0.5)
-    assert code == 1, stderr
-    assert 'in destroy_node' in stderr, stderr
