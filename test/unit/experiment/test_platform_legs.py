@@ -27,10 +27,11 @@ def test_leg_files_are_the_generated_ones(generated, name):
     committed = _sections((FOLDER / f'{name}.yaml').read_text())
     assert committed.keys() == generated[name].keys()
     for node, values in generated[name].items():
-        # Numbers to rounding (the fit runs on another machine's libraries), the rest exactly.
+        # Numbers to 1e-5: the fit's last digits follow the CPU's BLAS kernels (about
+        # 1e-7 between machines), a change of the identification moves them by more.
         numbers = {key for key, value in values.items() if isinstance(value, float)}
         assert {key: committed[node][key] for key in numbers} == pytest.approx(
-            {key: values[key] for key in numbers}, rel=1e-9), (
+            {key: values[key] for key in numbers}, rel=1e-5), (
             f'regenerate: python -m hvi_ros.experiment.platform_legs {FOLDER}')
         assert {key: value for key, value in committed[node].items() if key not in numbers} == {
             key: value for key, value in values.items() if key not in numbers}
