@@ -33,11 +33,11 @@ from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import (
     loop_specs, ParamSpec, take_parameters,
 )
-from hvi_ros.ros.qos import publisher_qos, subscription_qos
+from hvi_ros.ros.qos import subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
-from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
+from hvi_ros.ros.timing import FOLLOWED_CLOCK
 from hvi_ros.ros.usage import FLOAT64, TopicSpec
 from std_msgs.msg import Float64
 
@@ -97,9 +97,7 @@ class DisplacementSensor(ParameterNode):
         self._clamped = 0
         self._output = Float64()
         time_mode = values['time_mode']
-        follow_sim_time(self, time_mode, values['follow_clock'])
-        self._publisher = self.create_publisher(Float64, 'measured_displacement',
-                                                publisher_qos(time_mode))
+        self._publisher = self._create_loop_output('measured_displacement')
         lockstep = time_mode == 'lockstep'
         self.create_subscription(
             Float64, 'displacement', self._on_displacement_lockstep if lockstep

@@ -57,10 +57,10 @@ from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, horizon_samples, horizon_specs,
     initial_state_spec, initial_voltage_spec, loop_specs, ParamSpec, voltage_limit_specs,
 )
-from hvi_ros.ros.qos import publisher_qos, subscription_qos
+from hvi_ros.ros.qos import subscription_qos
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
-from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
+from hvi_ros.ros.timing import FOLLOWED_CLOCK
 from hvi_ros.ros.usage import FLOAT64, TopicSpec
 from std_msgs.msg import Float64
 
@@ -140,9 +140,7 @@ class FeedforwardCompensator(ParameterNode):
         self._samples = 0
         self._saturated = 0
         self._output = Float64()
-        follow_sim_time(self, values['time_mode'], values['follow_clock'])
-        self._publisher = create_publisher(Float64, 'feedforward_voltage',
-                                           publisher_qos(values['time_mode']))
+        self._publisher = self._create_loop_output('feedforward_voltage', create_publisher)
         self._setpoint_subscription = self.create_subscription(
             Float64, topic, self._on_setpoint, subscription_qos(values['time_mode']))
 

@@ -89,11 +89,11 @@ from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, initial_voltage_spec,
     loop_specs, ParamSpec, voltage_limit_specs,
 )
-from hvi_ros.ros.qos import publisher_qos, RELIABILITY_CHOICES, subscription_qos
+from hvi_ros.ros.qos import RELIABILITY_CHOICES, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
-from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
+from hvi_ros.ros.timing import FOLLOWED_CLOCK
 from hvi_ros.ros.usage import FLOAT64, TopicSpec
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
@@ -239,8 +239,7 @@ class HybridController(ParameterNode):
         self._configure(values)
         self._output = Float64()
         time_mode = values['time_mode']
-        follow_sim_time(self, time_mode, values['follow_clock'])
-        self._publisher = create_publisher(Float64, 'drive_voltage', publisher_qos(time_mode))
+        self._publisher = self._create_loop_output('drive_voltage', create_publisher)
         loop_qos = subscription_qos(time_mode)
         topics = (('displacement_setpoint', loop_qos), ('feedforward_voltage', loop_qos),
                   ('measured_displacement',

@@ -55,7 +55,7 @@ from hvi_ros.ros.qos import publisher_qos, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
-from hvi_ros.ros.timing import clock_seconds, CLOCK_TOPIC, follow_sim_time
+from hvi_ros.ros.timing import clock_seconds, CLOCK_TOPIC
 from hvi_ros.ros.usage import FLOAT64, TopicSpec
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
@@ -162,9 +162,7 @@ class ReferenceGenerator(ParameterNode):
         self._samples = 0
         self._output = Float64()
         time_mode = values['time_mode']
-        follow_sim_time(self, time_mode, values['follow_clock'])
-        self._publisher = self.create_publisher(Float64, 'displacement_setpoint',
-                                                publisher_qos(time_mode))
+        self._publisher = self._create_loop_output('displacement_setpoint')
         self._preview_publisher = None
         if values['publish_preview']:
             self._preview_output = Float64()

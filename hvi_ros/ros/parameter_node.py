@@ -11,7 +11,10 @@ stop.
 """
 
 from hvi_ros.ros.parameters import NodeParameters
+from hvi_ros.ros.qos import publisher_qos
 from hvi_ros.ros.qos_events import QosReportingNode
+from hvi_ros.ros.timing import follow_sim_time
+from std_msgs.msg import Float64
 
 __all__ = ['ParameterNode']
 
@@ -61,6 +64,29 @@ class ParameterNode(QosReportingNode):
         # A managed node declares its own table, deferred (hvi_ros.ros.managed).
         return NodeParameters(self, specs, build, self._apply, check_start=check_start,
                               deferred=deferred)
+
+    def _create_loop_output(self, topic, create_publisher=None):
+        """
+        Follow the clock of the time mode and create the node's loop output.
+
+        Parameters
+        ----------
+        topic : str
+            Relative name of the ``std_msgs/Float64`` output topic.
+        create_publisher : callable, optional
+            ``create_publisher(msg_type, topic, qos)``: the node's own by
+            default; a managed node gives its lifecycle publisher's.
+
+        Returns
+        -------
+        rclpy.publisher.Publisher
+            With :func:`hvi_ros.ros.qos.publisher_qos` of the time mode.
+
+        """
+        values = self._node_parameters.values
+        follow_sim_time(self, values['time_mode'], values['follow_clock'])
+        return (create_publisher or self.create_publisher)(
+            Float64, topic, publisher_qos(values['time_mode']))
 
     def _apply(self, candidate, changed):
         """Take an accepted parameter change: nothing to rebuild unless a node says so."""
