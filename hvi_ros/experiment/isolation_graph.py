@@ -120,7 +120,7 @@ def run_isolation_graph(platform, domain_id, say, latency_of, settle_s=3.0, wind
     recorder = _Recorder(platform.namespace, context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(recorder)
-    controllers = {leg.name: AsyncParameterClient(recorder, leg.node('hybrid_controller'))
+    controllers = {leg.name: AsyncParameterClient(recorder, leg.resolve('hybrid_controller'))
                    for leg in platform.legs}
     outer = AsyncParameterClient(recorder, f'{platform.namespace}/isolation_controller')
 

@@ -90,7 +90,7 @@ def _params_file(folder, value, what):
 @dataclass(frozen=True)
 class Leg:
     """
-    One leg of the platform.
+    A leg of the platform: where its chain runs and with which parameters.
 
     Parameters
     ----------
@@ -107,36 +107,19 @@ class Leg:
     namespace: str
     params_file: Path
 
-    def node(self, name):
+    def resolve(self, name):
         """
-        Return the fully qualified name of one of the leg's nodes.
+        Return a node or topic name in the leg's namespace.
 
         Parameters
         ----------
         name : str
-            Node name, e.g. ``'hybrid_controller'``.
+            Relative name: ``'hybrid_controller'``, ``'drive_voltage'``, ...
 
         Returns
         -------
         str
-            E.g. ``'/leg_a/hybrid_controller'``.
-
-        """
-        return f'{self.namespace}/{name}'
-
-    def topic(self, name):
-        """
-        Return the absolute name of one of the leg's topics.
-
-        Parameters
-        ----------
-        name : str
-            Relative topic name, e.g. ``'drive_voltage'``.
-
-        Returns
-        -------
-        str
-            E.g. ``'/leg_a/drive_voltage'``.
+            Absolute: ``'/leg_a/hybrid_controller'``, ``'/leg_a/drive_voltage'``, ...
 
         """
         return f'{self.namespace}/{name}'
@@ -221,7 +204,7 @@ class Platform:
             leg by leg.
 
         """
-        return [leg.node(name) for leg in self.legs for name in MANAGED_NODES]
+        return [leg.resolve(name) for leg in self.legs for name in MANAGED_NODES]
 
     def recorder_topics(self, setpoints):
         """
@@ -239,7 +222,7 @@ class Platform:
             outer loop's.
 
         """
-        topics = [leg.topic(name) for leg in self.legs for name in LEG_TOPICS]
+        topics = [leg.resolve(name) for leg in self.legs for name in LEG_TOPICS]
         if setpoints == 'outer_loop':
             topics += [f'{self.namespace}/{name}' for name in OUTER_LOOP_TOPICS]
         return topics

@@ -200,6 +200,6 @@ def test_the_platform_launch_brings_every_leg_up_records_it_and_stops_cleanly(
     _assert_clean_stop(output, len(PLATFORM.nodes('reference', record=str(bag))))
     recorded = read_float64_topics(bag, PLATFORM.recorder_topics('reference'))
     for leg in PLATFORM.legs:
-        drive = recorded[leg.topic('drive_voltage')].values
+        drive = recorded[leg.resolve('drive_voltage')].values
         # Active: the drive follows the leg's own reference about its rest voltage.
         assert drive.size > 50 and np.ptp(drive) > 1.0, (leg.name, drive[-5:])

@@ -59,10 +59,10 @@ class Probe(Node):
         self.diagnostics = set()
         for leg in CONFIG.legs:
             for topic in ('displacement', 'drive_voltage'):
-                samples = self.samples.setdefault(leg.topic(topic), [])
+                samples = self.samples.setdefault(leg.resolve(topic), [])
                 # Stamped with the publication time, which a busy probe does not shift.
                 self.create_subscription(
-                    Float64, leg.topic(topic),
+                    Float64, leg.resolve(topic),
                     lambda msg, info, samples=samples: samples.append(
                         (self.phase, info['source_timestamp'] * 1e-9, msg.data)),
                     LOOP_PUBLISHER_QOS)
@@ -109,18 +109,18 @@ def record(context, tmp_path_factory):
 
     try:
         bring_up(list(clients.values()), executor, TIMEOUT)
-        displacements = [leg.topic('displacement') for leg in CONFIG.legs]
+        displacements = [leg.resolve('displacement') for leg in CONFIG.legs]
         collect('settling', displacements[:1])
         collect('all legs', displacements)
         parked = next(leg for leg in CONFIG.legs if leg.name == PARKED)
         probe.phase = 'parking'
-        result['parked'] = clients[parked.node('hybrid_controller')].change_state(
+        result['parked'] = clients[parked.resolve('hybrid_controller')].change_state(
             executor, 'deactivate', TIMEOUT)
         # The last samples of the ramp may still be in flight when the service answers.
-        drive = probe.samples[parked.topic('drive_voltage')]
+        drive = probe.samples[parked.resolve('drive_voltage')]
         assert spin_until(executor, lambda: drive[-1][2] == 75.0, TIMEOUT), drive[-3:]
         collect('one leg parked', [topic for topic in displacements
-                                   if topic != parked.topic('displacement')])
+                                   if topic != parked.resolve('displacement')])
         result['names'] = set(probe.diagnostics)
     finally:
         result['codes'] = {key: process.stop(signal.SIGINT) for key, process in processes.items()}
@@ -136,7 +136,7 @@ def record(context, tmp_path_factory):
 
 def _fit(record, leg, phase):
     """Return a leg's mean displacement and the amplitude of every leg's tone in it."""
-    series = record['probe'].series(leg.topic('displacement'), phase)
+    series = record['probe'].series(leg.resolve('displacement'), phase)
     own = LEG_REFERENCES[leg.name][0]
     others = [LEG_REFERENCES[other.name][0] for other in CONFIG.legs if other != leg]
     # The leg's own harmonics (hysteresis) are fitted too, so they do not leak.
@@ -171,13 +171,13 @@ def test_parking_one_leg_leaves_the_others_moving(record):
     assert record['parked']
     probe = record['probe']
     for leg in CONFIG.legs:
-        drive = probe.series(leg.topic('drive_voltage'), 'one leg parked')
+        drive = probe.series(leg.resolve('drive_voltage'), 'one leg parked')
         if leg.name == PARKED:
-            ramp = probe.series(leg.topic('drive_voltage'), 'parking')
+            ramp = probe.series(leg.resolve('drive_voltage'), 'parking')
             assert ramp[-1, 1] == 75.0 and drive.size == 0
             assert np.all(np.abs(np.diff(ramp[:, 1])) <= 1000.0 / RATE + 1e-9)
             # Parked, the leg stands still (creep aside) while the others move.
-            still = probe.series(leg.topic('displacement'), 'one leg parked')[:, 1]
+            still = probe.series(leg.resolve('displacement'), 'one leg parked')[:, 1]
             assert np.ptp(still) < 0.05 * LEG_REFERENCES[leg.name][1]
         else:
             assert len(drive) >= 0.9 * WINDOW_SAMPLES
@@ -187,7 +187,7 @@ def test_parking_one_leg_leaves_the_others_moving(record):
 
 
 def test_one_diagnostics_stream_names_every_node_of_every_leg(record):
-    expected = {leg.node(name) for leg in CONFIG.legs for name in (
+    expected = {leg.resolve(name) for leg in CONFIG.legs for name in (
         'plant_simulator', 'displacement_sensor', 'reference_generator',
         'feedforward_compensator', 'hybrid_controller')}
     assert expected <= record['names']
@@ -197,7 +197,7 @@ def test_one_bag_holds_every_leg(record):
     topics = record['bag']
     for leg in CONFIG.legs:
         for name in LEG_TOPICS:
-            assert topics[leg.topic(name)].values.size > WINDOW_SAMPLES, leg.topic(name)
+            assert topics[leg.resolve(name)].values.size > WINDOW_SAMPLES, leg.resolve(name)
 
 
 def test_every_process_ends_cleanly(record):
