@@ -155,6 +155,10 @@ def run_nodes(factories, args=None, usage=None, executor_factory=None):
             STOP.interrupts = False
     except StopInterrupt:  # a signal during the start-up
         code = 0
+    # The process is going: later stop signals are ignored, so none lands in
+    # a middleware thread (EINTR) while the DDS participant is destroyed; a
+    # destruction once hung in rclpy's destroy_node under a signal storm.
+    ignore_stop_signals()
     # faulthandler's watchdog is a C thread: it fires even when the main
     # thread is stuck in native code holding the GIL.
     faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S, exit=True)
@@ -163,7 +167,6 @@ def run_nodes(factories, args=None, usage=None, executor_factory=None):
             code = 1
     finally:
         faulthandler.cancel_dump_traceback_later()
-        ignore_stop_signals()
     return code or run.exit_code
 
 
