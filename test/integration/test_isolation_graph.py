@@ -42,8 +42,9 @@ def table():
 def test_the_passive_mounts_show_their_transmissibility(table):
     measured = np.array(table['transmissibility']['measured'])
     model = np.array(table['transmissibility']['model'])
-    # The resonance at 2 Hz is the most sensitive to the timing of real-time samples.
-    np.testing.assert_allclose(measured, model, rtol=0.25)
+    # The resonance at 2 Hz is the most sensitive to the timing of real-time samples;
+    # the legs' rest holds, which move a little with it, add to the small 4 Hz value.
+    np.testing.assert_allclose(measured, model, rtol=0.25, atol=0.1)
     assert np.argmax(measured) == 2
 
 
