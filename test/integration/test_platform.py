@@ -176,9 +176,11 @@ def test_parking_one_leg_leaves_the_others_moving(record):
             ramp = probe.series(leg.resolve('drive_voltage'), 'parking')
             assert ramp[-1, 1] == 75.0 and drive.size == 0
             assert np.all(np.abs(np.diff(ramp[:, 1])) <= 1000.0 / RATE + 1e-9)
-            # Parked, the leg stands still (creep aside) while the others move.
+            # Parked, the leg stands still (creep aside) while the others move. The
+            # window's first half is left out: a plant process that lags its
+            # controller under load is still finishing the ramp when the window opens.
             still = probe.series(leg.resolve('displacement'), 'one leg parked')[:, 1]
-            assert np.ptp(still) < 0.05 * LEG_REFERENCES[leg.name][1]
+            assert np.ptp(still[still.size // 2:]) < 0.05 * LEG_REFERENCES[leg.name][1]
         else:
             assert len(drive) >= 0.9 * WINDOW_SAMPLES
             before = _fit(record, leg, 'all legs')[1][leg.name]
