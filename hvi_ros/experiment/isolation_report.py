@@ -150,7 +150,7 @@ def margin_verdict(table):
              in zip(table['frequencies_hz'], table['margin_db']) if not margin > 0.0]
     if worse:
         return False, ('hybrid legs NOT better than uncompensated ones at '
-                       + ', '.join(worse) + ': a loaded machine spoils real-time runs')
+                       + ', '.join(worse) + ' (a real-time run on a loaded machine can do this)')
     return True, ('hybrid legs better than uncompensated ones at every tone by at least '
                   f'{table["smallest_margin_db"]:.1f} dB')
 
