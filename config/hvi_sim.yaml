@@ -72,7 +72,7 @@
     noise_rms_m: 5.0e-09
     # Quantization step; 0 = none [m]
     resolution_m: 1.0e-09
-    # Cut-off frequency of the first-order low-pass, > 0; .inf = no filter [Hz]
+    # Cut-off frequency of the first-order low-pass; .inf = no filter [Hz], > 0
     bandwidth_hz: 20000.0
     # Constant offset of the reading [m]
     offset_m: 0.0

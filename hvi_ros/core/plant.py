@@ -27,6 +27,7 @@ import math
 
 from hvi_ros.core._jit import njit
 from hvi_ros.core.bouc_wen import bouc_wen_step, BoucWenParams, DEFAULT_MAX_DV
+from hvi_ros.core.quantities import check_quantities, quantity
 from hvi_ros.core.stepper import require_finite, state_value, Stepper
 import numpy as np
 
@@ -69,33 +70,24 @@ class PlantParams:
     hysteresis: BoucWenParams
     v_min: float = 0.0
     v_max: float = 150.0
-    natural_frequency_hz: float = 3000.0
-    damping_ratio: float = 0.2
-    creep_gain: float = 0.0
-    creep_time_constant_s: float = 1.0
-    dt: float = 1e-4
+    natural_frequency_hz: float = quantity(3000.0, 'Natural frequency of the output mode [Hz]',
+                                           low=0.0, above=True)
+    damping_ratio: float = quantity(0.2, 'Damping ratio of the output mode [-]', low=0.0)
+    creep_gain: float = quantity(
+        0.0, 'Creep as a fraction of the quasi-static displacement; 0 = none [-]', low=0.0)
+    creep_time_constant_s: float = quantity(1.0, 'Time constant of the creep [s]', low=0.0,
+                                            above=True)
+    dt: float = quantity(1e-4, 'Sample period [s]', low=0.0, above=True)
 
     def __post_init__(self):
         """Check the values; raise ``ValueError`` with the reason."""
         if not isinstance(self.hysteresis, BoucWenParams):
             raise ValueError('hysteresis must be BoucWenParams, got '
                              f'{type(self.hysteresis).__name__}')
-        require_finite(self, ('v_min', 'v_max', 'natural_frequency_hz', 'damping_ratio',
-                              'creep_gain', 'creep_time_constant_s', 'dt'))
+        require_finite(self, ('v_min', 'v_max'))
+        check_quantities(self)
         if not self.v_min < self.v_max:
             raise ValueError(f'need v_min < v_max, got {self.v_min!r} and {self.v_max!r}')
-        if self.natural_frequency_hz <= 0.0:
-            raise ValueError('natural_frequency_hz must be > 0 Hz, got '
-                             f'{self.natural_frequency_hz!r}')
-        if self.damping_ratio < 0.0:
-            raise ValueError(f'damping_ratio must be >= 0, got {self.damping_ratio!r}')
-        if self.creep_gain < 0.0:
-            raise ValueError(f'creep_gain must be >= 0, got {self.creep_gain!r}')
-        if self.creep_time_constant_s <= 0.0:
-            raise ValueError('creep_time_constant_s must be > 0 s, got '
-                             f'{self.creep_time_constant_s!r}')
-        if self.dt <= 0.0:
-            raise ValueError(f'dt must be > 0 s, got {self.dt!r}')
 
     def coeffs(self):
         """

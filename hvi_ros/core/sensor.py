@@ -21,7 +21,8 @@ from dataclasses import dataclass
 import math
 
 from hvi_ros.core._jit import njit
-from hvi_ros.core.stepper import require_finite, state_value, Stepper
+from hvi_ros.core.quantities import check_quantities, quantity
+from hvi_ros.core.stepper import state_value, Stepper
 import numpy as np
 
 __all__ = ['CapacitiveSensor', 'SensorParams', 'sensor_step']
@@ -54,32 +55,23 @@ class SensorParams:
 
     """
 
-    noise_rms_m: float = 5e-9
-    resolution_m: float = 1e-9
-    bandwidth_hz: float = 20000.0
-    offset_m: float = 0.0
-    range_min_m: float = -25e-6
-    range_max_m: float = 75e-6
-    seed: int = 0
-    dt: float = 1e-4
+    noise_rms_m: float = quantity(5e-9, 'RMS of the white measurement noise [m]', low=0.0)
+    resolution_m: float = quantity(1e-9, 'Quantization step; 0 = none [m]', low=0.0)
+    bandwidth_hz: float = quantity(
+        20000.0, 'Cut-off frequency of the first-order low-pass; .inf = no filter [Hz]',
+        low=0.0, above=True, finite=False)
+    offset_m: float = quantity(0.0, 'Constant offset of the reading [m]')
+    range_min_m: float = quantity(-25e-6, 'Lower end of the measuring range, < range_max_m [m]')
+    range_max_m: float = quantity(75e-6, 'Upper end of the measuring range, > range_min_m [m]')
+    seed: int = quantity(0, 'Seed of the noise generator [-]', low=0)
+    dt: float = quantity(1e-4, 'Sample period [s]', low=0.0, above=True)
 
     def __post_init__(self):
         """Check the values; raise ``ValueError`` with the reason."""
-        require_finite(self, ('noise_rms_m', 'resolution_m', 'offset_m', 'range_min_m',
-                              'range_max_m', 'dt'))
-        if not isinstance(self.bandwidth_hz, (int, float)) or not self.bandwidth_hz > 0.0:
-            raise ValueError(f'bandwidth_hz must be > 0 Hz, got {self.bandwidth_hz!r}')
-        if self.noise_rms_m < 0.0:
-            raise ValueError(f'noise_rms_m must be >= 0 m, got {self.noise_rms_m!r}')
-        if self.resolution_m < 0.0:
-            raise ValueError(f'resolution_m must be >= 0 m, got {self.resolution_m!r}')
+        check_quantities(self)
         if not self.range_min_m < self.range_max_m:
             raise ValueError('need range_min_m < range_max_m, got '
                              f'{self.range_min_m!r} and {self.range_max_m!r}')
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f'seed must be an integer >= 0, got {self.seed!r}')
-        if self.dt <= 0.0:
-            raise ValueError(f'dt must be > 0 s, got {self.dt!r}')
 
     def coeffs(self):
         """

@@ -30,51 +30,36 @@ from hvi_ros.core.sensor import CapacitiveSensor, SensorParams
 from hvi_ros.ros.health import DIAGNOSTICS, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameter_node import ParameterNode
-from hvi_ros.ros.parameters import (
-    loop_specs, ParamSpec, take_parameters,
-)
+from hvi_ros.ros.parameters import loop_specs, quantity_specs, take_parameters
 from hvi_ros.ros.qos import subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import FOLLOWED_CLOCK
-from hvi_ros.ros.usage import FLOAT64, TopicSpec
+from hvi_ros.ros.usage import loop_topic
 from std_msgs.msg import Float64
 
 __all__ = ['DisplacementSensor', 'NODE_NAME', 'PARAMETERS', 'TOPICS', 'main']
 
 NODE_NAME = 'displacement_sensor'
 
+_SENSOR_FIELDS = ('noise_rms_m', 'resolution_m', 'bandwidth_hz', 'offset_m', 'range_min_m',
+                  'range_max_m', 'seed')
+
 PARAMETERS = (
-    ParamSpec('noise_rms_m', DEFAULT_SENSOR.noise_rms_m,
-              'RMS of the white measurement noise [m]', low=0.0),
-    ParamSpec('resolution_m', DEFAULT_SENSOR.resolution_m,
-              'Quantization step; 0 = none [m]', low=0.0),
-    ParamSpec('bandwidth_hz', DEFAULT_SENSOR.bandwidth_hz,
-              'Cut-off frequency of the first-order low-pass, > 0; .inf = no filter [Hz]',
-              low=0.0, finite=False),
-    ParamSpec('offset_m', DEFAULT_SENSOR.offset_m, 'Constant offset of the reading [m]'),
-    ParamSpec('range_min_m', DEFAULT_SENSOR.range_min_m,
-              'Lower end of the measuring range, < range_max_m [m]'),
-    ParamSpec('range_max_m', DEFAULT_SENSOR.range_max_m,
-              'Upper end of the measuring range, > range_min_m [m]'),
-    ParamSpec('seed', DEFAULT_SENSOR.seed, 'Seed of the noise generator [-]', low=0,
-              read_only=True),
+    *quantity_specs(DEFAULT_SENSOR, _SENSOR_FIELDS, read_only=('seed',)),
     *loop_specs(),
 )
 """Parameters of the node, SI units."""
 
 TOPICS = (
-    TopicSpec('subscribes', 'displacement', FLOAT64, 'True displacement of the stack [m]'),
-    TopicSpec('publishes', 'measured_displacement', FLOAT64,
-              'The sensor reading: filtered, offset, noisy, quantized, within the range [m]'),
+    loop_topic('subscribes', 'displacement'),
+    loop_topic('publishes', 'measured_displacement',
+               'filtered, offset, noisy, quantized, within the range'),
     FOLLOWED_CLOCK,
     DIAGNOSTICS,
 )
 """Topics of the node, for its help text."""
-
-_SENSOR_FIELDS = ('noise_rms_m', 'resolution_m', 'bandwidth_hz', 'offset_m', 'range_min_m',
-                  'range_max_m', 'seed')
 
 
 def _build(values):

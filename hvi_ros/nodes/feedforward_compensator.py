@@ -61,7 +61,7 @@ from hvi_ros.ros.qos import subscription_qos
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import FOLLOWED_CLOCK
-from hvi_ros.ros.usage import FLOAT64, TopicSpec
+from hvi_ros.ros.usage import loop_topic
 from std_msgs.msg import Float64
 
 __all__ = [
@@ -93,11 +93,9 @@ PARAMETERS = (
 """Parameters of the node, SI units."""
 
 TOPICS = (
-    TopicSpec('subscribes', 'displacement_setpoint', FLOAT64,
-              'Desired displacement; with preview, displacement_setpoint_preview instead [m]'),
-    TopicSpec('publishes', 'feedforward_voltage', FLOAT64,
-              'Voltage that makes the identified model follow the setpoint, one per '
-              'setpoint [V]'),
+    loop_topic('subscribes', 'displacement_setpoint',
+               'with preview, displacement_setpoint_preview instead'),
+    loop_topic('publishes', 'feedforward_voltage', 'one per setpoint'),
     FOLLOWED_CLOCK,
     DIAGNOSTICS,
 )

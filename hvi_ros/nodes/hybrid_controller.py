@@ -94,7 +94,7 @@ from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import FOLLOWED_CLOCK
-from hvi_ros.ros.usage import FLOAT64, TopicSpec
+from hvi_ros.ros.usage import loop_topic, TopicSpec
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
@@ -145,13 +145,11 @@ PARAMETERS = (
 """Parameters of the node, SI units."""
 
 TOPICS = (
-    TopicSpec('subscribes', 'displacement_setpoint', FLOAT64, 'Desired displacement [m]'),
-    TopicSpec('subscribes', 'feedforward_voltage', FLOAT64,
-              'Voltage of the feedforward compensator (feedforward and hybrid modes) [V]'),
-    TopicSpec('subscribes', 'measured_displacement', FLOAT64,
-              'Sensor reading (pi and hybrid modes); reliability from measurement_qos [m]'),
-    TopicSpec('publishes', 'drive_voltage', FLOAT64,
-              'Drive voltage, always within [v_min, v_max] [V]'),
+    loop_topic('subscribes', 'displacement_setpoint'),
+    loop_topic('subscribes', 'feedforward_voltage', 'feedforward and hybrid modes'),
+    loop_topic('subscribes', 'measured_displacement',
+               'pi and hybrid modes; reliability from measurement_qos'),
+    loop_topic('publishes', 'drive_voltage', 'always within [v_min, v_max]'),
     TopicSpec('serves', '~/reset', 'std_srvs/srv/Trigger',
               'Clear the integral without a jump, over reset_time_constant_s [-]'),
     FOLLOWED_CLOCK,

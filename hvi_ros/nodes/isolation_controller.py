@@ -32,7 +32,7 @@ from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
-from hvi_ros.ros.usage import FLOAT64, TopicSpec
+from hvi_ros.ros.usage import loop_topic
 from std_msgs.msg import Float64
 
 __all__ = ['ISOLATION_MODES', 'IsolationController', 'NODE_NAME', 'PARAMETERS', 'TOPICS', 'main']
@@ -64,10 +64,9 @@ PARAMETERS = (
 """Parameters of the node, SI units."""
 
 TOPICS = (
-    TopicSpec('subscribes', 'floor_displacement', FLOAT64,
-              'Base sensor, the latest value [m]'),
-    TopicSpec('publishes', '<leg>/displacement_setpoint', FLOAT64,
-              "Each leg's setpoint: its rest setpoint plus the isolation command [m]"),
+    loop_topic('subscribes', 'floor_displacement', 'the latest value'),
+    loop_topic('publishes', '<leg>/displacement_setpoint',
+               "each leg's: its rest setpoint plus the isolation command"),
     DIAGNOSTICS,
 )
 """Topics of the node, for its help text."""

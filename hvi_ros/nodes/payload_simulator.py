@@ -34,7 +34,7 @@ from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
-from hvi_ros.ros.usage import FLOAT64, TopicSpec
+from hvi_ros.ros.usage import loop_topic
 import numpy as np
 from std_msgs.msg import Float64
 
@@ -66,12 +66,9 @@ PARAMETERS = (
 """Parameters of the node, SI units."""
 
 TOPICS = (
-    TopicSpec('subscribes', '<leg>/displacement', FLOAT64,
-              "Each leg's true extension, the latest value held [m]"),
-    TopicSpec('publishes', 'floor_displacement', FLOAT64,
-              'Base sensor: the floor, with floor_noise_rms_m of noise [m]'),
-    TopicSpec('publishes', 'payload_displacement', FLOAT64,
-              'Payload sensor: the payload, with payload_noise_rms_m of noise [m]'),
+    loop_topic('subscribes', '<leg>/displacement', "each leg's, the latest value held"),
+    loop_topic('publishes', 'floor_displacement', 'with floor_noise_rms_m of noise'),
+    loop_topic('publishes', 'payload_displacement', 'with payload_noise_rms_m of noise'),
     DIAGNOSTICS,
 )
 """Topics of the node, for its help text."""

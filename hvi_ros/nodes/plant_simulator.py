@@ -48,14 +48,15 @@ from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_initial_voltage, check_voltage_limits, initial_state_spec,
-    initial_voltage_spec, loop_specs, ParamSpec, take_parameters, voltage_limit_specs,
+    initial_voltage_spec, loop_specs, ParamSpec, quantity_specs, take_parameters,
+    voltage_limit_specs,
 )
 from hvi_ros.ros.qos import INPUT_QOS, publisher_qos, subscription_qos
 from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock, step_time_ns
-from hvi_ros.ros.usage import FLOAT64, TopicSpec
+from hvi_ros.ros.usage import loop_topic, TopicSpec
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -65,17 +66,12 @@ NODE_NAME = 'plant_simulator'
 
 _START_POLL_S = 0.01
 
+_PLANT_FIELDS = ('natural_frequency_hz', 'damping_ratio', 'creep_gain', 'creep_time_constant_s')
+
 PARAMETERS = (
     *bouc_wen_specs(CALIBRATED_HYSTERESIS, 'simulated stack (the truth)'),
     *voltage_limit_specs(CALIBRATED_PLANT.v_min, CALIBRATED_PLANT.v_max, 'amplifier output'),
-    ParamSpec('natural_frequency_hz', CALIBRATED_PLANT.natural_frequency_hz,
-              'Natural frequency of the output mode [Hz], > 0', low=0.0),
-    ParamSpec('damping_ratio', CALIBRATED_PLANT.damping_ratio,
-              'Damping ratio of the output mode [-]', low=0.0),
-    ParamSpec('creep_gain', CALIBRATED_PLANT.creep_gain,
-              'Creep as a fraction of the quasi-static displacement; 0 = none [-]', low=0.0),
-    ParamSpec('creep_time_constant_s', CALIBRATED_PLANT.creep_time_constant_s,
-              'Time constant of the creep [s], > 0', low=0.0),
+    *quantity_specs(CALIBRATED_PLANT, _PLANT_FIELDS),
     initial_voltage_spec(),
     initial_state_spec('simulated stack'),
     ParamSpec('steps', 0, 'Samples to simulate before stopping; 0 = no limit [-]',
@@ -94,12 +90,9 @@ PARAMETERS = (
 """Parameters of the node, SI units."""
 
 TOPICS = (
-    TopicSpec('subscribes', 'drive_voltage', FLOAT64,
-              'Drive voltage of the amplifier; lockstep: one sample per message [V]'),
-    TopicSpec('subscribes', 'disturbance', FLOAT64,
-              'Displacement added to the output, the latest value held, 0 until one '
-              'arrives [m]'),
-    TopicSpec('publishes', 'displacement', FLOAT64, 'True output of the simulated stack [m]'),
+    loop_topic('subscribes', 'drive_voltage', 'lockstep: one sample per message'),
+    loop_topic('subscribes', 'disturbance', 'the latest value held, 0 until one arrives'),
+    loop_topic('publishes', 'displacement'),
     TopicSpec('publishes', CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock',
               'Lockstep: the simulated time, k / sample_rate_hz at sample k [s]'),
     DIAGNOSTICS,
@@ -111,9 +104,7 @@ def _build(values):
     check_voltage_limits(values)
     return PiezoPlant(PlantParams(
         hysteresis=BoucWenParams.from_dict(values), v_min=values['v_min'],
-        v_max=values['v_max'], natural_frequency_hz=values['natural_frequency_hz'],
-        damping_ratio=values['damping_ratio'], creep_gain=values['creep_gain'],
-        creep_time_constant_s=values['creep_time_constant_s'],
+        v_max=values['v_max'], **{name: values[name] for name in _PLANT_FIELDS},
         dt=1.0 / values['sample_rate_hz']))
 
 

@@ -56,7 +56,7 @@ from hvi_ros.ros.sample_loop import SampleLoop
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import clock_seconds, CLOCK_TOPIC
-from hvi_ros.ros.usage import FLOAT64, TopicSpec
+from hvi_ros.ros.usage import loop_topic, TopicSpec
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -109,9 +109,8 @@ PARAMETERS = (
 TOPICS = (
     TopicSpec('subscribes', CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock',
               'Lockstep: one setpoint per clock message, at its time [s]'),
-    TopicSpec('publishes', 'displacement_setpoint', FLOAT64, 'The reference signal [m]'),
-    TopicSpec('publishes', 'displacement_setpoint_preview', FLOAT64,
-              'With publish_preview: the setpoint at the preview horizon [m]'),
+    loop_topic('publishes', 'displacement_setpoint', 'the reference signal'),
+    loop_topic('publishes', 'displacement_setpoint_preview', 'with publish_preview'),
     DIAGNOSTICS,
 )
 """Topics of the node, for its help text."""

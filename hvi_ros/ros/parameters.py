@@ -43,6 +43,7 @@ import re
 from hvi_ros.core.choices import require_choice
 from hvi_ros.core.prediction import MAX_PREDICTION_HORIZON
 from hvi_ros.core.presets import PAPER_TEST
+from hvi_ros.core.quantities import quantities
 from hvi_ros.ros.scheduling import MAX_PRIORITY, parse_cpu_list
 from hvi_ros.ros.timing import TIME_MODES
 from rcl_interfaces.msg import (
@@ -56,7 +57,7 @@ __all__ = [
     'REALTIME_ONLY', 'SAMPLE_RATE_HZ',
     'bouc_wen_specs', 'check_initial_voltage', 'check_voltage_limits',
     'horizon_samples', 'horizon_specs', 'initial_state_spec', 'initial_voltage_spec',
-    'loop_specs', 'take_parameters',
+    'loop_specs', 'quantity_specs', 'take_parameters',
     'voltage_limit_specs', 'with_check', 'within_voltage_limits',
 ]
 
@@ -613,6 +614,39 @@ def bouc_wen_specs(params, role, names=('k_v', 'A', 'beta', 'gamma', 'n', 'y0'))
     }
     return tuple(ParamSpec(name, float(getattr(params, name)), texts[name][0].format(role),
                            low=texts[name][1]) for name in names)
+
+
+def quantity_specs(record, names, read_only=()):
+    """
+    Return the specs of documented fields of a core record.
+
+    Parameters
+    ----------
+    record : object
+        A record whose fields :func:`hvi_ros.core.quantities.quantity`
+        made; it gives the defaults.
+    names : tuple of str
+        Which fields, in the order of the table.
+    read_only : tuple of str, optional
+        Those of them that cannot change while the node runs.
+
+    Returns
+    -------
+    tuple of ParamSpec
+        Each with the field's description and range; a strict bound adds
+        ``', > low'`` to the description, since a ROS range is inclusive
+        (the record refuses the bound itself).
+
+    """
+    documented = {item.name: item.metadata for item in quantities(type(record))}
+
+    def spec(name):
+        meta = documented[name]
+        strict = f', > {meta["low"]:g}' if meta['above'] else ''
+        return ParamSpec(name, getattr(record, name), meta['description'] + strict,
+                         low=meta['low'], finite=meta['finite'], read_only=name in read_only)
+
+    return tuple(spec(name) for name in names)
 
 
 def voltage_limit_specs(v_min, v_max, what):

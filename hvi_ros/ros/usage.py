@@ -6,6 +6,10 @@ and its topics and services (:class:`TopicSpec`); :func:`format_usage` turns
 the two tables and the module's docstring into the text that ``ros2 run
 hvi_ros <node> --help`` prints, so the help cannot drift from what the node
 declares.
+
+The Float64 topics that link the nodes are described once, in
+:data:`LOOP_TOPICS`; a node lists one with :func:`loop_topic`, adding what
+is particular to its end.
 """
 
 from dataclasses import dataclass
@@ -14,7 +18,8 @@ import textwrap
 from hvi_ros.ros.graph_processes import format_value
 
 __all__ = [
-    'DIRECTIONS', 'FLOAT64', 'TopicSpec', 'format_usage', 'module_summary',
+    'DIRECTIONS', 'FLOAT64', 'LOOP_TOPICS', 'TopicSpec', 'format_usage', 'loop_topic',
+    'module_summary',
 ]
 
 DIRECTIONS = ('subscribes', 'publishes', 'serves', 'calls')
@@ -22,6 +27,19 @@ DIRECTIONS = ('subscribes', 'publishes', 'serves', 'calls')
 
 FLOAT64 = 'std_msgs/msg/Float64'
 """The message type of every loop topic."""
+
+LOOP_TOPICS = {
+    'displacement_setpoint': ('Desired displacement of the stack', 'm'),
+    'displacement_setpoint_preview': ('The setpoint at the preview horizon ahead', 'm'),
+    'feedforward_voltage': ('Voltage that makes the identified model follow the setpoint', 'V'),
+    'drive_voltage': ('Drive voltage of the amplifier', 'V'),
+    'displacement': ('True displacement of the stack', 'm'),
+    'measured_displacement': ('Sensor reading of the displacement', 'm'),
+    'disturbance': ('Displacement added to the output of the stack', 'm'),
+    'floor_displacement': ('Base sensor: the displacement of the floor', 'm'),
+    'payload_displacement': ('Payload sensor: the displacement of the payload', 'm'),
+}
+"""The Float64 topics between the nodes: what each carries, and its unit."""
 
 _WIDTH = 79
 _INDENT = ' ' * 6
@@ -49,6 +67,32 @@ class TopicSpec:
     name: str
     interface: str
     description: str
+
+
+def loop_topic(direction, name, note=''):
+    """
+    Return the spec of a loop topic as one node uses it.
+
+    Parameters
+    ----------
+    direction : str
+        ``'subscribes'`` or ``'publishes'``.
+    name : str
+        A key of :data:`LOOP_TOPICS`, or ``'<prefix>/'`` and a key for one
+        topic in each of several namespaces, e.g. ``'<leg>/displacement'``.
+    note : str, optional
+        What is particular to this end: when it exists, what the node does
+        with it.
+
+    Returns
+    -------
+    TopicSpec
+        The Float64 topic, described as :data:`LOOP_TOPICS` has it, then the note.
+
+    """
+    meaning, unit = LOOP_TOPICS[name.rpartition('/')[2]]
+    return TopicSpec(direction, name, FLOAT64, '; '.join(filter(None, (meaning, note)))
+                     + f' [{unit}]')
 
 
 def module_summary(docstring):
