@@ -22,7 +22,7 @@ from hvi_ros.bags.reader import read_float64_topics
 from hvi_ros.core.choices import require_choice
 from hvi_ros.core.identification import (
     align_sequence, align_zero_order_hold, data_refusals, describe_excitation,
-    IdentificationError, identify, judge,
+    IdentificationError, identify, judge, noise_reason,
 )
 import numpy as np
 
@@ -195,7 +195,8 @@ def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
         If the bag or a topic cannot be read, or both topics are one.
     IdentificationError
         If the data cannot support an identification; the message adds
-        what the data alone show (units, coverage, noise).
+        what the data alone show (units, coverage, noise). A displacement
+        that is mostly noise is refused so before any fit.
     ValueError
         If the method or the alignment is unknown.
 
@@ -235,6 +236,12 @@ def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
     # The stamps serve only the rests: describe them now and let the stamps go.
     excitation = describe_excitation(v, (t - t[0]) * 1e-9, overlap)
     del t
+    # Noise holds no model, and a fit to it is the slowest there is. (A
+    # constant voltage is left to identify(), which names it.)
+    refusals = data_refusals(v, y, overlap) if noise_reason(y) is not None else []
+    if refusals:
+        raise IdentificationError('nothing to identify, no model is fitted; the data: '
+                                  + '; '.join(refusals))
     say(f'identifying from {v.size} samples ({method})')
     try:
         report = identify(v, y, method=method)

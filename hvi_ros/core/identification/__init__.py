@@ -42,7 +42,7 @@ from hvi_ros.core.identification.results import (
 from hvi_ros.core.identification.selection import identify
 from hvi_ros.core.identification.units import check_units, UnitCheck
 from hvi_ros.core.identification.verdict import (
-    ACCEPTED, data_refusals, describe_excitation, judge, LINEAR, REFUSED, Verdict,
+    ACCEPTED, data_refusals, describe_excitation, judge, LINEAR, noise_reason, REFUSED, Verdict,
 )
 
 __all__ = [
@@ -52,5 +52,6 @@ __all__ = [
     'align_zero_order_hold', 'assess_identifiability', 'check_units', 'data_refusals',
     'describe_excitation',
     'fit_line', 'identify', 'identify_nls', 'identify_paper', 'judge', 'noise_floor',
+    'noise_reason',
     'reduce_path', 'rest_segments', 'scan_delay', 'turning_points',
 ]

@@ -41,7 +41,7 @@ import numpy as np
 __all__ = [
     'ACCEPTED', 'LINEAR', 'LINEAR_RATIO', 'MAX_RMS_OF_SPAN', 'MIN_OVERLAP', 'MIN_REVERSALS',
     'MIN_SIGNAL_TO_NOISE', 'NOISE_WARNING', 'REFUSED', 'Verdict', 'data_refusals',
-    'describe_excitation', 'judge',
+    'describe_excitation', 'judge', 'noise_reason',
 ]
 
 ACCEPTED, LINEAR, REFUSED = 'accepted', 'linear', 'refused'
@@ -125,8 +125,22 @@ def _coverage_reasons(excitation):
     return reasons
 
 
-def _response_reason(y):
-    """Return why the displacement does not follow the voltage, or None."""
+def noise_reason(y):
+    """
+    Return why a displacement that is mostly noise cannot be identified from.
+
+    Parameters
+    ----------
+    y : array_like
+        Displacement [m] of the aligned record.
+
+    Returns
+    -------
+    str or None
+        The reason when its RMS spread is within :data:`MIN_SIGNAL_TO_NOISE`
+        times its noise floor (then it does not follow the voltage), else None.
+
+    """
     spread = float(np.std(y))
     noise = noise_floor(y)
     if spread >= MIN_SIGNAL_TO_NOISE * noise:
@@ -170,7 +184,7 @@ def data_refusals(v, y, overlap=1.0):
     y = np.asarray(y, dtype=float)
     if v.size < 3 or not np.ptp(v) > 0.0:
         return []
-    response = _response_reason(y)
+    response = noise_reason(y)
     slope = fit_line(v, y).k_v
     units = check_units(np.ptp(y), slope if slope > 0.0 and not response else None)
     return (_unit_reasons(units) + _coverage_reasons(describe_excitation(v, None, overlap))
@@ -347,7 +361,7 @@ def judge(v, y, report, *, t=None, overlap=1.0, excitation=None, max_dv=DEFAULT_
     if excitation is None:
         excitation = describe_excitation(v, t, overlap)
     overlap = excitation['overlap_fraction']
-    response = _response_reason(y)
+    response = noise_reason(y)
     delay = None
     if not response and result.rms_error_m > NOISE_WARNING * result.noise_floor_m:
         # The fit leaves more than noise: a delay may be what it lacks, and

@@ -202,11 +202,13 @@ def _truncated_bag(path):
     (write_recording, ['--voltage-topic', 'volts', '--displacement-topic', 'disp'], 2,
      "the voltage topic 'volts' and the displacement topic 'disp' are not in the bag; it has "
      '/drive_voltage, /measured_displacement'),
-    (lambda path: write_response(path, drive(), noise(seed=5)), [], 1,
-     'the displacement does not follow the voltage'),
+    # Noise holds no model: refused before any fit, with what the data show.
+    (lambda path: write_response(path, drive(), noise(seed=6)), [], 1,
+     'nothing to identify, no model is fitted; the data: the displacement does not follow '
+     'the voltage: its spread'),
 ], ids=['missing', 'not-a-bag', 'missing-topic', 'wrong-type', 'truncated', 'bad-option',
         'constant-voltage', 'all-nan', 'sequence-counts', 'same-topic', 'two-missing-topics',
-        'noise-unidentifiable'])
+        'noise'])
 def test_errors_are_one_line_and_write_nothing(tmp_path, capsys, make, extra, status,
                                                message):
     """Each failure: its status, one error line on stderr, and no output files."""
@@ -227,6 +229,15 @@ def test_errors_are_one_line_and_write_nothing(tmp_path, capsys, make, extra, st
     assert list(out.iterdir()) == []
 
 
+def test_noise_is_refused_before_the_fit(tmp_path, capsys):
+    """The progress ends at the reading: no identification is started on noise."""
+    write_response(tmp_path / 'bag', drive(), noise(seed=6))
+    assert main([str(tmp_path / 'bag'), '--report', str(tmp_path / 'r.json')]) == 1
+    err = capsys.readouterr().err
+    assert 'hvi-identify: reading ' in err and 'identifying' not in err
+    assert not (tmp_path / 'r.json').exists()
+
+
 def _micrometres(path):
     write_response(path, drive(), 1e6 * (simulate_output(drive(), TRUTH) + noise()))
 
@@ -237,11 +248,6 @@ def _kilovolts(path):
 
 def _too_small(path):
     write_response(path, drive(), 1e-6 * (simulate_output(drive(), TRUTH) + noise()))
-
-
-def _noise(path):
-    # This noise fits a model (others make the fit itself fail, see above).
-    write_response(path, drive(), noise(seed=6))
 
 
 def _tenth(path):
@@ -265,19 +271,18 @@ def _undetermined(path):
     (_kilovolts, 'k_v = 0.00031 m/V is outside 1e-10 to 1e-05 m/V, almost certainly a unit '
      'mistake: the voltage looks like kilovolts (k_v would be 0.31 um/V)'),
     (_too_small, 'the displacement looks 1e6 times too small'),
-    (_noise, 'the displacement does not follow the voltage: its spread'),
     (_tenth, 'the voltage and the displacement both exist over only 10% of the record'),
     (_printed, 'the model is not monotone over the recorded 0 to 90 V'),
     (_undetermined, 'beta, gamma, n are not determined by the data (95 % intervals too wide; '
      'Jacobian condition '),
-], ids=['micrometres', 'kilovolts', 'too-small', 'noise', 'tenth-covered', 'not-monotone',
+], ids=['micrometres', 'kilovolts', 'too-small', 'tenth-covered', 'not-monotone',
         'undetermined'])
 def test_refused_model_keeps_the_existing_output(tmp_path, capsys, make, message):
     """
     Exit 1 with the reason; the report says why; a good parameter file stays.
 
     Each bag is one of the ways a recording misleads: units, a displacement
-    of noise, a displacement over a tenth of the drive, a loop with no
+    over a tenth of the drive, a loop with no
     inverse, a record too short and noisy to determine the loop's shape.
     """
     make(tmp_path / 'bag')
