@@ -44,6 +44,10 @@ __all__ = [
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 """Signals that ask a node process to stop."""
 
+# CPython's report of a signal whose handler became SIG_IGN while it was pending.
+_IGNORED_IN_A_RACE = {f'Signal {int(number)} ignored due to race condition'
+                      for number in STOP_SIGNALS}
+
 
 class StopInterrupt(BaseException):
     """
@@ -103,12 +107,17 @@ class StopRequest:
 
     def takes_unraisable(self, unraisable):
         """
-        Take a :class:`StopInterrupt` that Python could not raise where it came.
+        Take what Python reports of a stop signal instead of raising it.
 
         Python reports an exception of a weakref callback or of a
         ``__del__`` (the import machinery has both) through
-        ``sys.unraisablehook`` and goes on; the start-up then goes on too,
-        so the next stop signal should interrupt it again.
+        ``sys.unraisablehook`` and goes on; for a :class:`StopInterrupt`
+        the start-up then goes on too, so the next stop signal should
+        interrupt it again. Python also reports there a stop signal that
+        came just as :func:`ignore_stop_signals` set it to be ignored
+        (after Python last ran its handlers): ``OSError: Signal 2 ignored
+        due to race condition``. It is ignored, as asked, so it is taken
+        without a word.
 
         Parameters
         ----------
@@ -118,11 +127,15 @@ class StopRequest:
         Returns
         -------
         bool
-            True if it was a StopInterrupt, now taken; False for anything
-            else, which the previous hook should report.
+            True if it was a StopInterrupt or an ignored stop signal, now
+            taken; False for anything else, which the previous hook should
+            report.
 
         """
-        if not isinstance(unraisable.exc_value, StopInterrupt):
+        error = unraisable.exc_value
+        if isinstance(error, OSError):
+            return str(error) in _IGNORED_IN_A_RACE
+        if not isinstance(error, StopInterrupt):
             return False
         self.interrupts = True
         return True

@@ -284,3 +284,40 @@ def test_a_stop_signal_before_the_node_spins_is_a_clean_stop(env):
         """, env)
     assert code == 0, stderr
     assert 'Traceback' not in stderr, stderr
+
+
+def test_stop_signals_that_race_their_own_ignoring_are_not_reported(env, tmp_path):
+    """
+    A storm on a process that keeps setting its stop signals to be ignored: no report.
+
+    A signal that arrives while the handler becomes SIG_IGN (after Python
+    last ran its handlers) makes CPython write "Signal 2 ignored due to
+    race condition" with a traceback; a fresh-clone run saw one in a managed
+    node's teardown. The program opens that window over and over for a
+    second under a storm of SIGINT, and must stay silent.
+    """
+    # A file, not a pipe: a full pipe would block the program's reports.
+    log = tmp_path / 'stderr.txt'
+    with log.open('w') as stderr:
+        process = subprocess.Popen([sys.executable, '-c', textwrap.dedent("""
+            import signal
+            import time
+
+            from hvi_ros.ros.shutdown import ignore_stop_signals, install_stop_handlers, STOP
+
+            STOP.request()  # first: a signal then never interrupts the program itself
+            install_stop_handlers()
+            end = time.monotonic() + 1.0
+            while time.monotonic() < end:
+                for number in (signal.SIGINT, signal.SIGTERM):
+                    signal.signal(number, STOP._on_signal)
+                ignore_stop_signals()
+            """)], env=env, stderr=stderr)
+    assert _wait_until(lambda: _catches(process.pid, signal.SIGTERM), START_TIMEOUT)
+    sent, deadline = 0, time.monotonic() + STOP_TIMEOUT
+    while process.poll() is None and time.monotonic() < deadline:
+        _send(process.pid, signal.SIGINT)
+        sent += 1
+    code = process.wait(STOP_TIMEOUT)
+    assert code == 0 and sent > 100, (code, sent, log.read_text()[-3000:])
+    assert log.read_text() == '', log.read_text()[-3000:]

@@ -33,3 +33,18 @@ def test_a_stop_interrupt_python_could_not_raise_is_taken_and_the_next_signal_in
     stop.interrupts = False
     assert not stop.takes_unraisable(Report(ValueError('not ours')))
     assert not stop.interrupts
+
+
+def test_a_stop_signal_reported_as_ignored_in_a_race_is_taken_silently():
+    """What Python writes of a stop signal pending as it became SIG_IGN; nothing else."""
+    stop = StopRequest()
+
+    class Report:
+        def __init__(self, error):
+            self.exc_value = error
+
+    assert stop.takes_unraisable(Report(OSError('Signal 2 ignored due to race condition')))
+    assert stop.takes_unraisable(Report(OSError('Signal 15 ignored due to race condition')))
+    assert not stop.interrupts
+    assert not stop.takes_unraisable(Report(OSError('Signal 10 ignored due to race condition')))
+    assert not stop.takes_unraisable(Report(OSError('No space left on device')))
