@@ -127,7 +127,7 @@ def _coverage_reasons(excitation):
 
 def noise_reason(y):
     """
-    Return why a displacement that is mostly noise cannot be identified from.
+    Return the reason to refuse a displacement that is mostly noise, if it is.
 
     Parameters
     ----------
