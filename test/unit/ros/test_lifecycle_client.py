@@ -12,8 +12,8 @@ from rclpy.node import Node
 from ros_test_env import module_domain_id
 
 DOMAIN_ID = module_domain_id(__file__)
-ATTEMPT_S = 0.2
-SLOW_S = 1.0
+ATTEMPT_S = 0.1
+SLOW_S = 0.5
 
 
 class SlowLifecycle(Node):
