@@ -23,6 +23,7 @@ so that after parking its hysteretic state is the one the stack has at rest
 """
 
 import math
+import sys
 
 from hvi_ros.core.bouc_wen import advance_z, DEFAULT_MAX_DV
 import numpy as np
@@ -46,9 +47,10 @@ def ramp(v_from, v_to, max_step):
     Returns
     -------
     numpy.ndarray
-        The voltages of the coming samples [V], at least one; each differs
-        from the one before by at most ``max_step`` and the last is
-        ``v_to`` exactly.
+        The voltages of the coming samples [V], at least one and as few
+        as reach ``v_to``; each differs from the one before by at most
+        ``max_step`` (to the voltages' rounding) and the last is ``v_to``
+        exactly.
 
     Raises
     ------
@@ -64,6 +66,11 @@ def ramp(v_from, v_to, max_step):
     if max_step == 0.0 or abs(distance) <= max_step:
         return np.array([float(v_to)])
     count = math.ceil(abs(distance) / max_step)
+    # A quotient a rounding error above a whole number would end the ramp on
+    # a repeat of v_to: one sample fewer reaches it to the voltages' rounding.
+    rounding = 8.0 * sys.float_info.epsilon * max(abs(v_from), abs(v_to), max_step)
+    if count > 1 and abs(distance) - (count - 1) * max_step <= rounding:
+        count -= 1
     samples = v_from + math.copysign(max_step, distance) * np.arange(1, count + 1)
     samples[-1] = v_to
     return samples

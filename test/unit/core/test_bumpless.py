@@ -1,5 +1,6 @@
 """Tests of the bumpless hand-overs: the parking ramp, the held start, the integral bleed."""
 
+from fractions import Fraction
 import math
 
 from hvi_ros.core.bouc_wen import simulate_hysteresis
@@ -7,7 +8,7 @@ from hvi_ros.core.bumpless import holding_integral, IntegralBleed, ramp, rested_
 from hvi_ros.core.controller import HybridControlLaw
 from hvi_ros.core.pi import PIController, PIParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 import numpy as np
 import pytest
@@ -26,13 +27,26 @@ def test_ramp_without_a_limit_or_distance_is_one_sample():
     assert list(ramp(30.0, 30.0, 1.0)) == [30.0]
 
 
+def test_ramp_does_not_end_on_a_repeat_of_its_target():
+    # 0.1 V / 1 mV is 100 plus a rounding error: 101 samples ended 1.1, 1.1.
+    samples = ramp(1.0, 1.1, 0.001)
+    assert samples.size == 100
+    assert samples[-2] < samples[-1] == 1.1
+
+
 @given(st.floats(0.0, 150.0), st.floats(0.0, 150.0), st.floats(1e-3, 200.0))
+@example(1.0, 1.1, 0.001)
 def test_ramp_is_the_shortest_slew_limited_path(v_from, v_to, max_step):
     samples = ramp(v_from, v_to, max_step)
     assert samples[-1] == v_to
     steps = np.abs(np.diff(np.concatenate([[v_from], samples])))
-    assert np.all(steps <= max_step + 1e-9)
-    assert samples.size == max(1, math.ceil(abs(v_to - v_from) / max_step - 1e-9))
+    assert np.all(steps <= max_step + 1e-12)
+    # Counted in exact arithmetic on the floats given; one sample fewer only
+    # where that count's last step would be below the voltages' rounding.
+    shortest = max(1, math.ceil(abs(Fraction(v_to) - Fraction(v_from)) / Fraction(max_step)))
+    assert samples.size in (shortest, shortest - 1)
+    if samples.size > 1:
+        assert np.all(steps > 0.0)
 
 
 @pytest.mark.parametrize('bad', [(math.nan, 1.0, 1.0), (1.0, math.inf, 1.0), (1.0, 2.0, -1.0)])
