@@ -39,7 +39,7 @@ import math
 from hvi_ros.core._jit import njit
 from hvi_ros.core.choices import require_choice
 from hvi_ros.core.pi import pi_step, PIController
-from hvi_ros.core.stepper import state_value
+from hvi_ros.core.stepper import require_type
 import numpy as np
 
 __all__ = ['CONTROL_MODES', 'HybridControlLaw', 'MAX_MEASUREMENT_DELAY', 'hybrid_step']
@@ -207,7 +207,32 @@ class HybridControlLaw:
         self.state[_HEAD] = 0.0
         self.state[_V_LAST] = self.coeffs[_V_MIN] if voltage is None else voltage
 
-    voltage = state_value(_V_LAST, 'Last drive voltage [V].')
+    @property
+    def voltage(self):
+        """Last drive voltage [V], where the next slew window is centred; set within the limits."""
+        return float(self.state[_V_LAST])
+
+    @voltage.setter
+    def voltage(self, value):
+        self.state[_V_LAST] = min(max(float(value), self.coeffs[_V_MIN]), self.coeffs[_V_MAX])
+
+    def carry_state_from(self, old):
+        """
+        Continue from the state of ``old``, a law built from other parameters.
+
+        The last output moves into this law's limits at once; the PI takes
+        over ``old``'s as :meth:`PIController.carry_state_from` does.
+
+        Parameters
+        ----------
+        old : HybridControlLaw
+            The law whose output, setpoint history and PI state are taken over.
+
+        """
+        require_type(old, HybridControlLaw)
+        self.state[:] = old.state
+        self.voltage = old.voltage
+        self.pi.carry_state_from(old.pi)
 
     @property
     def measurement_delay(self):

@@ -31,6 +31,7 @@ from hvi_ros.core.bouc_wen import (
     advance_z, DEFAULT_MAX_DV, hysteresis_slope, integrate_branch, monotonicity, step_limit,
 )
 from hvi_ros.core.prediction import predicted_setpoint, SetpointPredictor
+from hvi_ros.core.stepper import require_type
 import numpy as np
 
 __all__ = [
@@ -169,17 +170,84 @@ class _Feedforward:
             Hysteretic displacement of the model there [m].
 
         """
-        v = self.v_min if v is None else float(v)
+        self.rest_at(self.v_min if v is None else v, z)
+        self.predictor.reset()
+
+    def rest_at(self, v, z):
+        """
+        Rest the model at a voltage and hysteretic state, keeping the setpoint history.
+
+        Parameters
+        ----------
+        v : float
+            Voltage [V].
+        z : float
+            Hysteretic displacement of the model there [m].
+
+        """
+        v = float(v)
         self.state[:] = 0.0
         self.state[0] = v
         self.state[1] = z
         self.state[self._voltage_index] = v
-        self.predictor.reset()
 
     @property
     def voltage(self):
         """Last feedforward voltage [V]."""
         return float(self.state[self._voltage_index])
+
+    @property
+    def z(self):
+        """Hysteretic displacement of the model (the observer's for the paper's) [m]."""
+        return float(self.state[1])
+
+    @property
+    def model_voltage(self):
+        """Voltage the model's ``z`` belongs to [V]: the output, or the paper's ``v_r``."""
+        return float(self.state[0])
+
+    def snapshot(self):
+        """
+        Return a copy of the state, the prediction's history included.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            What :meth:`restore` takes.
+
+        """
+        return self.state.copy(), self.predictor.state.copy()
+
+    def restore(self, snapshot):
+        """
+        Go back to a state returned by :meth:`snapshot` of this compensator.
+
+        Parameters
+        ----------
+        snapshot : tuple of numpy.ndarray
+            The state and the prediction's history.
+
+        """
+        self.state[:], self.predictor.state[:] = snapshot
+
+    def carry_state_from(self, old):
+        """
+        Continue from ``old``, a compensator built from other parameters.
+
+        Of the same class its state is copied; of the other class the model
+        rests at ``old``'s voltage and ``z``. The setpoint history is kept.
+
+        Parameters
+        ----------
+        old : InverseFeedforward or PaperFeedforward
+            The compensator whose state is taken over.
+
+        """
+        if type(old) is type(self):
+            self.state[:] = old.state
+        else:
+            self.rest_at(require_type(old, _Feedforward).voltage, old.z)
+        self.predictor.carry_state_from(old.predictor)
 
     def step(self, y_d, preview=math.nan):
         """

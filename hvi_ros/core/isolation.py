@@ -41,7 +41,7 @@ import math
 
 from hvi_ros.core._jit import njit
 from hvi_ros.core.prediction import SetpointPredictor
-from hvi_ros.core.stepper import Stepper
+from hvi_ros.core.stepper import require_type, Stepper
 import numpy as np
 import scipy.linalg
 
@@ -226,6 +226,18 @@ class IsolationLaw:
     def reset(self):
         """Forget the floor history (the next prediction starts from rest)."""
         self._predictor.reset()
+
+    def carry_state_from(self, old):
+        """
+        Continue from the floor history of ``old``, a law built from other parameters.
+
+        Parameters
+        ----------
+        old : IsolationLaw
+            The law whose floor history is taken over.
+
+        """
+        self._predictor.carry_state_from(require_type(old, IsolationLaw)._predictor)
 
     def step(self, floor):
         """

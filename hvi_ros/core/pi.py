@@ -254,12 +254,29 @@ class PIController(Stepper):
             If ``params`` is not a ``PIParams``.
 
         """
-        params = require_type(params, PIParams)
-        integral = self.integral + (self.params.p - params.p) * float(self.state[_ERROR])
-        self.state[_INTEGRAL] = min(max(integral, params.i_clamp_min), params.i_clamp_max)
-        self.state[_COMMAND] = min(max(self.command, params.u_clamp_min), params.u_clamp_max)
-        self.params = params
-        self.coeffs = params.coeffs()
+        new = PIController(require_type(params, PIParams))
+        new.carry_state_from(self)
+        self.params, self.coeffs = new.params, new.coeffs
+        self.state[:] = new.state
+
+    def carry_state_from(self, old):
+        """
+        Continue from the state of ``old`` without a jump in the command.
+
+        The bumpless transfer of :meth:`set_params`, from ``old``'s gains
+        to this controller's.
+
+        Parameters
+        ----------
+        old : PIController
+            The controller whose state is taken over.
+
+        """
+        super().carry_state_from(old)
+        p = self.params
+        integral = self.integral + (old.params.p - p.p) * float(self.state[_ERROR])
+        self.state[_INTEGRAL] = min(max(integral, p.i_clamp_min), p.i_clamp_max)
+        self.state[_COMMAND] = min(max(self.command, p.u_clamp_min), p.u_clamp_max)
 
     def step(self, error, feedforward=0.0, integrate=True, low=-math.inf, high=math.inf):
         """

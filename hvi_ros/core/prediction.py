@@ -37,6 +37,7 @@ import math
 import numbers
 
 from hvi_ros.core._jit import njit
+from hvi_ros.core.stepper import require_type
 import numpy as np
 
 __all__ = [
@@ -164,6 +165,18 @@ class SetpointPredictor:
     def reset(self):
         """Forget the setpoints: the next one fills the history."""
         self.state[:] = 0.0
+
+    def carry_state_from(self, old):
+        """
+        Continue from the setpoint history of ``old``, of any horizon and order.
+
+        Parameters
+        ----------
+        old : SetpointPredictor
+            The predictor whose history is taken over.
+
+        """
+        self.state[:] = require_type(old, SetpointPredictor).state
 
     def step(self, y_d, preview=math.nan):
         """

@@ -177,6 +177,19 @@ class CapacitiveSensor(Stepper):
         """
         return self._rng.standard_normal(count)
 
+    def carry_state_from(self, old):
+        """
+        Continue from the filter and the noise sequence of ``old``.
+
+        Parameters
+        ----------
+        old : CapacitiveSensor
+            The sensor whose state and noise generator state are taken over.
+
+        """
+        super().carry_state_from(old)
+        self._rng.bit_generator.state = old._rng.bit_generator.state
+
     output = state_value(1, 'Last measured displacement [m].')
     saturated = state_value(2, 'Whether the last measurement was clamped to the range.', bool)
 

@@ -130,3 +130,21 @@ class Stepper:
         self.coeffs = params.coeffs()
         self.state = np.zeros(self.state_size)
         self.reset()
+
+    def carry_state_from(self, old):
+        """
+        Continue from the state of ``old``, a sibling built from other parameters.
+
+        Parameters
+        ----------
+        old : Stepper
+            An object of the same class, whose state is copied.
+
+        Raises
+        ------
+        ValueError
+            If ``old`` is not of the same class.
+
+        """
+        require_type(old, type(self))
+        self.state[:] = old.state
