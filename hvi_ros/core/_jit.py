@@ -1,19 +1,10 @@
 """
 Optional numba compilation of the per-sample kernels, decided per process.
 
-Kernels are plain Python functions over floats and float64 arrays, marked
-with :func:`njit`. A marked kernel is called like the function, and each
-call runs either compiled code or the Python function, with the same
-results:
-
-* compiled by default, when numba is importable: numba is imported at the
-  first compiled call, not at import, and a kernel is compiled (and cached
-  on disk) together with the kernels it calls;
-* Python when numba is missing, when the environment variable
-  ``HVI_ROS_NO_JIT`` is set to a non-empty value, or after
-  :func:`use_python_kernels`. The node processes of the loop call that:
-  they make one kernel call per message, which costs 2 to 10 us in Python,
-  while numba and LLVM would double their memory and start-up time.
+A kernel runs compiled (numba imported at the first call, cached on disk)
+or as Python, with the same results: Python without numba, with
+``HVI_ROS_NO_JIT`` set, or after :func:`use_python_kernels`, which the node
+processes call to save numba's memory and start-up time.
 """
 
 import importlib
@@ -43,7 +34,7 @@ def jit_active():
     Returns
     -------
     bool
-        True unless numba is unavailable or :func:`use_python_kernels` was called.
+        True unless numba is missing or :func:`use_python_kernels` was called.
 
     """
     return _compile
@@ -51,17 +42,12 @@ def jit_active():
 
 class Kernel:
     """
-    A kernel function that runs compiled or as Python, see the module notes.
+    A kernel function that runs compiled or as Python; ``py_func`` is the Python one.
 
     Parameters
     ----------
     function : callable
         The kernel as Python.
-
-    Attributes
-    ----------
-    py_func : callable
-        The Python function.
 
     """
 
@@ -80,7 +66,7 @@ class Kernel:
 
     def compiled(self):
         """
-        Return the compiled kernel, compiling it (and its callees) at the first request.
+        Return the compiled kernel, compiling it and its callees at the first request.
 
         Returns
         -------
@@ -111,8 +97,7 @@ def njit(function):
     Parameters
     ----------
     function : callable
-        A function using only floats, float64 arrays, ``math``, numpy scalar
-        operations and other kernels.
+        Of floats, float64 arrays, ``math``, numpy scalars and other kernels.
 
     Returns
     -------

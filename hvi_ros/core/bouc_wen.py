@@ -1,18 +1,8 @@
 """
 Bouc-Wen hysteresis of the piezo stack, eqs. (1), (2) and (6) of the paper.
 
-The output is ``y = k_v v + y0 + z`` and the hysteretic part obeys
-
-    dz/dt = A dv/dt - beta |dv/dt| |z|^(n-1) z - gamma dv/dt |z|^n,
-
-which is rate-independent: ``dz/dv = A - (gamma + beta sgn(dv z)) |z|^n``.
-So ``z`` is integrated in voltage, with classical RK4 over sub-steps of at
-most ``max_dv`` volts, and a sub-step that crosses ``z = 0`` (where the branch
-switches) is split at the crossing. ``sign(z) |z|^n`` replaces
-``|z|^(n-1) z`` so that the model is defined at ``z = 0`` for every ``n > 0``.
-
-Units (SI): ``k_v`` and ``A`` in m/V, ``beta`` and ``gamma`` in
-m^(1-n)/V, ``n`` dimensionless, ``y0`` and ``z`` in metres.
+``y = k_v v + y0 + z``, with ``z`` integrated in voltage (the model is
+rate-independent) by RK4, split where ``z`` crosses zero. SI units.
 """
 
 from dataclasses import asdict, dataclass
@@ -22,14 +12,15 @@ from hvi_ros.core._jit import njit
 from hvi_ros.core.stepper import ParamsRecord, require_finite, state_value
 import numpy as np
 
+# The kernels on packed arrays (bouc_wen_step, advance_z, integrate_branch,
+# step_limit) serve the core's other kernels and are not part of the API.
 __all__ = [
     'BoucWenModel', 'BoucWenParams', 'DEFAULT_MAX_DV', 'Monotonicity', 'STEP_ACCURACY',
-    'advance_z', 'bouc_wen_step', 'hysteresis_slope', 'integrate_branch', 'monotonicity',
-    'simulate_hysteresis', 'simulate_output', 'step_limit',
+    'hysteresis_slope', 'monotonicity', 'simulate_hysteresis', 'simulate_output',
 ]
 
 DEFAULT_MAX_DV = 2.0
-"""Largest voltage sub-step of the integrator [V]; see ``step_limit``."""
+"""Largest voltage sub-step of the integrator [V]."""
 
 STEP_ACCURACY = 0.05
 """Bound on ``h L`` of one RK4 sub-step, see ``step_limit``."""
@@ -46,14 +37,10 @@ class BoucWenParams(ParamsRecord):
     ----------
     k_v : float
         Linear gain from voltage to displacement [m/V], > 0.
-    A : float
-        Hysteresis slope at ``z = 0`` [m/V]; any sign.
-    beta : float
-        Hysteresis shape coefficient [m^(1-n)/V]; any sign.
-    gamma : float
-        Hysteresis shape coefficient [m^(1-n)/V]; any sign.
+    A, beta, gamma : float
+        Slope at ``z = 0`` [m/V] and shape coefficients [m^(1-n)/V].
     n : float
-        Hysteresis exponent [-], > 0.
+        Exponent [-], > 0.
     y0 : float, optional
         Displacement at zero voltage and zero hysteresis [m].
 
@@ -76,24 +63,24 @@ class BoucWenParams(ParamsRecord):
 
     def coeffs(self):
         """
-        Return the parameters as the kernels' coefficient array.
+        Return the kernels' coefficients.
 
         Returns
         -------
         numpy.ndarray
-            ``[k_v, A, beta, gamma, n, y0]`` as float64.
+            ``[k_v, A, beta, gamma, n, y0]``.
 
         """
         return np.array([getattr(self, name) for name in _PARAM_NAMES], dtype=float)
 
     def to_dict(self):
         """
-        Return the parameters as a plain dict of floats.
+        Return the parameters as a dict of floats.
 
         Returns
         -------
         dict
-            Keys ``k_v``, ``A``, ``beta``, ``gamma``, ``n``, ``y0``.
+            By field name.
 
         """
         return {key: float(value) for key, value in asdict(self).items()}
@@ -106,18 +93,12 @@ class BoucWenParams(ParamsRecord):
         Parameters
         ----------
         values : mapping
-            Must hold ``k_v``, ``A``, ``beta``, ``gamma`` and ``n``; ``y0``
-            is optional.
+            ``k_v``, ``A``, ``beta``, ``gamma``, ``n`` and optionally ``y0``.
 
         Returns
         -------
         BoucWenParams
-            The checked parameters.
-
-        Raises
-        ------
-        ValueError
-            If a key is missing or a value is invalid.
+            The checked parameters; ``ValueError`` names a missing key.
 
         """
         missing = [name for name in _PARAM_NAMES[:5] if name not in values]
@@ -132,19 +113,13 @@ class BoucWenParams(ParamsRecord):
 
         Parameters
         ----------
-        k_v, A : float
-            Slopes [um/V].
-        beta, gamma : float
-            Shape coefficients [um^(1-n)/V].
-        n : float
-            Exponent [-].
-        y0 : float, optional
-            Offset [um].
+        k_v, A, beta, gamma, n, y0 : float
+            As in SI, with um for m; ``y0`` optional.
 
         Returns
         -------
         BoucWenParams
-            The same model with displacements in metres.
+            The same model in metres.
 
         """
         shape_scale = 1e-6 ** (1.0 - n)
@@ -155,7 +130,7 @@ class BoucWenParams(ParamsRecord):
 @njit
 def hysteresis_slope(z, direction, a, beta, gamma, n):
     """
-    Return dz/dv of eq. (6) on the branch of the given direction.
+    Return dz/dv of eq. (6) on the branch of a direction.
 
     Parameters
     ----------
@@ -169,7 +144,7 @@ def hysteresis_slope(z, direction, a, beta, gamma, n):
     Returns
     -------
     float
-        The slope dz/dv [m/V].
+        dz/dv [m/V].
 
     """
     # The paper's sgn(x) is +1 for x >= 0.
@@ -196,33 +171,9 @@ def _rk4(z, h, direction, a, beta, gamma, n, k_v):
 @njit
 def integrate_branch(z, h, steps, direction, a, beta, gamma, n, k_v):
     """
-    Integrate ``z`` along one branch of the loop in ``steps`` RK4 sub-steps.
+    Integrate ``z`` along one branch in ``steps`` RK4 sub-steps of ``h``, split where it crosses 0.
 
-    The variable is the voltage (``k_v = 0``) or the output
-    ``y = k_v v + z`` (``k_v > 0``, for the inverse). A sub-step that takes
-    ``z`` through zero is split there, where the branch of eq. (6) switches.
-
-    Parameters
-    ----------
-    z : float
-        Hysteretic displacement at the start [m].
-    h : float
-        Sub-step in the variable [V or m]; its sign is ``direction``'s.
-    steps : int
-        Number of sub-steps.
-    direction : float
-        Sign of the voltage change, +1.0 or -1.0.
-    a, beta, gamma, n : float
-        Bouc-Wen parameters (SI).
-    k_v : float
-        0 to integrate in the voltage, else the linear gain [m/V] to
-        integrate in the output.
-
-    Returns
-    -------
-    float
-        Hysteretic displacement at the end [m].
-
+    ``k_v = 0`` integrates in the voltage, ``k_v > 0`` in the output ``k_v v + z``.
     """
     for _ in range(steps):
         z_next = _rk4(z, h, direction, a, beta, gamma, n, k_v)
@@ -238,29 +189,10 @@ def integrate_branch(z, h, steps, direction, a, beta, gamma, n, k_v):
 @njit
 def step_limit(z, a, beta, gamma, n, max_dv):
     """
-    Return the largest voltage sub-step for an accurate RK4 step from ``z``.
+    Return the largest voltage sub-step with ``h L <= STEP_ACCURACY`` from ``z``.
 
-    The sub-step keeps ``h L <= STEP_ACCURACY``, where
-    ``L = (abs(beta) + abs(gamma)) n abs(z)^(n-1)`` bounds how fast the slope
-    of eq. (6) changes with ``z``; ``abs(z)`` is floored at the change of
-    ``z`` over one ``max_dv`` so that ``L`` stays finite for ``n < 1``. A
-    mild loop takes ``max_dv`` steps, a stiff one (such as the paper's
-    printed set) smaller ones.
-
-    Parameters
-    ----------
-    z : float
-        Hysteretic displacement [m].
-    a, beta, gamma, n : float
-        Bouc-Wen parameters (SI).
-    max_dv : float
-        Largest sub-step [V], > 0.
-
-    Returns
-    -------
-    float
-        Sub-step [V], from ``max_dv / 64`` to ``max_dv``.
-
+    ``L`` bounds how fast the slope of eq. (6) changes with ``z``; the result
+    lies in ``[max_dv / 64, max_dv]``.
     """
     scale = max(abs(z), abs(a) * max_dv, 1e-300)
     lipschitz = (abs(beta) + abs(gamma)) * n * scale ** (n - 1.0)
@@ -271,24 +203,7 @@ def step_limit(z, a, beta, gamma, n, max_dv):
 
 @njit
 def advance_z(z, dv, a, beta, gamma, n, max_dv):
-    """
-    Integrate the hysteretic displacement over one voltage increment.
-
-    Parameters
-    ----------
-    z : float
-        Hysteretic displacement at the start [m].
-    dv : float
-        Voltage increment [V]; its sign selects the branch.
-    a, beta, gamma, n, max_dv : float
-        As for :func:`step_limit`.
-
-    Returns
-    -------
-    float
-        Hysteretic displacement at the end [m].
-
-    """
+    """Integrate the hysteretic displacement ``z`` over a voltage increment ``dv``."""
     if dv == 0.0:
         return z
     direction = 1.0 if dv > 0.0 else -1.0
@@ -299,23 +214,9 @@ def advance_z(z, dv, a, beta, gamma, n, max_dv):
 @njit
 def bouc_wen_step(state, coeffs, v):
     """
-    Advance a Bouc-Wen model to a new voltage and return its output.
+    Advance ``state = [v, z]`` to voltage ``v``; return ``k_v v + y0 + z`` [m].
 
-    Parameters
-    ----------
-    state : numpy.ndarray
-        ``[v, z]``: last voltage [V] and hysteretic displacement [m]; updated
-        in place.
-    coeffs : numpy.ndarray
-        ``[k_v, A, beta, gamma, n, y0, max_dv]`` (SI, ``max_dv`` in V).
-    v : float
-        New voltage [V].
-
-    Returns
-    -------
-    float
-        Output displacement ``k_v v + y0 + z`` [m].
-
+    ``coeffs`` is ``[k_v, A, beta, gamma, n, y0, max_dv]``.
     """
     z = advance_z(state[1], v - state[0], coeffs[1], coeffs[2], coeffs[3], coeffs[4],
                   coeffs[6])
@@ -350,10 +251,8 @@ def simulate_hysteresis(v, params, z0=0.0, v0=None, max_dv=DEFAULT_MAX_DV):
         Voltage samples [V].
     params : BoucWenParams
         Model parameters.
-    z0 : float, optional
-        Hysteretic displacement before the first sample [m].
-    v0 : float, optional
-        Voltage before the first sample [V]; defaults to ``v[0]``.
+    z0, v0 : float, optional
+        State before the first sample [m, V]; ``v0`` defaults to ``v[0]``.
     max_dv : float, optional
         Largest integration sub-step [V].
 
@@ -392,7 +291,7 @@ def simulate_output(v, params, z0=0.0, v0=None, max_dv=DEFAULT_MAX_DV):
 
 class BoucWenModel:
     """
-    Stateful Bouc-Wen model stepped one voltage sample at a time.
+    Bouc-Wen model stepped one voltage sample at a time.
 
     Parameters
     ----------
@@ -414,10 +313,8 @@ class BoucWenModel:
 
         Parameters
         ----------
-        v : float, optional
-            Voltage [V].
-        z : float, optional
-            Hysteretic displacement [m].
+        v, z : float, optional
+            Voltage [V] and hysteretic displacement [m].
 
         """
         self.state[:] = (v, z)
@@ -450,8 +347,7 @@ class Monotonicity:
     Parameters
     ----------
     min_slope : float
-        Smallest ``dy/dv = k_v + dz/dv`` on any branch of any loop in the
-        span [m/V].
+        Smallest ``dy/dv`` on any branch in the span [m/V].
     z_min, z_max : float
         Range of the hysteretic displacement over the span [m].
 
@@ -471,18 +367,15 @@ def monotonicity(params, v_min, v_max, max_dv=DEFAULT_MAX_DV):
     """
     Check whether ``y(v)`` is monotone, hence invertible, over a span.
 
-    Starting from ``z = 0`` at ``v_min``, the major loop over
-    ``[v_min, v_max]`` is run until it closes; every loop inside the span
-    keeps ``z`` within the major loop's range. On a branch of fixed
-    direction and sign of ``z`` the slope is monotone in ``|z|``, so its
-    extremes over that range are at the range's ends or at ``z = 0``.
+    The slope's extremes lie at the ends of the major loop's ``z`` range or
+    at ``z = 0``, so the major loop from ``z = 0`` at ``v_min`` decides.
 
     Parameters
     ----------
     params : BoucWenParams
         Model parameters.
     v_min, v_max : float
-        Voltage span [V], ``v_min < v_max``.
+        Voltage span [V], ``v_min < v_max``, else ``ValueError``.
     max_dv : float, optional
         Largest integration sub-step [V].
 
@@ -490,11 +383,6 @@ def monotonicity(params, v_min, v_max, max_dv=DEFAULT_MAX_DV):
     -------
     Monotonicity
         Smallest slope and the range of ``z``.
-
-    Raises
-    ------
-    ValueError
-        If the span is empty.
 
     """
     if not v_min < v_max:

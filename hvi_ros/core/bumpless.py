@@ -1,25 +1,7 @@
 """
 Bumpless hand-overs of a drive voltage: start from a held voltage, park at rest, clear an integral.
 
-A managed (lifecycle) controller or compensator takes over a drive that an
-amplifier holds, and gives it back parked at a rest voltage. Three pieces
-of arithmetic keep those hand-overs smooth; they are the same whoever calls
-them, so they live here, free of ROS:
-
-* :func:`ramp` is the path from the last drive to the rest voltage at the
-  slew limit: one sample per step of at most ``max_step``, the last one
-  exactly at rest;
-* :func:`holding_integral` is the PI integral that makes the next command
-  of the hybrid law equal the held voltage, so activation starts from it
-  (``v = v_ff + p e + I`` solved for ``I``);
-* :class:`IntegralBleed` clears a PI integral without a jump: the integral
-  accumulated so far decays to zero with a time constant while the PI keeps
-  integrating new errors, so in closed loop only what the errors after the
-  reset call for builds up again.
-
-:func:`rested_hysteresis` moves a compensator's model along the same ramp,
-so that after parking its hysteretic state is the one the stack has at rest
-(the model is rate-independent: one monotone voltage step gives it).
+The arithmetic a managed controller or compensator shares, free of ROS.
 """
 
 import math
@@ -37,20 +19,15 @@ def ramp(v_from, v_to, max_step):
 
     Parameters
     ----------
-    v_from : float
-        Last drive voltage [V], not part of the ramp.
-    v_to : float
-        Voltage to end at [V].
+    v_from, v_to : float
+        Last drive voltage (not part of the ramp) and the end [V].
     max_step : float
-        Largest change per sample [V]; 0 means no limit (one sample).
+        Largest change per sample [V], >= 0; 0 means one sample.
 
     Returns
     -------
     numpy.ndarray
-        The voltages of the coming samples [V], at least one and as few
-        as reach ``v_to``; each differs from the one before by at most
-        ``max_step`` (to the voltages' rounding) and the last is ``v_to``
-        exactly.
+        The fewest samples that reach ``v_to``, the last exactly [V].
 
     Raises
     ------
@@ -82,20 +59,17 @@ def holding_integral(voltage, feedforward, p, error):
 
     Parameters
     ----------
-    voltage : float
-        Voltage the drive holds [V].
-    feedforward : float
-        Feedforward voltage of the next sample [V]; 0 in pure PI.
+    voltage, feedforward : float
+        Held voltage and the next feedforward (0 in pure PI) [V].
     p : float
         Proportional gain [-].
     error : float
-        Error of the next sample in volts [V]; 0 if the measurement is not
-        valid (the law then drops the proportional term).
+        Next error in volts, 0 if the measurement is invalid [V].
 
     Returns
     -------
     float
-        Integral term [V] with ``feedforward + p error + integral == voltage``.
+        ``voltage - feedforward - p error`` [V].
 
     """
     return voltage - feedforward - p * error
@@ -105,17 +79,8 @@ class IntegralBleed:
     """
     Remove a PI integral over a time constant instead of at once.
 
-    :meth:`start` takes the integral the PI holds; each :meth:`apply`,
-    before a sample of the PI, takes away the share of what is left that
-    decays in one sample, ``remaining (1 - exp(-dt / T))``. What the PI
-    integrates meanwhile is kept. The change of the drive per sample is at
-    most the integral times ``dt / T``.
-
-    Attributes
-    ----------
-    remaining : float
-        Part of the cleared integral not yet removed [V].
-
+    Each :meth:`apply` removes the share ``1 - exp(-dt / T)`` of what is left;
+    what the PI integrates meanwhile is kept. ``remaining`` is what is left [V].
     """
 
     _NEGLIGIBLE_V = 1e-12
@@ -130,22 +95,15 @@ class IntegralBleed:
 
         Parameters
         ----------
-        pi : hvi_ros.core.pi.PIController
+        pi : PIController
             The PI.
-        time_constant : float
-            Decay time constant [s], > 0.
-        dt : float
-            Sample period [s], > 0.
+        time_constant, dt : float
+            Decay time constant and sample period [s], > 0, else ``ValueError``.
 
         Returns
         -------
         float
-            The integral that is being cleared [V].
-
-        Raises
-        ------
-        ValueError
-            If ``time_constant`` or ``dt`` is not positive.
+            The integral being cleared [V].
 
         """
         if not (time_constant > 0.0 and dt > 0.0):
@@ -161,7 +119,7 @@ class IntegralBleed:
 
         Parameters
         ----------
-        pi : hvi_ros.core.pi.PIController
+        pi : PIController
             The PI given to :meth:`start`.
 
         """
@@ -182,12 +140,10 @@ def rested_hysteresis(params, voltage, z, v_rest, max_dv=DEFAULT_MAX_DV):
 
     Parameters
     ----------
-    params : hvi_ros.core.bouc_wen.BoucWenParams
+    params : BoucWenParams
         The model.
-    voltage : float
-        Voltage the model state belongs to [V].
-    z : float
-        Hysteretic displacement there [m].
+    voltage, z : float
+        Voltage the model's state belongs to [V] and its ``z`` [m].
     v_rest : float
         End of the ramp [V].
     max_dv : float, optional
@@ -196,7 +152,7 @@ def rested_hysteresis(params, voltage, z, v_rest, max_dv=DEFAULT_MAX_DV):
     Returns
     -------
     float
-        Hysteretic displacement at ``v_rest`` [m].
+        ``z`` at ``v_rest`` [m].
 
     """
     return float(advance_z(float(z), float(v_rest) - float(voltage), params.A, params.beta,

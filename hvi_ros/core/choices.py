@@ -5,26 +5,21 @@ __all__ = ['require_choice']
 
 def require_choice(name, value, choices):
     """
-    Return ``value`` if it is one of ``choices``, else raise.
+    Return ``value`` if it is one of ``choices``, else raise ``ValueError``.
 
     Parameters
     ----------
     name : str
-        What the value is, for the message, e.g. ``'mode'``.
+        What the value is, for the message.
     value : object
         The value given.
     choices : iterable of str
-        The accepted values, in the order the message lists them.
+        The accepted values, in the message's order.
 
     Returns
     -------
     object
         ``value``.
-
-    Raises
-    ------
-    ValueError
-        ``'<name> must be one of <choices>, got <value>'`` if it is not one of them.
 
     """
     if value not in choices:

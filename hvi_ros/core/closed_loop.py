@@ -1,24 +1,8 @@
 """
-Offline closed loop: plant, sensor, feedforward and control law in one run.
+Offline closed loop: plant, sensor, feedforward and control law in one compiled run.
 
-One sample ``k`` runs the same kernels in the same order as the ROS graph in
-lockstep:
-
-1. the reference gives the setpoint ``y_d[k]`` of the instant ``t_k`` (and,
-   with preview, the setpoint at the compensator's horizon);
-2. the feedforward compensator predicts the setpoint at the instant its
-   drive takes effect and turns it into ``v_ff[k]``;
-3. the sensor measures the plant output ``y[k]`` of the instant ``t_k`` as
-   ``y_m[k]``;
-4. the control law returns the drive voltage ``v[k]``, comparing ``y_m[k]``
-   with ``y_d[k]``;
-5. the plant holds ``v[k]`` over the interval and returns ``y[k + 1]``.
-
-The result pairs every series at the same instant, as eqs. (22)-(23) do:
-``y_a[k]`` is the true output at ``t_k`` and ``y_m[k]`` its measurement,
-both to be compared with ``y_d[k]``. The loop's delay (the drive of sample
-``k`` shows from ``t_(k+1)`` on) is error under this metric, and is the
-feedforward's to remove by prediction or preview.
+A sample runs the kernels in the order of the ROS graph in lockstep, and
+the result pairs every series at the same instant, as eqs. (22)-(23) do.
 """
 
 from dataclasses import dataclass
@@ -78,7 +62,7 @@ class LoopElements:
     sensor : CapacitiveSensor
         Displacement sensor.
     feedforward : PaperFeedforward or InverseFeedforward or None
-        Compensator, None for none.
+        Compensator, if any.
     law : HybridControlLaw
         Control law.
 
@@ -98,46 +82,27 @@ def build_loop(plant_params, sensor_params, model, pi_params, feedforward='inver
 
     Parameters
     ----------
-    plant_params : PlantParams
-        The simulated plant (its hysteresis is the truth).
-    sensor_params : SensorParams
-        The sensor.
+    plant_params, sensor_params : PlantParams, SensorParams
+        The simulated plant (its hysteresis is the truth) and sensor.
     model : BoucWenParams
-        The controller's (identified) model.
+        The controller's identified model.
     pi_params : PIParams
         PI gains and limits.
-    feedforward : str, optional
-        One of ``FEEDFORWARD_METHODS``.
-    mode : str, optional
-        Control mode, one of ``CONTROL_MODES``.
+    feedforward, mode : str, optional
+        One of ``FEEDFORWARD_METHODS`` and of ``CONTROL_MODES``.
     v_start : float, optional
-        Voltage everything rests at before the first sample [V]; defaults
-        to the plant's ``v_min``.
-    measurement_delay : float, optional
-        See :class:`HybridControlLaw` [samples].
-    max_slew_rate : float, optional
-        See :class:`HybridControlLaw` [V/s].
-    prediction_samples : float, optional
-        Horizon of the compensator's setpoint prediction [samples], see
-        :mod:`hvi_ros.core.prediction`; 0 inverts each sample's setpoint.
-    prediction_order : int, optional
-        Degree of the extrapolating polynomial.
-    plant_z0 : float, optional
-        Hysteretic displacement of the plant at ``v_start``, its initial
-        state: the plant simulator's ``z0`` [m].
-    model_z0 : float, optional
-        Initial state of the compensator's model: the feedforward
-        compensator's ``z0`` [m].
+        Rest voltage before the first sample [V]; the plant's ``v_min``.
+    measurement_delay, max_slew_rate : float, optional
+        As for :class:`HybridControlLaw` [samples, V/s].
+    prediction_samples, prediction_order : float, int, optional
+        As for :class:`InverseFeedforward`.
+    plant_z0, model_z0 : float, optional
+        Initial hysteretic state of the plant and of the compensator's model [m].
 
     Returns
     -------
     LoopElements
         Plant, sensor, feedforward and law, reset.
-
-    Raises
-    ------
-    ValueError
-        If the feedforward method is unknown or a part refuses its values.
 
     """
     require_choice('feedforward', feedforward, FEEDFORWARD_METHODS)
@@ -167,23 +132,16 @@ def build_loop(plant_params, sensor_params, model, pi_params, feedforward='inver
 @dataclass
 class ClosedLoopResult:
     """
-    Time series of one closed-loop run.
+    Time series of one closed-loop run, all of each sample's instant.
 
     Parameters
     ----------
     t : numpy.ndarray
         Sample times [s].
-    y_d : numpy.ndarray
-        Setpoint of each sample's instant [m].
-    y_a : numpy.ndarray
-        True output at the same instant [m]; the first is the rest output.
-    y_m : numpy.ndarray
-        Its measurement, which the law used at that sample [m].
-    v : numpy.ndarray
-        Drive voltage computed at that sample, held over the interval that
-        follows [V].
-    v_ff : numpy.ndarray
-        Feedforward voltage [V] (NaN without feedforward).
+    y_d, y_a, y_m : numpy.ndarray
+        Setpoint, true output and its measurement [m].
+    v, v_ff : numpy.ndarray
+        Drive voltage held over the next interval and feedforward (NaN if none) [V].
 
     """
 
@@ -196,19 +154,17 @@ class ClosedLoopResult:
 
     def metrics(self, settle_time=0.0):
         """
-        Return the paper's metrics at the same instant, after a settling time.
+        Return the paper's metrics after a settling time.
 
         Parameters
         ----------
         settle_time : float, optional
-            Samples before this time [s] are left out.
+            Samples before this time are left out [s].
 
         Returns
         -------
         dict
-            ``true`` (of ``y_a``) and ``measured`` (of ``y_m``), each with
-            ``max_error_m``, ``nonlinearity_pct`` and ``rms_error_m``, see
-            :func:`hvi_ros.core.metrics.tracking_metrics`.
+            ``true`` and ``measured`` metrics, see :func:`tracking_metrics`.
 
         """
         keep = self.t >= settle_time
@@ -217,28 +173,22 @@ class ClosedLoopResult:
 
 def run_closed_loop(elements, y_d, dt, disturbance=None, noise=None, preview=None):
     """
-    Run a loop over a setpoint sequence with the compiled kernels.
-
-    The step objects in ``elements`` are advanced, exactly as stepping them
-    one sample at a time would.
+    Run a loop over a setpoint sequence, advancing its step objects as stepping would.
 
     Parameters
     ----------
     elements : LoopElements
         The loop, from :func:`build_loop`.
     y_d : array_like
-        Setpoint at each sample [m].
+        Setpoint of each sample [m].
     dt : float
         Sample period [s], for the time axis.
     disturbance : array_like, optional
-        Displacement added to the plant output at each sample [m].
+        Displacement added to the plant output [m].
     noise : array_like, optional
-        Standard normal draws of the sensor, one per sample; by default
-        drawn from the sensor's own generator, as stepping it would.
+        The sensor's standard normal draws; by default its generator's.
     preview : array_like, optional
-        Setpoint at the compensator's horizon for each sample, from a
-        source that knows its trajectory [m]; used instead of the
-        prediction where finite. By default the compensator predicts.
+        Setpoint at the compensator's horizon where finite [m]; else predicted.
 
     Returns
     -------

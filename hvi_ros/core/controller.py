@@ -1,37 +1,11 @@
 """
 The hybrid control law of eqs. (20)-(21) and its simpler modes.
 
-Per sample the law takes the displacement setpoint ``y_d`` [m], the
-feedforward voltage ``v_ff`` [V] and the measured displacement ``y_m`` [m],
-and returns the drive voltage [V]:
-
-* ``open_loop``: ``v = (y_d - y0) / k_v``, the uncompensated linear drive;
-* ``feedforward``: ``v = v_ff``;
-* ``pi``: ``v = K_P e + K_I int(e)``, with ``e = (y_d' - y_m) / k_v`` in
-  volts as in eq. (21);
-* ``hybrid``: ``v = v_ff + K_P e + K_I int(e)``, eq. (20).
-
-``y_d'`` is the setpoint of the measurement's own instant: the PI compares
-what the stage did at an instant with what it should have done at that
-instant, never with a setpoint of another instant. The measurement that
-arrives with the setpoint of sample ``k`` was taken ``measurement_delay``
-samples before it, and ``y_d'`` is the setpoint history read that far back,
-linearly interpolated between samples. In the offline loop and the lockstep
-graph the setpoint and the measurement of sample ``k`` are both of the
-instant ``t_k``, so the delay is 0; in real time it is the measurement's
-latency. (The loop's transport delay, the drive of sample ``k`` showing
-only from ``k + 1`` on, is not the PI's to hide: it belongs to the
-feedforward, which can aim at the setpoint of the instant its drive takes
-effect.)
-
-The output is always within ``[v_min, v_max]`` and, when ``max_slew_rate``
-is positive, changes by at most ``max_slew_rate * dt`` per sample. The PI
-modes hand that reach to the PI as the window of the sample, so the
-anti-windup knows the slew limit (a ramp held back by it does not wind up
-the integral). When the
-measurement is marked invalid (stale or rejected sensor data) the PI holds
-its integral and drops its proportional term, so the command is
-``v_ff`` plus the frozen integral: no wind-up and no jump when data resumes.
+``open_loop`` drives ``(y_d - y0) / k_v``, ``feedforward`` passes ``v_ff``,
+``pi`` and ``hybrid`` add the PI (without and with ``v_ff``). The PI compares
+the measurement with the setpoint of its own instant, ``measurement_delay``
+samples back; the output stays within the limits and the slew limit, and
+an invalid measurement freezes the integral and drops the P term.
 """
 
 import math
@@ -42,7 +16,7 @@ from hvi_ros.core.pi import pi_step, PIController
 from hvi_ros.core.stepper import require_type
 import numpy as np
 
-__all__ = ['CONTROL_MODES', 'HybridControlLaw', 'MAX_MEASUREMENT_DELAY', 'hybrid_step']
+__all__ = ['CONTROL_MODES', 'HybridControlLaw', 'MAX_MEASUREMENT_DELAY']
 
 CONTROL_MODES = ('open_loop', 'feedforward', 'pi', 'hybrid')
 """Modes of the law, in the order of their codes in the kernel."""
@@ -72,34 +46,11 @@ def _setpoint_back(state, head, delay):
 @njit
 def hybrid_step(state, coeffs, pi_state, pi_coeffs, y_d, v_ff, y_m, measurement_valid):
     """
-    Return the drive voltage of one sample of the control law.
+    Return the drive voltage of one sample for ``y_d``, ``v_ff`` and ``y_m``.
 
-    Parameters
-    ----------
-    state : numpy.ndarray
-        Last output [V], then the setpoint history; updated in place.
-    coeffs : numpy.ndarray
-        ``[mode, k_v, y0, v_min, v_max, max_step, delay]``: mode code (index
-        in ``CONTROL_MODES``), model gain [m/V] and offset [m], limits [V],
-        largest change per sample [V] (0 = none), measurement delay
-        [samples].
-    pi_state, pi_coeffs : numpy.ndarray
-        State and coefficients of the PI kernel (:func:`pi_step`).
-    y_d : float
-        Displacement setpoint [m]; non-finite holds the last output.
-    v_ff : float
-        Feedforward voltage [V]; non-finite holds the last output in the
-        modes that use it.
-    y_m : float
-        Measured displacement [m].
-    measurement_valid : float
-        1.0 when ``y_m`` is fresh and good, 0.0 otherwise.
-
-    Returns
-    -------
-    float
-        Drive voltage [V].
-
+    ``state`` is the last output, the head and the setpoint history; ``coeffs``
+    ``[mode, k_v, y0, v_min, v_max, max_step, delay]``. A non-finite ``y_d``
+    (or ``v_ff`` where used) holds the last output.
     """
     mode = int(coeffs[_MODE])
     v_last = state[_V_LAST]
@@ -142,19 +93,16 @@ class HybridControlLaw:
     k_v : float
         Model gain from voltage to displacement [m/V], > 0.
     pi : PIParams
-        PI gains and limits; its output clamp is narrowed to the voltage
-        limits.
+        PI gains and limits; its command limits are narrowed to the voltage's.
     v_min, v_max : float, optional
         Drive voltage limits [V].
     y0 : float, optional
-        Model offset [m], used by ``open_loop``.
+        Model offset [m], for ``open_loop``.
     max_slew_rate : float, optional
-        Largest rate of change of the drive [V/s]; 0 disables the limit.
+        Largest rate of change of the drive [V/s]; 0 = none.
     measurement_delay : float, optional
-        How much earlier than the newest setpoint the measurement was taken
-        [samples], 0 to ``MAX_MEASUREMENT_DELAY``: the PI compares it with
-        the setpoint of that instant (see the module notes). 0, the
-        default, for the offline loop and the lockstep graph.
+        Age of the measurement against the newest setpoint [samples], 0 to
+        ``MAX_MEASUREMENT_DELAY``: 0 offline and in lockstep.
 
     Raises
     ------
@@ -197,7 +145,7 @@ class HybridControlLaw:
         Parameters
         ----------
         voltage : float, optional
-            Output the law starts from [V]; defaults to ``v_min``.
+            Output to start from [V]; ``v_min`` by default.
         setpoint : float, optional
             Value the setpoint history starts with [m].
 
@@ -218,15 +166,12 @@ class HybridControlLaw:
 
     def carry_state_from(self, old):
         """
-        Continue from the state of ``old``, a law built from other parameters.
-
-        The last output moves into this law's limits at once; the PI takes
-        over ``old``'s as :meth:`PIController.carry_state_from` does.
+        Continue from ``old``'s output, setpoint history and PI, within these limits.
 
         Parameters
         ----------
         old : HybridControlLaw
-            The law whose output, setpoint history and PI state are taken over.
+            The law whose state is taken over.
 
         """
         require_type(old, HybridControlLaw)
@@ -248,10 +193,9 @@ class HybridControlLaw:
         y_d : float
             Displacement setpoint [m].
         v_ff : float
-            Feedforward voltage [V] (ignored by ``open_loop`` and ``pi``).
+            Feedforward voltage [V], unused by ``open_loop`` and ``pi``.
         y_m : float
-            Measured displacement [m] (ignored by ``open_loop`` and
-            ``feedforward``).
+            Measured displacement [m], unused by ``open_loop`` and ``feedforward``.
         measurement_valid : bool, optional
             False when the measurement is stale or was rejected.
 

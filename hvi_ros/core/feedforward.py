@@ -1,27 +1,11 @@
 """
 Feedforward hysteresis compensators: the paper's observer and an exact inverse.
 
-Both turn a displacement setpoint ``y_d`` [m] into a drive voltage [V] from an
-identified Bouc-Wen model.
-
-* ``PaperFeedforward`` is eq. (18) with the errata fixed: an observer
-  ``z_hat`` driven by the reference voltage ``v_r = (y_d - y0) / k_v`` and
-  ``v_ff = v_r - z_hat / k_v``. It neglects that the stack is driven by
-  ``v_ff``, not ``v_r``, so its error grows with the size of the hysteresis.
-* ``InverseFeedforward`` solves ``k_v v + y0 + z(v) = y_d`` exactly at every
-  sample. Along a branch of a monotone loop the output ``y`` is a valid
-  independent variable, so instead of a root find it integrates
-  ``dz/dy = s / (k_v + s)``, with ``s = dz/dv`` of eq. (6), from the current
-  output to the setpoint and reads ``v = (y_d - y0 - z) / k_v``. This needs
-  ``k_v + dz/dv > 0`` on every branch, which the constructor checks.
-
-Both clamp the voltage to the amplifier limits; the inverse then follows the
-model to the clamped voltage, so its state always matches what it commanded.
-
-Both invert the setpoint of the instant their drive takes effect: each
-sample's setpoint goes through a :class:`SetpointPredictor` first (or is
-replaced by the source's preview), see :mod:`hvi_ros.core.prediction`. With
-the default horizon of 0 the setpoint of the sample itself is inverted.
+``PaperFeedforward`` is eq. (18), errata fixed: an observer driven by
+``v_r = (y_d - y0) / k_v``. ``InverseFeedforward`` solves
+``k_v v + y0 + z(v) = y_d`` exactly by integrating ``dz/dy = s / (k_v + s)``
+along the branch, which needs a monotone loop. Both clamp to the amplifier
+limits and invert the setpoint predicted at the instant their drive acts.
 """
 
 import math
@@ -34,10 +18,7 @@ from hvi_ros.core.prediction import predicted_setpoint, SetpointPredictor
 from hvi_ros.core.stepper import require_type
 import numpy as np
 
-__all__ = [
-    'InverseFeedforward', 'PaperFeedforward', 'inverse_feedforward_step',
-    'paper_feedforward_step',
-]
+__all__ = ['InverseFeedforward', 'PaperFeedforward']
 
 # Coefficient layout shared by both kernels.
 _K_V, _A, _BETA, _GAMMA, _N, _Y0, _MAX_DV, _V_MIN, _V_MAX = range(9)
@@ -59,23 +40,10 @@ def _advance_z_in_output(z, dy, a, beta, gamma, n, k_v, max_dy):
 @njit
 def inverse_feedforward_step(state, coeffs, y_d):
     """
-    Return the voltage that makes the model output equal ``y_d``.
+    Return the voltage at which the model's output is ``y_d``, within the limits.
 
-    Parameters
-    ----------
-    state : numpy.ndarray
-        ``[v, z]``: last commanded voltage [V] and the model's hysteretic
-        displacement there [m]; updated in place.
-    coeffs : numpy.ndarray
-        ``[k_v, A, beta, gamma, n, y0, max_dv, v_min, v_max]`` (SI).
-    y_d : float
-        Displacement setpoint [m]; a non-finite value holds the last voltage.
-
-    Returns
-    -------
-    float
-        Feedforward voltage [V], within ``[v_min, v_max]``.
-
+    ``state`` is ``[v, z]``, ``coeffs`` ``[k_v, A, beta, gamma, n, y0, max_dv,
+    v_min, v_max]``; clamped, the model follows to the clamped voltage.
     """
     v, z = state[0], state[1]
     if not math.isfinite(y_d):
@@ -108,21 +76,9 @@ def inverse_feedforward_step(state, coeffs, y_d):
 @njit
 def paper_feedforward_step(state, coeffs, y_d):
     """
-    Return the paper's feedforward voltage, eq. (18) with the errata fixed.
+    Return the paper's feedforward voltage for ``y_d``, eq. (18) with the errata fixed.
 
-    Parameters
-    ----------
-    state : numpy.ndarray
-        ``[v_r, z_hat, v_ff]``: last reference voltage [V], observer state
-        [m] and last output [V]; updated in place.
-    coeffs, y_d
-        As for :func:`inverse_feedforward_step`.
-
-    Returns
-    -------
-    float
-        Feedforward voltage [V], within ``[v_min, v_max]``.
-
+    ``state`` is ``[v_r, z_hat, v_ff]``; ``coeffs`` as for the inverse.
     """
     if not math.isfinite(y_d):
         return state[2]
@@ -137,7 +93,7 @@ def paper_feedforward_step(state, coeffs, y_d):
 
 
 class _Feedforward:
-    """Common set-up of both compensators: coefficients, limits, prediction, reset."""
+    """Common set-up of both compensators: coefficients, limits, prediction, state."""
 
     _state_size = 2
     _voltage_index = 0
@@ -158,14 +114,12 @@ class _Feedforward:
 
     def reset(self, v=None, z=0.0):
         """
-        Start from rest at a voltage with a given hysteretic state.
-
-        The setpoint history of the prediction starts anew.
+        Start from rest at a voltage and hysteretic state, with a new setpoint history.
 
         Parameters
         ----------
         v : float, optional
-            Voltage [V]; defaults to ``v_min``.
+            Voltage [V]; ``v_min`` by default.
         z : float, optional
             Hysteretic displacement of the model there [m].
 
@@ -179,10 +133,8 @@ class _Feedforward:
 
         Parameters
         ----------
-        v : float
-            Voltage [V].
-        z : float
-            Hysteretic displacement of the model there [m].
+        v, z : float
+            Voltage [V] and the model's hysteretic displacement there [m].
 
         """
         v = float(v)
@@ -208,7 +160,7 @@ class _Feedforward:
 
     def snapshot(self):
         """
-        Return a copy of the state, the prediction's history included.
+        Return a copy of the state, the setpoint history included.
 
         Returns
         -------
@@ -220,22 +172,22 @@ class _Feedforward:
 
     def restore(self, snapshot):
         """
-        Go back to a state returned by :meth:`snapshot` of this compensator.
+        Go back to a state from :meth:`snapshot` of this compensator.
 
         Parameters
         ----------
         snapshot : tuple of numpy.ndarray
-            The state and the prediction's history.
+            The state and the setpoint history.
 
         """
         self.state[:], self.predictor.state[:] = snapshot
 
     def carry_state_from(self, old):
         """
-        Continue from ``old``, a compensator built from other parameters.
+        Continue from ``old``, a compensator of other parameters, keeping the setpoint history.
 
-        Of the same class its state is copied; of the other class the model
-        rests at ``old``'s voltage and ``z``. The setpoint history is kept.
+        Of the same class the state is copied, of the other the model rests at
+        ``old``'s voltage and ``z``.
 
         Parameters
         ----------
@@ -258,8 +210,7 @@ class _Feedforward:
         y_d : float
             Setpoint of this sample [m].
         preview : float, optional
-            Setpoint at the prediction horizon, from a source that knows
-            its trajectory [m]; NaN, the default, predicts it.
+            Setpoint at the prediction horizon from the source [m]; NaN predicts it.
 
         Returns
         -------
@@ -283,19 +234,14 @@ class InverseFeedforward(_Feedforward):
     v_min, v_max : float, optional
         Voltage limits [V].
     max_dv : float, optional
-        Largest integration sub-step, as a voltage [V].
-    prediction_samples : float, optional
-        Horizon of the setpoint prediction [samples], see
-        :class:`SetpointPredictor`; 0 (default) inverts each sample's own
-        setpoint.
-    prediction_order : int, optional
-        Degree of the extrapolating polynomial.
+        Largest integration sub-step [V].
+    prediction_samples, prediction_order : float, int, optional
+        Horizon [samples] (0 = none) and degree of the setpoint prediction.
 
     Raises
     ------
     ValueError
-        If the limits are invalid or the model's loop is not monotone over
-        ``[v_min, v_max]`` (then no inverse exists).
+        If the limits are invalid or the loop is not monotone over them.
 
     """
 
@@ -318,8 +264,7 @@ class PaperFeedforward(_Feedforward):
     Parameters
     ----------
     params, v_min, v_max, max_dv, prediction_samples, prediction_order
-        As for :class:`InverseFeedforward`; ``max_dv`` is the observer's
-        largest sub-step [V].
+        As for :class:`InverseFeedforward`.
 
     Raises
     ------

@@ -1,39 +1,9 @@
 """
-The outer isolation loop of the example platform, and its measurements: a model, free of ROS.
+The example platform's outer isolation loop and its measurements: a model, free of ROS.
 
-The mechanics, deliberately simple (a model to show what linear legs buy an
-isolation loop, not a platform's design):
-
-* the floor moves the platform's base by ``x_b(t)``, a sum of tones;
-* each leg is a piezo stack standing on the base, in series with a passive
-  mount (spring and damper) that carries the payload; the stacks are far
-  stiffer than the mounts, so each stack's top is at ``x_b + y_i``, with
-  ``y_i`` the stack's extension (its plant's ``displacement``);
-* the payload is rigid and moves in heave only, on identical mounts: it
-  sees the mean ``w = x_b + mean(y_i)`` through the passive stage's
-  transmissibility ``T(s) = (2 zeta w_n s + w_n^2) / (s^2 + 2 zeta w_n s +
-  w_n^2)`` (:class:`PassiveStage`, discretized exactly for ``w`` held over
-  each sample). Rocking, the mounts' differences and the stacks'
-  compliance are left out;
-* a base sensor measures ``x_b`` and a payload sensor the payload's
-  displacement ``x_p``, both with white noise.
-
-The outer loop (:class:`IsolationLaw`) cancels the floor before it reaches
-the mounts: every leg is commanded ``y_d,i = rest_i - x_b(t + tau)``, the
-measured floor predicted across the loop's latency ``tau`` by the
-polynomial predictor of :mod:`hvi_ros.core.prediction`. Then ``x_p = T (x_b
-+ mean(y_i))`` and the payload vibration, in dB against the passive stage
-alone (legs at rest), is ``20 log10 |x_b + y| / |x_b|`` at each tone: the
-legs' tracking error, the latency left over and the noise. The legs are
-open loop with respect to the outer loop, so their linearity is the
-isolation. (A loop closed on the payload sensor would correct the legs'
-error too, within its bandwidth; that is not what this example shows.)
-
-:func:`fit_tones` fits an offset and one phasor per tone to samples taken
-at arbitrary times (least squares), so it works on the time stamps of
-real-time messages as well as on a uniform grid; on a grid spanning whole
-periods of every tone it equals the DFT. :func:`response_delay` reads a
-latency from the phasors of a command and of the motion that follows it.
+Piezo legs on a moving floor carry a payload on passive mounts; the outer
+loop commands every leg the predicted floor motion, negated, so the legs'
+linearity is the isolation. The mechanics and the loop are in docs/.
 """
 
 from dataclasses import dataclass
@@ -47,7 +17,7 @@ import scipy.linalg
 
 __all__ = [
     'IsolationLaw', 'PassiveStage', 'PassiveStageParams', 'attenuation_db', 'fit_tones',
-    'passive_stage_step', 'response_delay', 'transmissibility',
+    'response_delay', 'transmissibility',
 ]
 
 
@@ -58,10 +28,8 @@ class PassiveStageParams:
 
     Parameters
     ----------
-    natural_frequency_hz : float
-        Natural frequency of the payload on its mounts [Hz], > 0.
-    damping_ratio : float
-        Damping ratio [-], >= 0.
+    natural_frequency_hz, damping_ratio : float
+        Of the payload on its mounts [Hz, -], > 0 and >= 0.
     dt : float
         Sample period [s], > 0.
 
@@ -85,15 +53,12 @@ class PassiveStageParams:
 
     def coeffs(self):
         """
-        Return the exact zero-order-hold discretization as the kernel's coefficients.
+        Return the exact zero-order-hold discretization of ``T(s)`` in controllable form.
 
         Returns
         -------
         numpy.ndarray
-            ``[Ad (2x2, row-major), Bd (2), C (2)]`` of the state
-            ``[q, q']`` with ``q'' = w - w_n^2 q - 2 zeta w_n q'`` and
-            ``x_p = w_n^2 q + 2 zeta w_n q'``, i.e. ``T(s)`` in
-            controllable form.
+            ``[Ad (2x2, row-major), Bd (2), C (2)]`` of the state ``[q, q']``.
 
         """
         omega = 2.0 * math.pi * self.natural_frequency_hz
@@ -121,7 +86,7 @@ def transmissibility(frequency_hz, natural_frequency_hz, damping_ratio):
     Returns
     -------
     float or numpy.ndarray
-        Payload amplitude per amplitude at the mounts' base [-].
+        Payload amplitude per base amplitude [-].
 
     """
     s = 2j * np.pi * np.asarray(frequency_hz, dtype=float)
@@ -133,24 +98,10 @@ def transmissibility(frequency_hz, natural_frequency_hz, damping_ratio):
 @njit
 def passive_stage_step(state, coeffs, w):
     """
-    Advance the passive stage by one sample and return the payload displacement.
+    Advance ``state = [q, q']`` by a sample of base motion ``w``; return the payload's.
 
-    Parameters
-    ----------
-    state : numpy.ndarray
-        ``[q, q']``; updated in place.
-    coeffs : numpy.ndarray
-        See :meth:`PassiveStageParams.coeffs`.
-    w : float
-        Displacement of the mounts' base over the coming sample [m].
-
-    Returns
-    -------
-    float
-        Payload displacement at the start of the sample [m] (the state
-        before the step: the payload answers the base only through the
-        mounts' dynamics).
-
+    The displacement is the one before the step: the payload answers the base
+    only through the mounts' dynamics.
     """
     x_p = coeffs[6] * state[0] + coeffs[7] * state[1]
     q, q_dot = state[0], state[1]
@@ -167,12 +118,12 @@ class PassiveStage(Stepper):
 
     def reset(self, displacement=0.0):
         """
-        Put the payload at rest on a base that stands at a displacement.
+        Put the payload at rest on a base standing at a displacement.
 
         Parameters
         ----------
         displacement : float, optional
-            Base (and payload) displacement [m].
+            Base and payload displacement [m].
 
         """
         omega = 2.0 * math.pi * self.params.natural_frequency_hz
@@ -203,17 +154,11 @@ class IsolationLaw:
     Parameters
     ----------
     horizon : float
-        Latency from a command to the legs' motion at the mounts [samples],
-        0 to :data:`~hvi_ros.core.prediction.MAX_PREDICTION_HORIZON`.
+        Latency from a command to the legs' motion [samples].
     order : int, optional
         Degree of the predicting polynomial.
     max_command : float, optional
-        Largest command magnitude [m] (the legs' share of their stroke).
-
-    Raises
-    ------
-    ValueError
-        If a value is out of range, with the reason.
+        Largest command magnitude [m], > 0.
 
     """
 
@@ -224,17 +169,17 @@ class IsolationLaw:
         self.max_command = float(max_command)
 
     def reset(self):
-        """Forget the floor history (the next prediction starts from rest)."""
+        """Forget the floor history."""
         self._predictor.reset()
 
     def carry_state_from(self, old):
         """
-        Continue from the floor history of ``old``, a law built from other parameters.
+        Continue from the floor history of ``old``.
 
         Parameters
         ----------
         old : IsolationLaw
-            The law whose floor history is taken over.
+            The law whose history is taken over.
 
         """
         self._predictor.carry_state_from(require_type(old, IsolationLaw)._predictor)
@@ -260,32 +205,23 @@ class IsolationLaw:
 
 def fit_tones(t, y, frequencies_hz, origin=None):
     """
-    Return the offset of a signal and the phasor of each tone in it.
+    Return the offset of a signal and the phasor of each tone, by least squares.
 
     Parameters
     ----------
-    t : array_like
-        Sample times [s].
-    y : array_like
-        Samples.
+    t, y : array_like
+        Sample times [s], of any spacing, and samples; ``ValueError`` if too few.
     frequencies_hz : sequence of float
         The tones [Hz], distinct and > 0.
     origin : float, optional
-        Time the phases refer to [s]; defaults to ``t[0]``. Give two
-        signals the same origin to compare their phases.
+        Time the phases refer to [s]; ``t[0]`` by default.
 
     Returns
     -------
     offset : float
         Mean value, in the unit of ``y``.
     phasors : numpy.ndarray
-        Complex amplitude ``p`` of each tone, ``y = offset + sum Re(p exp(j 2 pi f
-        (t - origin)))``: ``abs(p)`` is the peak amplitude.
-
-    Raises
-    ------
-    ValueError
-        If the arrays differ in size or are too short for the fit.
+        ``p`` of each tone in ``y = offset + sum Re(p exp(j 2 pi f (t - origin)))``.
 
     """
     t = np.asarray(t, dtype=float)
@@ -308,17 +244,16 @@ def response_delay(command, response, frequencies_hz, weights=None):
     Parameters
     ----------
     command, response : array_like of complex
-        Phasors at the tones, fitted from the same time origin.
+        Phasors at the tones, of the same time origin.
     frequencies_hz : sequence of float
         The tones [Hz].
     weights : array_like, optional
-        Weight of each tone; defaults to the command's amplitudes.
+        Weight of each tone; the command's amplitudes by default.
 
     Returns
     -------
     float
-        The weighted mean of ``-arg(response / command) / (2 pi f)`` [s],
-        each phase taken within half a period.
+        Weighted mean of ``-arg(response / command) / (2 pi f)`` [s].
 
     """
     ratio = np.asarray(response, dtype=complex) / np.asarray(command, dtype=complex)
@@ -339,7 +274,7 @@ def attenuation_db(amplitude, reference):
     Returns
     -------
     float or numpy.ndarray
-        ``20 log10(amplitude / reference)``; negative is less vibration.
+        ``20 log10(amplitude / reference)``.
 
     """
     return 20.0 * np.log10(np.asarray(amplitude, dtype=float) / np.asarray(reference, float))

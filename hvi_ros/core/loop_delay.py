@@ -1,31 +1,9 @@
 """
 Identification of the loop delay from a record of held voltage steps.
 
-The drive computed at sample ``k`` is held from ``t_k`` on; the plant's
-mode, the zero-order hold and the sensor make it show in the output
-gradually, in the samples after. For a setpoint that is slow against these
-dynamics their whole effect is a delay, the centroid of the response: the
-compensator removes it by inverting the setpoint predicted that far ahead
-(:mod:`hvi_ros.core.prediction`). At the paper's 60 Hz test a tenth of a
-sample of delay is 45 nm of error, so it is measured, not assumed.
-
-The record is of the open-loop stack driven by voltage steps, each held
-long enough for the mode to ring out. The hysteresis does not blur the
-measurement: it is rate-independent, so the static displacement jumps at
-the step, by however much the hysteresis makes it, and the shape of the
-response in time is the linear dynamics alone. Each step is normalised by
-its own size, ``s[j] = (y[k0 + j] - before) / (after - before)`` with
-``k0`` the first sample of the new voltage and ``before``, ``after`` the
-settled levels of the holds around it, and its delay is the area above the
-normalised response,
-
-    d = sum over j = 0 .. window - 1 of (1 - s[j]),
-
-the centroid of the impulse response (``d = 1`` for an output that reaches
-the new level exactly one sample after the step). Steps are combined with
-weights ``(after - before)^2``, since the noise of ``s`` falls with the size
-of the step. Creep, slow against a hold, adds a bias of the order of the
-creep reached during the window.
+The hysteresis is rate-independent, so each step's response, normalised by
+its size, shows the linear dynamics alone; its delay is their centroid,
+``d = sum_j (1 - s[j])``, and steps are combined with weights ``size^2``.
 """
 
 from dataclasses import asdict, dataclass
@@ -42,12 +20,12 @@ _MIN_TAIL = 10
 @dataclass(frozen=True)
 class LoopDelay:
     """
-    Delay from the drive to the measured output, identified from held voltage steps.
+    Delay from the drive to the measured output, from held voltage steps.
 
     Parameters
     ----------
     samples : float
-        Weighted mean delay over the steps [samples].
+        Weighted mean delay [samples].
     steps : int
         Number of steps used.
     spread : float
@@ -86,27 +64,21 @@ def identify_loop_delay(v, y, window=40):
     Parameters
     ----------
     v : array_like
-        Drive voltage computed at each sample and held from its instant on
-        [V]: constant over holds, changing in steps.
+        Drive voltage of each sample, held from its instant on, in steps [V].
     y : array_like
         Output measured at each sample's instant [m].
     window : int, optional
-        Samples after each step over which the response is summed, > 0:
-        long enough for the dynamics to settle (40 samples, 4 ms at
-        10 kHz, for a 3 kHz mode with 0.2 damping leaves 3e-7 of its
-        ringing).
+        Samples after a step over which the response settles and is summed.
 
     Returns
     -------
     LoopDelay
-        The delay [samples], with the number of steps and their spread.
+        The delay, the number of steps and their spread.
 
     Raises
     ------
     ValueError
-        If the input is empty, of different lengths or not finite, or if
-        no step is held, after a hold, for more than ``window + 10``
-        samples.
+        If the input is invalid or no step is held long enough after a hold.
 
     """
     if isinstance(window, bool) or not isinstance(window, numbers.Integral) or window < 1:

@@ -1,13 +1,8 @@
 """
 Tracking and hysteresis metrics: eqs. (22) and (23) of the paper, and more.
 
-``y_d`` is the desired and ``y_a`` the actual displacement [m], sample ``k``
-of both of the same instant ``t_k``, as the paper compares them: a lag of
-the output behind the setpoint is error. (Pairing the output of ``t_(k+1)``
-with the setpoint of ``t_k`` would hide one sample of lag, 0.45 um at the
-paper's 60 Hz test and 10 kHz.) Every function takes array_like input and
-raises ``ValueError`` with the reason when the input is empty, of
-mismatched lengths or not finite.
+Setpoint and output are paired at the same instant, so a lag is error.
+Every function raises ``ValueError`` on empty, mismatched or non-finite input.
 """
 
 import numbers
@@ -52,11 +47,6 @@ def max_error(y_d, y_a):
     float
         ``max |y_a - y_d|`` [m].
 
-    Raises
-    ------
-    ValueError
-        On empty, mismatched or non-finite input.
-
     """
     y_d, y_a = _checked(y_d=y_d, y_a=y_a)
     return float(np.max(np.abs(y_a - y_d)))
@@ -69,17 +59,12 @@ def nonlinearity_pct(y_d, y_a):
     Parameters
     ----------
     y_d, y_a : array_like
-        As for :func:`max_error`; the peak of ``y_a`` must be positive.
+        As for :func:`max_error`; ``max(y_a)`` must be > 0.
 
     Returns
     -------
     float
         ``max |y_a - y_d| / max(y_a) * 100`` [%].
-
-    Raises
-    ------
-    ValueError
-        As :func:`max_error`, or when ``max(y_a) <= 0``.
 
     """
     error = max_error(y_d, y_a)
@@ -101,12 +86,7 @@ def rms_error(y_d, y_a):
     Returns
     -------
     float
-        ``sqrt(mean((y_a - y_d)^2))`` [m].
-
-    Raises
-    ------
-    ValueError
-        As :func:`max_error`.
+        RMS of ``y_a - y_d`` [m].
 
     """
     y_d, y_a = _checked(y_d=y_d, y_a=y_a)
@@ -120,35 +100,22 @@ def _branch(v, y, mask):
 
 def hysteresis_width(v, y, bins=1000):
     """
-    Return the largest vertical gap between the two branches of a loop.
+    Return the largest vertical gap between the rising and falling branches of a loop.
 
-    A sample belongs to the rising branch when the input rose to it from
-    the previous sample, to the falling branch when it fell (samples with
-    an unchanged input belong to neither). Each branch, sorted by input, is
-    interpolated linearly on a common grid of ``bins`` inputs spanning the
-    overlap of the two branches. Pass whole, settled cycles: several
-    identical cycles are fine, a first-loading curve or drift widens the
-    result.
+    The branches, by the direction of the input's last change, are compared on
+    a grid over their overlap; pass whole, settled cycles.
 
     Parameters
     ----------
-    v : array_like
-        Input of the loop, e.g. the drive voltage [V].
-    y : array_like
-        Output of the loop, e.g. the displacement [m].
+    v, y : array_like
+        Input and output of the loop, e.g. voltage [V] and displacement [m].
     bins : int, optional
         Number of grid points, >= 2.
 
     Returns
     -------
     float
-        ``max |y_rising(v) - y_falling(v)|`` over the grid [unit of ``y``].
-
-    Raises
-    ------
-    ValueError
-        On empty, mismatched or non-finite input, a bad ``bins``, a missing
-        branch or branches that do not overlap.
+        ``max |y_rising(v) - y_falling(v)|`` [unit of ``y``].
 
     """
     if isinstance(bins, bool) or not isinstance(bins, numbers.Integral) or bins < 2:
@@ -177,22 +144,13 @@ def hysteresis_width_pct(v, y, bins=1000):
 
     Parameters
     ----------
-    v : array_like
-        Input of the loop [V].
-    y : array_like
-        Output of the loop [m].
-    bins : int, optional
-        Number of grid points, see :func:`hysteresis_width`.
+    v, y, bins
+        As for :func:`hysteresis_width`; ``y`` must not be constant.
 
     Returns
     -------
     float
-        ``hysteresis_width(v, y) / (max(y) - min(y)) * 100`` [%].
-
-    Raises
-    ------
-    ValueError
-        As :func:`hysteresis_width`, or when the output is constant.
+        Width over ``max(y) - min(y)``, times 100 [%].
 
     """
     width = hysteresis_width(v, y, bins)
@@ -211,18 +169,13 @@ def summarize(y_d, y_a, v=None):
     y_d, y_a : array_like
         Desired and actual displacement [m].
     v : array_like, optional
-        Drive voltage [V]; adds the width of the loop of ``y_a`` against it.
+        Drive voltage [V], for the width of the loop of ``y_a``.
 
     Returns
     -------
     dict
-        ``max_error_m``, ``nonlinearity_pct`` and ``rms_error_m``; with
-        ``v``, also ``hysteresis_width_m``.
-
-    Raises
-    ------
-    ValueError
-        As the individual metrics.
+        ``max_error_m``, ``nonlinearity_pct``, ``rms_error_m`` and with ``v``
+        ``hysteresis_width_m``.
 
     """
     summary = {'max_error_m': max_error(y_d, y_a),
@@ -237,29 +190,15 @@ def tracking_metrics(y_d, y_true, y_measured):
     """
     Return the tracking metrics of the true output and of its measurement.
 
-    The true output is what the stage does; the measurement, what an
-    experimenter sees, adds the sensor's noise, resolution and lag. Both
-    are compared with the setpoint of the same instant.
-
     Parameters
     ----------
-    y_d : array_like
-        Setpoint [m].
-    y_true : array_like
-        True output at the same instants [m].
-    y_measured : array_like
-        Measured output at the same instants [m].
+    y_d, y_true, y_measured : array_like
+        Setpoint, true and measured output at the same instants [m].
 
     Returns
     -------
     dict
-        ``true`` and ``measured``, each the dict of :func:`summarize`
-        (``max_error_m``, ``nonlinearity_pct``, ``rms_error_m``).
-
-    Raises
-    ------
-    ValueError
-        As the individual metrics.
+        ``true`` and ``measured``, each as :func:`summarize` gives.
 
     """
     return {'true': summarize(y_d, y_true), 'measured': summarize(y_d, y_measured)}

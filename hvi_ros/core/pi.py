@@ -1,38 +1,11 @@
 """
 PI feedback of the hybrid controller, eq. (20), with limits and anti-windup.
 
-The command is ``u = v_ff + p e + I``, clamped to ``[u_clamp_min,
-u_clamp_max]`` and to the window of the sample, if any, where ``e`` is the
-error in volts (eq. (21) divides the displacement error by ``k_v``) and
-``I`` is the integral term in volts, kept within ``[i_clamp_min,
-i_clamp_max]``. The names, the order of
-operations and the anti-windup strategies follow control_toolbox's ``Pid``
-(ros-controls), so that ROS users find what they know:
-
-* the command of a sample uses the integral of the errors before it; the
-  integral is then updated by forward Euler, ``I += i e dt``, and clamped;
-* ``'none'``: always integrate;
-* ``'conditional_integration'``: do not integrate while the command is
-  clamped and the error pushes it further into the limit (control_toolbox
-  tests the sign of the unclamped command, which is the same when the limits
-  straddle zero; the sign of the excess over the limit is tested here, which
-  stays right with a feedforward offset);
-* ``'back_calculation'``: integrate ``i e + (u - u_unclamped) / T_t``, which
-  bleeds the integral towards the value that just reaches the limit. A
-  ``tracking_time_constant`` of 0 selects control_toolbox's default for a
-  controller without derivative, ``T_t = p / i``. ``T_t`` is never taken
-  below ``dt``: with ``T_t = dt`` one sample removes the whole excess, and
-  less would over-correct.
-
-The window of a sample is a narrower range the command must stay in at that
-sample, such as the reach of a slew-rate limit from the last drive. Clamping
-to it inside the PI, not after it, lets the anti-windup see it: a limit
-applied downstream of the PI would let the integral wind up during a
-slew-limited ramp and overshoot at its end. A window that does not meet
-``[u_clamp_min, u_clamp_max]`` gives way to it (the nearest limit holds).
-
-Unlike control_toolbox, a non-finite error or feedforward never yields NaN:
-the controller holds its last valid command and does not integrate.
+``u = v_ff + p e + I``, ``e`` in volts (eq. (21)), clamped to the command
+limits and to the sample's window (such as a slew limit's reach) inside the
+PI, so the anti-windup sees it. Names, order of operations and anti-windup
+strategies follow control_toolbox's ``Pid``; a non-finite input holds the
+last valid command.
 """
 
 from dataclasses import dataclass
@@ -43,7 +16,7 @@ from hvi_ros.core.choices import require_choice
 from hvi_ros.core.stepper import ParamsRecord, require_type, state_value, Stepper
 import numpy as np
 
-__all__ = ['ANTIWINDUP_STRATEGIES', 'PIController', 'PIParams', 'pi_step']
+__all__ = ['ANTIWINDUP_STRATEGIES', 'PIController', 'PIParams']
 
 ANTIWINDUP_STRATEGIES = ('none', 'back_calculation', 'conditional_integration')
 """Accepted values of ``antiwindup_strategy``; the index is the kernel's code."""
@@ -60,15 +33,12 @@ class PIParams(ParamsRecord):
 
     Parameters
     ----------
-    p : float
-        Proportional gain [-] on the error in volts, >= 0.
-    i : float
-        Integral gain [1/s], >= 0.
+    p, i : float
+        Proportional gain on the error in volts [-] and integral gain [1/s], >= 0.
     i_clamp_min, i_clamp_max : float, optional
         Limits of the integral term [V]; may be infinite.
     u_clamp_min, u_clamp_max : float, optional
-        Limits of the total command, feedforward included [V]; may be
-        infinite. The hybrid controller sets them to the amplifier limits.
+        Limits of the command, feedforward included [V]; may be infinite.
     antiwindup_strategy : str, optional
         One of :data:`ANTIWINDUP_STRATEGIES`.
     tracking_time_constant : float, optional
@@ -110,7 +80,7 @@ class PIParams(ParamsRecord):
 
     @property
     def effective_tracking_time_constant(self):
-        """Back-calculation time constant in use [s], see the module notes."""
+        """Back-calculation time constant in use, never below ``dt`` [s]."""
         tracking = self.tracking_time_constant
         if tracking == 0.0 and self.i > 0.0:
             tracking = self.p / self.i
@@ -118,15 +88,13 @@ class PIParams(ParamsRecord):
 
     def coeffs(self):
         """
-        Return the parameters as the kernel's coefficient array.
+        Return the kernel's coefficients.
 
         Returns
         -------
         numpy.ndarray
-            ``[p, i, i_clamp_min, i_clamp_max, u_clamp_min, u_clamp_max,
-            strategy, tracking_time_constant, dt]`` as float64, with the
-            strategy as its index in :data:`ANTIWINDUP_STRATEGIES` and the
-            effective tracking time constant.
+            ``[p, i, i_clamp_min, i_clamp_max, u_clamp_min, u_clamp_max, strategy
+            code, effective tracking time constant, dt]``.
 
         """
         return np.array([self.p, self.i, self.i_clamp_min, self.i_clamp_max,
@@ -138,33 +106,10 @@ class PIParams(ParamsRecord):
 @njit
 def pi_step(state, coeffs, error, feedforward, integrate, low, high):
     """
-    Compute one PI command and update the integral term.
+    Return the PI command for ``error`` and ``feedforward`` in ``[low, high]``; integrate.
 
-    Parameters
-    ----------
-    state : numpy.ndarray
-        ``[integral, command, saturated, error]``: integral term [V], last
-        valid command [V], 1.0 if it was clamped else 0.0, and the error it
-        was computed from [V]; updated in place.
-    coeffs : numpy.ndarray
-        See :meth:`PIParams.coeffs`.
-    error : float
-        Error in volts, ``(y_d - y_measured) / k_v`` [V].
-    feedforward : float
-        Feedforward voltage added to the command [V].
-    integrate : float
-        1.0 to update the integral term, 0.0 to hold it (stale sensor).
-    low, high : float
-        Window of this sample [V], see the module notes; ``-inf`` and
-        ``inf`` for none.
-
-    Returns
-    -------
-    float
-        Command clamped to ``[u_clamp_min, u_clamp_max]`` and the window
-        [V]; the last valid command if ``error`` or ``feedforward`` is not
-        finite.
-
+    ``state`` is ``[integral, command, saturated, error]``; ``integrate`` 0.0
+    holds the integral (stale sensor).
     """
     if not (math.isfinite(error) and math.isfinite(feedforward)):
         return state[_COMMAND]
@@ -206,18 +151,10 @@ class PIController(Stepper):
         """
         Set the integral term and forget the last command and error.
 
-        The held command becomes the integral term, clamped into the
-        command limits.
-
         Parameters
         ----------
         integral : float, optional
-            Integral term [V], clamped into the integral limits.
-
-        Raises
-        ------
-        ValueError
-            If ``integral`` is not finite.
+            Integral term [V], finite, clamped into its limits; the held command too.
 
         """
         integral = float(integral)
@@ -236,22 +173,13 @@ class PIController(Stepper):
         """
         Change gains and limits at run time without a jump in the command.
 
-        The integral term keeps its value in volts, so a change of ``i``
-        acts only on future errors. A change of ``p`` is absorbed by the
-        integral term at the last error (bumpless transfer): the next
-        command with the same error and feedforward is unchanged. The
-        integral term and the held command are then clamped into the new
-        limits.
+        The integral absorbs a change of ``p`` at the last error (bumpless
+        transfer) and is clamped into the new limits, as the held command is.
 
         Parameters
         ----------
         params : PIParams
             New gains, limits and anti-windup.
-
-        Raises
-        ------
-        ValueError
-            If ``params`` is not a ``PIParams``.
 
         """
         new = PIController(require_type(params, PIParams))
@@ -261,10 +189,7 @@ class PIController(Stepper):
 
     def carry_state_from(self, old):
         """
-        Continue from the state of ``old`` without a jump in the command.
-
-        The bumpless transfer of :meth:`set_params`, from ``old``'s gains
-        to this controller's.
+        Continue from the state of ``old`` with :meth:`set_params`'s bumpless transfer.
 
         Parameters
         ----------
@@ -284,14 +209,12 @@ class PIController(Stepper):
 
         Parameters
         ----------
-        error : float
-            Error in volts [V].
-        feedforward : float, optional
-            Feedforward voltage [V].
+        error, feedforward : float
+            Error in volts and feedforward voltage [V].
         integrate : bool, optional
-            False holds the integral term, e.g. while the sensor is stale.
+            False holds the integral, e.g. while the sensor is stale.
         low, high : float, optional
-            Window of this sample [V], see the module notes; none by default.
+            Window of this sample [V]; none by default.
 
         Returns
         -------

@@ -1,25 +1,10 @@
 """
 Simulated piezo plant standing for the paper's hybrid vibration isolator.
 
-One sample of the plant, in this order:
-
-1. the amplifier clamps the drive command to ``[v_min, v_max]`` (a
-   non-finite command holds the previously applied voltage) and holds the
-   result over the coming sample interval;
-2. the Bouc-Wen model of :mod:`hvi_ros.core.bouc_wen` gives the quasi-static
-   stack displacement ``y_s`` at that voltage;
-3. an optional first-order creep element ``c' = (creep_gain y_s - c) / tau``
-   adds to ``y_s``;
-4. a linear second-order mode with unit DC gain,
-   ``x'' + 2 zeta w x' + w^2 x = w^2 (y_s + c)``, carries the stack
-   displacement to the output. Creep and mode together are one linear
-   system driven by ``y_s``, discretized exactly for ``y_s`` held over the
-   interval (zero-order hold) with one matrix exponential;
-5. an external displacement disturbance (floor motion at the isolator) adds
-   to the output.
-
-The returned displacement is the one at the END of the interval, so a loop
-that feeds it back sees it one sample later, as a real sampled loop does.
+Amplifier clamp and hold, the Bouc-Wen stack, first-order creep and a
+second-order output mode (creep and mode discretized exactly for the held
+input), plus a displacement disturbance. The output is the one at the end
+of the interval, so a loop sees it one sample later, as a sampled loop does.
 """
 
 from dataclasses import dataclass
@@ -31,7 +16,7 @@ from hvi_ros.core.quantities import check_quantities, quantity
 from hvi_ros.core.stepper import require_finite, state_value, Stepper
 import numpy as np
 
-__all__ = ['PiezoPlant', 'PlantParams', 'linear_discretization', 'plant_step']
+__all__ = ['PiezoPlant', 'PlantParams', 'linear_discretization']
 
 # Layout of the kernel arrays: the state is [v_applied, z, creep, x, x_dot],
 # whose first two entries are the Bouc-Wen state; the coefficients are the
@@ -45,25 +30,21 @@ _V_MIN, _V_MAX, _AD, _BD = 7, 8, 9, 18
 @dataclass(frozen=True)
 class PlantParams:
     """
-    The simulated piezo plant: stack, amplifier, creep, output mode and sample period, SI units.
+    The simulated plant: stack, amplifier, creep, output mode and sample period, SI units.
 
     Parameters
     ----------
     hysteresis : BoucWenParams
         Quasi-static voltage-to-displacement model of the stack.
     v_min, v_max : float, optional
-        Amplifier output limits [V], ``v_min < v_max``.
-    natural_frequency_hz : float, optional
-        Natural frequency of the output mode [Hz], > 0.
-    damping_ratio : float, optional
-        Damping ratio of the output mode [-], >= 0.
-    creep_gain : float, optional
-        Creep as a fraction of the quasi-static displacement [-], >= 0;
-        0 turns creep off.
-    creep_time_constant_s : float, optional
-        Time constant of the creep [s], > 0.
+        Amplifier output limits [V].
+    natural_frequency_hz, damping_ratio : float, optional
+        Of the output mode, of unit DC gain [Hz, -].
+    creep_gain, creep_time_constant_s : float, optional
+        Creep as a fraction of the quasi-static displacement (0 = none) [-]
+        and its time constant [s].
     dt : float, optional
-        Sample period [s], > 0.
+        Sample period [s].
 
     """
 
@@ -91,14 +72,13 @@ class PlantParams:
 
     def coeffs(self):
         """
-        Return the Bouc-Wen coefficients, amplifier limits and linear part of the kernel.
+        Return the kernel's coefficients.
 
         Returns
         -------
         numpy.ndarray
-            ``[k_v, A, beta, gamma, n, y0, max_dv, v_min, v_max, Ad (9,
-            row-major), Bd (3)]`` as float64, with ``Ad`` and ``Bd`` from
-            :func:`linear_discretization`.
+            ``[k_v, A, beta, gamma, n, y0, max_dv, v_min, v_max, Ad (9), Bd (3)]``,
+            ``Ad`` row-major, from :func:`linear_discretization`.
 
         """
         ad, bd = linear_discretization(self.natural_frequency_hz, self.damping_ratio,
@@ -111,27 +91,18 @@ class PlantParams:
 def linear_discretization(natural_frequency_hz, damping_ratio, creep_gain,
                           creep_time_constant_s, dt):
     """
-    Discretize the creep element and the output mode for zero-order hold.
+    Discretize creep and output mode, driven by the quasi-static ``y_s``, for zero-order hold.
 
-    With ``s = [c, x, x']`` driven by the quasi-static displacement ``y_s``,
-
-        c' = (creep_gain y_s - c) / tau,
-        x'' = w^2 (y_s + c - x) - 2 zeta w x',
-
-    becomes ``s[k+1] = Ad s[k] + Bd y_s[k]``, exact when ``y_s`` is held
-    over each interval; both come from one matrix exponential of the
-    augmented matrix ``[[A, B], [0, 0]] dt``.
+    ``c' = (creep_gain y_s - c) / tau`` and ``x'' = w^2 (y_s + c - x) - 2 zeta w x'``
+    become ``s[k+1] = Ad s[k] + Bd y_s[k]`` for ``s = [c, x, x']``, by one
+    matrix exponential.
 
     Parameters
     ----------
-    natural_frequency_hz : float
-        Natural frequency of the mode [Hz].
-    damping_ratio : float
-        Damping ratio of the mode [-].
-    creep_gain : float
-        Creep as a fraction of ``y_s`` [-].
-    creep_time_constant_s : float
-        Time constant of the creep [s].
+    natural_frequency_hz, damping_ratio : float
+        Of the mode [Hz, -].
+    creep_gain, creep_time_constant_s : float
+        Creep as a fraction of ``y_s`` [-] and its time constant [s].
     dt : float
         Sample period [s].
 
@@ -164,28 +135,10 @@ def linear_discretization(natural_frequency_hz, damping_ratio, creep_gain,
 @njit
 def plant_step(state, coeffs, v_command, disturbance):
     """
-    Advance the plant by one sample and return its output displacement.
+    Apply ``v_command`` over one interval to ``state = [v_applied, z, creep, x, x_dot]``.
 
-    Parameters
-    ----------
-    state : numpy.ndarray
-        ``[v_applied, z, creep, x, x_dot]``: applied voltage [V], hysteretic
-        displacement [m], creep [m], mode displacement [m] and velocity
-        [m/s]; updated in place.
-    coeffs : numpy.ndarray
-        See :meth:`PlantParams.coeffs`.
-    v_command : float
-        Drive command held over the coming interval [V]; clamped to the
-        amplifier limits, a non-finite value holds the applied voltage.
-    disturbance : float
-        External displacement added to the output [m]; a non-finite value
-        adds nothing.
-
-    Returns
-    -------
-    float
-        Output displacement at the end of the interval [m].
-
+    Return the output at its end plus ``disturbance`` [m]; a non-finite
+    command holds the applied voltage, a non-finite disturbance adds nothing.
     """
     if math.isfinite(v_command):
         v = min(max(v_command, coeffs[_V_MIN]), coeffs[_V_MAX])
@@ -210,19 +163,14 @@ class PiezoPlant(Stepper):
 
     def reset(self, voltage=0.0, z=0.0):
         """
-        Put the plant at rest at a constant voltage.
-
-        The voltage is clamped into the amplifier limits, the hysteretic
-        displacement is ``z``, the creep has settled and the mode rests at
-        the resulting static displacement.
+        Put the plant at rest at a constant voltage, creep settled.
 
         Parameters
         ----------
         voltage : float, optional
-            Applied voltage [V].
+            Applied voltage [V], clamped into the limits.
         z : float, optional
-            Hysteretic displacement of the stack there, its initial state
-            (the ``z0`` of an identification) [m].
+            Hysteretic displacement there, the ``z0`` of an identification [m].
 
         """
         p = self.params

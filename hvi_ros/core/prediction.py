@@ -1,36 +1,11 @@
 """
 Setpoint prediction across the loop delay, and preview.
 
-The drive computed at sample ``k`` is held over the interval that follows
-and shows in the output only later: one sample in lockstep at the earliest,
-one latency in real time, plus the lag of the plant's own dynamics (its
-mode and the zero-order hold). A compensator that inverts the setpoint of
-sample ``k`` therefore produces it that much too late, and eqs. (22)-(23),
-which compare output and setpoint of the same instant, count the lag as
-error. The compensator inverts instead the setpoint predicted at the
-instant its drive takes effect, ``horizon`` samples ahead:
-
-* prediction: the polynomial through the last ``order + 1`` setpoints,
-  evaluated ``horizon`` samples after the newest (Lagrange extrapolation,
-  with weights computed once). A horizon of 0 passes the setpoint through
-  unchanged, bit for bit: prediction off;
-* preview: a source that knows its trajectory (the reference generator)
-  gives the future setpoint itself, which is used instead of the
-  prediction. An upstream controller that computes its setpoint sample by
-  sample cannot.
-
-The history starts with the first setpoint after a reset, as if it had
-rested there: the setpoint before the first is unknown, and taking it for
-anything else would start the prediction with a step.
-
-For a smooth setpoint the prediction error is about
-``h (h + 1) ... (h + order) / (order + 1)! dt^(order + 1) |y_d^(order + 1)|``:
-0.6 nm for the paper's 60 Hz test at 10 kHz with ``order = 2`` and
-``h = 1``. The price is noise and steps: white noise on the setpoint comes
-out amplified by ``sqrt(sum(w^2))`` (4.4 for ``order = 2``, ``h = 1``), and
-a step is overshot for ``order`` samples (by 3 times its size for that
-case). Use prediction for smooth setpoints; a stepped one wants a lower
-order, or preview.
+A compensator inverts the setpoint of the instant its drive takes effect,
+``horizon`` samples ahead: the Lagrange extrapolation of the last
+``order + 1`` setpoints (horizon 0 passes them through bit for bit), or a
+preview from a source that knows its trajectory. Prediction amplifies noise
+and overshoots steps; the trade-off is in docs/.
 """
 
 import math
@@ -42,7 +17,7 @@ import numpy as np
 
 __all__ = [
     'MAX_PREDICTION_HORIZON', 'MAX_PREDICTION_ORDER', 'SetpointPredictor',
-    'extrapolation_weights', 'predicted_setpoint',
+    'extrapolation_weights',
 ]
 
 MAX_PREDICTION_ORDER = 4
@@ -67,14 +42,12 @@ def extrapolation_weights(order, horizon):
     order : int
         Degree of the polynomial, 0 to ``MAX_PREDICTION_ORDER``.
     horizon : float
-        How far after the newest sample the polynomial is evaluated
-        [samples].
+        How far after the newest sample it is evaluated [samples].
 
     Returns
     -------
     numpy.ndarray
-        ``order + 1`` weights of the samples at ``-order, ..., -1, 0``
-        (oldest first): the prediction is their weighted sum.
+        ``order + 1`` weights of the samples at ``-order, ..., 0``.
 
     """
     nodes = np.arange(-order, 1, dtype=float)
@@ -88,27 +61,10 @@ def extrapolation_weights(order, horizon):
 @njit
 def predicted_setpoint(state, coeffs, y_d, preview):
     """
-    Remember a setpoint and return the one the compensator is to invert.
+    Remember a finite setpoint ``y_d`` in ``state`` and return the one to invert.
 
-    Parameters
-    ----------
-    state : numpy.ndarray
-        The last setpoints, oldest first, and whether they were filled yet;
-        updated in place with ``y_d`` when it is finite.
-    coeffs : numpy.ndarray
-        Extrapolation weights, aligned with ``state``.
-    y_d : float
-        Setpoint of this sample [m]; a non-finite value is returned as it
-        is (the compensator then holds its output) and not remembered.
-    preview : float
-        Setpoint at the horizon given by the source [m]; when finite it is
-        returned instead of the prediction.
-
-    Returns
-    -------
-    float
-        The preview if finite, else the prediction [m].
-
+    That is ``preview`` where finite, else the prediction with the weights
+    ``coeffs``; a non-finite ``y_d`` is returned as it is.
     """
     if not math.isfinite(y_d):
         return y_d
@@ -142,8 +98,7 @@ class SetpointPredictor:
     Parameters
     ----------
     horizon : float, optional
-        How far ahead to predict [samples], 0 to
-        ``MAX_PREDICTION_HORIZON``; 0, the default, turns prediction off.
+        How far ahead [samples], 0 to ``MAX_PREDICTION_HORIZON``; 0 = off.
     order : int, optional
         Degree of the polynomial, 0 to ``MAX_PREDICTION_ORDER``.
 
@@ -192,7 +147,7 @@ class SetpointPredictor:
         Returns
         -------
         float
-            See :func:`predicted_setpoint`.
+            The preview if finite, else the prediction [m].
 
         """
         return predicted_setpoint(self.state, self.coeffs, float(y_d), float(preview))

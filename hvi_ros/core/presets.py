@@ -1,24 +1,8 @@
 """
 Named parameter sets: the paper's numbers and the calibrated plant.
 
-* ``PAPER_PRINTED_HYSTERESIS``: the values of the paper's Section 5
-  (k_v = 0.148 um/V, A = -0.774, beta = 0.1583, gamma = 0.042, n = 1.51,
-  read as micrometre units). Kept for reference only: its loop is not
-  monotone (right after a reversal dy/dv is about -2 um/V, the output falls
-  while the voltage rises), so no stack behaves like it and it has no
-  inverse, and a 60 Hz 0-90 V drive gives max |z| of 3.5 um, not Table 1's
-  2.813 um.
-* ``CALIBRATED_HYSTERESIS`` and ``CALIBRATED_PLANT``: the simulated plant
-  that stands for the paper's isolator. The paper's test drive without
-  control reproduces Table 1's first row (2.813 um, 11.2 %) with a
-  stack-like loop; :mod:`hvi_ros.core.calibration` derives it and the tests
-  check it.
-
-The paper's test is "60 Hz and 90 V sinusoidal". It gives no offset; this
-package drives 90 V peak to peak around 60 V (15 V to 105 V), which leaves
-headroom inside the 0-150 V amplifier for the compensators, whose voltage
-swings wider than the uncompensated one by the hysteresis (about 10 V each
-way).
+The paper's printed Bouc-Wen set is kept for reference only (its loop is
+not monotone); the calibrated plant reproduces Table 1's first row.
 """
 
 from hvi_ros.core.bouc_wen import BoucWenParams
@@ -61,22 +45,19 @@ PAPER_TEST = {'frequency_hz': 60.0, 'v_mean': 60.0, 'v_amplitude': 45.0, 'cycles
 
 def paper_test_setpoint(t, k_v, y0=0.0):
     """
-    Return the setpoint of the paper's test: the linear image of the drive.
+    Return the setpoint of the paper's test, ``k_v v(t) + y0``.
 
     Parameters
     ----------
     t : array_like
         Time [s].
-    k_v : float
-        Gain of the desired linear actuator [m/V].
-    y0 : float, optional
-        Offset [m].
+    k_v, y0 : float
+        Gain [m/V] and offset [m] of the desired linear actuator.
 
     Returns
     -------
     numpy.ndarray
-        Setpoint ``y_d = k_v v(t) + y0`` [m], with ``v(t)`` from
-        :func:`hvi_ros.core.references.paper_test_voltage`.
+        Setpoint [m].
 
     """
     return k_v * paper_test_voltage(t) + y0

@@ -1,12 +1,8 @@
 """
 Documented fields of the parameter records: meaning, unit and bounds in one place.
 
-A field made with :func:`quantity` carries its description (with the unit
-in brackets) and its bounds. The record checks them in its
-``__post_init__`` with :func:`check_quantities`, and the ROS layer declares
-the same text and range for the node parameter that sets the field
-(``hvi_ros.ros.parameters.quantity_specs``), so the check a node reports
-and the one the core makes cannot drift apart.
+The ROS layer declares the same text and range for the node parameter that
+sets a field, so a node's check and the core's cannot drift apart.
 """
 
 from dataclasses import field, fields
@@ -22,11 +18,11 @@ def quantity(default, description, low=None, above=False, finite=True):
     Parameters
     ----------
     default : float or int
-        Default value; an int default makes the field an integer.
+        Default value; an int makes the field an integer.
     description : str
-        What it is, with the unit in brackets, e.g. ``'Sample period [s]'``.
+        What it is, the unit in brackets: ``'Sample period [s]'``.
     low : float or int, optional
-        Lower bound; None leaves it open.
+        Lower bound, None for none.
     above : bool, optional
         True if the value must lie strictly above ``low``.
     finite : bool, optional
@@ -71,13 +67,12 @@ def check_quantities(record):
     Parameters
     ----------
     record : object
-        A dataclass instance, such as a record in its ``__post_init__``.
+        A dataclass instance, as in its ``__post_init__``.
 
     Raises
     ------
     ValueError
-        Naming the first field that is not a number of its kind, is not
-        finite where it must be, or lies outside its bounds.
+        Naming the first field that is of the wrong kind or out of bounds.
 
     """
     for item in quantities(type(record)):

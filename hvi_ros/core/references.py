@@ -1,12 +1,8 @@
 """
 Reference signals: sine, triangle, steps, chirp and multisine.
 
-Every function takes a time ``t`` in seconds, a scalar or an array, and
-returns values of the same shape. The functions are unit-agnostic: the
-output has the unit of ``amplitude`` and ``offset``, metres for displacement
-setpoints, volts for drive tests. They compute and do not check;
-:func:`make_reference` checks a kind and its parameters once and returns a
-callable :class:`Reference`, which is what nodes and tools use.
+The functions take a time [s], scalar or array, return the same shape in
+the unit of ``amplitude`` and check nothing; :func:`make_reference` checks.
 """
 
 import inspect
@@ -42,14 +38,10 @@ def sine(t, amplitude, offset=0.0, frequency_hz=60.0, phase=0.0):
     ----------
     t : float or array_like
         Time [s].
-    amplitude : float
-        Peak amplitude [unit of the output].
-    offset : float, optional
-        Mean value [unit of the output].
-    frequency_hz : float, optional
-        Frequency [Hz].
-    phase : float, optional
-        Phase at ``t = 0`` [rad].
+    amplitude, offset : float
+        Peak amplitude and mean value [unit of the output]; ``offset`` optional.
+    frequency_hz, phase : float, optional
+        Frequency [Hz] and phase at ``t = 0`` [rad].
 
     Returns
     -------
@@ -63,11 +55,7 @@ def sine(t, amplitude, offset=0.0, frequency_hz=60.0, phase=0.0):
 
 def triangle(t, amplitude, offset=0.0, frequency_hz=1.0):
     """
-    Return a symmetric triangle wave in phase with :func:`sine`.
-
-    It starts at ``offset`` rising, peaks at ``offset + amplitude`` a
-    quarter period later and reaches ``offset - amplitude`` at three
-    quarters: constant-rate ramps, for quasi-static tests.
+    Return a symmetric triangle wave in phase with :func:`sine`: constant-rate ramps.
 
     Parameters
     ----------
@@ -91,7 +79,7 @@ def steps(t, levels, step_duration):
     Parameters
     ----------
     t : float or array_like
-        Time [s].
+        Time [s]; 1e-9 steps before a boundary counts as after it.
     levels : sequence of float
         Levels held one after the other [unit of the output].
     step_duration : float
@@ -100,8 +88,7 @@ def steps(t, levels, step_duration):
     Returns
     -------
     float or numpy.ndarray
-        ``levels[floor(t / step_duration) mod len(levels)]``; a time less
-        than 1e-9 step durations before a boundary counts as after it.
+        The level at ``t``.
 
     """
     levels = np.asarray(levels, dtype=float)
@@ -114,13 +101,10 @@ def steps(t, levels, step_duration):
 
 def chirp(t, amplitude, offset, f0_hz, f1_hz, duration, method='linear'):
     """
-    Return a sine whose frequency sweeps from ``f0_hz`` to ``f1_hz``.
+    Return a sine whose frequency sweeps from ``f0_hz`` to ``f1_hz`` over ``duration``.
 
-    The instantaneous frequency is ``f0 + (f1 - f0) t / T`` (linear) or
-    ``f0 (f1 / f0)^(t / T)`` (logarithmic) for ``0 <= t <= T``; it stays at
-    ``f0`` before and at ``f1`` after the sweep. The signal is
-    ``offset + amplitude sin(phase)`` with ``phase`` the integral of
-    ``2 pi f``, zero at ``t = 0``.
+    The frequency is ``f0`` before and ``f1`` after the sweep; the phase is 0
+    at ``t = 0``.
 
     Parameters
     ----------
@@ -129,19 +113,14 @@ def chirp(t, amplitude, offset, f0_hz, f1_hz, duration, method='linear'):
     f0_hz, f1_hz : float
         Start and end frequencies [Hz]; > 0 for the logarithmic sweep.
     duration : float
-        Sweep time ``T`` [s], > 0.
+        Sweep time [s], > 0.
     method : str, optional
-        ``'linear'`` or ``'logarithmic'``.
+        One of ``CHIRP_METHODS``, else ``ValueError``.
 
     Returns
     -------
     float or numpy.ndarray
         The signal at ``t``.
-
-    Raises
-    ------
-    ValueError
-        If ``method`` is unknown.
 
     """
     require_choice('chirp method', method, CHIRP_METHODS)
@@ -164,10 +143,8 @@ def schroeder_phases(amplitudes):
     """
     Return Schroeder's phases, which keep a multisine's crest factor low.
 
-    ``phi_k = -2 pi sum_{l < k} (k - l) p_l`` with ``p_l`` the share of
-    component ``l`` in the total power (M. R. Schroeder, IEEE Trans.
-    Information Theory 16(1), 1970); for equal amplitudes this is
-    ``-pi k (k - 1) / N``.
+    ``phi_k = -2 pi sum_{l < k} (k - l) p_l``, ``p_l`` the power share of
+    component ``l`` (Schroeder, IEEE Trans. Inf. Theory 16(1), 1970).
 
     Parameters
     ----------
@@ -194,20 +171,17 @@ def multisine(t, amplitudes, frequencies_hz, offset=0.0, phases=None):
     ----------
     t : float or array_like
         Time [s].
-    amplitudes : sequence of float
-        Amplitude of each component [unit of the output].
-    frequencies_hz : sequence of float
-        Frequency of each component [Hz].
+    amplitudes, frequencies_hz : sequence of float
+        Amplitude [unit of the output] and frequency [Hz] of each component.
     offset : float, optional
         Mean value [unit of the output].
     phases : sequence of float, optional
-        Phase of each component [rad]; defaults to
-        :func:`schroeder_phases`.
+        Phase of each component [rad].
 
     Returns
     -------
     float or numpy.ndarray
-        ``offset + sum_k a_k sin(2 pi f_k t + phi_k)``.
+        The signal at ``t``.
 
     """
     amplitudes = np.asarray(amplitudes, dtype=float)
@@ -220,12 +194,10 @@ def multisine(t, amplitudes, frequencies_hz, offset=0.0, phases=None):
 
 def paper_test_voltage(t):
     """
-    Return the paper's test drive, "60 Hz and 90 V sinusoidal".
+    Return the paper's test drive, "60 Hz and 90 V sinusoidal": ``60 - 45 cos(2 pi 60 t)``.
 
-    ``60 - 45 cos(2 pi 60 t)`` volts: 90 V peak to peak, from 15 V to 105 V
-    and back at 60 Hz, starting at 15 V. The paper gives no offset; this one
-    leaves the compensators headroom inside a 0-150 V amplifier (see
-    :mod:`hvi_ros.core.presets`).
+    The offset, which the paper does not give, leaves the compensators
+    headroom inside a 0-150 V amplifier.
 
     Parameters
     ----------
@@ -321,9 +293,7 @@ REFERENCE_KINDS = tuple(_KINDS)
 
 class Reference:
     """
-    A checked reference signal, callable on time.
-
-    Build it with :func:`make_reference`.
+    A checked reference signal, callable on time; build it with :func:`make_reference`.
 
     Parameters
     ----------
@@ -346,12 +316,12 @@ class Reference:
         Parameters
         ----------
         t : float or array_like
-            Time [s], passed to the kind's function.
+            Time [s].
 
         Returns
         -------
         float or numpy.ndarray
-            What the kind's function returns at ``t``.
+            The signal at ``t``.
 
         """
         return self._function(t, **self.params)
@@ -371,8 +341,7 @@ def make_reference(kind, **kwargs):
     kind : str
         One of :data:`REFERENCE_KINDS`.
     **kwargs
-        Parameters of the kind's function (:func:`sine`, :func:`triangle`,
-        :func:`steps`, :func:`chirp`, :func:`multisine`) except ``t``.
+        Arguments of the kind's function except ``t``.
 
     Returns
     -------
@@ -382,9 +351,7 @@ def make_reference(kind, **kwargs):
     Raises
     ------
     ValueError
-        On an unknown kind, a missing or unknown parameter, or an invalid
-        value (not finite, a negative amplitude or frequency, a duration that
-        is not positive, mismatched lengths).
+        On an unknown kind or parameter, a missing one or an invalid value.
 
     """
     if kind not in _KINDS:

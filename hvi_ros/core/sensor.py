@@ -1,20 +1,8 @@
 """
 Capacitive displacement sensor: bandwidth, offset, noise, range, resolution.
 
-One sample, in this order: a first-order low-pass of the true displacement
-(discretized exactly for the displacement held over the sample period that
-ends at this sample, so a wide bandwidth adds no delay), plus the
-offset, plus white noise of the given RMS, clamped to the measuring range,
-rounded to the nearest multiple of the resolution.
-
-The default range, -25 um to 75 um, is the 100 um span of a capacitive
-probe of 0.1 mm measuring range with its zero placed so that the stack's
-0-30 um stroke and some negative travel fit.
-
-Noise is not drawn in the kernel: :class:`CapacitiveSensor` draws one
-standard normal value per sample from ``numpy.random.default_rng(seed)``,
-and an offline loop passes ``default_rng(seed).standard_normal(N)``, which
-is the same sequence.
+Low-pass (exact for the displacement held over a sample), offset, white
+noise, clamp to the range, rounding to the resolution, in this order.
 """
 
 from dataclasses import dataclass
@@ -25,7 +13,7 @@ from hvi_ros.core.quantities import check_quantities, quantity
 from hvi_ros.core.stepper import state_value, Stepper
 import numpy as np
 
-__all__ = ['CapacitiveSensor', 'SensorParams', 'sensor_step']
+__all__ = ['CapacitiveSensor', 'SensorParams']
 
 _NOISE_RMS, _OFFSET, _DECAY, _RANGE_MIN, _RANGE_MAX, _RESOLUTION = range(6)
 
@@ -37,21 +25,16 @@ class SensorParams:
 
     Parameters
     ----------
-    noise_rms_m : float, optional
-        RMS of the white measurement noise [m], >= 0.
-    resolution_m : float, optional
-        Quantization step [m], >= 0; 0 means no quantization.
+    noise_rms_m, resolution_m : float, optional
+        RMS of the white noise and quantization step (0 = none) [m].
     bandwidth_hz : float, optional
-        Cut-off frequency of the first-order low-pass [Hz], > 0; ``inf``
-        means no filtering.
-    offset_m : float, optional
-        Constant offset added to the measurement [m].
-    range_min_m, range_max_m : float, optional
-        Measuring range [m], ``range_min_m < range_max_m``.
+        Cut-off of the first-order low-pass [Hz]; ``inf`` = no filter.
+    offset_m, range_min_m, range_max_m : float, optional
+        Offset of the reading and the measuring range [m].
     seed : int, optional
-        Seed of the noise generator, >= 0.
+        Seed of the noise generator.
     dt : float, optional
-        Sample period [s], > 0.
+        Sample period [s].
 
     """
 
@@ -75,14 +58,13 @@ class SensorParams:
 
     def coeffs(self):
         """
-        Return the noise, offset, low-pass, range and resolution of the kernel.
+        Return the kernel's coefficients.
 
         Returns
         -------
         numpy.ndarray
-            ``[noise_rms, offset, decay, range_min, range_max, resolution]``
-            as float64, with ``decay = exp(-2 pi bandwidth dt)`` the pole of
-            the discretized low-pass.
+            ``[noise_rms, offset, decay, range_min, range_max, resolution]``,
+            ``decay = exp(-2 pi bandwidth dt)``.
 
         """
         decay = math.exp(-2.0 * math.pi * self.bandwidth_hz * self.dt)
@@ -93,27 +75,10 @@ class SensorParams:
 @njit
 def sensor_step(state, coeffs, y_true, noise):
     """
-    Measure one sample of the displacement.
+    Measure ``y_true`` with a standard normal draw ``noise``, in ``state``.
 
-    Parameters
-    ----------
-    state : numpy.ndarray
-        ``[y_filtered, output, saturated]``: low-pass state [m], last
-        measurement [m] and 1.0 if it was clamped to the range, else 0.0;
-        updated in place.
-    coeffs : numpy.ndarray
-        See :meth:`SensorParams.coeffs`.
-    y_true : float
-        True displacement [m]; a non-finite value holds the state and
-        returns the last measurement.
-    noise : float
-        Standard normal draw for this sample.
-
-    Returns
-    -------
-    float
-        Measured displacement [m].
-
+    ``state`` is ``[y_filtered, output, saturated]``; a non-finite ``y_true``
+    returns the last measurement.
     """
     if not math.isfinite(y_true):
         return state[1]
@@ -143,12 +108,7 @@ class CapacitiveSensor(Stepper):
         Parameters
         ----------
         displacement : float, optional
-            True displacement the filter has settled at [m].
-
-        Raises
-        ------
-        ValueError
-            If the displacement is not finite.
+            True displacement [m], finite.
 
         """
         displacement = float(displacement)
@@ -166,13 +126,12 @@ class CapacitiveSensor(Stepper):
         Parameters
         ----------
         count : int
-            Number of samples, >= 0; the noise of later calls of ``step``
-            follows on after them.
+            Number of samples; later calls of ``step`` follow on after them.
 
         Returns
         -------
         numpy.ndarray
-            The values ``step`` would have drawn for those samples.
+            The values ``step`` would have drawn.
 
         """
         return self._rng.standard_normal(count)
@@ -195,10 +154,7 @@ class CapacitiveSensor(Stepper):
 
     def step(self, y_true):
         """
-        Measure the true displacement once.
-
-        One noise value is drawn per call, also when ``y_true`` is not
-        finite, so the sequence stays aligned with an offline run.
+        Measure the true displacement once, drawing one noise value.
 
         Parameters
         ----------

@@ -1,10 +1,8 @@
 """
 What the parameter records and the stepped objects of the core share.
 
-A parameter record is a frozen dataclass whose ``coeffs()`` packs it into
-the float64 array a numba kernel reads; a stepped object holds one record,
-its coefficients and the kernel's state array, and steps the kernel one
-sample at a time.
+A record's ``coeffs()`` packs it into the float64 array a kernel reads; a
+stepped object holds a record, its coefficients and the kernel's state.
 """
 
 from dataclasses import replace
@@ -17,19 +15,14 @@ __all__ = ['ParamsRecord', 'Stepper', 'require_finite', 'require_type', 'state_v
 
 def require_finite(record, names):
     """
-    Check that fields of a record are finite numbers.
+    Check that fields of a record are finite numbers, else raise ``ValueError`` naming one.
 
     Parameters
     ----------
     record : object
-        The record, such as a dataclass in its ``__post_init__``.
+        The record, e.g. a dataclass in its ``__post_init__``.
     names : iterable of str
         Names of the fields to check.
-
-    Raises
-    ------
-    ValueError
-        Naming the first field that is not a finite int or float.
 
     """
     for name in names:
@@ -40,24 +33,19 @@ def require_finite(record, names):
 
 def require_type(params, kind):
     """
-    Return ``params`` if it is a ``kind``, else raise.
+    Return ``params`` if it is a ``kind``, else raise ``ValueError``.
 
     Parameters
     ----------
     params : object
-        Parameters handed to a stepped object.
+        The object given.
     kind : type
-        The parameter record it takes.
+        The class it must be.
 
     Returns
     -------
     object
         ``params``.
-
-    Raises
-    ------
-    ValueError
-        If ``params`` is not a ``kind``.
 
     """
     if not isinstance(params, kind):
@@ -72,11 +60,11 @@ def state_value(index, doc, kind=float):
     Parameters
     ----------
     index : int
-        Index of the entry in ``self.state``.
+        Index in ``self.state``.
     doc : str
         Docstring of the property, with the unit.
     kind : type, optional
-        What the entry is read as: ``float``, or ``bool`` for a 0.0/1.0 flag.
+        ``float``, or ``bool`` for a 0.0/1.0 flag.
 
     Returns
     -------
@@ -92,7 +80,7 @@ class ParamsRecord:
 
     def replace(self, **changes):
         """
-        Return a copy with some parameters changed.
+        Return a copy with some parameters changed, checked.
 
         Parameters
         ----------
@@ -102,7 +90,7 @@ class ParamsRecord:
         Returns
         -------
         ParamsRecord
-            The copy, of the same class, checked by its ``__post_init__``.
+            The copy, of the same class.
 
         """
         return replace(self, **changes)
@@ -112,8 +100,8 @@ class Stepper:
     """
     Base of the objects that step a kernel: parameters, coefficients, state.
 
-    A subclass names its record in ``params_type`` and its state's length
-    in ``state_size``, and defines ``reset()``, which the constructor calls.
+    A subclass names its record in ``params_type``, its state's length in
+    ``state_size``, and defines ``reset()``, which the constructor calls.
 
     Parameters
     ----------
@@ -138,12 +126,7 @@ class Stepper:
         Parameters
         ----------
         old : Stepper
-            An object of the same class, whose state is copied.
-
-        Raises
-        ------
-        ValueError
-            If ``old`` is not of the same class.
+            An object of the same class, else ``ValueError``.
 
         """
         require_type(old, type(self))

@@ -217,7 +217,15 @@ def undocumented(module):
                 problems += _check(name, init, member.__doc__, True, constructor=True)
             elif '__dataclass_fields__' in member.__dict__:
                 problems += _check(name, member, member.__doc__, False, constructor=True)
-            for attribute, value in vars(member).items():
+            # Public methods, also those a private base class of the package gives.
+            package = member.__module__.partition('.')[0]
+            bases = [base for base in member.__mro__
+                     if base is member or (base.__name__.startswith('_')
+                                           and base.__module__.partition('.')[0] == package)]
+            methods = {}
+            for base in reversed(bases):
+                methods.update(vars(base))
+            for attribute, value in methods.items():
                 if attribute.startswith('_'):
                     continue
                 if isinstance(value, (staticmethod, classmethod)):
@@ -294,7 +302,15 @@ def missing_returns(a):
     return a + inner()
 
 
-class Thing:
+class _Base:
+    """A private base whose public methods count for its public subclasses."""
+
+    def scaled(self, unit):
+        """Return the size in a unit."""
+        return self.size / unit
+
+
+class Thing(_Base):
     """
     A thing.
 
@@ -323,6 +339,8 @@ def test_the_check_finds_missing_arguments_and_returns(tmp_path):
     spec.loader.exec_module(module)
     assert sorted(undocumented(module)) == [
         'Thing.grow: argument factor not in Parameters',
+        'Thing.scaled: argument unit not in Parameters',
+        'Thing.scaled: returns a value but has no Returns section',
         'Thing: argument colour not in Parameters',
         'missing_argument: argument b not in Parameters',
         'missing_returns: returns a value but has no Returns section',
