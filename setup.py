@@ -1,26 +1,14 @@
 """Install hvi_ros as an ament_python package."""
 
 from glob import glob
+from runpy import run_path
 
 from setuptools import find_packages, setup
 
 PACKAGE_NAME = 'hvi_ros'
 
-NODES = (
-    'plant_simulator',
-    'displacement_sensor',
-    'reference_generator',
-    'feedforward_compensator',
-    'hybrid_controller',
-    'identification',
-    'bag_recorder',
-    'bag_player',
-    'managed_feedforward_compensator',
-    'managed_hybrid_controller',
-    'payload_simulator',
-    'isolation_controller',
-    'one_process',
-)
+# The node executables, listed once in the package (a module that imports nothing).
+NODES = run_path('hvi_ros/ros/registry.py')['NODE_EXECUTABLES']
 
 setup(
     name=PACKAGE_NAME,

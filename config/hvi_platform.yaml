@@ -4,9 +4,9 @@
 #
 # Each leg runs its own chain in its own namespace, in real time: plant_simulator
 # and displacement_sensor (the simulated hardware: on a real platform, the leg's
-# amplifier and sensor drivers), managed_feedforward_compensator and
-# managed_hybrid_controller (brought to active by the launch file, compensator
-# first), and a reference_generator when the legs run without the outer loop.
+# amplifier and sensor drivers), feedforward_compensator and hybrid_controller
+# (started with autostart false and brought to active by the launch file,
+# compensator first), and a reference_generator when the legs run without the outer loop.
 # Every node of a leg gets params_file below, then the leg's own params_file
 # (its stack and the model identified from it). The platform namespace holds the
 # outer loop (payload_simulator, isolation_controller) and one bag_recorder for

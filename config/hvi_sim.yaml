@@ -55,9 +55,10 @@
     expected_clock_subscribers: 1
     # Sample rate of the loop; the same on every node [Hz]; read-only
     sample_rate_hz: 10000.0
-    # realtime: timers on the node clock, as on a real stage; lockstep: one sample per message,
-    #   /clock from plant_simulator, as the simulation's params file and launch file set it
-    #   [-]; read-only; one of lockstep, realtime
+    # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a
+    #   sample per message of the trigger input (a clock where there is none); lockstep: one
+    #   sample per message, /clock from plant_simulator, as the simulation's params file and
+    #   launch file set it [-]; read-only; one of lockstep, realtime, triggered
     time_mode: lockstep
     # Period of the health reports on /diagnostics, steady time; 0 = none [s]; read-only
     diagnostics_period_s: 1.0
@@ -65,6 +66,9 @@
     cpu_affinity: ''
     # SCHED_FIFO priority of the process, 1-99; 0 = normal scheduler [-]; read-only
     realtime_priority: 0
+    # Configure and activate at start, as nav2 lifecycle manager does; false waits for a
+    #   supervisor [-]; read-only
+    autostart: true
 
 /**/displacement_sensor:
   ros__parameters:
@@ -84,9 +88,10 @@
     seed: 0
     # Sample rate of the loop; the same on every node [Hz]; read-only
     sample_rate_hz: 10000.0
-    # realtime: timers on the node clock, as on a real stage; lockstep: one sample per message,
-    #   /clock from plant_simulator, as the simulation's params file and launch file set it
-    #   [-]; read-only; one of lockstep, realtime
+    # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a
+    #   sample per message of the trigger input (a clock where there is none); lockstep: one
+    #   sample per message, /clock from plant_simulator, as the simulation's params file and
+    #   launch file set it [-]; read-only; one of lockstep, realtime, triggered
     time_mode: lockstep
     # Lockstep: set use_sim_time, so that the node clock follows /clock; false saves a /clock
     #   callback per sample [-]; read-only
@@ -97,6 +102,9 @@
     cpu_affinity: ''
     # SCHED_FIFO priority of the process, 1-99; 0 = normal scheduler [-]; read-only
     realtime_priority: 0
+    # Configure and activate at start, as nav2 lifecycle manager does; false waits for a
+    #   supervisor [-]; read-only
+    autostart: true
 
 /**/reference_generator:
   ros__parameters:
@@ -136,9 +144,10 @@
     preview_horizon_s: 0.0001
     # Sample rate of the loop; the same on every node [Hz]; read-only
     sample_rate_hz: 10000.0
-    # realtime: timers on the node clock, as on a real stage; lockstep: one sample per message,
-    #   /clock from plant_simulator, as the simulation's params file and launch file set it
-    #   [-]; read-only; one of lockstep, realtime
+    # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a
+    #   sample per message of the trigger input (a clock where there is none); lockstep: one
+    #   sample per message, /clock from plant_simulator, as the simulation's params file and
+    #   launch file set it [-]; read-only; one of lockstep, realtime, triggered
     time_mode: lockstep
     # Lockstep: set use_sim_time, so that the node clock follows /clock; false saves a /clock
     #   callback per sample [-]; read-only
@@ -149,6 +158,9 @@
     cpu_affinity: ''
     # SCHED_FIFO priority of the process, 1-99; 0 = normal scheduler [-]; read-only
     realtime_priority: 0
+    # Configure and activate at start, as nav2 lifecycle manager does; false waits for a
+    #   supervisor [-]; read-only
+    autostart: true
 
 /**/feedforward_compensator:
   ros__parameters:
@@ -187,11 +199,21 @@
     # Hysteretic displacement z of the identified model at rest at initial_voltage: its initial
     #   state, as identified [m]; read-only
     z0: 0.0
+    # Rate of the output from the held voltage after a supervised activation and of the parking
+    #   ramp; 0 = one step [V/s]
+    max_slew_rate: 0.0
+    # Voltage the output ramps to on deactivation and on an error, and holds while inactive;
+    #   from v_min to v_max [V]
+    rest_voltage: 15.0
+    # Supervised (autostart false) and active: time a needed input may stay lost or rejected
+    #   before the node parks its output through error processing; 0 = never [s]
+    fault_timeout_s: 0.5
     # Sample rate of the loop; the same on every node [Hz]; read-only
     sample_rate_hz: 10000.0
-    # realtime: timers on the node clock, as on a real stage; lockstep: one sample per message,
-    #   /clock from plant_simulator, as the simulation's params file and launch file set it
-    #   [-]; read-only; one of lockstep, realtime
+    # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a
+    #   sample per message of the trigger input (a clock where there is none); lockstep: one
+    #   sample per message, /clock from plant_simulator, as the simulation's params file and
+    #   launch file set it [-]; read-only; one of lockstep, realtime, triggered
     time_mode: lockstep
     # Lockstep: set use_sim_time, so that the node clock follows /clock; false saves a /clock
     #   callback per sample [-]; read-only
@@ -202,6 +224,9 @@
     cpu_affinity: ''
     # SCHED_FIFO priority of the process, 1-99; 0 = normal scheduler [-]; read-only
     realtime_priority: 0
+    # Configure and activate at start, as nav2 lifecycle manager does; false waits for a
+    #   supervisor [-]; read-only
+    autostart: true
 
 /**/hybrid_controller:
   ros__parameters:
@@ -246,11 +271,18 @@
     # Reliability of the measured_displacement subscription; best_effort connects to
     #   sensor-data publishers (real time only) [-]; read-only; one of reliable, best_effort
     measurement_qos: reliable
+    # Voltage the output ramps to on deactivation and on an error, and holds while inactive;
+    #   from v_min to v_max [V]
+    rest_voltage: 15.0
+    # Supervised (autostart false) and active: time a needed input may stay lost or rejected
+    #   before the node parks its output through error processing; 0 = never [s]
+    fault_timeout_s: 0.5
     # Sample rate of the loop; the same on every node [Hz]; read-only
     sample_rate_hz: 10000.0
-    # realtime: timers on the node clock, as on a real stage; lockstep: one sample per message,
-    #   /clock from plant_simulator, as the simulation's params file and launch file set it
-    #   [-]; read-only; one of lockstep, realtime
+    # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a
+    #   sample per message of the trigger input (a clock where there is none); lockstep: one
+    #   sample per message, /clock from plant_simulator, as the simulation's params file and
+    #   launch file set it [-]; read-only; one of lockstep, realtime, triggered
     time_mode: lockstep
     # Lockstep: set use_sim_time, so that the node clock follows /clock; false saves a /clock
     #   callback per sample [-]; read-only
@@ -261,3 +293,6 @@
     cpu_affinity: ''
     # SCHED_FIFO priority of the process, 1-99; 0 = normal scheduler [-]; read-only
     realtime_priority: 0
+    # Configure and activate at start, as nav2 lifecycle manager does; false waits for a
+    #   supervisor [-]; read-only
+    autostart: true

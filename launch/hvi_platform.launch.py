@@ -6,13 +6,13 @@ file (``platform_file``, default the package's ``config/hvi_platform.yaml``,
 three legs; its format is described in
 :mod:`hvi_ros.ros.platform_description`). Each
 leg runs ``plant_simulator`` and ``displacement_sensor`` (the simulated
-hardware, each leg its own stack and sensor), the managed
-``feedforward_compensator`` and ``hybrid_controller``, and, without the
+hardware, each leg its own stack and sensor), the supervised
+``feedforward_compensator`` and ``hybrid_controller`` (``autostart`` false), and, without the
 outer loop, a ``reference_generator``. Every node of a leg gets the
 platform's common parameter file, then the leg's own (its stack and its
 identified model).
 
-The managed nodes are brought to active by lifecycle events, leg by leg:
+The supervised nodes are brought to active by lifecycle events, leg by leg:
 the compensator is configured at start and activated once configured; the
 controller is configured once its compensator is active, then activated.
 So a controller never runs without its feedforward. The events fire on

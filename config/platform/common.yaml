@@ -4,7 +4,7 @@
 # twelve of them (three legs) plus the outer loop use about a core and a half at
 # that rate (rclpy spends a few tenths of a millisecond of CPU per callback).
 # The PI gains are set for that rate (the defaults are for 10 kHz). Every leg
-# rests at 75 V, mid-stroke, and its managed nodes park there.
+# rests at 75 V, mid-stroke, and its supervised nodes park there.
 #
 # The values every node shares are repeated under each node's key: with a
 # /** key, the -p rules of a command line would join that key and lose to
@@ -12,7 +12,7 @@
 
 /**/plant_simulator:
   ros__parameters:
-    # The platform runs in real time (the managed nodes only can) [-]
+    # The platform runs in real time (the supervised legs park at 75 V) [-]
     time_mode: realtime
     # Sample rate of every leg and of the outer loop [Hz]
     sample_rate_hz: 100.0
@@ -23,7 +23,7 @@
 
 /**/displacement_sensor:
   ros__parameters:
-    # The platform runs in real time (the managed nodes only can) [-]
+    # The platform runs in real time (the supervised legs park at 75 V) [-]
     time_mode: realtime
     # Sample rate of every leg and of the outer loop [Hz]
     sample_rate_hz: 100.0
@@ -32,7 +32,7 @@
 
 /**/reference_generator:
   ros__parameters:
-    # The platform runs in real time (the managed nodes only can) [-]
+    # The platform runs in real time (the supervised legs park at 75 V) [-]
     time_mode: realtime
     # Sample rate of every leg and of the outer loop [Hz]
     sample_rate_hz: 100.0
@@ -41,7 +41,7 @@
 
 /**/feedforward_compensator:
   ros__parameters:
-    # The platform runs in real time (the managed nodes only can) [-]
+    # The platform runs in real time (the supervised legs park at 75 V) [-]
     time_mode: realtime
     # Sample rate of every leg and of the outer loop [Hz]
     sample_rate_hz: 100.0
@@ -60,7 +60,7 @@
 
 /**/hybrid_controller:
   ros__parameters:
-    # The platform runs in real time (the managed nodes only can) [-]
+    # The platform runs in real time (the supervised legs park at 75 V) [-]
     time_mode: realtime
     # Sample rate of every leg and of the outer loop [Hz]
     sample_rate_hz: 100.0
@@ -86,7 +86,7 @@
 
 /**/payload_simulator:
   ros__parameters:
-    # The platform runs in real time (the managed nodes only can) [-]
+    # The platform runs in real time (the supervised legs park at 75 V) [-]
     time_mode: realtime
     # Sample rate of every leg and of the outer loop [Hz]
     sample_rate_hz: 100.0
@@ -95,7 +95,7 @@
 
 /**/isolation_controller:
   ros__parameters:
-    # The platform runs in real time (the managed nodes only can) [-]
+    # The platform runs in real time (the supervised legs park at 75 V) [-]
     time_mode: realtime
     # Sample rate of every leg and of the outer loop [Hz]
     sample_rate_hz: 100.0

@@ -16,15 +16,9 @@ import faulthandler
 import importlib
 import sys
 
+from hvi_ros.ros.registry import NODE_EXECUTABLES
 from hvi_ros.ros.shutdown import ignore_stop_signals, install_stop_handlers, STOP
 
-NODE_EXECUTABLES = (
-    'plant_simulator', 'displacement_sensor', 'reference_generator', 'feedforward_compensator',
-    'hybrid_controller', 'identification', 'bag_recorder', 'bag_player',
-    'managed_feedforward_compensator', 'managed_hybrid_controller', 'payload_simulator',
-    'isolation_controller', 'one_process',
-)
-"""The node executables, each the module of the same name in :mod:`hvi_ros.nodes`."""
 
 __all__ = ['NODE_EXECUTABLES', 'run', *NODE_EXECUTABLES]
 

@@ -1,51 +1,20 @@
 """
 Several nodes of the loop in one process, on one executor.
 
-rclpy has no component containers; this executable stands for one. It
-builds the chosen nodes, the same classes with the same names, parameters
-and topics as their own executables, in one process and spins them on one
-executor (one command line)::
-
-    one_process --nodes plant_simulator,displacement_sensor,hybrid_controller
-        --executor events --ros-args --params-file config/hvi_sim.yaml
-
-``--nodes`` takes a comma-separated list of :data:`NODES` (default: all
-five, in the graph's start order); ``--executor`` is that of every node
-executable (:mod:`hvi_ros.ros.executors`). The ROS arguments apply to every
-node of the process: a params file's ``/**/<node>`` entries reach their
-node; ``-p`` and ``-r __ns:=`` reach them all (so does ``-r __node:=``,
-which would give them all one name: rename one node with
-``-r <node>:__node:=<new>``).
-
-Messages between nodes of one process still go through the middleware, but
-Fast DDS delivers them within the process, without a transport and its
-threads: the gain is in CPU per message and in latency
-(``bench/ros_loop.py``, ``bench/realtime.py``). The nodes share one
-executor, so one node's callback delays the others'.
+rclpy has no component containers; this executable stands for one: the same classes, names,
+parameters and topics as their own executables, built in one process and spun on one
+executor, which saves the transport between them (docs/ros.md).
 """
 
 import sys
 
-from hvi_ros.nodes.displacement_sensor import DisplacementSensor
-from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator
-from hvi_ros.nodes.hybrid_controller import HybridController
-from hvi_ros.nodes.plant_simulator import PlantSimulator
-from hvi_ros.nodes.reference_generator import ReferenceGenerator
 from hvi_ros.ros.arguments import take_option
+from hvi_ros.ros.registry import LOOP_NODES, node_class
 from hvi_ros.ros.spin import run_nodes
 from hvi_ros.ros.usage import format_usage
 from rclpy.logging import get_logger
 
-__all__ = ['NODES', 'NODES_OPTION', 'PARAMETERS', 'TOPICS', 'main', 'node_classes']
-
-NODES = {
-    'plant_simulator': PlantSimulator,
-    'displacement_sensor': DisplacementSensor,
-    'reference_generator': ReferenceGenerator,
-    'feedforward_compensator': FeedforwardCompensator,
-    'hybrid_controller': HybridController,
-}
-"""Node classes by executable name, in the graph's start order."""
+__all__ = ['NODES_OPTION', 'PARAMETERS', 'TOPICS', 'main', 'node_classes']
 
 NODES_OPTION = '--nodes'
 """Command-line option with the comma-separated node names, before ``--ros-args``."""
@@ -58,10 +27,11 @@ TOPICS = ()
 
 _NOTES = (
     f'{NODES_OPTION} NAME,NAME,... (before --ros-args): the nodes to run, among '
-    f'{", ".join(NODES)}; default all of them. --executor events|single_threaded: the '
+    f'{", ".join(LOOP_NODES)}; default all of them. --executor events|single_threaded: the '
     'executor of the process.',
     'Each node takes its parameters and has its topics as in its own executable: '
-    '<node> --help lists them.',
+    '<node> --help lists them. The ROS arguments apply to every node of the process; rename '
+    'one node with -r <node>:__node:=<new>.',
 )
 
 
@@ -72,7 +42,7 @@ def node_classes(text):
     Parameters
     ----------
     text : str or None
-        Comma-separated executable names; None for all of :data:`NODES`.
+        Comma-separated executable names; None for the whole loop.
 
     Returns
     -------
@@ -86,13 +56,13 @@ def node_classes(text):
 
     """
     if text is None:
-        return list(NODES.values())
+        return [node_class(name) for name in LOOP_NODES]
     names = [name.strip() for name in text.split(',') if name.strip()]
-    unknown = [name for name in names if name not in NODES]
+    unknown = [name for name in names if name not in LOOP_NODES]
     if unknown or not names or len(set(names)) != len(names):
-        raise ValueError(f'{NODES_OPTION} takes distinct names among {", ".join(NODES)}, '
+        raise ValueError(f'{NODES_OPTION} takes distinct names among {", ".join(LOOP_NODES)}, '
                          f'got {text!r}')
-    return [NODES[name] for name in names]
+    return [node_class(name) for name in names]
 
 
 def main(args=None):

@@ -23,11 +23,11 @@ Regenerate the file when a default changes; a test checks that the two
 agree.
 """
 
-import importlib
 import sys
 import textwrap
 
 from hvi_ros.ros.graph_processes import format_value, GRAPH_NODES
+from hvi_ros.ros.registry import declarations
 
 __all__ = ['SIMULATION_VALUES', 'format_parameter_file', 'graph_specs', 'main', 'node_specs']
 
@@ -68,7 +68,7 @@ def node_specs(node):
         Its ``PARAMETERS``, imported by name (the nodes are a layer above).
 
     """
-    return importlib.import_module(f'hvi_ros.nodes.{node}').PARAMETERS
+    return declarations(node)[0]
 
 
 def graph_specs():

@@ -17,6 +17,7 @@ import subprocess
 import sys
 import tempfile
 
+from hvi_ros.ros.registry import LOOP_NODES
 import yaml
 
 __all__ = [
@@ -24,8 +25,7 @@ __all__ = [
     'node_marker', 'recording_parameters', 'ros_environment', 'start_graph',
 ]
 
-GRAPH_NODES = ('plant_simulator', 'displacement_sensor', 'reference_generator',
-               'feedforward_compensator', 'hybrid_controller')
+GRAPH_NODES = LOOP_NODES
 """The nodes of the simulated loop, in start order."""
 
 RECORDING_PLANT = {'expected_displacement_subscribers': 2}

@@ -460,9 +460,10 @@ _SAMPLE_RATE = ParamSpec('sample_rate_hz', SAMPLE_RATE_HZ,
 # (volatile) publishers; the simulation's params file and launch file choose
 # lockstep.
 _TIME_MODE = ParamSpec('time_mode', 'realtime',
-                       'realtime: timers on the node clock, as on a real stage; lockstep: one '
-                       "sample per message, /clock from plant_simulator, as the simulation's "
-                       'params file and launch file set it [-]',
+                       'realtime: a sample per deadline of the steady clock, as on a real stage; '
+                       'triggered: a sample per message of the trigger input (a clock where there '
+                       'is none); lockstep: one sample per message, /clock from plant_simulator, '
+                       "as the simulation's params file and launch file set it [-]",
                        read_only=True, choices=TIME_MODES)
 
 REALTIME_ONLY = ParamSpec('time_mode', 'realtime',

@@ -17,7 +17,7 @@ model. ``config/hvi_platform.yaml`` describes one::
 
 Paths are relative to the description file. Each leg runs its chain in its
 own namespace (:data:`LEG_EXECUTABLES`): the simulated hardware
-(``plant_simulator``, ``displacement_sensor``), the managed
+(``plant_simulator``, ``displacement_sensor``), the supervised (``autostart`` false)
 ``feedforward_compensator`` and ``hybrid_controller``, and, when the
 setpoints come from the legs themselves, a ``reference_generator``. Every
 leg node gets the common file, then its leg's file (rcl applies the later
@@ -41,7 +41,7 @@ from hvi_ros.ros.graph_processes import NodeProcess
 import yaml
 
 __all__ = [
-    'LEG_EXECUTABLES', 'LEG_TOPICS', 'Leg', 'MANAGED_NODES', 'NODE_NAMES',
+    'LEG_EXECUTABLES', 'LEG_TOPICS', 'Leg', 'MANAGED_NODES',
     'OUTER_LOOP_EXECUTABLES', 'OUTER_LOOP_TOPICS', 'Platform', 'PlatformNode',
     'SETPOINT_SOURCES', 'load_platform', 'start_platform',
 ]
@@ -49,19 +49,16 @@ __all__ = [
 SETPOINT_SOURCES = ('reference', 'outer_loop')
 """Where the legs' setpoints come from: a reference generator per leg, or the outer loop."""
 
-LEG_EXECUTABLES = ('plant_simulator', 'displacement_sensor', 'managed_feedforward_compensator',
-                   'managed_hybrid_controller')
+LEG_EXECUTABLES = ('plant_simulator', 'displacement_sensor', 'feedforward_compensator',
+                   'hybrid_controller')
 """Executables of every leg, in start order; plus ``reference_generator`` for ``reference``."""
 
 MANAGED_NODES = ('feedforward_compensator', 'hybrid_controller')
-"""Managed node names of a leg, in bring-up order (the compensator feeds the controller)."""
+"""Nodes of a leg that its supervisor brings up (``autostart`` false), in bring-up order: the
+compensator feeds the controller."""
 
 OUTER_LOOP_EXECUTABLES = ('payload_simulator', 'isolation_controller')
 """Executables of the outer loop, in the platform namespace."""
-
-NODE_NAMES = {'managed_feedforward_compensator': 'feedforward_compensator',
-              'managed_hybrid_controller': 'hybrid_controller'}
-"""Node name by executable, where the two differ."""
 
 LEG_TOPICS = ('displacement_setpoint', 'feedforward_voltage', 'drive_voltage', 'displacement',
               'measured_displacement')
@@ -153,8 +150,8 @@ class PlatformNode:
 
     @property
     def managed(self):
-        """Whether the node is a lifecycle node, brought up by its supervisor."""
-        return self.executable in NODE_NAMES
+        """Whether the node waits for its supervisor to bring it up (``autostart`` false)."""
+        return self.name in MANAGED_NODES
 
 
 @dataclass(frozen=True)
@@ -283,8 +280,8 @@ class Platform:
         if setpoints == 'outer_loop':
             groups.append((self.namespace, self.outer_loop_params_files(),
                            OUTER_LOOP_EXECUTABLES))
-        nodes = [PlatformNode(executable, NODE_NAMES.get(executable, executable), namespace,
-                              files, {})
+        nodes = [PlatformNode(executable, executable, namespace, files,
+                              {'autostart': False} if executable in MANAGED_NODES else {})
                  for namespace, files, executables in groups for executable in executables]
         if record is not None:
             nodes.append(PlatformNode('bag_recorder', 'bag_recorder', self.namespace, (), {
@@ -354,7 +351,7 @@ def start_platform(platform, env, setpoints='reference', parameters=None, record
     """
     Start every node of a platform, one process each, without ``ros2 launch``.
 
-    The managed nodes start unconfigured: bring them up with
+    The supervised nodes start unconfigured: bring them up with
     :func:`hvi_ros.ros.lifecycle_client.bring_up` on
     :meth:`Platform.managed_nodes`.
 

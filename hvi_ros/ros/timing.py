@@ -32,7 +32,7 @@ __all__ = [
     'steady_clock', 'step_time_ns',
 ]
 
-TIME_MODES = ('lockstep', 'realtime')
+TIME_MODES = ('lockstep', 'realtime', 'triggered')
 """Accepted values of the ``time_mode`` parameter."""
 
 CLOCK_TOPIC = '/clock'

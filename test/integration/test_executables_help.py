@@ -7,12 +7,12 @@ print the usage, every parameter with its type, unit and default, and every
 topic, exit 0, and touch nothing (no ROS log line, no bag folder).
 """
 
-import importlib
 import subprocess
 import sys
 
 from hvi_ros.nodes.entry_points import NODE_EXECUTABLES
 from hvi_ros.ros.graph_processes import format_value, ros_environment
+from hvi_ros.ros.registry import declarations
 from hvi_ros.ros.spin import HELP_FLAGS
 import pytest
 from ros_test_env import module_domain_id, scaled
@@ -37,12 +37,12 @@ def test_help_lists_usage_parameters_and_topics_and_exits_0(tmp_path, executable
     assert list(tmp_path.iterdir()) == [], 'help must not record, write or create anything'
     text = result.stdout
     assert text.startswith(f'usage: ros2 run hvi_ros {executable} [-h] [--ros-args')
-    module = importlib.import_module(f'hvi_ros.nodes.{executable}')
-    for spec in getattr(module, 'MANAGED_PARAMETERS', module.PARAMETERS):
+    parameters, topics = declarations(executable)
+    for spec in parameters:
         default = format_value(spec.default) if spec.default != '' else "''"
         assert f'\n  {spec.name} ({spec.kind}, {spec.unit}) = {default}\n' in text
         assert spec.unit, f'{executable}.{spec.name} has no unit in its description'
-    for topic in getattr(module, 'MANAGED_TOPICS', module.TOPICS):
+    for topic in topics:
         assert f'\n  {topic.direction} {topic.name} ({topic.interface})\n' in text
 
 

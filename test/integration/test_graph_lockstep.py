@@ -46,7 +46,7 @@ Z0 = -0.3e-6
 START_TIMEOUT = scaled(60.0)
 RUN_TIMEOUT = scaled(60.0)
 # The compensator's default horizon, and a preview horizon of its own.
-(HORIZON,) = [spec.default for spec in feedforward_compensator.PARAMETERS
+(HORIZON,) = [spec.default for spec in feedforward_compensator.FeedforwardCompensator.all_params()
               if spec.name == 'prediction_samples']
 PREVIEW = HORIZON - 0.25
 MODES = {'prediction': {},

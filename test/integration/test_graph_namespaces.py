@@ -44,7 +44,7 @@ GRAPHS = {
 STOP_SIGNALS = {'a': signal.SIGINT, 'b': signal.SIGTERM}
 TIMEOUT = scaled(90.0)
 # The compensators run with their default prediction horizon.
-(HORIZON,) = [spec.default for spec in feedforward_compensator.PARAMETERS
+(HORIZON,) = [spec.default for spec in feedforward_compensator.FeedforwardCompensator.all_params()
               if spec.name == 'prediction_samples']
 
 

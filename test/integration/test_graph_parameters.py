@@ -167,10 +167,9 @@ def test_inverse_refuses_the_printed_set_and_the_observer_takes_it(ros):
     # The observer starts from the inverse's last state: rest at the start
     # voltage, with the rest setpoint in the prediction's history (the node
     # predicts by default, horizon and order as below).
-    (horizon,) = [spec.default for spec in feedforward_compensator.PARAMETERS
-                  if spec.name == 'prediction_samples']
-    (order,) = [spec.default for spec in feedforward_compensator.PARAMETERS
-                if spec.name == 'prediction_order']
+    specs = feedforward_compensator.FeedforwardCompensator.all_params()
+    (horizon,) = [spec.default for spec in specs if spec.name == 'prediction_samples']
+    (order,) = [spec.default for spec in specs if spec.name == 'prediction_order']
     expected = PaperFeedforward(PAPER_PRINTED_HYSTERESIS, prediction_samples=horizon,
                                 prediction_order=order)
     expected.reset(v=INITIAL_VOLTAGE)

@@ -2,8 +2,8 @@
 Managed controller and compensator driven through their lifecycle services over DDS.
 
 The graph is real processes in real time at 200 Hz: ``plant_simulator``,
-``displacement_sensor``, ``managed_feedforward_compensator`` and
-``managed_hybrid_controller``. This process publishes a constant setpoint,
+``displacement_sensor``, and ``feedforward_compensator`` and
+``hybrid_controller`` with ``autostart`` false. This process publishes a constant setpoint,
 records the two voltages with the lifecycle state it saw them in, listens to
 both nodes' ``~/transition_event`` and calls ``~/change_state``,
 ``~/get_state`` and ``~/reset`` as a supervisor would. One scenario runs
@@ -52,12 +52,12 @@ K_V, Y0 = CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0
 SETPOINT = K_V * 50.0 + Y0
 SHARED = {'time_mode': 'realtime', 'sample_rate_hz': RATE, 'diagnostics_period_s': 0.2}
 MANAGED = {'initial_voltage': INITIAL, 'rest_voltage': REST, 'max_slew_rate': SLEW,
-           'fault_timeout_s': 0.5}
+           'fault_timeout_s': 0.5, 'autostart': False}
 NODES = {
     'plant_simulator': SHARED,
     'displacement_sensor': SHARED,
-    'managed_feedforward_compensator': {**SHARED, **MANAGED},
-    'managed_hybrid_controller': {**SHARED, **MANAGED, 'p': 0.3, 'i': 20.0},
+    'feedforward_compensator': {**SHARED, **MANAGED},
+    'hybrid_controller': {**SHARED, **MANAGED, 'p': 0.3, 'i': 20.0},
 }
 CONTROLLER = f'{NAMESPACE}/hybrid_controller'
 COMPENSATOR = f'{NAMESPACE}/feedforward_compensator'
@@ -203,7 +203,7 @@ def test_unconfigured_and_refused_configure_publish_nothing(record):
     assert not record['answers']['configure with bad rest_voltage']
     assert record['states']['after refused configure'] == 'unconfigured'
     assert 'configure refused: rest_voltage 200.0 V is outside' in record['logs'][
-        'managed_hybrid_controller']
+        'hybrid_controller']
     assert record['answers']['rest_voltage fixed']
     assert record['answers']['configure'] == (True, True)
     for topic in ('drive_voltage', 'feedforward_voltage'):
@@ -288,7 +288,7 @@ def test_lost_sensor_parks_the_drive_through_error_processing(record):
     assert record['states']['after fault'] == 'unconfigured'
     _assert_parked(record, 'drive_voltage', 'sensor lost', 'after fault')
     assert 'fault: no fresh measured_displacement for more than 0.5 s' in record['logs'][
-        'managed_hybrid_controller']
+        'hybrid_controller']
 
 
 def test_rejected_setpoints_park_the_feedforward_through_error_processing(record):

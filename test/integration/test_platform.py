@@ -4,9 +4,9 @@ Three legs of the example platform together, as processes, without ``ros2 launch
 The nodes of ``config/hvi_platform.yaml`` start as
 ``launch/hvi_platform.launch.py`` starts them
 (:func:`hvi_ros.ros.platform_description.start_platform`: every leg's plant,
-sensor, reference and managed compensator and controller in its namespace,
+sensor, reference and supervised compensator and controller in its namespace,
 in real time at 100 Hz, and one recorder for the platform), and this
-process brings the managed nodes up through their lifecycle services. Each
+process brings the supervised nodes up through their lifecycle services. Each
 leg follows a sine of its own frequency. The tests check that the legs do
 not cross-talk:
 
@@ -29,7 +29,7 @@ from hvi_ros.experiment.platform_legs import LEG_REFERENCES
 from hvi_ros.ros.graph_processes import ros_environment
 from hvi_ros.ros.lifecycle_client import bring_up, LifecycleClient
 from hvi_ros.ros.platform_description import (
-    LEG_TOPICS, load_platform, NODE_NAMES, start_platform,
+    LEG_TOPICS, load_platform, MANAGED_NODES, start_platform,
 )
 from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
 from hvi_ros.ros.topic_capture import spin_until
@@ -91,7 +91,7 @@ def record(context, tmp_path_factory):
         CONFIG, ros_environment(DOMAIN_ID), 'reference',
         parameters={executable: quick for executable in (
             'plant_simulator', 'displacement_sensor', 'reference_generator',
-            *NODE_NAMES)}, record=bag)
+            *MANAGED_NODES)}, record=bag)
     probe = Probe(context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(probe)

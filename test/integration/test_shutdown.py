@@ -160,7 +160,7 @@ def test_signal_storm_ends_every_executable_cleanly(
     storm hits the imports and the start-up; ``running``: once every node
     shows in the ROS graph. Either way it goes on through the teardown.
     """
-    # A namespace each: the managed variants have the names of the unmanaged nodes.
+    # A namespace each, so that every process is told apart in the graph.
     processes = [start_process(node, env, namespace=f'/storm_{node}',
                                parameters=_parameters(node, tmp_path, small_bag))
                  for node in NODE_EXECUTABLES]

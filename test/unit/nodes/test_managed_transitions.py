@@ -1,5 +1,5 @@
 """
-In-process tests of the managed nodes and of the controller's ``~/reset``.
+In-process tests of the supervised (``autostart`` false) drive nodes and of ``~/reset``.
 
 The nodes are built in this module's own ROS context and driven by calling
 their transition methods and callbacks directly, so every sample is
@@ -12,13 +12,8 @@ import time
 from types import SimpleNamespace
 
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
+from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator
 from hvi_ros.nodes.hybrid_controller import HybridController
-from hvi_ros.nodes.managed_feedforward_compensator import (
-    MANAGED_PARAMETERS as COMPENSATOR_PARAMETERS, ManagedFeedforwardCompensator,
-)
-from hvi_ros.nodes.managed_hybrid_controller import (
-    MANAGED_PARAMETERS as CONTROLLER_PARAMETERS, ManagedHybridController,
-)
 import numpy as np
 import pytest
 from rclpy.lifecycle import TransitionCallbackReturn
@@ -31,19 +26,39 @@ DOMAIN_ID = module_domain_id(__file__)
 K_V = CALIBRATED_HYSTERESIS.k_v
 RATE = 1000.0
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
+CONTROLLER_PARAMETERS = HybridController.all_params()
+COMPENSATOR_PARAMETERS = FeedforwardCompensator.all_params()
+
+
+class ManagedHybridController(HybridController):
+    """The controller as a supervisor starts it: ``autostart`` false."""
+
+    def __init__(self, parameter_overrides=(), **kwargs):
+        super().__init__(parameter_overrides=[Parameter('autostart', value=False),
+                                              *parameter_overrides], **kwargs)
+
+
+class ManagedFeedforwardCompensator(FeedforwardCompensator):
+    """The compensator as a supervisor starts it: ``autostart`` false."""
+
+    def __init__(self, parameter_overrides=(), **kwargs):
+        super().__init__(parameter_overrides=[Parameter('autostart', value=False),
+                                              *parameter_overrides], **kwargs)
 
 
 @pytest.mark.parametrize('specs', [CONTROLLER_PARAMETERS, COMPENSATOR_PARAMETERS])
-def test_managed_parameters_are_described_and_real_time_only(specs):
+def test_drive_parameters_are_described_and_every_timing_offered(specs):
     names = [spec.name for spec in specs]
     assert len(names) == len(set(names))
-    assert {'rest_voltage', 'fault_timeout_s', 'max_slew_rate', 'sample_rate_hz'} <= set(names)
+    assert {'rest_voltage', 'fault_timeout_s', 'max_slew_rate', 'sample_rate_hz',
+            'autostart'} <= set(names)
     for spec in specs:
         assert '[' in spec.description and ']' in spec.description, spec.name
     (time_mode,) = [spec for spec in specs if spec.name == 'time_mode']
-    assert time_mode.default == 'realtime' and time_mode.choices == ('realtime',)
-    with pytest.raises(ValueError, match='one of realtime'):
-        time_mode.check('lockstep')
+    assert time_mode.default == 'realtime'
+    assert time_mode.choices == ('lockstep', 'realtime', 'triggered')
+    with pytest.raises(ValueError, match='one of lockstep'):
+        time_mode.check('clocked')
 
 
 @pytest.mark.parametrize('node_class', [ManagedHybridController, ManagedFeedforwardCompensator])
@@ -68,9 +83,11 @@ def test_unconfigured_changes_are_checked_against_their_own_spec(make_node):
     assert node.set_parameters([Parameter('v_min', value=200.0)])[0].successful
 
 
-def test_lockstep_is_refused_at_configure(make_node):
-    node = make_node(ManagedHybridController, time_mode='lockstep')
-    assert node.trigger_configure() == FAILURE
+def test_a_supervised_node_configures_in_every_timing(make_node):
+    for time_mode in ('lockstep', 'realtime', 'triggered'):
+        node = make_node(ManagedHybridController, time_mode=time_mode)
+        assert node.trigger_configure() == SUCCESS
+        assert node.trigger_activate() == SUCCESS and node.lifecycle_state == 'active'
 
 
 def test_the_output_is_live_only_while_active(make_node):
@@ -80,7 +97,7 @@ def test_the_output_is_live_only_while_active(make_node):
     node.trigger_activate()
     assert node._publisher.is_activated and node.lifecycle_state == 'active'
     node.trigger_deactivate()
-    assert not node._publisher.is_activated and node._law.voltage == 15.0
+    assert not node._publisher.is_activated and node.core.voltage == 15.0
     assert node.trigger_shutdown() == SUCCESS and node.lifecycle_state == 'finalized'
 
 
@@ -112,8 +129,8 @@ def _controller(make_node, **overrides):
 
 def _sample(node, y_d, v_ff, y_m):
     for index, value in enumerate((y_d, v_ff, y_m)):
-        node._on_realtime(index, Float64(data=value))
-    node._realtime_step(time.monotonic_ns())
+        node._on_message(index, Float64(data=value))
+    node._on_sample(0, time.monotonic_ns())
 
 
 def test_reset_bleeds_the_integral_out_without_a_jump(make_node):
@@ -122,7 +139,7 @@ def test_reset_bleeds_the_integral_out_without_a_jump(make_node):
     y_d, v_ff = K_V * 50.0, 50.0
     for _ in range(20):
         _sample(node, y_d, v_ff, y_d - K_V * 0.5)
-    integral = node._law.pi.integral
+    integral = node.core.pi.integral
     assert integral > 9.0
     response = node._on_reset(Trigger.Request(), Trigger.Response())
     assert response.success and f'{integral:.6g} V' in response.message
@@ -150,7 +167,7 @@ def test_a_lost_measurement_faults_the_active_controller_into_unconfigured(make_
     node.trigger_configure()
     node.trigger_activate()
     for index, value in enumerate((K_V * 50.0, 50.0, K_V * 50.0)):
-        node._on_realtime(index, Float64(data=value))
+        node._on_message(index, Float64(data=value))
     node._on_sample(0, time.monotonic_ns())
     assert node.lifecycle_state == 'active'
     node._received_ns[2] -= 10 ** 9
@@ -162,14 +179,19 @@ def test_a_lost_measurement_faults_the_active_controller_into_unconfigured(make_
     assert node.trigger_configure() == SUCCESS
 
 
+def _setpoint(node, msg):
+    node._on_message(0, msg)
+    node._on_sample(0, time.monotonic_ns())
+
+
 def test_compensator_parks_its_model_where_the_ramp_leaves_the_stack(make_node):
     node = make_node(ManagedFeedforwardCompensator, rest_voltage=15.0, max_slew_rate=1e6)
     node.trigger_configure()
     node.trigger_activate()
-    node._on_setpoint(Float64(data=K_V * 100.0))
-    assert node._compensator.voltage > 100.0
+    _setpoint(node, Float64(data=K_V * 100.0))
+    assert node.core.voltage > 100.0
     node.trigger_deactivate()
-    v, z = node._compensator.state[:2]
+    v, z = node.core.model_voltage, node.core.z
     assert v == 15.0 and z > 0.0 and not math.isclose(z, 0.0)
 
 
@@ -183,17 +205,17 @@ def test_compensator_joins_a_setpoint_away_from_rest_at_the_slew_limit(make_node
     for compensator in (node, unlimited):
         compensator.trigger_configure()
         compensator.trigger_activate()
-    node._publish = outputs.append
-    unlimited._publish = lambda voltage: None
+    node._publisher = SimpleNamespace(publish=lambda msg: outputs.append(msg.data))
+    unlimited._publisher = SimpleNamespace(publish=lambda msg: None)
     # The inverse of this setpoint is near 100 V: 85 V away, 4.25 steps of 20 V.
     setpoint = Float64(data=CALIBRATED_HYSTERESIS.y0 + K_V * 100.0)
     for _ in range(8):
-        node._on_setpoint(setpoint)
-        unlimited._on_setpoint(setpoint)
+        _setpoint(node, setpoint)
+        _setpoint(unlimited, setpoint)
     steps = np.diff([held, *outputs])
     np.testing.assert_allclose(steps[:4], slew / rate)
     assert abs(steps[4]) < slew / rate
     # Once joined it is the inverse itself, the model where the ramp left the stack.
-    target = unlimited._compensator.voltage
+    target = unlimited.core.voltage
     assert outputs[-1] == pytest.approx(target, abs=0.5) and outputs[-1] > 99.0
     assert outputs[-1] == outputs[-2]

@@ -32,6 +32,11 @@ DOMAIN_ID = module_domain_id(__file__)
 
 NODE_MODULES = (plant_simulator, displacement_sensor, reference_generator,
                 feedforward_compensator, hybrid_controller)
+PlantSimulator = plant_simulator.PlantSimulator
+DisplacementSensor = displacement_sensor.DisplacementSensor
+ReferenceGenerator = reference_generator.ReferenceGenerator
+FeedforwardCompensator = feedforward_compensator.FeedforwardCompensator
+HybridController = hybrid_controller.HybridController
 NODE_CLASSES = {
     plant_simulator: plant_simulator.PlantSimulator,
     displacement_sensor: displacement_sensor.DisplacementSensor,
@@ -49,7 +54,7 @@ def make_node(make_node):
 
 
 def _defaults(module):
-    return {spec.name: spec.default for spec in module.PARAMETERS}
+    return {spec.name: spec.default for spec in NODE_CLASSES[module].all_params()}
 
 
 def test_spec_types_follow_the_default():
@@ -98,30 +103,30 @@ def test_descriptors_carry_unit_range_and_read_only():
     assert choice.additional_constraints == 'one of: a, b'
 
 
-@pytest.mark.parametrize('module', NODE_MODULES, ids=lambda module: module.NODE_NAME)
+@pytest.mark.parametrize('module', NODE_MODULES, ids=lambda module: NODE_CLASSES[module].name)
 def test_every_parameter_is_described_with_a_unit(module):
-    names = [spec.name for spec in module.PARAMETERS]
+    names = [spec.name for spec in NODE_CLASSES[module].all_params()]
     assert len(names) == len(set(names))
-    for spec in module.PARAMETERS:
+    for spec in NODE_CLASSES[module].all_params():
         assert '[' in spec.description and spec.description.rstrip().count(']'), spec.name
         assert spec.check(spec.default) == spec.default
-    read_only = {spec.name for spec in module.PARAMETERS if spec.read_only}
+    read_only = {spec.name for spec in NODE_CLASSES[module].all_params() if spec.read_only}
     assert {'time_mode'} <= read_only
     assert read_only & {'sample_rate_hz', 'initial_voltage', 'seed'} == (
         {'sample_rate_hz', 'initial_voltage', 'seed'} & set(names))
 
 
 def test_defaults_are_the_core_presets():
-    plant = plant_simulator._build(_defaults(plant_simulator))
+    plant = PlantSimulator.configure(_defaults(plant_simulator))
     assert plant.params == CALIBRATED_PLANT
-    sensor = displacement_sensor._build(_defaults(displacement_sensor))
+    sensor = DisplacementSensor.configure(_defaults(displacement_sensor))
     assert sensor.params == DEFAULT_SENSOR
-    compensator = feedforward_compensator._build(_defaults(feedforward_compensator))
+    compensator = FeedforwardCompensator.configure(_defaults(feedforward_compensator))
     assert isinstance(compensator, InverseFeedforward)
     assert compensator.params == CALIBRATED_HYSTERESIS
     assert (compensator.v_min, compensator.v_max) == (CALIBRATED_PLANT.v_min,
                                                       CALIBRATED_PLANT.v_max)
-    law = hybrid_controller._build(_defaults(hybrid_controller))
+    law = HybridController.configure(_defaults(hybrid_controller))
     assert law.mode == 'hybrid'
     assert law.pi.params == DEFAULT_PI
 
@@ -134,7 +139,7 @@ def test_default_reference_is_the_papers_test():
 
 
 def test_the_node_offers_every_reference_kind():
-    (spec,) = [spec for spec in reference_generator.PARAMETERS if spec.name == 'kind']
+    (spec,) = [spec for spec in ReferenceGenerator.all_params() if spec.name == 'kind']
     assert set(spec.choices) == set(REFERENCE_KINDS)
 
 
@@ -149,44 +154,45 @@ def test_every_reference_kind_builds_from_the_defaults(kind):
 def test_measurement_delay_reaches_the_core_in_samples_up_to_its_limit():
     values = _defaults(hybrid_controller)
     period = 1.0 / values['sample_rate_hz']
-    law = hybrid_controller._build(dict(values, measurement_delay_s=2.5 * period))
+    law = HybridController.configure(dict(values, measurement_delay_s=2.5 * period))
     assert law.measurement_delay == pytest.approx(2.5)
-    hybrid_controller._build(dict(values, measurement_delay_s=MAX_MEASUREMENT_DELAY * period))
+    HybridController.configure(dict(values, measurement_delay_s=MAX_MEASUREMENT_DELAY * period))
     with pytest.raises(ValueError, match='measurement_delay_s'):
-        hybrid_controller._build(dict(values,
-                                      measurement_delay_s=(MAX_MEASUREMENT_DELAY + 1) * period))
+        HybridController.configure(
+            dict(values, measurement_delay_s=(MAX_MEASUREMENT_DELAY + 1) * period))
 
 
 @pytest.mark.parametrize('time_mode, horizon', [('lockstep', 0.7), ('realtime', 2.5)])
 def test_prediction_horizon_of_each_time_mode_reaches_the_compensator(time_mode, horizon):
     values = dict(_defaults(feedforward_compensator), time_mode=time_mode,
                   prediction_samples=0.7, prediction_horizon_s=2.5e-4, prediction_order=3)
-    compensator = feedforward_compensator._build(values)
+    compensator = FeedforwardCompensator.configure(values)
     assert compensator.predictor.horizon == pytest.approx(horizon)
     assert compensator.predictor.order == 3
     with pytest.raises(ValueError, match='prediction_horizon_s'):
-        feedforward_compensator._build(dict(values, time_mode='realtime',
-                                            prediction_horizon_s=1.0))
+        FeedforwardCompensator.configure(
+            dict(values, time_mode='realtime', prediction_horizon_s=1.0))
 
 
 def test_printed_set_is_refused_by_the_inverse_only():
     values = dict(_defaults(feedforward_compensator), **PAPER_PRINTED_HYSTERESIS.to_dict())
     with pytest.raises(ValueError, match='not monotone'):
-        feedforward_compensator._build(values)
-    paper = feedforward_compensator._build(dict(values, method='paper'))
+        FeedforwardCompensator.configure(values)
+    paper = FeedforwardCompensator.configure(dict(values, method='paper'))
     assert isinstance(paper, PaperFeedforward)
 
 
 def test_lockstep_refuses_a_best_effort_measurement():
     values = _defaults(hybrid_controller)
     with pytest.raises(ValueError, match='lockstep'):
-        hybrid_controller._build(dict(values, measurement_qos='best_effort', time_mode='lockstep'))
-    hybrid_controller._build(dict(values, measurement_qos='best_effort', time_mode='realtime'))
+        HybridController.configure(
+            dict(values, measurement_qos='best_effort', time_mode='lockstep'))
+    HybridController.configure(dict(values, measurement_qos='best_effort', time_mode='realtime'))
 
 
 def test_integer_overrides_of_doubles_are_accepted(make_node):
     node = make_node(hybrid_controller, p=1, i=2000, v_max=120)
-    law = node._law
+    law = node.core
     assert law.pi.params.p == 1.0 and law.pi.params.i == 2000.0
     assert law.pi.params.u_clamp_max == 120.0
 
@@ -212,12 +218,14 @@ def test_start_up_refuses_a_non_monotone_inverse(make_node):
 
 def test_live_change_is_checked_stored_and_applied(make_node):
     node = make_node(hybrid_controller)
-    law = node._law
+    law = node.core
     (result,) = node.set_parameters([Parameter('p', value=1)])
     assert result.successful
     stored = node.get_parameter('p')
     assert stored.type_ == Parameter.Type.DOUBLE and stored.value == 1.0
-    assert law.pi.params.p == 1.0 and node._law is law
+    # The running law's state goes on under the new parameters.
+    assert node.core.pi.params.p == 1.0 and node.core.voltage == law.voltage
+    law = node.core
 
     (result,) = node.set_parameters([Parameter('v_min', value=200.0)])
     assert not result.successful and 'v_min' in result.reason
@@ -235,7 +243,7 @@ def test_initial_voltage_binds_only_at_start(make_node):
     node = make_node(hybrid_controller)
     (result,) = node.set_parameters([Parameter('v_max', value=10.0)])
     assert result.successful
-    assert node._law.pi.params.u_clamp_max == 10.0
+    assert node.core.pi.params.u_clamp_max == 10.0
 
 
 def test_atomic_change_of_a_consistent_set(make_node):
@@ -249,20 +257,20 @@ def test_atomic_change_of_a_consistent_set(make_node):
         [Parameter('method', value='paper')]
         + [Parameter(name, value=value) for name, value in printed.items()])
     assert result.successful
-    compensator = node._compensator
+    compensator = node.core
     assert isinstance(compensator, PaperFeedforward)
     assert compensator.params == BoucWenParams.from_dict(printed)
 
 
 def test_model_change_keeps_the_compensator_state(make_node):
     node = make_node(feedforward_compensator)
-    before = node._compensator
+    before = node.core
     for y_d in np.linspace(5e-6, 20e-6, 50):
         before.step(y_d)
     state = before.state.copy()
     (result,) = node.set_parameters([Parameter('k_v', value=CALIBRATED_HYSTERESIS.k_v * 1.01)])
     assert result.successful
-    after = node._compensator
+    after = node.core
     assert after is not before
     np.testing.assert_array_equal(after.state, state)
 
@@ -293,7 +301,7 @@ def test_double_arrays_accept_integer_lists(make_node):
     stored = node.get_parameter('multisine_frequencies_hz')
     assert stored.type_ == Parameter.Type.DOUBLE_ARRAY
     assert list(stored.value) == [5.0, 50.0]
-    assert node._reference.params['frequencies_hz'] == (5.0, 50.0)
+    assert node.core[0].params['frequencies_hz'] == (5.0, 50.0)
 
 
 def test_descriptors_reach_the_node(make_node):

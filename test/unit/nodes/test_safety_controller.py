@@ -59,12 +59,12 @@ def nodes(context):
 def _sample(node, lockstep, inputs, stale):
     for index, value in enumerate(inputs):
         if lockstep:
-            node._on_lockstep(index, Float64(data=value))
+            node._on_message(index, Float64(data=value))
         else:
-            node._on_realtime(index, Float64(data=value))
+            node._on_message(index, Float64(data=value))
     if not lockstep:
         now_ns = time.monotonic_ns()
-        node._realtime_step(now_ns + (10 ** 9 if stale else 0))
+        node._on_sample(0, now_ns + (10 ** 9 if stale else 0))
 
 
 SIGNAL = st.one_of(st.floats(-1e-4, 2e-4), st.sampled_from([math.nan, math.inf, -math.inf]))
@@ -97,7 +97,7 @@ def test_drive_stays_within_the_live_limits_and_slew(nodes, time_mode, events):
     node = nodes(time_mode)
     lockstep = time_mode == 'lockstep'
     published = node._publisher.values
-    last = node._law.voltage
+    last = node.core.voltage
     for kind, payload, stale in events:
         if kind == 'change':
             name, value = payload
@@ -138,20 +138,20 @@ def test_stale_sensor_freezes_the_integral_and_resumes_without_a_jump(nodes):
     setpoint, v_ff, error = K_V * 50.0 + Y0, 50.0, 2e-8
     for _ in range(20):
         _sample(node, False, (setpoint, v_ff, setpoint - error), stale=False)
-    integral = node._law.pi.integral
+    integral = node.core.pi.integral
     assert integral > 0.0
     drive = node._publisher.values
     for _ in range(20):
         _sample(node, False, (setpoint, v_ff, setpoint - error), stale=True)
     assert drive[-20:] == [pytest.approx(v_ff + integral, abs=1e-12)] * 20
-    assert node._law.pi.integral == integral
-    assert node._status & 4  # reported as a stale measurement
+    assert node.core.pi.integral == integral
+    assert 'measurement stale' in '; '.join(node._conditions)  # reported as a stale measurement
     _sample(node, False, (setpoint, v_ff, setpoint - error), stale=False)
     # The resumed sample uses the integral of before (then integrates once).
     assert drive[-1] == pytest.approx(v_ff + integral + DEFAULT_PI.p * error / K_V, abs=1e-12)
-    assert node._law.pi.integral == pytest.approx(integral + 500.0 * error / K_V / RATE,
+    assert node.core.pi.integral == pytest.approx(integral + 500.0 * error / K_V / RATE,
                                                   rel=1e-9)
-    assert node._status == 0
+    assert node._conditions == ()
 
 
 @pytest.mark.parametrize('time_mode', ['lockstep', 'realtime'])
@@ -169,7 +169,7 @@ def test_saturating_setpoint_does_not_wind_up_the_integral(nodes, time_mode):
     for _ in range(200):
         _sample(node, lockstep, (far, 0.0, K_V * v_max + Y0 - 1e-6), stale=False)
     assert node._publisher.values[-1] == v_max
-    assert node._law.pi.integral <= v_max
+    assert node.core.pi.integral <= v_max
     back = K_V * 60.0 + Y0
     for _ in range(3):
         _sample(node, lockstep, (back, 0.0, K_V * v_max + Y0 - 1e-6), stale=False)
@@ -189,14 +189,14 @@ def test_rejected_lockstep_samples_keep_the_queues_aligned(nodes):
     drive = node._publisher.values
     count = len(drive)
     _sample(node, True, (setpoint, v_ff, setpoint), stale=False)
-    integral = node._law.pi.integral
+    integral = node.core.pi.integral
     _sample(node, True, (math.nan, v_ff, setpoint), stale=False)
     _sample(node, True, (setpoint, math.inf, setpoint), stale=False)
     _sample(node, True, (setpoint, v_ff, math.nan), stale=False)
     assert len(drive) == count + 4
     # Zero error on every accepted sample: the drive is v_ff plus the integral.
     assert drive[-4:] == [pytest.approx(v_ff + integral, abs=1e-12)] * 4
-    assert node._law.pi.integral == integral
+    assert node.core.pi.integral == integral
     values = {item.key: item.value for item in node.health.report().values}
     for name in ('displacement_setpoint', 'feedforward_voltage', 'measured_displacement'):
         assert int(values[f'{name} rejected']) >= 1
@@ -227,16 +227,16 @@ def test_a_measurement_stale_for_longer_than_error_after_s_is_an_error(nodes):
     node = nodes('realtime', mode='hybrid', error_after_s=0.5)
     setpoint = K_V * 50.0 + Y0
     for index, value in enumerate((setpoint, 50.0, setpoint)):
-        node._on_realtime(index, Float64(data=value))
+        node._on_message(index, Float64(data=value))
     start = node._received_ns[SETPOINT]
-    node._realtime_step(start + 20_000_000)  # 20 ms: beyond sensor_timeout_s
-    node._realtime_step(start + 400_000_000)
+    node._on_sample(0, start + 20_000_000)  # 20 ms: beyond sensor_timeout_s
+    node._on_sample(0, start + 400_000_000)
     level, message = _level(node)
     assert level == WARN and 'measurement stale' in message
-    node._realtime_step(start + 600_000_000)
+    node._on_sample(0, start + 600_000_000)
     level, message = _level(node)
     assert level == ERROR and 'inputs stale for 0.58 s' in message
     for index, value in enumerate((setpoint, 50.0, setpoint)):
-        node._on_realtime(index, Float64(data=value))
-    node._realtime_step(node._received_ns[SETPOINT])
+        node._on_message(index, Float64(data=value))
+    node._on_sample(0, node._received_ns[SETPOINT])
     assert _level(node)[0] == OK

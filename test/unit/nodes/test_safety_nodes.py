@@ -7,6 +7,7 @@ replaced by a list. Expected values come from the core step objects.
 """
 
 import math
+import time
 
 from hvi_ros.core.plant import PiezoPlant
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
@@ -46,6 +47,12 @@ def _report(node):
     return status, {item.key: item.value for item in status.values}
 
 
+def _sample(node, value):
+    """One message of the node's first input, then one deadline of its sample clock."""
+    node._on_message(0, Float64(data=value))
+    node._on_sample(0, time.monotonic_ns())
+
+
 def test_plant_clamps_and_rejects_drive_voltages_and_keeps_stepping(make):
     """
     Lockstep plant: one output per drive voltage, whatever it is.
@@ -55,16 +62,16 @@ def test_plant_clamps_and_rejects_drive_voltages_and_keeps_stepping(make):
     core plant's for the drives actually applied.
     """
     node = make(PlantSimulator, time_mode='lockstep', wait_for_subscribers=False)
-    node._displacement_pub = Recorder()
+    node._publisher = Recorder()
     node._clock_pub = type('Sink', (), {'publish': lambda self, msg: None})()
     drives = [20.0, math.nan, 500.0, -math.inf, 30.0]
     for drive in drives:
-        node._on_drive_lockstep(Float64(data=drive))
+        node._on_message(0, Float64(data=drive))
     plant = PiezoPlant(CALIBRATED_PLANT)
     plant.reset(INITIAL_VOLTAGE)
     applied = [20.0, 20.0, CALIBRATED_PLANT.v_max, CALIBRATED_PLANT.v_max, 30.0]
     expected = [plant.step(v) for v in applied]
-    assert node._displacement_pub.values == expected
+    assert node._publisher.values == expected
     status, values = _report(node)
     assert values['drive_voltage rejected'] == '2'
     assert values['drive_voltage out of range'] == '1'
@@ -74,9 +81,9 @@ def test_plant_clamps_and_rejects_drive_voltages_and_keeps_stepping(make):
 
 def test_plant_holds_the_last_good_disturbance(make):
     node = make(PlantSimulator, time_mode='lockstep', wait_for_subscribers=False)
-    node._on_disturbance(Float64(data=1e-6))
-    node._on_disturbance(Float64(data=math.nan))
-    assert node._disturbance == 1e-6
+    node._on_message(1, Float64(data=1e-6))
+    node._on_message(1, Float64(data=math.nan))
+    assert node.latest['disturbance'] == 1e-6
     status, values = _report(node)
     assert status.level == WARN and 'disturbance' in status.message
     assert values['disturbance rejected'] == '1'
@@ -88,7 +95,7 @@ def test_sensor_measures_the_last_good_displacement(make):
                 bandwidth_hz=math.inf)
     node._publisher = Recorder()
     for y in (1e-5, math.nan, 2e-5, 1.0):
-        node._on_displacement_lockstep(Float64(data=y))
+        _sample(node, y)
     high = node._node_parameters.values['range_max_m']
     assert node._publisher.values == [1e-5, 1e-5, 2e-5, high]
     _, values = _report(node)
@@ -103,7 +110,7 @@ def test_feedforward_answers_every_setpoint_with_a_voltage_within_limits(make):
     node._publisher = Recorder()
     setpoint = K_V * 50.0 + Y0
     for y_d in (setpoint, math.nan, 1.0):
-        node._on_setpoint(Float64(data=y_d))
+        _sample(node, y_d)
     first, held, high = node._publisher.values
     assert held == pytest.approx(first, abs=1e-9)
     assert high == CALIBRATED_PLANT.v_max

@@ -10,6 +10,7 @@ checked by its syntax tree.
 
 import ast
 import importlib
+from importlib.metadata import entry_points
 import math
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from hvi_ros.nodes import (
 from hvi_ros.ros.config_file import format_parameter_file, graph_specs, SIMULATION_VALUES
 from hvi_ros.ros.graph_processes import format_value, GRAPH_NODES
 from hvi_ros.ros.parameters import ParameterError
+from hvi_ros.ros.registry import node_class
 import pytest
 import rclpy
 from ros_test_env import module_domain_id
@@ -75,9 +77,8 @@ def test_default_file_holds_every_default_and_the_simulations_lockstep():
     assert list(sections) == [f'/**/{node}' for node in GRAPH_NODES], (
         'node keys only: a /** key would make -p lose to them')
     for node in GRAPH_NODES:
-        module = getattr(__import__('hvi_ros.nodes', fromlist=[node]), node)
         expected = {spec.name: _plain(SIMULATION_VALUES.get(spec.name, spec.default))
-                    for spec in module.PARAMETERS}
+                    for spec in node_class(node).all_params()}
         assert sections[f'/**/{node}'] == expected
         assert sections[f'/**/{node}']['time_mode'] == 'lockstep'
 
@@ -126,8 +127,7 @@ def test_calibrated_plant_file_is_the_calibrated_plant():
 @pytest.mark.parametrize('name', GRAPH_NODES)
 def test_rcl_reads_the_default_file_in_a_namespace(nodes_with_args, name):
     node = nodes_with_args(name, '--params-file', str(CONFIG / 'hvi_sim.yaml'))
-    module = getattr(__import__('hvi_ros.nodes', fromlist=[name]), name)
-    for spec in module.PARAMETERS:
+    for spec in node_class(name).all_params():
         expected = SIMULATION_VALUES.get(spec.name, spec.default)
         assert _plain(node.get_parameter(spec.name).value) == _plain(expected), spec.name
 
@@ -209,7 +209,8 @@ def test_launch_file_uses_the_launch_api_of_jazzy_and_the_package():
 
 
 def test_console_scripts_exist_for_the_graph_nodes():
-    setup = (PACKAGE_ROOT / 'setup.py').read_text()
+    scripts = {script.name for script in entry_points(group='console_scripts')
+               if script.value.startswith('hvi_ros.')}
     for name in GRAPH_NODES:
         module = getattr(__import__('hvi_ros.nodes', fromlist=[name]), name)
-        assert callable(module.main) and f"'{name}'" in setup
+        assert callable(module.main) and name in scripts

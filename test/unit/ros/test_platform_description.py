@@ -11,14 +11,15 @@ module's own ROS domain.
 import ast
 from pathlib import Path
 
-from hvi_ros.nodes.managed_feedforward_compensator import ManagedFeedforwardCompensator
-from hvi_ros.nodes.managed_hybrid_controller import ManagedHybridController
+from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator
+from hvi_ros.nodes.hybrid_controller import HybridController
 from hvi_ros.ros.platform_description import (
     LEG_EXECUTABLES, LEG_TOPICS, load_platform, OUTER_LOOP_EXECUTABLES, OUTER_LOOP_TOPICS,
 )
 import pytest
 import rclpy
 from rclpy.lifecycle import TransitionCallbackReturn
+from rclpy.parameter import Parameter
 from ros_test_env import module_domain_id
 import yaml
 
@@ -98,7 +99,7 @@ def test_a_file_without_the_platform_key_is_refused(tmp_path):
 
 @pytest.fixture
 def leg_node(monkeypatch):
-    """Build a leg's managed node with the files the platform gives it."""
+    """Build a leg's supervised node with the files and parameters the platform gives it."""
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     built = []
 
@@ -107,7 +108,10 @@ def leg_node(monkeypatch):
         rclpy.init(context=context, domain_id=DOMAIN_ID, args=[
             '--ros-args', '--params-file', str(PLATFORM.params_file),
             '--params-file', str(leg.params_file)])
-        node = node_class(context=context, namespace=leg.namespace)
+        (given,) = [node.parameters for node in PLATFORM.nodes('reference')
+                    if node.namespace == leg.namespace and node.name == node_class.name]
+        node = node_class(context=context, namespace=leg.namespace, parameter_overrides=[
+            Parameter(name, value=value) for name, value in given.items()])
         built.append((node, context))
         return node
 
@@ -118,11 +122,11 @@ def leg_node(monkeypatch):
 
 
 @pytest.mark.parametrize('leg', PLATFORM.legs, ids=lambda leg: leg.name)
-def test_each_legs_managed_nodes_get_its_own_model_and_configure(leg_node, leg):
+def test_each_legs_supervised_nodes_get_its_own_model_and_configure(leg_node, leg):
     document = yaml.safe_load(leg.params_file.read_text())
     model = document['/**/feedforward_compensator']['ros__parameters']
-    compensator = leg_node(ManagedFeedforwardCompensator, leg)
-    controller = leg_node(ManagedHybridController, leg)
+    compensator = leg_node(FeedforwardCompensator, leg)
+    controller = leg_node(HybridController, leg)
     for node in (compensator, controller):
         assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
         assert node._node_parameters.values['time_mode'] == 'realtime'
@@ -181,8 +185,9 @@ def test_the_platform_nodes_are_each_legs_chain_then_the_outer_loop_and_recorder
              for executable in OUTER_LOOP_EXECUTABLES] if setpoints == 'outer_loop' else []
     assert [(node.namespace, node.executable, node.params_files)
             for node in nodes[:-1]] == legs + outer
-    assert all(not node.parameters for node in nodes[:-1])
-    # The managed nodes go by the unmanaged nodes' names, which the bring-up uses.
+    # The supervised nodes wait for the bring-up; the others start at once.
+    assert all(node.parameters == ({'autostart': False} if node.managed else {})
+               for node in nodes[:-1])
     managed = {(node.namespace, node.name) for node in nodes if node.managed}
     assert managed == {(leg.namespace, name) for leg in PLATFORM.legs
                        for name in ('feedforward_compensator', 'hybrid_controller')}

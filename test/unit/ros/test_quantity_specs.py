@@ -6,7 +6,8 @@ import math
 from hvi_ros.core.presets import CALIBRATED_PLANT
 from hvi_ros.core.quantities import quantities
 from hvi_ros.core.sensor import SensorParams
-from hvi_ros.nodes import displacement_sensor, plant_simulator
+from hvi_ros.nodes.displacement_sensor import DisplacementSensor
+from hvi_ros.nodes.plant_simulator import PlantSimulator
 from hvi_ros.ros.parameters import quantity_specs
 from hvi_ros.ros.usage import FLOAT64, loop_topic, LOOP_TOPICS
 import pytest
@@ -25,12 +26,12 @@ def test_specs_take_the_record_default_text_range_and_read_only():
 
 
 def _bounded_specs():
-    for module, record in ((displacement_sensor, SensorParams()),
-                           (plant_simulator, CALIBRATED_PLANT)):
+    for node_class, record in ((DisplacementSensor, SensorParams()),
+                               (PlantSimulator, CALIBRATED_PLANT)):
         names = {item.name for item in quantities(type(record))}
-        for spec in module.PARAMETERS:
+        for spec in node_class.all_params():
             if spec.name in names and spec.low is not None:
-                yield pytest.param(record, spec, id=f'{module.NODE_NAME}.{spec.name}')
+                yield pytest.param(record, spec, id=f'{node_class.name}.{spec.name}')
 
 
 @pytest.mark.parametrize('record, spec', list(_bounded_specs()))

@@ -1,0 +1,92 @@
+"""
+The package's node executables, listed once.
+
+``setup.py`` (console scripts), :mod:`hvi_ros.nodes.entry_points`, ``one_process``, the
+graph launcher, the params-file and node-reference generators and the launch files read
+these tuples. Each name is a module of :mod:`hvi_ros.nodes` whose node class is the name in
+CamelCase (``hybrid_controller`` -> ``HybridController``). This module imports nothing, so
+``setup.py`` can run it.
+"""
+
+import importlib
+
+__all__ = ['LOOP_NODES', 'NODE_EXECUTABLES', 'PLATFORM_NODES', 'TOOL_NODES', 'declarations',
+           'node_class', 'node_module']
+
+LOOP_NODES = ('plant_simulator', 'displacement_sensor', 'reference_generator',
+              'feedforward_compensator', 'hybrid_controller')
+"""The simulated loop, in the graph's start order."""
+
+PLATFORM_NODES = ('payload_simulator', 'isolation_controller')
+"""The example isolation platform's outer loop."""
+
+TOOL_NODES = ('identification', 'bag_recorder', 'bag_player', 'one_process')
+"""Nodes that work on the loop's topics and bags, and the one-process runner."""
+
+NODE_EXECUTABLES = LOOP_NODES + PLATFORM_NODES + TOOL_NODES
+"""Every node executable."""
+
+
+def _class_name(name):
+    return ''.join(word.title() for word in name.split('_'))
+
+
+def node_module(name):
+    """
+    Import the module of a node executable.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`NODE_EXECUTABLES`.
+
+    Returns
+    -------
+    module
+        ``hvi_ros.nodes.<name>``, imported by name: the nodes are a layer above this one.
+
+    """
+    if name not in NODE_EXECUTABLES:
+        raise ValueError(f'{name!r} is not a node executable of hvi_ros')
+    return importlib.import_module(f'hvi_ros.nodes.{name}')
+
+
+def node_class(name):
+    """
+    Return the node class of an executable.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`NODE_EXECUTABLES` except ``one_process``.
+
+    Returns
+    -------
+    type
+        The class named after the executable in CamelCase.
+
+    """
+    return getattr(node_module(name), _class_name(name))
+
+
+def declarations(name):
+    """
+    Return what an executable declares: its parameters and its topics and services.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`NODE_EXECUTABLES`.
+
+    Returns
+    -------
+    tuple
+        ``(parameters, interfaces)``: ParamSpec and TopicSpec rows, from a stage's class
+        declarations, or from the ``PARAMETERS`` and ``TOPICS`` of a tool's module.
+
+    """
+    module = node_module(name)
+    stage = getattr(module, _class_name(name), None)
+    if hasattr(stage, 'all_params'):
+        return stage.all_params(), stage.interfaces()
+    return module.PARAMETERS, module.TOPICS

@@ -1,0 +1,711 @@
+"""
+The stage runtime: a loop node is its declarations, ``configure()`` and ``update()``.
+
+A :class:`Stage` declares its parameters (:class:`~hvi_ros.ros.parameters.ParamSpec`), its
+inputs (:class:`In`) and outputs (:class:`Out`); the runtime owns the rest: the three
+timings of ``time_mode``, input guards and staleness, output limits and saturation counts,
+``/diagnostics``, the lifecycle (with ``autostart``), parking and faults. docs/architecture.md
+describes the behaviour once.
+"""
+
+from collections import deque
+from dataclasses import dataclass
+from functools import partial
+import math
+import sys
+import time
+
+from hvi_ros.core.bumpless import ramp
+from hvi_ros.ros.health import DIAGNOSTICS, ERROR, HealthReporter, OK, WARN
+from hvi_ros.ros.input_guard import InputGuard
+from hvi_ros.ros.parameters import (
+    check_initial_voltage, INITIAL_VOLTAGE, NodeParameters, ParameterError, ParamSpec,
+)
+from hvi_ros.ros.qos import publisher_qos, subscription_qos
+from hvi_ros.ros.qos_events import QosReportingNode
+from hvi_ros.ros.sample_loop import SampleLoop
+from hvi_ros.ros.scheduling import schedule_node
+from hvi_ros.ros.spin import run_node
+from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
+from hvi_ros.ros.usage import FLOAT64, format_usage, loop_topic, TopicSpec
+from rclpy.duration import Duration
+from rclpy.lifecycle import LifecycleNodeMixin, LifecyclePublisher, TransitionCallbackReturn
+from std_msgs.msg import Float64
+
+__all__ = ['DRIVE_SPECS', 'In', 'LIFECYCLE_INTERFACES', 'Out', 'Sample', 'Stage',
+           'publish_paced', 'stage_main']
+
+LIFECYCLE_INTERFACES = (
+    TopicSpec('serves', '~/change_state', 'lifecycle_msgs/srv/ChangeState',
+              'Run a transition: configure, activate, deactivate, cleanup, shutdown [-]'),
+    TopicSpec('serves', '~/get_state', 'lifecycle_msgs/srv/GetState', 'The current state [-]'),
+    TopicSpec('serves', '~/get_available_states, ~/get_available_transitions, '
+              '~/get_transition_graph', 'lifecycle_msgs/srv', 'The state machine [-]'),
+    TopicSpec('publishes', '~/transition_event', 'lifecycle_msgs/msg/TransitionEvent',
+              'Every transition [-]'),
+)
+"""The lifecycle services and topic of every stage, as the help texts list them."""
+
+AUTOSTART = ParamSpec('autostart', True, 'Configure and activate at start, as nav2 lifecycle '
+                      'manager does; false waits for a supervisor [-]', read_only=True)
+
+DRIVE_SPECS = (
+    ParamSpec('rest_voltage', float(INITIAL_VOLTAGE),
+              'Voltage the output ramps to on deactivation and on an error, and holds while '
+              'inactive; from v_min to v_max [V]'),
+    ParamSpec('fault_timeout_s', 0.5, 'Supervised (autostart false) and active: time a needed '
+              'input may stay lost or rejected before the node parks its output through error '
+              'processing; 0 = never [s]', low=0.0),
+)
+"""Parameters of a stage whose output drives the stack."""
+
+_ACK_TIMEOUT = Duration(seconds=1.0)
+_ALWAYS = None
+
+
+@dataclass(frozen=True)
+class In:
+    """
+    One input of a stage: a topic whose samples are guarded, queued or aged.
+
+    Parameters
+    ----------
+    topic : str
+        Relative name (or ``/clock``).
+    note : str
+        What this end does with it, for the help text.
+    needed : callable, optional
+        ``needed(values) -> bool``: whether the current parameters need it (lockstep waits
+        for it; its staleness is judged); None = always.
+    exists : callable, optional
+        ``exists(values) -> bool``: whether it is subscribed at all; None = always.
+    trigger : bool
+        Triggered timing: its arrival runs a sample.
+    aligned : bool
+        Lockstep: one message per sample; False holds the latest value.
+    on_bad : str
+        Lockstep: a rejected sample is ``'hold'`` (the last good value) or ``'invalid'``
+        (not fresh for that sample).
+    out_of_range : str
+        The guard's action outside ``limits``: ``'pass'`` (counted), ``'clamp'``, ``'reject'``.
+    limits : callable, optional
+        ``limits(values) -> (low, high)``.
+    initial : callable, optional
+        ``initial(values) -> float``: the value before the first sample (NaN by default).
+    stale_text, missing_text : str
+        The condition logged while it is stale (judged only if given) or never received.
+    qos_param : str
+        Parameter with the subscription's reliability.
+    qos : rclpy.qos.QoSProfile, optional
+        A fixed subscription profile instead of the time mode's (an optional external input).
+    timings : tuple of str
+        The timings that subscribe it.
+    msg : type
+        Message type; ``read(msg)`` gives the float (``msg.data`` by default).
+
+    """
+
+    topic: str
+    note: str = ''
+    needed: object = _ALWAYS
+    exists: object = _ALWAYS
+    trigger: bool = False
+    aligned: bool = True
+    on_bad: str = 'hold'
+    out_of_range: str = 'pass'
+    limits: object = None
+    initial: object = None
+    stale_text: str = ''
+    missing_text: str = ''
+    qos_param: str = ''
+    qos: object = None
+    timings: tuple = ('lockstep', 'realtime', 'triggered')
+    msg: type = Float64
+    read: object = None
+
+
+@dataclass(frozen=True)
+class Out:
+    """
+    One output of a stage.
+
+    Parameters
+    ----------
+    topic : str
+        Relative name of the Float64 topic.
+    note : str
+        What this end publishes, for the help text.
+    drive : bool
+        A drive voltage: kept within ``[v_min, v_max]``, counted at the limits, parked at
+        ``rest_voltage`` on deactivation and on a fault.
+    exists : callable, optional
+        ``exists(values) -> bool``; None = always.
+
+    """
+
+    topic: str
+    note: str = ''
+    drive: bool = False
+    exists: object = _ALWAYS
+
+
+class Sample:
+    """The inputs of one sample: ``x[topic]`` its value, ``x.fresh[topic]``, ``x.received``."""
+
+    __slots__ = ('index', 'values', 'fresh', 'received')
+
+    def __init__(self, index, values, fresh, received):
+        self.index, self.values, self.fresh, self.received = index, values, fresh, received
+
+    def __getitem__(self, topic):
+        return self.values[topic]
+
+
+def publish_paced(publish, values, period):
+    """
+    Publish values one per period on absolute steady-clock deadlines, the first at once.
+
+    Parameters
+    ----------
+    publish : callable
+        ``publish(value)``.
+    values : sequence of float
+        What to publish, in order.
+    period : float
+        Time between two values [s].
+
+    """
+    start = time.monotonic()
+    for index, value in enumerate(values):
+        delay = start + index * period - time.monotonic()
+        if delay > 0.0:
+            time.sleep(delay)
+        publish(value)
+
+
+def _check_start(values):
+    # initial_voltage binds at configure only: the limits may move later.
+    if 'initial_voltage' in values:
+        check_initial_voltage(values)
+
+
+def _holds(predicate, values):
+    return predicate is None or predicate(values)
+
+
+class Stage(LifecycleNodeMixin, QosReportingNode):
+    """
+    A lifecycle node of the loop, built from its class's declarations.
+
+    A subclass sets ``name``, ``params``, ``inputs``, ``outputs`` (and
+    ``extra_interfaces``, ``timeout_param``) and overrides :meth:`configure` and :meth:`update`;
+    :meth:`rest`, :meth:`activate`, :meth:`carry` and :meth:`health_items` are optional.
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
+        ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    hvi_ros.ros.parameters.ParameterError
+        If a parameter cannot be declared, or autostart's parameters are refused.
+
+    """
+
+    name = ''
+    params = ()
+    inputs = ()
+    outputs = ()
+    extra_interfaces = ()
+    timeout_param = ''
+
+    def __init__(self, **kwargs):
+        QosReportingNode.__init__(self, self.name, **kwargs)
+        LifecycleNodeMixin.__init__(self)
+        self.exit_code = 0
+        self.core = None
+        self.lifecycle_state = 'unconfigured'
+        self._fault = None
+        self._held = None
+        self._node_parameters = NodeParameters(self, self.all_params(), self._checked_build,
+                                               self._on_change, check_start=_check_start,
+                                               deferred=True)
+        self.health = HealthReporter(
+            self, self._node_parameters.current('diagnostics_period_s'), self._health)
+        self._autostarting = self._node_parameters.current('autostart')
+        if self._autostarting:
+            self._node_parameters.load()  # a refusal ends the process with its reason
+            self.trigger_configure()
+            self.trigger_activate()
+        self._autostarting = False
+
+    # -- what a stage provides -------------------------------------------------------------
+
+    @staticmethod
+    def configure(values):
+        """Return the core object for checked parameter values (pure); raise ``ValueError``."""
+        raise NotImplementedError
+
+    def update(self, core, x):
+        """Return the output(s) of one sample (:class:`Sample` ``x``), or None for none."""
+        raise NotImplementedError
+
+    def rest(self, core, voltage):
+        """Put the core at rest at a voltage (a drive stage)."""
+
+    def activate(self, core, held):
+        """Start computing from the held output ``held``; None: from the rest of configure."""
+
+    def carry(self, old, new, changed):
+        """Return the core to use after a parameter change: ``new`` with ``old``'s state."""
+        new.carry_state_from(old)
+        return new
+
+    def health_items(self, core):
+        """Return ``(problems, items)``: texts that make a WARN, and diagnostic key/values."""
+        return [], {}
+
+    # -- parameters ------------------------------------------------------------------------
+
+    @classmethod
+    def all_params(cls):
+        """Return every parameter of the stage, its own and the runtime's."""
+        return tuple(cls.params) + (AUTOSTART,)
+
+    @property
+    def values(self):
+        """Give the checked current parameter values by name; empty while unconfigured."""
+        return self._node_parameters.values
+
+    def _checked_build(self, values):
+        if any(out.drive for out in self.outputs) and not values['autostart']:
+            # A supervised node parks there; an autostarted one parks within the live limits.
+            v_min, v_max, rest = values['v_min'], values['v_max'], values['rest_voltage']
+            if not v_min <= rest <= v_max:
+                raise ValueError(f'rest_voltage {rest!r} V is outside [v_min, v_max] = '
+                                 f'[{v_min!r}, {v_max!r}] V')
+        return self.configure(values)
+
+    def _on_change(self, candidate, changed):
+        self.core = self.carry(self.core, candidate, changed)
+        self._set_ranges()
+        if self._lockstep and self.lifecycle_state == 'active':
+            self._drain()  # a change that needs fewer inputs may complete queued samples
+
+    def _set_ranges(self):
+        values = self.values
+        for spec, guard in zip(self._inputs, self._input_guards):
+            if spec.limits is not None:
+                guard.set_range(*spec.limits(values))
+        self._needed = [_holds(spec.needed, values) for spec in self._inputs]
+        self._limits = (values['v_min'], values['v_max']) if self._drives else None
+        timeout_s = values[self.timeout_param] if self.timeout_param else math.inf
+        self._timeout_ns = timeout_s * 1e9
+
+    # -- lifecycle -------------------------------------------------------------------------
+
+    def on_configure(self, state):
+        """Check the parameters, build the core and the topics; FAILURE if refused."""
+        try:
+            if not self._node_parameters.loaded:
+                self._node_parameters.load()
+        except ParameterError as error:
+            self.get_logger().error(f'configure refused: {error}')
+            return TransitionCallbackReturn.FAILURE
+        values = self.values
+        schedule_node(self, values)
+        self.core = self._node_parameters.candidate
+        self._mode = values['time_mode']
+        self._lockstep = self._mode == 'lockstep'
+        follow_sim_time(self, self._mode, values.get('follow_clock', False))
+        self._create_outputs(values)
+        self._create_inputs(values)
+        self._set_ranges()
+        self._samples = self._saturated = self._saturated_run = 0
+        self._conditions = ()
+        self._stale_since_ns, self._stale_for_ns, self._stale_episodes = None, 0, 0
+        self._sampling = None
+        self._supervised = self._drives and not values['autostart']
+        if self._drives:
+            if self._held is None:
+                self._held = values['initial_voltage']
+            self.rest(self.core, self._held)
+        self._fault = None
+        self.lifecycle_state = 'inactive'
+        return TransitionCallbackReturn.SUCCESS
+
+    def _create_outputs(self, values):
+        qos = publisher_qos(self._mode)
+        self._outputs = [out for out in self.outputs if _holds(out.exists, values)]
+        # create_lifecycle_publisher would bypass this class's create_publisher (QoS reports).
+        publishers = [self.create_publisher(Float64, out.topic, qos,
+                                            publisher_class=LifecyclePublisher)
+                      for out in self._outputs]
+        for publisher in publishers:
+            self.add_managed_entity(publisher)
+        # The last output is the stage's primary one (the drive of a drive stage).
+        self._extra_publishers, self._publisher = publishers[:-1], publishers[-1]
+        self._messages = [Float64() for _ in self._outputs]
+        self._drives = any(out.drive for out in self._outputs)
+
+    def _create_inputs(self, values):
+        self._inputs = [spec for spec in self.inputs
+                        if self._mode in spec.timings and _holds(spec.exists, values)]
+        logger = self.get_logger()
+        count = len(self._inputs)
+        self._input_guards = [
+            InputGuard(spec.topic, logger, out_of_range=spec.out_of_range,
+                       initial=math.nan if spec.initial is None else spec.initial(values))
+            for spec in self._inputs]
+        self.latest = {spec.topic: guard.last_good
+                       for spec, guard in zip(self._inputs, self._input_guards)}
+        self._received_ns = [None] * count
+        self._bad_since_ns = [None] * count
+        self._queues = [deque() for _ in range(count)]
+        self._owed = [0] * count
+        self._trigger = None if self._mode != 'triggered' else next(
+            (k for k, spec in enumerate(self._inputs) if spec.trigger), None)
+        self._subscriptions_of_loop = [
+            self.create_subscription(
+                spec.msg, spec.topic, partial(self._on_message, index),
+                spec.qos or subscription_qos(self._mode, values[spec.qos_param]
+                                             if spec.qos_param else 'reliable'))
+            for index, spec in enumerate(self._inputs)]
+
+    def on_activate(self, state):
+        """Start the timing of ``time_mode`` from the held output and enable the outputs."""
+        self._active_since_ns = time.monotonic_ns()
+        # The autostart's activation starts from the rest state that configure set.
+        self.activate(self.core, None if self._autostarting else self._held)
+        if not self._lockstep:  # clocked, or the fallback clock of a triggered stage
+            self._sampling = SampleLoop(self, self.values['sample_rate_hz'], self._on_sample)
+        self.lifecycle_state = 'active'
+        result = LifecycleNodeMixin.on_activate(self, state)
+        if self._lockstep:
+            self.start_lockstep()
+        return result
+
+    def start_lockstep(self):
+        """Start a lockstep run once active (the time master publishes its first sample)."""
+        self._drain()
+
+    def on_deactivate(self, state):
+        """Stop computing, park a drive at rest, disable the outputs; ERROR after a fault."""
+        if self._fault is not None:
+            return TransitionCallbackReturn.ERROR
+        self._stop_sampling()
+        self._park()
+        self.lifecycle_state = 'inactive'
+        return LifecycleNodeMixin.on_deactivate(self, state)
+
+    def on_cleanup(self, state):
+        """Remove the topics and the core."""
+        self._tear_down()
+        self.lifecycle_state = 'unconfigured'
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state):
+        """Park a live drive, then remove everything."""
+        self._release(state)
+        self.lifecycle_state = 'finalized'
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state):
+        """Park a live drive, remove everything; the node goes to unconfigured."""
+        self.get_logger().error(f'error processing from {state.label}: '
+                                + (self._fault or 'a transition failed with an error'))
+        self._release(state)
+        self.lifecycle_state = 'unconfigured'
+        return TransitionCallbackReturn.SUCCESS
+
+    def destroy_node(self):
+        """Destroy the lifecycle state machine, then the node."""
+        # rclpy's state machine holds the node's handle: without this the node and its DDS
+        # participant outlive destroy_node (and a later fork of the process can hang).
+        self._state_machine.destroy_when_not_in_use()
+        super().destroy_node()
+
+    def _release(self, state):
+        if not self._node_parameters.loaded:
+            return
+        self._stop_sampling()
+        if self._publisher.is_activated:
+            self._park()
+            LifecycleNodeMixin.on_deactivate(self, state)
+        self._tear_down()
+
+    def _tear_down(self):
+        self._stop_sampling()
+        for subscription in self._subscriptions_of_loop:
+            self.destroy_subscription(subscription)
+        for publisher in (*self._extra_publishers, self._publisher):
+            self.destroy_lifecycle_publisher(publisher)
+        self.core = None
+        self._node_parameters.unload()
+
+    def _stop_sampling(self):
+        if getattr(self, '_sampling', None) is not None:
+            self._sampling.destroy()
+            self._sampling = None
+
+    def _park(self):
+        if not self._drives:
+            return
+        values = self.values
+        rest = min(max(values['rest_voltage'], values['v_min']), values['v_max'])
+        rate = values['sample_rate_hz']
+        publish_paced(self.publish_output, ramp(self._held, rest,
+                                                values['max_slew_rate'] / rate), 1.0 / rate)
+        # The drive is at rest once its subscribers have the ramp's end: an error or a
+        # shutdown removes the publisher right after.
+        self._publisher.wait_for_all_acked(_ACK_TIMEOUT)
+        self.rest(self.core, rest)
+        self._held = rest
+
+    def fail(self, reason):
+        """Deactivate with an error because of a fault while active."""
+        self._fault = reason
+        self.get_logger().error(f'fault: {reason}; parking the output at rest')
+        self.trigger_deactivate()
+
+    # -- inputs and timing -----------------------------------------------------------------
+
+    def _on_message(self, index, msg):
+        spec, guard = self._inputs[index], self._input_guards[index]
+        value = guard.check(spec.read(msg) if spec.read is not None else msg.data)
+        if guard.in_burst:
+            if self._bad_since_ns[index] is None:
+                self._bad_since_ns[index] = time.monotonic_ns()
+        else:
+            self._bad_since_ns[index] = None
+        if self._lockstep:
+            self._on_lockstep(index, value)
+        elif not guard.in_burst:  # a rejected sample is not taken: the last good one ages
+            self.latest[spec.topic] = value
+            self._received_ns[index] = time.monotonic_ns()
+            if index == self._trigger and self.lifecycle_state == 'active':
+                self._run(self._sample_now(None, self._received_ns[index]))
+
+    def _on_lockstep(self, index, value):
+        spec = self._inputs[index]
+        if spec.on_bad == 'invalid' and self._input_guards[index].in_burst:
+            value = math.nan  # marks this sample's value invalid
+        self.latest[spec.topic] = value
+        if not spec.aligned:
+            return
+        if self._owed[index]:
+            self._owed[index] -= 1
+            return
+        self._queues[index].append(value)
+        if self.lifecycle_state == 'active':
+            self._drain()
+
+    def _drain(self):
+        """Lockstep: run every sample whose needed inputs have all arrived."""
+        queues = self._queues
+        gating = [k for k, spec in enumerate(self._inputs) if spec.aligned and self._needed[k]]
+        while gating and all(queues[k] for k in gating):
+            values = {}
+            for index, spec in enumerate(self._inputs):
+                if not spec.aligned:
+                    value = self.latest[spec.topic]
+                elif queues[index]:
+                    value = queues[index].popleft()
+                else:
+                    self._owed[index] += 1  # not needed now: its message is dropped on arrival
+                    value = math.nan
+                values[spec.topic] = value
+            fresh = {topic: math.isfinite(value) for topic, value in values.items()}
+            self._run(Sample(self._samples, values, fresh, fresh))
+
+    def _on_sample(self, index, now_ns):
+        if self._trigger is not None and self._fresh(self._trigger, now_ns):
+            return  # triggered timing: the trigger runs the samples while it is fresh
+        self._run(self._sample_now(index, now_ns))
+
+    def _fresh(self, index, now_ns):
+        received = self._received_ns[index]
+        return received is not None and now_ns - received <= self._timeout_ns
+
+    def _sample_now(self, index, now_ns):
+        values, fresh, received, conditions = {}, {}, {}, []
+        stale = False
+        for k, spec in enumerate(self._inputs):
+            topic = spec.topic
+            values[topic] = self.latest[topic]
+            received[topic] = self._received_ns[k] is not None
+            fresh[topic] = self._fresh(k, now_ns)
+            if spec.missing_text and not received[topic]:
+                conditions.append(spec.missing_text)
+            elif spec.stale_text and self._needed[k] and not fresh[topic]:
+                conditions.append(spec.stale_text)
+                stale = True
+        self._track(tuple(conditions), stale, now_ns)
+        return Sample(self._samples if index is None else index, values, fresh, received)
+
+    def _track(self, conditions, stale, now_ns):
+        if conditions != self._conditions:
+            if stale and not any(text in self._conditions for text in conditions):
+                self._stale_episodes += 1
+            self._conditions = conditions
+            if conditions:
+                self.get_logger().warning('; '.join(conditions))
+            else:
+                self.get_logger().info('all inputs fresh')
+        if not stale:
+            self._stale_since_ns, self._stale_for_ns = None, 0
+        elif self._stale_since_ns is None:
+            self._stale_since_ns = now_ns
+        else:
+            self._stale_for_ns = now_ns - self._stale_since_ns
+        self._check_fault(now_ns)
+
+    def _check_fault(self, now_ns):
+        if not self._supervised:
+            return
+        timeout_s = self.values['fault_timeout_s']
+        if timeout_s <= 0.0:
+            return
+        limit_ns = timeout_s * 1e9
+        for k, spec in enumerate(self._inputs):
+            if not self._needed[k]:
+                continue
+            bad = self._bad_since_ns[k]
+            if bad is not None and now_ns - max(bad, self._active_since_ns) > limit_ns:
+                self.fail(f'{spec.topic} rejected for more than {timeout_s:g} s')
+                return
+            received = self._received_ns[k]
+            # A sensor that has not published yet (a graph still starting) is no fault.
+            if (spec.stale_text and received is not None
+                    and now_ns - max(received, self._active_since_ns) > limit_ns):
+                self.fail(f'no fresh {spec.topic} for more than {timeout_s:g} s')
+                return
+
+    def _run(self, x):
+        if self.lifecycle_state != 'active':
+            return  # a fault found while sampling has parked the node
+        result = self.update(self.core, x)
+        if result is None:
+            return
+        if not isinstance(result, tuple):
+            result = (result,)
+        self._samples += 1
+        for out, publisher, msg, value in zip(self._outputs,
+                                              (*self._extra_publishers, self._publisher),
+                                              self._messages, result):
+            if value is None:
+                continue
+            if out.drive:
+                value = self._limited(value)
+            msg.data = value
+            publisher.publish(msg)
+
+    def _limited(self, voltage):
+        v_min, v_max = self._limits
+        voltage = min(max(voltage, v_min), v_max)
+        if not v_min < voltage < v_max:
+            self._saturated += 1
+            self._saturated_run += 1
+        else:
+            self._saturated_run = 0
+        self._held = voltage
+        return voltage
+
+    def publish_output(self, value):
+        """Publish a value on the primary output at once, outside a sample."""
+        msg = self._messages[-1]
+        msg.data = value
+        self._publisher.publish(msg)
+
+    # -- health ----------------------------------------------------------------------------
+
+    def _health(self):
+        state = self.lifecycle_state
+        if not self._node_parameters.loaded or self.core is None:
+            if self._fault is not None:
+                return ERROR, f'{state} after a fault: {self._fault}', {'lifecycle state': state}
+            return OK, state, {'lifecycle state': state}
+        values = self.values
+        problems, items = self.health_items(self.core)
+        report = {'lifecycle state': state, 'time_mode': self._mode,
+                  'samples': self._samples, **items}
+        for guard in self._input_guards:
+            report.update(guard.items())
+        rate = values['sample_rate_hz']
+        lasting = []
+        if self._drives:
+            saturated_s = self._saturated_run / rate  # samples: lockstep counts simulated time
+            report.update({'saturated samples': self._saturated,
+                           'saturated fraction': self._saturated / max(self._samples, 1),
+                           'saturated for [s]': saturated_s})
+            lasting.append(('drive at a voltage limit', saturated_s))
+        if any(spec.stale_text for spec in self._inputs):
+            stale_s = self._stale_for_ns * 1e-9
+            report.update({'stale inputs': '; '.join(self._conditions) or 'none',
+                           'stale episodes': self._stale_episodes, 'stale for [s]': stale_s})
+            lasting.append(('inputs stale', stale_s))
+        if self._sampling is not None:
+            report.update(self._sampling.grid.items())
+        problems = list(self._conditions) + problems + [
+            f'rejecting {guard.name}' for guard in self._input_guards if guard.in_burst]
+        limit = values.get('error_after_s', 0.0)
+        lasting = [f'{what} for {seconds:.3g} s' for what, seconds in lasting
+                   if limit > 0.0 and seconds > limit]
+        prefix = '' if state == 'active' else f'{state}; '
+        if lasting:
+            return ERROR, prefix + '; '.join(lasting + problems), report
+        if problems:
+            return WARN, prefix + '; '.join(problems), report
+        return OK, prefix + 'running', report
+
+    # -- help ------------------------------------------------------------------------------
+
+    @classmethod
+    def interfaces(cls):
+        """Return the stage's topics and services as :class:`TopicSpec` rows, for help and docs."""
+        rows = []
+        for spec in cls.inputs:
+            if spec.msg is Float64:
+                rows.append(_float64_row('subscribes', spec.topic, spec.note))
+            else:
+                rows.append(TopicSpec('subscribes', spec.topic, 'rosgraph_msgs/msg/Clock',
+                                      spec.note))
+        rows += [_float64_row('publishes', out.topic, out.note) for out in cls.outputs]
+        rows += list(cls.extra_interfaces)
+        if any(spec.name == 'follow_clock' for spec in cls.params):
+            rows.append(FOLLOWED_CLOCK)
+        return tuple(rows) + (DIAGNOSTICS,) + LIFECYCLE_INTERFACES
+
+
+def _float64_row(direction, topic, note):
+    try:
+        return loop_topic(direction, topic, note)
+    except KeyError:
+        return TopicSpec(direction, topic, FLOAT64, note)
+
+
+def stage_main(cls):
+    """
+    Return the ``main(args=None)`` of a stage's executable.
+
+    Parameters
+    ----------
+    cls : type
+        A :class:`Stage` subclass.
+
+    Returns
+    -------
+    callable
+        ``main(args=None)``: runs the stage as :func:`hvi_ros.ros.spin.run_node` does, with
+        the help text of its declarations, and returns the exit code.
+
+    """
+    def main(args=None):
+        usage = format_usage(cls.name, sys.modules[cls.__module__].__doc__, cls.all_params(),
+                             cls.interfaces())
+        return run_node(cls, args, usage=usage)
+
+    main.__doc__ = f'Run the {cls.name} executable and return its exit code.'
+    return main
