@@ -98,8 +98,8 @@ def _grab_parser(main):
 
 
 def _launch_arguments(path):
-    """Return the launch argument names a launch file declares (read with ast)."""
-    names = set()
+    """Return the launch arguments a launch file declares, with their choices (read with ast)."""
+    names = {}
     tree = ast.parse(path.read_text())
     for node in ast.walk(tree):
         if isinstance(node, ast.Call):
@@ -107,7 +107,7 @@ def _launch_arguments(path):
                 node.func, 'id', '')
             if callee == 'DeclareLaunchArgument' and node.args and isinstance(
                     node.args[0], ast.Constant):
-                names.add(node.args[0].value)
+                names[node.args[0].value] = None
         if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(
                 node.targets[0], ast.Name):
             target = node.targets[0].id
@@ -115,10 +115,11 @@ def _launch_arguments(path):
                 value = ast.literal_eval(node.value)
             except ValueError:
                 continue
-            if target.endswith('_ARGUMENT') and isinstance(value, tuple):
-                names.add(value[0])
-            elif target.endswith('ARGUMENTS') and isinstance(value, tuple):
-                names.update(entry[0] for entry in value if isinstance(entry, tuple))
+            entries = ((value,) if target.endswith('_ARGUMENT')
+                       else value if target.endswith('ARGUMENTS') else ())
+            for entry in entries:
+                if isinstance(entry, tuple) and entry and isinstance(entry[0], str):
+                    names[entry[0]] = entry[3] if len(entry) > 3 else None
     return names
 
 
@@ -395,9 +396,11 @@ def _check_launch(file, args, pkg):
     for arg in args:
         if arg in ('--show-args', '-s', '--show-arguments'):
             continue
-        name = arg.partition(':=')[0]
+        name, _, value = arg.partition(':=')
         if ':=' not in arg or name not in pkg.launch[file]:
             problems.append(f'{file} declares no argument {name}')
+        elif pkg.launch[file][name] is not None and value not in pkg.launch[file][name]:
+            problems.append(f'{file}: {name} is one of {pkg.launch[file][name]}, not {value}')
     return problems
 
 
@@ -551,6 +554,7 @@ def test_the_experiment_doc_shows_the_readme_table():
     ('hvi-experiment --fast', 'no option --fast'),
     ('ros2 launch hvi_ros hvi_sim.launch.py no_such_argument:=1', 'no argument no_such'),
     ('ros2 launch hvi_ros no_such.launch.py', 'no launch file'),
+    ('ros2 launch hvi_ros hvi_sim.launch.py executor:=threads', 'executor is one of'),
     ('ros2 lifecycle set /bag_recorder configure', 'no lifecycle node'),
     ('ros2 lifecycle set /hybrid_controller start', 'is none of'),
     ('ros2 service call /hybrid_controller/restart std_srvs/srv/Trigger', 'serves'),
