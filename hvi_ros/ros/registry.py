@@ -85,8 +85,27 @@ def declarations(name):
         declarations, or from the ``PARAMETERS`` and ``TOPICS`` of a tool's module.
 
     """
-    module = node_module(name)
-    stage = getattr(module, _class_name(name), None)
-    if hasattr(stage, 'all_params'):
+    stage = stage_class(name)
+    if stage is not None:
         return stage.all_params(), stage.interfaces()
+    module = node_module(name)
     return module.PARAMETERS, module.TOPICS
+
+
+def stage_class(name):
+    """
+    Return the stage class of an executable, or None for a tool that is no stage.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`NODE_EXECUTABLES`.
+
+    Returns
+    -------
+    type or None
+        Its :class:`~hvi_ros.ros.stage.Stage` subclass.
+
+    """
+    found = getattr(node_module(name), _class_name(name), None)
+    return found if hasattr(found, 'all_params') else None

@@ -267,6 +267,14 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         """Return ``(problems, items)``: texts that make a WARN, and diagnostic key/values."""
         return [], {}
 
+    def stage_inputs(self, values):
+        """Return the inputs for these parameters: the class's, unless topics follow them."""
+        return self.inputs
+
+    def stage_outputs(self, values):
+        """Return the outputs for these parameters: the class's, unless topics follow them."""
+        return self.outputs
+
     # -- parameters ------------------------------------------------------------------------
 
     @classmethod
@@ -338,7 +346,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
 
     def _create_outputs(self, values):
         qos = publisher_qos(self._mode)
-        self._outputs = [out for out in self.outputs if _holds(out.exists, values)]
+        self._outputs = [out for out in self.stage_outputs(values) if _holds(out.exists, values)]
         # create_lifecycle_publisher would bypass this class's create_publisher (QoS reports).
         publishers = [self.create_publisher(Float64, out.topic, qos,
                                             publisher_class=LifecyclePublisher)
@@ -351,7 +359,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self._drives = any(out.drive for out in self._outputs)
 
     def _create_inputs(self, values):
-        self._inputs = [spec for spec in self.inputs
+        self._inputs = [spec for spec in self.stage_inputs(values)
                         if self._mode in spec.timings and _holds(spec.exists, values)]
         logger = self.get_logger()
         count = len(self._inputs)

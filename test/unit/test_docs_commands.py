@@ -3,17 +3,15 @@ Every command in the shell blocks of the README and of docs/ names what exists.
 
 A line of a ``bash``, ``sh``, ``shell`` or ``console`` block is checked
 against the package itself: executables against its console scripts, node
-options and ``-p name:=value`` against the node module's ``PARAMETERS``
-(and a value against the parameter's choices), the tools' options against
+options and ``-p name:=value`` against the node's declared parameters
+(:func:`hvi_ros.ros.registry.declarations`; a value against the parameter's choices), the tools' options against
 their argparse parsers, launch files and their ``name:=value`` arguments
 against the launch files' declarations, ``ros2 lifecycle``, ``ros2
 service``, ``ros2 param`` and ``ros2 topic`` lines against the nodes' names,
-``TOPICS`` (``TopicSpec``) and parameters, and ``make`` lines against the
+declared topics and parameters, and ``make`` lines against the
 Makefile. A line no check knows fails, unless its command is in
-:data:`EXTERNAL` with the reason it is not checked; a parameter that the
-docs already describe but no node declares yet is in
-:data:`PENDING_PARAMETERS`, and fails once a node declares it, so that the
-exemption goes. Self-tests show that a wrong name fails each check.
+:data:`EXTERNAL` with the reason it is not checked. Self-tests show that a
+wrong name fails each check.
 """
 
 import argparse
@@ -26,6 +24,7 @@ from pathlib import Path
 import re
 import shlex
 
+from hvi_ros.ros.registry import declarations, LOOP_NODES
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -42,18 +41,6 @@ EXTERNAL = {
     'colcon': "colcon's own commands; test/integration/test_install_layout.py builds with it",
 }
 """Commands of other tools, by their first words, and why they are not checked."""
-
-PENDING_PARAMETERS = {
-    'autostart': 'the loop nodes become lifecycle nodes with autostart (the runtime work); '
-                 'remove this entry once a node declares it',
-}
-"""Parameters the docs describe before any node declares them, and why."""
-
-PENDING_FILES = {
-    'docs/nodes.md': "generated from the nodes' declarations by its own work; remove this entry "
-                     'once it is committed',
-}
-"""Files the docs link to before they exist, and why."""
 
 GENERIC_PARAMETERS = ('use_sim_time',)
 """Parameters rclpy declares on every node."""
@@ -138,18 +125,14 @@ class Package:
         self.topics = {}  # topic name without namespace -> interfaces
         self.services = {}  # node name -> {service: interface}
         for exe in self.nodes:
-            module = importlib.import_module(f'hvi_ros.nodes.{exe}')
-            specs = [*getattr(module, 'PARAMETERS', ()),
-                     *getattr(module, 'MANAGED_PARAMETERS', ())]
-            topics = [*getattr(module, 'TOPICS', ()), *getattr(module, 'MANAGED_TOPICS', ())]
+            specs, topics = (list(rows) for rows in declarations(exe))
             if exe == 'one_process':
-                for name in module.NODES:
-                    member = importlib.import_module(f'hvi_ros.nodes.{name}')
-                    specs += member.PARAMETERS
+                for name in LOOP_NODES:
+                    specs += declarations(name)[0]
             self.parameters[exe] = {spec.name: spec for spec in specs}
             if exe == 'one_process':
                 continue
-            node = getattr(module, 'NODE_NAME', exe.removeprefix('managed_'))
+            node = exe
             self.node_names.setdefault(node, set()).add(exe)
             served = self.services.setdefault(node, {})
             for spec in topics:
@@ -361,9 +344,8 @@ def _check_run(exe, args, pkg):
                     problems.append(f'{exe}: --executor takes one of {", ".join(EXECUTORS)}')
             elif arg == '--nodes':
                 index += 1
-                from hvi_ros.nodes.one_process import NODES
                 problems += [f'one_process --nodes: no node {name}'
-                             for name in args[index].split(',') if name not in NODES]
+                             for name in args[index].split(',') if name not in LOOP_NODES]
         elif arg in ('-p', '--param'):
             index += 1
             name, _, value = args[index].partition(':=')
@@ -380,8 +362,6 @@ def _check_parameter(where, name, value, specs, pkg):
     if name in GENERIC_PARAMETERS:
         return []
     if name not in specs:
-        if name in PENDING_PARAMETERS and name not in pkg.declared:
-            return []
         return [f'{where} has no parameter {name}']
     choices = getattr(specs[name], 'choices', None)
     if choices and value and value not in choices:
@@ -509,17 +489,6 @@ def test_every_exemption_is_still_used():
     assert unused == []
 
 
-@pytest.mark.parametrize('name', sorted(PENDING_PARAMETERS))
-def test_a_pending_parameter_is_not_declared_yet(name):
-    # Once a node declares it, the docs are checked against the declaration.
-    assert name not in package().declared, f'{name} is declared now: remove it from PENDING'
-
-
-@pytest.mark.parametrize('name', sorted(PENDING_FILES))
-def test_a_pending_file_does_not_exist_yet(name):
-    assert not (ROOT / name).exists(), f'{name} exists now: remove it from PENDING_FILES'
-
-
 @pytest.mark.parametrize('path', [ROOT / 'README.md', *(ROOT / 'docs' / name for name in (
     'ros.md', 'identification.md', 'experiment.md', 'safety.md'))], ids=lambda path: path.name)
 def test_a_doc_opens_with_a_command_block(path):
@@ -608,8 +577,6 @@ def test_a_relative_link_names_a_file_and_heading_that_exist(path):
         file, _, anchor = target.partition('#')
         linked = (path.parent / file).resolve() if file else path
         if not linked.exists():
-            if str(linked.relative_to(ROOT)) in PENDING_FILES:
-                continue
             problems.append(f'{target}: no file {file}')
         elif anchor and linked.suffix == '.md':
             headings = re.findall(r'^#+ (.+)$', linked.read_text(), re.M)

@@ -10,7 +10,6 @@ from types import SimpleNamespace
 
 from hvi_ros.core.isolation import transmissibility
 from hvi_ros.core.references import schroeder_phases
-from hvi_ros.nodes import isolation_controller, payload_simulator
 from hvi_ros.nodes.isolation_controller import IsolationController
 from hvi_ros.nodes.payload_simulator import PayloadSimulator
 from hvi_ros.ros.parameters import ParameterError
@@ -24,28 +23,28 @@ LEGS = ('/a', '/b')
 RESTS = (10e-6, 12e-6)
 
 
-def _capture(node, attribute):
-    values = []
-    setattr(node, attribute, SimpleNamespace(publish=lambda msg: values.append(msg.data)))
-    return values
+def _capture(node):
+    """Replace every output of the node by a list; return the lists, in output order."""
+    published = [[] for _ in (*node._extra_publishers, node._publisher)]
+    sinks = [SimpleNamespace(publish=lambda msg, values=values: values.append(msg.data))
+             for values in published]
+    node._extra_publishers, node._publisher = sinks[:-1], sinks[-1]
+    return published
 
 
-@pytest.mark.parametrize('module', [payload_simulator, isolation_controller])
-def test_every_parameter_is_described_with_a_unit_and_real_time_only(module):
-    for spec in module.PARAMETERS:
+@pytest.mark.parametrize('node_class', [PayloadSimulator, IsolationController])
+def test_every_parameter_is_described_with_a_unit_and_real_time_only(node_class):
+    for spec in node_class.all_params():
         assert '[' in spec.description and ']' in spec.description, spec.name
         assert spec.check(spec.default) == spec.default
-    (time_mode,) = [spec for spec in module.PARAMETERS if spec.name == 'time_mode']
+    (time_mode,) = [spec for spec in node_class.all_params() if spec.name == 'time_mode']
     assert time_mode.choices == ('realtime',) and time_mode.read_only
 
 
 def _controller(make_node, **overrides):
     node = make_node(IsolationController, legs=list(LEGS), leg_rest_setpoints_m=list(RESTS),
                      sample_rate_hz=100.0, diagnostics_period_s=0.0, **overrides)
-    published = [[] for _ in LEGS]
-    node._publishers_of_legs = [SimpleNamespace(publish=lambda msg, values=values: values.append(
-        msg.data)) for values in published]
-    return node, published
+    return node, _capture(node)
 
 
 def test_the_controller_holds_the_legs_at_rest_without_a_floor(make_node):
@@ -59,7 +58,7 @@ def test_the_controller_holds_the_legs_at_rest_without_a_floor(make_node):
 def test_active_the_controller_cancels_the_floor_on_every_leg(make_node):
     node, published = _controller(make_node)
     for floor in (1e-6, 2e-6, -0.5e-6):
-        node._on_floor(Float64(data=floor))
+        node._on_message(0, Float64(data=floor))
         node._on_sample(0, 0)
         # No latency to predict across: each leg is commanded its rest less the floor.
         assert [values[-1] for values in published] == pytest.approx(
@@ -68,14 +67,14 @@ def test_active_the_controller_cancels_the_floor_on_every_leg(make_node):
 
 def test_passive_the_controller_holds_the_legs_at_rest(make_node):
     node, published = _controller(make_node, mode='passive')
-    node._on_floor(Float64(data=1e-6))
+    node._on_message(0, Float64(data=1e-6))
     node._on_sample(0, 0)
     assert [values[-1] for values in published] == list(RESTS)
 
 
 def test_the_controller_limits_its_command(make_node):
     node, published = _controller(make_node, max_command_m=1e-6)
-    node._on_floor(Float64(data=3e-6))
+    node._on_message(0, Float64(data=3e-6))
     node._on_sample(0, 0)
     assert [values[-1] for values in published] == pytest.approx(
         [rest - 1e-6 for rest in RESTS], abs=1e-15)
@@ -90,11 +89,11 @@ def test_the_payload_waits_for_every_leg_then_sees_the_floor_through_its_mounts(
     node = make_node(PayloadSimulator, legs=list(LEGS), sample_rate_hz=100.0,
                      floor_amplitudes_m=[1e-6], floor_frequencies_hz=[2.0],
                      floor_noise_rms_m=0.0, payload_noise_rms_m=0.0, diagnostics_period_s=0.0)
-    floor, payload = _capture(node, '_floor_publisher'), _capture(node, '_payload_publisher')
+    floor, payload = _capture(node)
     node._on_sample(0, 0)
     assert floor == [] and 'waiting for /a/displacement' in node._health()[1]
-    for guard, rest in zip(node._leg_guards, RESTS):
-        guard.check(rest)
+    for index, rest in enumerate(RESTS):
+        node._on_message(index, Float64(data=rest))
     for index in range(1000):
         node._on_sample(index, 0)
     t = np.arange(1000) * 0.01
@@ -112,9 +111,9 @@ def test_the_mounts_move_on_through_missed_deadlines(make_node):
         node = make_node(PayloadSimulator, legs=list(LEGS), sample_rate_hz=100.0,
                          floor_noise_rms_m=0.0, payload_noise_rms_m=0.0,
                          diagnostics_period_s=0.0)
-        payload = _capture(node, '_payload_publisher')
-        for guard, rest in zip(node._leg_guards, RESTS):
-            guard.check(rest)
+        _, payload = _capture(node)
+        for index, rest in enumerate(RESTS):
+            node._on_message(index, Float64(data=rest))
         for index in range(0, 300, stride):
             node._on_sample(index, 0)
         payloads.append(payload)
