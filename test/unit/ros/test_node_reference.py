@@ -18,7 +18,8 @@ TYPES = {'double': ParameterType.PARAMETER_DOUBLE, 'integer': ParameterType.PARA
          'bool': ParameterType.PARAMETER_BOOL, 'string': ParameterType.PARAMETER_STRING,
          'double_array': ParameterType.PARAMETER_DOUBLE_ARRAY,
          'string_array': ParameterType.PARAMETER_STRING_ARRAY}
-RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE, 'best effort': ReliabilityPolicy.BEST_EFFORT}
+RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
+               'best effort': ReliabilityPolicy.BEST_EFFORT}
 DURABILITY = {'transient local': DurabilityPolicy.TRANSIENT_LOCAL,
               'volatile': DurabilityPolicy.VOLATILE}
 # Read-only switches that bring optional topics: the reference lists both ends of each.
