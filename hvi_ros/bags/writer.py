@@ -28,6 +28,7 @@ writes everything and the metadata. If the writing process is killed:
 """
 
 from pathlib import Path
+import re
 
 from hvi_ros.bags.reader import BagError, CDR_LE, FLOAT64_TYPE
 from hvi_ros.core.choices import require_choice
@@ -36,12 +37,19 @@ from rosbags.interfaces import (
     Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime,
 )
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.typesys import get_typestore, Stores
 
-__all__ = ['BAG_VERSION', 'Float64BagWriter', 'OFFERED_QOS', 'STORAGES', 'serialize_float64']
+__all__ = [
+    'BAG_VERSION', 'Float64BagWriter', 'OFFERED_QOS', 'ROS_DISTRO', 'STORAGES',
+    'serialize_float64',
+]
 
 BAG_VERSION = 9
 """rosbag2 metadata version written: the one ROS 2 Jazzy writes."""
+
+ROS_DISTRO = 'jazzy'
+"""Distribution the bags name in their metadata, as rosbag2 of Jazzy does."""
 
 _NO_DURATION = QosTime(sec=0, nsec=0)
 
@@ -81,6 +89,32 @@ def serialize_float64(values):
     return records.tobytes()
 
 
+# rosbags 0.11 names itself as the distribution; its YAML has the key on a line of its own.
+_ROSBAGS_DISTRO = re.compile(r'^(\s*ros_distro: )rosbags$', re.MULTILINE)
+
+
+def _with_distro(text):
+    return _ROSBAGS_DISTRO.sub(lambda match: match.group(1) + ROS_DISTRO, text)
+
+
+class _JazzyWriter(Writer):
+    """rosbags' writer, with Jazzy as the distribution wherever a bag names one."""
+
+    def close(self):
+        storage = self.storage
+        if storage is not None:
+            if isinstance(storage, Sqlite3Writer):
+                storage.cursor.execute('UPDATE schema SET ros_distro = ?', (ROS_DISTRO,))
+            close_storage = storage.close
+            storage.close = lambda version, metadata: close_storage(
+                version, _with_distro(metadata))
+        super().close()
+        if storage is not None:
+            temporary = self.metapath.with_suffix('.yaml.tmp')
+            temporary.write_text(_with_distro(self.metapath.read_text('utf8')), 'utf8')
+            temporary.replace(self.metapath)
+
+
 def _absolute(topic):
     return topic if topic.startswith('/') else '/' + topic
 
@@ -118,8 +152,8 @@ class Float64BagWriter:
             raise ValueError('give at least one topic')
         self.storage_format = storage
         try:
-            writer = Writer(self.path, version=BAG_VERSION,
-                            storage_plugin=STORAGES[self.storage_format])
+            writer = _JazzyWriter(self.path, version=BAG_VERSION,
+                                  storage_plugin=STORAGES[self.storage_format])
             writer.open()
         except WriterError as error:
             raise BagError(str(error)) from None

@@ -1,6 +1,8 @@
 """Tests of the rosbag2 reader and writer of Float64 topics."""
 
+from contextlib import closing
 from pathlib import Path
+import sqlite3
 import subprocess
 import sys
 import textwrap
@@ -15,7 +17,7 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag1 import Writer as Ros1Writer
-from rosbags.rosbag2 import StoragePlugin, Writer as Ros2Writer
+from rosbags.rosbag2 import Reader as Ros2Reader, StoragePlugin, Writer as Ros2Writer
 from rosbags.typesys import get_typestore, Stores
 import yaml
 
@@ -97,6 +99,33 @@ def test_metadata_is_what_jazzy_reads(tmp_path):
         (qos,) = meta['offered_qos_profiles']
         assert (qos['reliability'], qos['durability'], qos['history'], qos['depth']) == (
             'reliable', 'volatile', 'keep_last', 10)
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_bag_names_jazzy_as_its_distribution(tmp_path, storage):
+    """metadata.yaml, the metadata inside the storage and sqlite3's schema say jazzy."""
+    write_bag(tmp_path / 'bag', storage, size=10)
+    info = yaml.safe_load((tmp_path / 'bag' / 'metadata.yaml').read_text())
+    assert info['rosbag2_bagfile_information']['ros_distro'] == 'jazzy'
+    reader = Ros2Reader(tmp_path / 'bag')
+    reader.open()
+    try:
+        assert reader.ros_distro == 'jazzy'
+    finally:
+        reader.close()
+    if storage == 'sqlite3':
+        with closing(sqlite3.connect(tmp_path / 'bag' / 'bag.db3')) as db:
+            assert db.execute('SELECT ros_distro FROM schema').fetchall() == [('jazzy',)]
+            ((embedded,),) = db.execute('SELECT metadata FROM metadata').fetchall()
+        assert yaml.safe_load(embedded)['ros_distro'] == 'jazzy'
+    else:
+        # The serialized metadata of the rosbag2 metadata record (the header
+        # still names rosbags as the library that wrote the file, as it is).
+        data = (tmp_path / 'bag' / 'bag.mcap').read_bytes()
+        assert data.count(b'ros_distro: jazzy') == 1 and b'ros_distro: rosbags' not in data
+    # The rest of the bag is unchanged: it reads back.
+    np.testing.assert_array_equal(
+        read_float64_topics(tmp_path / 'bag', [TOPICS[0]])[TOPICS[0]].values, record(10)[1])
 
 
 def test_bulk_serialization_matches_rosbags():
