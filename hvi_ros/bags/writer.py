@@ -41,7 +41,7 @@ from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.typesys import get_typestore, Stores
 
 __all__ = [
-    'BAG_VERSION', 'Float64BagWriter', 'OFFERED_QOS', 'ROS_DISTRO', 'STORAGES',
+    'BAG_VERSION', 'Float64BagWriter', 'OFFERED_QOS', 'ROS_DISTRO', 'STORAGES', 'offered_qos',
     'serialize_float64',
 ]
 
@@ -58,13 +58,45 @@ OFFERED_QOS = Qos(
     durability=QosDurability.VOLATILE, deadline=_NO_DURATION, lifespan=_NO_DURATION,
     liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=_NO_DURATION,
     avoid_ros_namespace_conventions=False)
-"""QoS profile recorded as offered by each topic's publisher."""
+"""QoS profile recorded as offered on a topic unless ``set_offered_qos`` gives its own."""
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 """Storage formats by their rosbag2 names."""
 
 _RECORD = 12
+_NS_PER_S = 1_000_000_000
 _PROGRESS_EVERY = 65536
+
+
+def _duration(nanoseconds):
+    sec, nsec = divmod(int(nanoseconds), _NS_PER_S)
+    return QosTime(sec=sec, nsec=nsec)
+
+
+def offered_qos(profile):
+    """
+    Return a publisher's QoS profile as a bag records it.
+
+    Parameters
+    ----------
+    profile : rclpy.qos.QoSProfile or alike
+        Policies as rmw values (rclpy's enums), durations with ``nanoseconds``.
+
+    Returns
+    -------
+    rosbags.interfaces.Qos
+        The same profile; an infinite duration stays 9223372036 s 854775807 ns.
+
+    """
+    return Qos(
+        history=QosHistory(int(profile.history)), depth=int(profile.depth),
+        reliability=QosReliability(int(profile.reliability)),
+        durability=QosDurability(int(profile.durability)),
+        deadline=_duration(profile.deadline.nanoseconds),
+        lifespan=_duration(profile.lifespan.nanoseconds),
+        liveliness=QosLiveliness(int(profile.liveliness)),
+        liveliness_lease_duration=_duration(profile.liveliness_lease_duration.nanoseconds),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
 
 
 def serialize_float64(values):
@@ -157,11 +189,11 @@ class Float64BagWriter:
             writer.open()
         except WriterError as error:
             raise BagError(str(error)) from None
-        typestore = get_typestore(Stores.ROS2_JAZZY)
-        self._connections = {
-            topic: writer.add_connection(topic, FLOAT64_TYPE, typestore=typestore,
-                                         offered_qos_profiles=[OFFERED_QOS])
-            for topic in self.topics}
+        self._typestore = get_typestore(Stores.ROS2_JAZZY)
+        self._offered_qos = {topic: [OFFERED_QOS] for topic in self.topics}
+        # A topic's connection is added with its first message (or at close),
+        # so that its offered QoS can be set until then.
+        self._connections = {}
         self._writer = writer
 
     def __enter__(self):
@@ -178,14 +210,44 @@ class Float64BagWriter:
         except Exception:  # The block's own error is the one to report.
             pass
 
-    def _connection(self, topic):
+    def _declared(self, topic):
         if self._writer is None:
             raise BagError(f'bag {self.path} is closed')
-        try:
-            return self._connections[_absolute(topic)]
-        except KeyError:
+        name = _absolute(topic)
+        if name not in self._offered_qos:
             raise BagError(f'topic {topic!r} was not declared; the bag has '
-                           f'{", ".join(self.topics)}') from None
+                           f'{", ".join(self.topics)}')
+        return name
+
+    def _connection(self, topic):
+        name = self._declared(topic)
+        if name not in self._connections:
+            self._connections[name] = self._writer.add_connection(
+                name, FLOAT64_TYPE, typestore=self._typestore,
+                offered_qos_profiles=self._offered_qos[name])
+        return self._connections[name]
+
+    def set_offered_qos(self, topic, profiles):
+        """
+        Set the QoS profiles recorded as offered on a topic, before its first message.
+
+        Parameters
+        ----------
+        topic : str
+            A declared topic.
+        profiles : iterable of rosbags.interfaces.Qos
+            One profile per publisher; empty if none is known.
+
+        Raises
+        ------
+        BagError
+            If the topic is not declared or has messages already.
+
+        """
+        name = self._declared(topic)
+        if name in self._connections:
+            raise BagError(f'topic {name} has messages already: its offered QoS is written')
+        self._offered_qos[name] = list(profiles)
 
     def write(self, topic, t_ns, value):
         """
@@ -264,6 +326,9 @@ class Float64BagWriter:
 
     def close(self):
         """Write the remaining messages and the metadata; closing twice is harmless."""
+        if self._writer is None:
+            return
+        for topic in self.topics:
+            self._connection(topic)
         writer, self._writer = self._writer, None
-        if writer is not None:
-            writer.close()
+        writer.close()

@@ -78,7 +78,7 @@ import time
 from hvi_ros.bags import BagError, Float64BagWriter
 from hvi_ros.bags.reader import decode_float64
 from hvi_ros.bags.recording import ClockHistory, default_output, TopicBuffer, write_ready
-from hvi_ros.bags.writer import STORAGES
+from hvi_ros.bags.writer import offered_qos, STORAGES
 from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import ParameterError, ParamSpec
 from hvi_ros.ros.shutdown import STOP
@@ -244,6 +244,7 @@ class BagRecorder(ParameterNode):
             TopicBuffer(name, values['stop_after_messages'] if name == stop_topic else 0)
             for name in names]
         self._subscriptions_by_topic = {}
+        self._qos_recorded = set()
         self._lost = {}
         output = values['output'] or default_output()
         try:
@@ -326,6 +327,8 @@ class BagRecorder(ParameterNode):
             subscription = self._subscriptions_by_topic.get(stream.topic)
             if subscription is None:
                 continue
+            if self._bag is not None and stream.topic not in self._qos_recorded:
+                self._record_offered_qos(stream.topic, now=False)
             # rclpy internals (checked with rclpy 7.1.6): the C subscription
             # handle's take_message(type, raw) returns (message or CDR bytes,
             # message info dict with 'source_timestamp' and
@@ -370,7 +373,24 @@ class BagRecorder(ParameterNode):
         self.finished = True
         STOP.request(f'{self.get_name()} is done')
 
+    def _record_offered_qos(self, topic, now=True):
+        """
+        Record the QoS profiles of the topic's publishers, once the graph knows one.
+
+        The graph learns of a publisher a little after the subscription matches it;
+        with ``now`` the profiles known are recorded, even none (before a first write).
+        """
+        profiles = [offered_qos(info.qos_profile)
+                    for info in self.get_publishers_info_by_topic(topic)]
+        if profiles or now:
+            self._bag.set_offered_qos(topic, profiles)
+            self._qos_recorded.add(topic)
+            self.get_logger().info(f'{topic}: offered QoS of {len(profiles)} publisher(s)')
+
     def _write_pending(self, final):
+        for stream in self._streams:
+            if stream.topic not in self._qos_recorded and (stream.times or final):
+                self._record_offered_qos(stream.topic)
         write_ready(self._bag, self._streams, _values, self._clock, final)
 
     def close(self):

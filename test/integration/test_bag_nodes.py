@@ -23,10 +23,13 @@ import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy,
+)
 from ros_test_env import module_domain_id, scaled
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
+import yaml
 
 DOMAIN_ID = module_domain_id(__file__)
 TIMEOUT = scaled(60.0)
@@ -213,6 +216,55 @@ def test_recorder_subscribes_last_topic_once_the_others_have_publishers(tmp_path
     assert_clean_exit(recorder, 0, signal.SIGINT)
     series = read_float64_topics(bag, ['a', 'b'])
     np.testing.assert_array_equal(series['b'].values, -np.arange(COUNT) - 1.0)
+
+
+def as_rosbag2_writes_it(profile):
+    """Return an rclpy QoS profile as rosbag2 of Jazzy writes it in metadata.yaml."""
+    def duration(value):
+        sec, nsec = divmod(value.nanoseconds, 1_000_000_000)
+        return {'sec': sec, 'nsec': nsec}
+    return {'history': profile.history.name.lower(), 'depth': profile.depth,
+            'reliability': profile.reliability.name.lower(),
+            'durability': profile.durability.name.lower(),
+            'deadline': duration(profile.deadline), 'lifespan': duration(profile.lifespan),
+            'liveliness': profile.liveliness.name.lower(),
+            'liveliness_lease_duration': duration(profile.liveliness_lease_duration),
+            'avoid_ros_namespace_conventions': profile.avoid_ros_namespace_conventions}
+
+
+def test_recorder_writes_the_qos_its_publishers_offered(tmp_path, env, probe, start_process):
+    # Topics of their own: a recorder of another test that is still known to
+    # the graph cannot stand in for this one.
+    bag = tmp_path / 'bag'
+    recorder = start_process('bag_recorder', env, parameters={
+        'output': str(bag), 'topics': ['qos_a', 'qos_b'], 'qos': 'best_effort'})
+    latched = probe.publisher('qos_a')
+    sensor = probe.node.create_publisher(Float64, 'qos_b', qos_profile_sensor_data)
+    wait_matched(probe, [latched, sensor], recorder)
+    for k in range(10):
+        latched.publish(Float64(data=float(k)))
+        sensor.publish(Float64(data=float(k)))
+    assert latched.wait_for_all_acked(Duration(seconds=TIMEOUT))
+    assert probe.spin_until(lambda: recorder.stderr().count('offered QoS of 1 publisher') == 2
+                            or recorder.returncode is not None), recorder.stderr()
+    # What this process sees of its own publishers on the graph, as the recorder does.
+    seen = {topic: [as_rosbag2_writes_it(info.qos_profile)
+                    for info in probe.node.get_publishers_info_by_topic(topic)]
+            for topic in ('/qos_a', '/qos_b')}
+
+    assert_clean_exit(recorder, 0, signal.SIGINT)
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['ros_distro'] == 'jazzy'
+    offered = {entry['topic_metadata']['name']: entry['topic_metadata']['offered_qos_profiles']
+               for entry in info['topics_with_message_count']}
+    assert offered == seen
+    infinite = {'sec': 9223372036, 'nsec': 854775807}
+    ((a,), (b,)) = offered['/qos_a'], offered['/qos_b']
+    assert (a['reliability'], a['durability']) == ('reliable', 'transient_local')
+    assert (b['reliability'], b['durability']) == ('best_effort', 'volatile')
+    for profile in (a, b):
+        assert profile['deadline'] == profile['lifespan'] == infinite
+        assert profile['liveliness'] == 'automatic'
 
 
 @pytest.fixture

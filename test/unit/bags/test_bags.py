@@ -13,9 +13,13 @@ from hvi_ros.bags import (
 )
 from hvi_ros.bags.mcap_chunks import mcap_storages
 from hvi_ros.bags.reader import decode_float64
+from hvi_ros.bags.writer import OFFERED_QOS
 import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
+from rosbags.interfaces import (
+    Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime,
+)
 from rosbags.rosbag1 import Writer as Ros1Writer
 from rosbags.rosbag2 import Reader as Ros2Reader, StoragePlugin, Writer as Ros2Writer
 from rosbags.typesys import get_typestore, Stores
@@ -126,6 +130,57 @@ def test_bag_names_jazzy_as_its_distribution(tmp_path, storage):
     # The rest of the bag is unchanged: it reads back.
     np.testing.assert_array_equal(
         read_float64_topics(tmp_path / 'bag', [TOPICS[0]])[TOPICS[0]].values, record(10)[1])
+
+
+INFINITE = {'sec': 9223372036, 'nsec': 854775807}
+"""An infinite QoS duration as rosbag2 writes it (RMW_DURATION_INFINITE)."""
+
+
+def jazzy_qos(reliability, durability, history='unknown', depth=0):
+    """Return an offered QoS profile as rosbag2 of Jazzy writes it in metadata.yaml."""
+    return {'history': history, 'depth': depth, 'reliability': reliability,
+            'durability': durability, 'deadline': INFINITE, 'lifespan': INFINITE,
+            'liveliness': 'automatic', 'liveliness_lease_duration': INFINITE,
+            'avoid_ros_namespace_conventions': False}
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_offered_qos_is_recorded_per_topic(tmp_path, storage):
+    """The profiles set for a topic reach metadata.yaml and the storage's own topic records."""
+    infinite = QosTime(**INFINITE)
+
+    def profile(reliability, durability):
+        return Qos(QosHistory.UNKNOWN, 0, reliability, durability, infinite, infinite,
+                   QosLiveliness.AUTOMATIC, infinite, False)
+
+    latched = profile(QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL)
+    sensor = profile(QosReliability.BEST_EFFORT, QosDurability.VOLATILE)
+    with Float64BagWriter(tmp_path / 'bag', ['a', 'b', 'c'], storage=storage) as writer:
+        writer.set_offered_qos('a', [latched])
+        writer.set_offered_qos('/b', [sensor, latched])
+        writer.write_many('b', [1, 2], [1.0, 2.0])
+        writer.write('a', 3, 3.0)
+        with pytest.raises(BagError, match='has messages already'):
+            writer.set_offered_qos('a', [sensor])
+    info = yaml.safe_load((tmp_path / 'bag' / 'metadata.yaml').read_text())
+    topics = {entry['topic_metadata']['name']: entry for entry in
+              info['rosbag2_bagfile_information']['topics_with_message_count']}
+    qos = {name: entry['topic_metadata']['offered_qos_profiles']
+           for name, entry in topics.items()}
+    assert qos['/a'] == [jazzy_qos('reliable', 'transient_local')]
+    assert qos['/b'] == [jazzy_qos('best_effort', 'volatile'),
+                         jazzy_qos('reliable', 'transient_local')]
+    # A topic left alone keeps the writer's own profile, and is in the bag without messages.
+    assert qos['/c'] == [{**jazzy_qos('reliable', 'volatile', 'keep_last', 10),
+                          'deadline': {'sec': 0, 'nsec': 0}, 'lifespan': {'sec': 0, 'nsec': 0},
+                          'liveliness_lease_duration': {'sec': 0, 'nsec': 0}}]
+    assert topics['/c']['message_count'] == 0
+    # The storage file alone (mcap channels, sqlite3 topics table) says the same.
+    storage_file = tmp_path / 'bag' / f'bag.{"mcap" if storage == "mcap" else "db3"}'
+    with AnyReader([storage_file], default_typestore=JAZZY) as reader:
+        stored = {connection.topic: connection.ext.offered_qos_profiles
+                  for connection in reader.connections}
+    assert stored == {'/a': [latched], '/b': [sensor, latched], '/c': [OFFERED_QOS]}
 
 
 def test_bulk_serialization_matches_rosbags():
