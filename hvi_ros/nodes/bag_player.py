@@ -28,8 +28,8 @@ Timing. A playback thread sleeps until the next message (or clock tick) is
 due and then publishes everything due, so a late wake-up is caught up
 in order rather than dropped. ``rate`` and ``loop`` may change while
 playing; ``loop`` replays from the start (the bag time jumps back). With
-``wait_for_subscribers`` > 0 playback starts once every played topic (and
-``/clock`` if published) has that many matched subscriptions, and
+``wait_for_subscribers`` > 0 playback starts once the played topics have
+that many matched subscriptions in all (``/clock`` is not counted), and
 ``start_delay_s`` later. Discovery is asymmetric: a subscription the player
 counts may not have matched the player yet, and a message published in
 between can be lost, so a delay of a fraction of a second makes sure.
@@ -73,8 +73,9 @@ PARAMETERS = (
     ParamSpec('publish_clock', False, 'Publish the bag time on /clock [-]', read_only=True),
     ParamSpec('clock_rate_hz', 0.0, 'Rate of /clock in wall time; 0 = one clock per new '
               'message time stamp, just before the message [Hz]', low=0.0, read_only=True),
-    ParamSpec('wait_for_subscribers', 0, 'Start once every played topic has this many '
-              'matched subscriptions; 0 = start at once [-]', low=0, read_only=True),
+    ParamSpec('wait_for_subscribers', 0, 'Start once the played topics have this many '
+              'matched subscriptions in all (/clock not counted), e.g. 1 = once anything '
+              'listens; 0 = start at once [-]', low=0, read_only=True),
     ParamSpec('start_delay_s', 0.0, 'Wait this long before the first message, after the '
               'subscribers if waited for, as ros2 bag play --delay [s]', low=0.0,
               read_only=True),
@@ -253,12 +254,12 @@ class BagPlayer(ParameterNode):
 
     def _wait_for_subscribers(self):
         count = self._node_parameters.values['wait_for_subscribers']
-        publishers = self._all_publishers()
+        publishers = self._topic_publishers
         if count:
-            self.get_logger().info(f'waiting for {count} subscriber(s) on ' + ', '.join(
+            self.get_logger().info(f'waiting for {count} subscription(s) in all on ' + ', '.join(
                 publisher.topic_name for publisher in publishers))
-        while count and any(publisher.get_subscription_count() < count
-                            for publisher in publishers):
+        while count and sum(publisher.get_subscription_count()
+                            for publisher in publishers) < count:
             if self._stop.wait(_WAIT_POLL_S):
                 return False
         return not self._stop.wait(self._node_parameters.values['start_delay_s'])

@@ -285,7 +285,7 @@ def test_player_plays_every_message_in_order_with_its_clock(bag, env, probe, sta
     clock = probe.listen('/clock', Clock)
     player = start_process('bag_player', env, parameters={
         'bag_path': str(bag['path']), 'rate': 1.0, 'publish_clock': True,
-        **AFTER_DISCOVERY}, executor=executor)
+        **AFTER_DISCOVERY, 'wait_for_subscribers': 2}, executor=executor)
     assert probe.spin_until(lambda: player.returncode is not None), player.stderr()
     probe.spin_until(lambda: len(a) == len(b) == COUNT, 5.0)
     assert player.returncode == 0, player.stderr()
@@ -294,6 +294,18 @@ def test_player_plays_every_message_in_order_with_its_clock(bag, env, probe, sta
     np.testing.assert_array_equal(b, -np.arange(COUNT) - 1.0)
     # One clock per message time stamp, in time order.
     np.testing.assert_array_equal(clock, np.sort(np.concatenate([bag['a'], bag['b']])))
+
+
+def test_player_waits_for_subscriptions_over_its_topics_in_all(bag, env, probe, start_process):
+    # One of the two topics echoed and /clock published: one subscription is enough.
+    a = probe.listen('a')
+    player = start_process('bag_player', env, parameters={
+        'bag_path': str(bag['path']), 'rate': 4.0, 'publish_clock': True,
+        **AFTER_DISCOVERY})
+    assert probe.spin_until(lambda: player.returncode is not None), player.stderr()
+    probe.spin_until(lambda: len(a) == COUNT, 5.0)
+    assert player.returncode == 0, player.stderr()
+    np.testing.assert_array_equal(a, np.arange(COUNT))
 
 
 def test_player_rate_scales_bag_time_per_clock_tick(bag, env, probe, start_process):
