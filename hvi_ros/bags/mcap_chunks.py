@@ -1,20 +1,9 @@
 """
 Message records of rosbag2 MCAP storage, read a chunk at a time with numpy.
 
-rosbags hands out every message as a Python tuple, about 2 us each, most of
-the time of reading a bag of Float64 topics. An MCAP chunk is a run of
-records (opcode, length, content); the message records of one Float64 topic
-all have one size, so a run of equal-size message records is a 2-D array of
-bytes: channel, log time and payload are its columns. This module
-decompresses each chunk with rosbags' own ``decompress`` (which checks the
-chunk's CRC) and cuts it into such runs; any other record is stepped over by
-its length.
-
-It reaches into the rosbags 0.11 MCAP reader (its chunk index and open
-file), as :class:`hvi_ros.bags.writer.Float64BagWriter` does to flush:
-:func:`mcap_storages` returns None for any bag it does not know the inside
-of (sqlite3, ROS 1, messages compressed one by one), and the reader then
-iterates with rosbags.
+A run of equal-size message records of a chunk is a 2-D array of bytes (channel,
+log time and payload are its columns), so no Python object is built per
+message. It reaches into the rosbags 0.11 MCAP reader, as the writer does to flush.
 """
 
 import numpy as np
@@ -43,8 +32,7 @@ def mcap_storages(reader):
     Returns
     -------
     list of rosbags.rosbag2.storage_mcap.McapReader or None
-        One per storage file, with a chunk index; None if any storage is
-        something else.
+        One per storage file; None if any is something else (rosbags then reads).
 
     """
     if not reader.is2:
@@ -113,7 +101,7 @@ def _chunk_bytes(storage, chunk):
 
 def chunk_messages(storages, topics):
     """
-    Yield the messages of some topics, a run of a chunk at a time.
+    Yield ``(topic, stamps, payloads)`` of some topics, a run of a chunk at a time.
 
     Parameters
     ----------
@@ -124,13 +112,8 @@ def chunk_messages(storages, topics):
 
     Yields
     ------
-    topic : str
-        The topic of the run.
-    stamps : numpy.ndarray
-        Log times [ns], int64.
-    payloads : numpy.ndarray
-        The serialized messages as rows of bytes, uint8, shape
-        ``(count, size)``.
+    tuple
+        Topic, log times (int64 [ns]) and payloads (uint8 rows, one per message).
 
     Raises
     ------

@@ -1,24 +1,9 @@
 """
 Read ``std_msgs/msg/Float64`` topics from ROS bags into numpy arrays.
 
-Accepts a rosbag2 directory (mcap or sqlite3 storage, with its
-``metadata.yaml``), a bare ``.mcap`` or ``.db3`` storage file, a rosbag2
-directory whose writer was killed before it wrote ``metadata.yaml`` (its one
-storage file is read directly) and a ROS 1 ``.bag``; all through
-``rosbags.highlevel.AnyReader``.
-
-Messages are not deserialized one by one: a Float64 CDR payload is a
-4-byte encapsulation header (``00 01`` little-endian, ``00 00`` big-endian,
-then two option bytes) and one 8-byte double, and a ROS 1 payload is the
-bare little-endian double, so the raw payloads of a topic are decoded in
-bulk with numpy as they are read: from MCAP storage a chunk of the file at a
-time (:mod:`hvi_ros.bags.mcap_chunks`, without a Python object per
-message), from other storage 4096 messages at a time as rosbags yields
-them. What stays is 16 bytes per message (stamp and value). Anything else
-falls back to the rosbags deserializer for those messages.
-
-Time stamps are the bag's receive (log) times in nanoseconds; Float64 has no
-header stamp.
+rosbag2 (mcap, sqlite3, also without ``metadata.yaml``), bare storage files and ROS 1
+bags; payloads are decoded in bulk with numpy, not one message at a time.
+Time stamps are the bag's receive times [ns].
 """
 
 from dataclasses import dataclass
@@ -60,9 +45,7 @@ class BagError(ValueError):
 @dataclass(frozen=True)
 class TopicSeries:
     """
-    The messages of one Float64 topic.
-
-    Iterates as ``(t_ns, values)``, so ``t, v = series`` works.
+    The messages of one Float64 topic; iterates as ``(t_ns, values)``.
 
     Parameters
     ----------
@@ -71,7 +54,7 @@ class TopicSeries:
     t_ns : numpy.ndarray
         Receive time stamps, int64 [ns].
     values : numpy.ndarray
-        Message values, float64; NaN and inf are kept.
+        Message values, float64, NaN and inf kept.
 
     """
 
@@ -101,15 +84,14 @@ def decode_float64(payloads, ros1=False):
     Parameters
     ----------
     payloads : sequence of bytes
-        Raw message payloads as stored in the bag.
+        Raw message payloads.
     ros1 : bool, optional
         As for :func:`decode_rows`.
 
     Returns
     -------
     values, fallback : numpy.ndarray
-        As for :func:`decode_rows`, by payload; a payload of another
-        length than the layout's is a fallback too.
+        As for :func:`decode_rows`; a payload of another length falls back too.
 
     """
     count = len(payloads)
@@ -134,18 +116,16 @@ def decode_rows(rows, ros1=False):
     Parameters
     ----------
     rows : numpy.ndarray
-        One serialized message per row, uint8, shape ``(count, size)``.
+        One message per row, uint8, shape ``(count, size)``.
     ros1 : bool, optional
         True for ROS 1 serialization (a bare little-endian double).
 
     Returns
     -------
     values : numpy.ndarray
-        Decoded values, float64; NaN where ``fallback`` is True.
+        Decoded values, float64; NaN where ``fallback``.
     fallback : numpy.ndarray
-        Boolean mask of the rows that are not in the expected layout (a
-        size or an encapsulation other than plain CDR) and must be
-        deserialized the slow way.
+        Mask of the rows in another layout, to deserialize the slow way.
 
     """
     count = rows.shape[0]
@@ -167,9 +147,8 @@ def resolve_topic(requested, available):
     """
     Return the bag topic a requested name refers to.
 
-    An absolute name (``/drive_voltage``) must match exactly. A relative
-    name (``drive_voltage``) matches ``/drive_voltage``, or else the one
-    topic that ends with it under a namespace (``/ns/drive_voltage``).
+    An absolute name matches exactly; a relative one ``/name``, else the one topic
+    ending in ``/name``.
 
     Parameters
     ----------
@@ -249,7 +228,7 @@ def _open(path):
 
 def bag_topics(path):
     """
-    Return the topics of a bag and their message types.
+    Return the topics of a bag, name to message type.
 
     Parameters
     ----------
@@ -277,11 +256,7 @@ def bag_topics(path):
 
 def read_float64_topics(path, topics, progress=None, roles=None):
     """
-    Read Float64 topics of a bag.
-
-    The messages are decoded in chunks as they are read, into arrays sized
-    by the bag's message counts, so the memory held is that of the result:
-    16 bytes per message (its int64 stamp and float64 value).
+    Read Float64 topics of a bag, holding 16 bytes per message.
 
     Parameters
     ----------
@@ -290,11 +265,9 @@ def read_float64_topics(path, topics, progress=None, roles=None):
     topics : iterable of str
         Topic names, absolute or relative (see ``resolve_topic``).
     progress : callable, optional
-        Called as ``progress(done, total)`` with message counts while
-        reading, and once at the end.
+        Called as ``progress(done, total)`` with message counts.
     roles : sequence of str, optional
-        What each topic is (e.g. ``'voltage'``), for the messages. When
-        given, the topics must be different ones.
+        What each topic is (e.g. ``'voltage'``), for the messages; then they must differ.
 
     Returns
     -------
@@ -304,10 +277,8 @@ def read_float64_topics(path, topics, progress=None, roles=None):
     Raises
     ------
     BagError
-        If the path is missing or not a bag, the bag is corrupt, truncated
-        or empty, a topic is missing (every missing one is named) or
-        ambiguous, has no messages, or is not ``std_msgs/msg/Float64``, or
-        two topics of different roles are the same topic.
+        If the bag is missing, unreadable or empty, or a topic is missing,
+        ambiguous, empty, not Float64, or the same as one of another role.
 
     """
     path = Path(path)
@@ -352,13 +323,7 @@ def _resolve_all(requested, roles, available):
 
 
 class _TopicChunks:
-    """
-    Stamps and values of one topic, decoded into arrays a chunk at a time.
-
-    The arrays are sized for the message count the bag's index gives, so
-    they are filled in place (grown if the index was short); the raw
-    payloads of the generic path are held for one chunk of 4096 messages.
-    """
+    """Stamps and values of one topic, decoded into arrays a chunk at a time."""
 
     def __init__(self, topic, reader, expected):
         self.topic = topic

@@ -1,20 +1,8 @@
 """
-The ROS-free bookkeeping of a recorder: pending messages, clock stamps, names.
+The recorder's ROS-free bookkeeping: pending messages, clock stamps, bag names.
 
-The ``bag_recorder`` node takes raw messages from its subscriptions and
-hands them here; this module decides what is written when, and with which
-stamp:
-
-* :class:`TopicBuffer` holds one topic's messages until they are written,
-  and counts them against an optional limit;
-* :class:`ClockHistory` holds the ``/clock`` messages of a simulated-time
-  graph by their publication time, and stamps a message with the latest
-  clock published before it (0 before the first clock);
-* :func:`write_ready` writes what can be stamped now;
-* :func:`default_output` names a bag as ``ros2 bag record`` does.
-
-Times are integers in nanoseconds: publication times on the host clock,
-clock values in simulated time.
+Times are integer nanoseconds: publication times on the host clock, clock
+values in simulated time.
 """
 
 import bisect
@@ -30,18 +18,17 @@ CLOCK_MARGIN_NS = 2_000_000_000
 
 def default_output(now=None):
     """
-    Return the default bag name, after the time of day.
+    Return the default bag name, after the local time of day, as ``ros2 bag record`` does.
 
     Parameters
     ----------
     now : float, optional
-        Seconds since the epoch; defaults to the current time.
+        Seconds since the epoch; defaults to now.
 
     Returns
     -------
     str
-        ``hvi_bag_YYYY_MM_DD-HH_MM_SS`` (local time), as ``ros2 bag record``
-        names its bags.
+        ``hvi_bag_YYYY_MM_DD-HH_MM_SS``.
 
     """
     return time.strftime('hvi_bag_%Y_%m_%d-%H_%M_%S', time.localtime(now))
@@ -57,15 +44,6 @@ class TopicBuffer:
         Resolved topic name.
     limit : int
         Messages to record at most; 0 = no limit.
-
-    Attributes
-    ----------
-    received : int
-        Messages added so far.
-    written : int
-        Messages written so far (counted by :func:`write_ready`).
-    times : list of int
-        Times of the pending messages [ns].
 
     """
 
@@ -83,38 +61,13 @@ class TopicBuffer:
         return self.limit > 0 and self.received >= self.limit
 
     def add(self, payload, time_ns):
-        """
-        Add one message.
-
-        Parameters
-        ----------
-        payload : bytes
-            The serialized message.
-        time_ns : int
-            Its time [ns].
-
-        """
+        """Add one message: its serialized bytes and its time [ns]."""
         self.payloads.append(payload)
         self.times.append(time_ns)
         self.received += 1
 
     def take(self, limit_ns=None):
-        """
-        Remove and return the pending messages with times at or before a limit.
-
-        Parameters
-        ----------
-        limit_ns : int, optional
-            Latest time to take [ns]; None takes every pending message.
-
-        Returns
-        -------
-        times : numpy.ndarray
-            Their times [ns], int64, in arrival order.
-        payloads : list of bytes
-            The messages.
-
-        """
+        """Remove and return ``(times, payloads)`` at or before ``limit_ns``; None takes all."""
         times = np.asarray(self.times, dtype=np.int64)
         if limit_ns is None or times.size == 0 or times.max() <= limit_ns:
             payloads = self.payloads
@@ -135,17 +88,7 @@ class ClockHistory:
         self._values = []
 
     def add(self, published_ns, clock_ns):
-        """
-        Add one clock message.
-
-        Parameters
-        ----------
-        published_ns : int
-            When it was published, on the host clock [ns].
-        clock_ns : int
-            The simulated time it carries [ns].
-
-        """
+        """Add one clock message: its publication time on the host clock and its value [ns]."""
         self._published.append(published_ns)
         self._values.append(clock_ns)
 
@@ -155,21 +98,7 @@ class ClockHistory:
         return self._published[-1] if self._published else None
 
     def stamps(self, times):
-        """
-        Return the simulated time shown when each message was published.
-
-        Parameters
-        ----------
-        times : array_like of int
-            Publication times of messages [ns].
-
-        Returns
-        -------
-        numpy.ndarray
-            For each message the value of the latest clock published at or
-            before it, 0 before the first clock [ns], int64.
-
-        """
+        """Return per message the latest clock published at or before it, else 0 [ns]."""
         times = np.asarray(times, dtype=np.int64)
         values = np.asarray(self._values, dtype=np.int64)
         if values.size == 0:
@@ -179,16 +108,7 @@ class ClockHistory:
         return np.where(index >= 0, values[np.maximum(index, 0)], 0)
 
     def trim(self, oldest_waiting_ns):
-        """
-        Forget the clocks that no pending message can need.
-
-        Parameters
-        ----------
-        oldest_waiting_ns : int or None
-            Publication time of the oldest message not yet stamped [ns];
-            None if there is none.
-
-        """
+        """Forget the clocks that no message published at or after ``oldest_waiting_ns`` needs."""
         if len(self._published) < 2:
             return
         latest = self._published[-1]
@@ -211,13 +131,11 @@ def write_ready(bag, buffers, decode, clock=None, final=False):
     buffers : sequence of TopicBuffer
         The recorded topics.
     decode : callable
-        ``decode(payloads) -> numpy.ndarray`` of the Float64 values.
+        ``decode(payloads) -> numpy.ndarray`` of the values.
     clock : ClockHistory, optional
-        In simulated time, the clock that stamps the messages; None writes
-        the messages' own times.
+        Stamps the messages in simulated time; None keeps their own times.
     final : bool, optional
-        Write everything (at close); otherwise a message published after the
-        last clock received waits, since its clock may still be on its way.
+        Write everything; otherwise messages after the last clock wait for theirs.
 
     """
     limit = None

@@ -1,30 +1,7 @@
 """
-Write ``std_msgs/msg/Float64`` topics to a rosbag2 bag.
+Write ``std_msgs/msg/Float64`` topics to a rosbag2 bag that ROS 2 Jazzy's ``ros2 bag`` reads.
 
-The bag is written by ``rosbags.rosbag2.Writer`` in the form that
-``ros2 bag info`` and ``ros2 bag play`` of ROS 2 Jazzy read: metadata
-version 9 (Jazzy's, with the QoS profiles as a YAML list of named policies),
-``cdr`` serialization, the message definition and its RIHS01 type
-description hash, and offered QoS profiles that ``ros2 bag play`` uses to
-publish (reliable, volatile, keep last 10, which also serves best-effort
-subscribers).
-
-Messages are serialized in bulk with numpy, byte for byte as the rosbags
-serializer and rclpy write them: the little-endian CDR header
-``00 01 00 00`` and the double.
-
-Durability. ``close`` (or leaving the ``with`` block, also on an error)
-writes everything and the metadata. If the writing process is killed:
-
-* sqlite3: everything up to the last ``flush`` (a committed transaction)
-  survives. ``metadata.yaml`` is missing; ``read_float64_topics`` reads the
-  directory's ``.db3`` file directly, and ``ros2 bag reindex DIR``
-  regenerates the metadata for ``ros2 bag``.
-* mcap: the file lacks its summary and footer, which rosbags (and so
-  ``read_float64_topics``) requires, so it cannot be read as is. The chunks
-  written up to the last ``flush`` are complete on disk; ``mcap recover
-  IN.mcap -o OUT.mcap`` (the MCAP command line tool) rewrites them into a
-  valid file, and ``ros2 bag reindex DIR`` then regenerates the metadata.
+Messages are serialized in bulk with numpy, byte for byte as rclpy does.
 """
 
 from pathlib import Path
@@ -155,15 +132,12 @@ class Float64BagWriter:
     """
     Writer of Float64 topics to a new rosbag2 bag; also a context manager.
 
-    The bag is created by the constructor and completed by ``close`` (or at
-    the end of a ``with`` block).
-
     Parameters
     ----------
     path : str or os.PathLike
         Bag directory to create; must not exist.
     topics : iterable of str
-        Topic names; relative names are made absolute (``/name``).
+        Topic names; relative names are made absolute.
     storage : {'mcap', 'sqlite3'}, optional
         Storage format.
 
@@ -250,19 +224,7 @@ class Float64BagWriter:
         self._offered_qos[name] = list(profiles)
 
     def write(self, topic, t_ns, value):
-        """
-        Write one message.
-
-        Parameters
-        ----------
-        topic : str
-            A declared topic.
-        t_ns : int
-            Receive time stamp [ns], >= 0.
-        value : float
-            Message value.
-
-        """
+        """Write one message: ``topic``, receive time ``t_ns`` [ns] and ``value``."""
         self.write_many(topic, [t_ns], [value])
 
     def write_many(self, topic, t_ns, values, progress=None):
@@ -274,17 +236,16 @@ class Float64BagWriter:
         topic : str
             A declared topic.
         t_ns : array_like
-            Receive time stamps [ns], integers >= 0.
+            Receive time stamps, integers >= 0 [ns].
         values : array_like
-            Message values, as many as stamps.
+            Message values, one per stamp.
         progress : callable, optional
-            Called as ``progress(done, total)`` while writing.
+            Called as ``progress(done, total)``.
 
         Raises
         ------
         ValueError
-            If the arrays disagree in length or a stamp is negative or not
-            an integer.
+            If the lengths disagree or a stamp is negative or not an integer.
 
         """
         connection = self._connection(topic)
@@ -309,10 +270,7 @@ class Float64BagWriter:
         """
         Make everything written so far survive a killed process.
 
-        sqlite3: commits the open transaction. mcap: closes the pending chunk
-        and flushes the file. Both reach into the rosbags 0.11 storage
-        writers, whose own API only commits on close.
-
+        Reaches into the rosbags 0.11 storage writers, which only commit on close.
         """
         storage = self._writer.storage if self._writer is not None else None
         if storage is None:
