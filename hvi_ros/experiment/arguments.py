@@ -7,35 +7,14 @@ __all__ = ['add_domain_argument', 'progress']
 
 
 def add_domain_argument(parser):
-    """
-    Add ``--domain-id``, the ROS domain of the graph a command runs.
-
-    Parameters
-    ----------
-    parser : argparse.ArgumentParser
-        The command's parser.
-
-    """
+    """Add ``--domain-id``, the ROS domain of the command's graph, to ``parser``."""
     parser.add_argument('--domain-id', type=int,
                         default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0),
                         help='ROS domain of the graph (default: $ROS_DOMAIN_ID or 0)')
 
 
 def progress(quiet):
-    """
-    Return the function that prints a command's progress lines.
-
-    Parameters
-    ----------
-    quiet : bool
-        True to print nothing.
-
-    Returns
-    -------
-    callable
-        ``say(line)``: prints ``line`` to stderr, flushed, unless quiet.
-
-    """
+    """Return ``say(line)``, which prints a progress line to stderr unless ``quiet``."""
     def say(line):
         if not quiet:
             print(line, file=sys.stderr, flush=True)

@@ -1,20 +1,8 @@
 """
 Calibration of the simulated plant to the first row of the paper's Table 1.
 
-The paper's printed Bouc-Wen parameters do not give a stack-like loop nor
-Table 1's numbers (see :mod:`hvi_ros.core.presets`). The simulated plant is
-therefore calibrated: with ``n`` and the ratio ``gamma / beta`` kept at the
-paper's values, ``k_v``, ``A`` and ``beta`` are solved for so that the
-paper's test drive without control, run through the whole plant (amplifier,
-mode, creep) and the sensor-free loop, gives
-
-* the maximum error ``max |y_a - k_v v|`` of Table 1 (2.813 um), output and
-  linear drive of the same instant, as eq. (22) compares them,
-* the non-linearity of Table 1 (11.2 %), that is the maximum displacement
-  ``2.813 / 0.112 = 25.1 um``, and
-* a loop that is flat right after a reversal, as stacks are: there
-  ``dy/dv`` is a set fraction (0.3) of ``k_v``, so the loop is monotone with
-  margin.
+The paper's printed Bouc-Wen parameters give neither a stack-like loop nor
+Table 1's numbers, so ``k_v``, ``A`` and ``beta`` are solved for instead.
 """
 
 from hvi_ros.core.bouc_wen import BoucWenParams, hysteresis_slope, simulate_hysteresis
@@ -31,23 +19,10 @@ __all__ = ['calibrate_hysteresis', 'open_loop_table_row']
 
 def open_loop_table_row(plant_params, cycles=PAPER_TEST['cycles']):
     """
-    Run the paper's test without control and return its Table 1 row.
+    Run the paper's test without control on ``plant_params`` and return its Table 1 row.
 
-    Parameters
-    ----------
-    plant_params : PlantParams
-        The plant; the open-loop drive uses its true ``k_v``.
-    cycles : int, optional
-        Cycles of the 60 Hz drive; the first half is left out as settling.
-
-    Returns
-    -------
-    dict
-        ``max_error_m``, ``nonlinearity_pct``, ``rms_error_m`` of the true
-        output at the same instant, and ``reversal_slope_fraction``: the
-        quasi-static ``dy/dv`` right after the upper reversal relative to
-        ``k_v``.
-
+    A dict of ``max_error_m``, ``nonlinearity_pct``, ``rms_error_m`` and
+    ``reversal_slope_fraction``; the first half of the ``cycles`` settles.
     """
     truth = plant_params.hysteresis
     dt = plant_params.dt
@@ -74,12 +49,11 @@ def calibrate_hysteresis(plant_template=CALIBRATED_PLANT, n=1.51, gamma_ratio=0.
     Parameters
     ----------
     plant_template : PlantParams, optional
-        Plant whose amplifier, mode and creep are kept; its hysteresis is
-        replaced.
+        Plant whose amplifier, mode and creep are kept.
     n : float, optional
-        Bouc-Wen exponent, kept fixed (the paper's 1.51).
+        Bouc-Wen exponent, fixed.
     gamma_ratio : float, optional
-        ``gamma / beta``, kept fixed (the paper's ratio).
+        ``gamma / beta``, fixed.
     reversal_slope_fraction : float, optional
         ``dy/dv`` just after a reversal relative to ``k_v``.
     initial : BoucWenParams, optional

@@ -1,23 +1,8 @@
 """
 The paper's experiment, end to end: identify, compensate, compare (Table 1).
 
-``hvi-experiment`` (``make demo``) runs:
-
-1. an identification run: the uncompensated stack driven by a 10 Hz sine
-   over most of the amplifier range, measured by the noisy sensor;
-2. identification of the Bouc-Wen parameters from that record (the paper's
-   analytical method, refined by a nonlinear fit of the whole output);
-3. the paper's 60 Hz test with the identified model, for every run of
-   :data:`hvi_ros.experiment.design.EXPERIMENT_ROWS`;
-4. ``table1.json``, ``table1.md`` and figures into the output folder.
-
-With ``--offline`` the runs use the offline loop
-(:mod:`hvi_ros.experiment.offline`); by default they run through the ROS
-graph (:mod:`hvi_ros.experiment.graph`) in lockstep, the loop's five nodes in
-one process (``--processes``: one process each), recorded to rosbag2 bags.
-``--realtime`` then runs the paper's test once more with every node in
-real time (:mod:`hvi_ros.experiment.realtime`) and prints its table beside
-the lockstep one.
+``hvi-experiment`` runs through the ROS graph in lockstep by default, with the
+offline loop with ``--offline``, and once more in real time with ``--realtime``.
 """
 
 import argparse
@@ -33,20 +18,7 @@ __all__ = ['main']
 
 
 def main(argv=None):
-    """
-    Run the experiment from the command line.
-
-    Parameters
-    ----------
-    argv : list of str, optional
-        Arguments; defaults to ``sys.argv[1:]``.
-
-    Returns
-    -------
-    int
-        Exit status.
-
-    """
+    """Run ``hvi-experiment`` on ``argv`` (default ``sys.argv[1:]``); return the exit status."""
     parser = argparse.ArgumentParser(prog='hvi-experiment', description=__doc__.split('\n')[1])
     parser.add_argument('--output', default='results', help='output folder (default results)')
     parser.add_argument('--offline', action='store_true',

@@ -1,11 +1,7 @@
 """
 The experiment's design: its runs, their drives and the paper's Table 1.
 
-Everything that says *what* the experiment does, in one place: the
-identification run, the step run that measures the loop's delay, the runs
-of the paper's 60 Hz test (which feedforward, which control mode, whether
-the compensator removes the loop's delay) and their names, and the paper's
-published numbers that the report prints beside the results.
+Everything that says *what* the experiment does is here, in one place.
 """
 
 from hvi_ros.core.references import steps
@@ -16,9 +12,7 @@ __all__ = ['DELAY_REMOVAL', 'DELAY_RUN', 'EXPERIMENT_ROWS', 'IDENTIFICATION_DRIV
            'delay_run_samples', 'delay_run_setpoint', 'identification_setpoint']
 
 REALTIME_RATE_HZ = 500.0
-"""Sample rate of every node in the real-time runs [Hz]: near the highest that the five
-nodes in one process held on a 2-core machine (at 1 kHz they reached about 590 Hz;
-``bench/demo_time.py`` prints what a run achieved)."""
+"""Sample rate of every node in the real-time runs [Hz], near what two cores hold."""
 
 DELAY_REMOVAL = {
     'none': 'none',
@@ -40,14 +34,7 @@ EXPERIMENT_ROWS = {
     'hybrid_predicted': ('inverse', 'hybrid', 'prediction'),
     'hybrid_previewed': ('inverse', 'hybrid', 'preview'),
 }
-"""
-The experiment's runs: name -> (feedforward method, control mode, delay removal).
-
-Delay removal is a key of ``DELAY_REMOVAL``: with ``prediction`` the
-compensator predicts the setpoint at the identified loop delay (no upstream
-help, as behind an isolation controller); with ``preview`` the reference
-generator gives it that setpoint.
-"""
+"""The experiment's runs: name -> (feedforward method, control mode, delay removal)."""
 
 ROW_LABELS = {
     'open_loop': 'without control',
@@ -88,74 +75,21 @@ DELAY_RUN = {'nominal_k_v': NOMINAL_K_V,
              'levels_v': (20.0, 60.0, 35.0, 90.0, 50.0, 110.0, 70.0, 30.0, 80.0, 40.0, 100.0,
                           20.0),
              'hold_s': 0.01}
-"""
-Delay run: open-loop voltage steps, each held 10 ms, up and down the range.
-
-The holds let the plant's mode ring out, and
-:func:`hvi_ros.core.loop_delay.identify_loop_delay` takes the delay from the
-drive to the measured output from the record: the prediction horizon of the
-runs with prediction.
-"""
+"""Delay run: open-loop voltage steps up and down the range, each held 10 ms to ring out."""
 
 
 def delay_run_setpoint(t, run=DELAY_RUN):
-    """
-    Return the delay run's setpoint, an open-loop drive in metres.
-
-    Parameters
-    ----------
-    t : array_like
-        Time [s].
-    run : dict, optional
-        The run, as ``DELAY_RUN``; the open-loop law divides the setpoint
-        by the same ``nominal_k_v``.
-
-    Returns
-    -------
-    numpy.ndarray
-        Setpoint [m]: the levels, held ``hold_s`` each.
-
-    """
+    """Return the delay run's setpoint [m] at times ``t`` [s]: its levels, each held."""
     return run['nominal_k_v'] * steps(t, run['levels_v'], run['hold_s'])
 
 
 def delay_run_samples(run=DELAY_RUN, dt=1e-4):
-    """
-    Return the number of samples of the delay run: every level held once.
-
-    Parameters
-    ----------
-    run : dict, optional
-        The run, as ``DELAY_RUN``.
-    dt : float, optional
-        Sample period [s].
-
-    Returns
-    -------
-    int
-        Samples.
-
-    """
+    """Return the number of samples of the delay run, every level held once."""
     return int(round(len(run['levels_v']) * run['hold_s'] / dt))
 
 
 def identification_setpoint(t, drive=IDENTIFICATION_DRIVE):
-    """
-    Return the identification run's setpoint, an open-loop drive in metres.
-
-    Parameters
-    ----------
-    t, drive
-        As ``t`` and ``run`` of :func:`delay_run_setpoint`, with ``drive``
-        as ``IDENTIFICATION_DRIVE``.
-
-    Returns
-    -------
-    numpy.ndarray
-        Setpoint [m]: ``nominal_k_v`` times a sine from ``v_low`` to
-        ``v_high`` that starts at ``v_low``.
-
-    """
+    """Return the identification run's setpoint [m] at times ``t`` [s]."""
     middle = 0.5 * (drive['v_low'] + drive['v_high'])
     half = 0.5 * (drive['v_high'] - drive['v_low'])
     phase = 2.0 * np.pi * drive['frequency_hz'] * np.asarray(t, dtype=float)

@@ -1,33 +1,8 @@
 """
-The paper's experiment through the ROS graph, recorded to bags.
+The paper's experiment through the ROS graph, each run recorded to a bag by ``bag_recorder``.
 
-Every run starts the lockstep graph (plant simulator, displacement sensor,
-reference generator, feedforward compensator, hybrid controller; in one
-process, ``one_process``, or one process each) and a ``bag_recorder`` in a
-process of its own, talking over DDS, waits until the recorder has the
-run's samples and has closed its rosbag2 bag, stops the nodes with SIGINT,
-and reads the bag back:
-
-1. identification run (open loop, 10 Hz sine, nominal gain): bag
-   ``bags/identification``;
-2. identification from that bag with :func:`hvi_ros.bags.identify_bag`,
-   the same code as ``hvi-identify``: ``identified_params.yaml`` and
-   ``identification_report.json``;
-3. delay run (open loop, voltage steps): bag ``bags/delay``, from which
-   :func:`hvi_ros.core.loop_delay.identify_loop_delay` takes the loop's
-   delay, message ``k`` of ``drive_voltage`` against message ``k`` of
-   ``measured_displacement``;
-4. one run per entry of :data:`~hvi_ros.experiment.design.EXPERIMENT_ROWS`
-   with the identified model given to the compensator and the controller
-   (the plant keeps its own truth) and, where the row removes the loop
-   delay, the identified delay as the compensator's prediction horizon or
-   the reference generator's preview horizon: bags ``bags/<run>``. The
-   rows compare message ``k`` of ``displacement_setpoint`` with message
-   ``k`` of ``displacement`` and of ``measured_displacement``, all of the
-   instant ``t_k``.
-
-The same runs are also made with the offline loop; the report gives the
-largest difference between the two (lockstep determinism).
+The same runs are made with the offline loop; the report gives the largest
+difference between the two (lockstep determinism).
 """
 
 from contextlib import contextmanager
@@ -71,20 +46,7 @@ def sine_setpoint(k_v, y0, v_mean, v_amplitude, frequency_hz):
     """
     Return the reference generator's parameters of ``k_v (v_mean - v_amplitude cos) + y0``.
 
-    Parameters
-    ----------
-    k_v, y0 : float
-        Linear gain [m/V] and offset [m] of the model.
-    v_mean, v_amplitude : float
-        Mean and amplitude of the voltage drive [V].
-    frequency_hz : float
-        Frequency of the drive [Hz].
-
-    Returns
-    -------
-    dict
-        The parameters, a sine starting at its minimum.
-
+    ``k_v`` [m/V], ``y0`` [m], the drive's mean and amplitude [V] and ``frequency_hz``.
     """
     return {'kind': 'sine', 'amplitude_m': k_v * v_amplitude,
             'offset_m': k_v * v_mean + y0, 'frequency_hz': frequency_hz,
@@ -97,20 +59,14 @@ def recorded_graph(env, bag, recorder_parameters, parameters, nodes, one_process
     """
     Start a bag recorder and a graph, and observe some of its topics from this process.
 
-    On leaving the block without an error, the recorder is stopped first
-    (its bag closed) and must end with status 0; then, in any case, the
-    graph is stopped and every node must end with status 0.
-
     Parameters
     ----------
     env : mapping
-        Environment of the processes (:func:`hvi_ros.ros.graph_processes.ros_environment`).
+        Environment of the processes.
     bag : str
         Bag folder to write; an existing one is replaced.
-    recorder_parameters : mapping
-        Parameters of the recorder besides ``output``.
-    parameters : mapping
-        Parameter values by node name.
+    recorder_parameters, parameters : mapping
+        Parameters of the recorder besides ``output``, and of the nodes by name.
     nodes : sequence of str
         Nodes of the graph.
     one_process : bool
@@ -122,17 +78,13 @@ def recorded_graph(env, bag, recorder_parameters, parameters, nodes, one_process
 
     Yields
     ------
-    executor : rclpy.executors.Executor
-        Spins the observer.
-    values : dict
-        List of received values by observed topic.
-    processes : dict
-        ``graph`` (:class:`NodeProcess` by node name) and ``recorder``.
+    tuple
+        The observer's executor, the values by topic, the processes (``graph``, ``recorder``).
 
     Raises
     ------
     RuntimeError
-        If the recorder or a node does not end cleanly, with its log.
+        If the recorder or a node does not end with status 0, with its log.
 
     """
     if os.path.exists(bag):
@@ -177,24 +129,20 @@ def recorded_graph(env, bag, recorder_parameters, parameters, nodes, one_process
 def record_lockstep_run(env, bag, steps, parameters, nodes=GRAPH_NODES, say=print,
                         label='run', one_process=True):
     """
-    Run the lockstep graph for some samples, recorded to a bag by bag_recorder.
+    Run the lockstep graph for ``steps`` samples, recorded to a bag.
 
     Parameters
     ----------
-    env, bag
+    env, bag, parameters, nodes
         As for :func:`recorded_graph`.
     steps : int
         Samples to simulate.
-    parameters, nodes
-        As for :func:`recorded_graph`; the plant's ``steps`` and
-        subscriber count are set here.
     say : callable, optional
         Takes a progress line.
     label : str, optional
         Name of the run in messages.
     one_process : bool, optional
-        Whether the nodes of the graph share one process (the default), or
-        run one process each.
+        Whether the nodes share one process.
 
     Raises
     ------
@@ -257,24 +205,10 @@ def _read_run(bag, steps, topics=_TEST_TOPICS):
 
 def row_parameters(name, model, reference, horizon):
     """
-    Return the node parameters of one row of the paper's test.
+    Return the node parameters, by node name, of row ``name`` of the paper's test.
 
-    Parameters
-    ----------
-    name : str
-        The row, a key of ``EXPERIMENT_ROWS``.
-    model : hvi_ros.core.bouc_wen.BoucWenParams
-        The identified model, for the compensator and the controller.
-    reference : dict
-        Parameters of the reference generator (:func:`sine_setpoint`).
-    horizon : float
-        Loop delay to remove where the row does [samples].
-
-    Returns
-    -------
-    dict
-        Parameters by node name.
-
+    With the identified ``model``, the ``reference`` generator's parameters and the
+    loop delay ``horizon`` [samples] to remove where the row does.
     """
     feedforward, mode, removal = EXPERIMENT_ROWS[name]
     model_values = {**model.to_dict(), 'initial_voltage': TEST_START_VOLTAGE}
@@ -299,25 +233,19 @@ def run_graph(output, identification, say, domain_id, one_process=True):
     output : str
         Output folder; bags go to ``output/bags``.
     identification : dict
-        The identification run: ``nominal_k_v`` [m/V], ``v_low``, ``v_high``
-        [V], ``frequency_hz``, ``cycles``.
+        The identification run, as ``IDENTIFICATION_DRIVE``.
     say : callable
         Takes a progress line.
     domain_id : int
         ROS domain of the processes.
     one_process : bool, optional
-        Whether the nodes of each run share one process (the default), or
-        run one process each.
+        Whether the nodes of each run share one process.
 
     Returns
     -------
     dict
-        ``rows`` (Table 1), ``model`` (identified BoucWenParams),
-        ``identification`` (its report as a dict), ``loop_delay`` (the
-        identified delay, :class:`~hvi_ros.core.loop_delay.LoopDelay` as a
-        dict), ``series`` (per run: ``t``, ``y_d``, ``y_a``, ``y_m``,
-        ``v``), ``id_record`` (``v``, ``y``) and ``lockstep_vs_offline``
-        (largest relative difference of the drive).
+        ``rows``, ``model``, ``identification``, ``loop_delay``, ``series``,
+        ``id_record`` and ``lockstep_vs_offline``.
 
     """
     env = ros_environment(domain_id)

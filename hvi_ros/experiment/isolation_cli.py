@@ -1,15 +1,7 @@
 """
 hvi-isolation: the example platform's outer isolation loop, three ways, through the ROS graph.
 
-Runs the platform of ``--platform-file`` (default: the package's three-leg
-example) with its outer loop, every node its own process in real time
-(:mod:`hvi_ros.experiment.isolation_graph`), and prints the payload's
-vibration at each floor tone, in dB against the passive mounts alone: with
-the legs linearized by hvi_ros (hybrid), with the legs uncompensated (open
-loop), and passive. Writes ``isolation.json``, ``isolation.md`` and
-``figures/isolation.png`` into ``--output``. Exit status 1 if the graph
-fails, or if the hybrid legs did not isolate better than the uncompensated
-ones at every tone (the tones are named).
+Compares hybrid, open-loop and passive legs at each floor tone.
 """
 
 import argparse
@@ -34,21 +26,7 @@ DEFAULT_PLATFORM_FILE = Path(__file__).resolve().parents[2] / 'config' / 'hvi_pl
 
 
 def payload_values(platform):
-    """
-    Return the payload simulator's parameters as the platform's files set them.
-
-    Parameters
-    ----------
-    platform : hvi_ros.ros.platform_description.Platform
-        The platform.
-
-    Returns
-    -------
-    dict
-        Its defaults, overridden by the ``/**`` and ``/**/payload_simulator``
-        entries of the outer loop's files, in order.
-
-    """
+    """Return the payload simulator's parameters as the platform's outer-loop files set them."""
     values = {spec.name: spec.default for spec in node_specs('payload_simulator')}
     for path in platform.outer_loop_params_files():
         document = yaml.safe_load(path.read_text()) or {}
@@ -66,20 +44,7 @@ def _installed_platform_file():
 
 
 def main(argv=None):
-    """
-    Run the isolation example from the command line.
-
-    Parameters
-    ----------
-    argv : list of str, optional
-        As for :func:`hvi_ros.experiment.cli.main`.
-
-    Returns
-    -------
-    int
-        Exit status: 0, 1 if the graph failed, 2 on a usage error.
-
-    """
+    """Run ``hvi-isolation`` on ``argv``; return 0, 1 if the graph failed, 2 on a usage error."""
     parser = argparse.ArgumentParser(prog='hvi-isolation', description=__doc__.split('\n')[1])
     parser.add_argument('--platform-file', default=None,
                         help='platform description (default: the three-leg example)')

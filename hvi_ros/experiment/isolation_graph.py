@@ -1,25 +1,8 @@
 """
-The outer isolation loop of the example platform, run through the ROS graph in real time.
+The example platform's outer isolation loop through the ROS graph in real time.
 
-Every node of the platform file runs as its own process with the outer loop
-(:func:`hvi_ros.ros.platform_description.start_platform` with
-``outer_loop`` setpoints): three legs, ``payload_simulator`` and
-``isolation_controller``. This process brings the legs' managed nodes up
-through their lifecycle services, sets the legs' ``mode`` and the outer
-loop's ``mode`` and ``latency_s`` through their parameter services, and
-records ``floor_displacement`` and ``payload_displacement`` with their
-publication time stamps. The processes stay up from the first window to
-the last, so every window sees the same graph and the same timing. The
-windows, in order (each after ``settle_s`` of settling):
-
-1. ``passive``: the legs held at rest; the payload on its mounts alone;
-2. ``latency``: hybrid legs, the outer loop active with no prediction;
-   with the passive window it measures the loop's latency end to end (see
-   :func:`hvi_ros.experiment.isolation_report.measured_latency`), which is
-   then set as the outer loop's ``latency_s``;
-3. ``hybrid``: hybrid legs, the outer loop active;
-4. ``open_loop``: the legs' controllers in ``open_loop`` (the
-   uncompensated linear drive), the outer loop active.
+Every node runs as its own process, up from the first window to the last, so
+every window (``WINDOWS``) sees the same graph and timing.
 """
 
 from hvi_ros.ros.graph_processes import ros_environment
@@ -87,21 +70,18 @@ def run_isolation_graph(platform, domain_id, say, latency_of, settle_s=3.0, wind
     platform : hvi_ros.ros.platform_description.Platform
         The platform, with its outer loop.
     domain_id : int
-        ROS domain of the run (on this host only).
+        ROS domain of the run (this host only).
     say : callable
         Takes a progress line.
     latency_of : callable
-        ``latency_of(record) -> seconds``: the loop's latency from the
-        ``passive`` and ``latency`` windows recorded so far.
+        ``latency_of(record) -> seconds`` from the windows recorded so far.
     settle_s, window_s : float, optional
-        Settling time before each window and its length [s].
+        Settling before each window and its length [s].
 
     Returns
     -------
     dict
-        ``series``: ``{(window, topic): array of (t [s], value [m])}``;
-        ``latency_s``: what ``latency_of`` returned; ``rate_hz``: the
-        platform's sample rate.
+        ``series`` (``{(window, topic): (t [s], value [m]) rows}``), ``latency_s``, ``rate_hz``.
 
     Raises
     ------

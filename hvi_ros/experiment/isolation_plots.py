@@ -1,8 +1,4 @@
-"""
-Figure of the outer isolation loop: the payload's motion and its attenuation per tone.
-
-Only the isolation report imports this module; the numerics never plot.
-"""
+"""Figure of the outer isolation loop; only the isolation report imports it."""
 
 import matplotlib
 
@@ -24,9 +20,9 @@ def plot_isolation(series, table, labels, window_s, path):
     Parameters
     ----------
     series : dict
-        ``{(window, topic): array of (t, value)}`` of the graph run.
+        ``{(window, topic): (t, value) rows}`` of the graph run.
     table : dict
-        As :func:`hvi_ros.experiment.isolation_report.attenuation_table` returns.
+        From :func:`hvi_ros.experiment.isolation_report.attenuation_table`.
     labels : dict
         Label of each way, in plotting order.
     window_s : float

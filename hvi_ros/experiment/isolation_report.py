@@ -1,19 +1,8 @@
 """
 The outer loop's attenuation: payload vibration against the passive stage, per floor tone.
 
-Everything is measured through the graph. At each floor tone the payload's
-phasor is divided by the floor's, both fitted from one time origin
-(:func:`hvi_ros.core.isolation.fit_tones` on the messages' publication
-stamps), which gives the window's transfer from the floor to the payload:
-
-* ``passive``: the mounts' transmissibility ``T``, measured;
-* an active window: ``T (1 - L)``, with ``L`` what the legs add at the
-  mounts per unit of floor, inverted (1 for a perfect cancellation).
-
-The table gives ``20 log10 |transfer / T|`` for each way: 0 dB for the
-passive mounts, negative where the outer loop takes vibration away. The
-latency window gives ``L = g exp(-j w tau)`` with no prediction, whose
-phase is the loop's latency end to end (:func:`measured_latency`).
+Transfers from floor to payload are fitted from the messages' publication
+stamps; the table gives ``20 log10 |transfer / T|``, ``T`` the passive one.
 """
 
 import json
@@ -37,24 +26,7 @@ WAY_LABELS = {
 
 
 def transfer(series, window, frequencies_hz):
-    """
-    Return a window's transfer from the floor to the payload at each tone.
-
-    Parameters
-    ----------
-    series : dict
-        ``{(window, topic): array of (t, value)}``, as the graph run returns.
-    window : str
-        The window.
-    frequencies_hz : sequence of float
-        The floor's tones [Hz].
-
-    Returns
-    -------
-    numpy.ndarray
-        Complex ratio of the payload's phasor to the floor's.
-
-    """
+    """Return a window's complex transfer from floor to payload at each of ``frequencies_hz``."""
     floor = series[window, 'floor_displacement']
     payload = series[window, 'payload_displacement']
     origin = floor[0, 0]
@@ -65,22 +37,9 @@ def transfer(series, window, frequencies_hz):
 
 def measured_latency(result, frequencies_hz, amplitudes_m):
     """
-    Return the loop's latency from the passive and the latency windows.
+    Return the loop's latency end to end [s] from the passive and latency windows.
 
-    Parameters
-    ----------
-    result : dict
-        The graph run so far, with the ``passive`` and ``latency`` windows.
-    frequencies_hz, amplitudes_m : sequence of float
-        The floor's tones [Hz] and their amplitudes [m] (the weights).
-
-    Returns
-    -------
-    float
-        The delay of the legs' cancelling motion behind the floor it
-        cancels [s], within what the prediction can take (0 to
-        ``MAX_PREDICTION_HORIZON`` samples).
-
+    ``amplitudes_m`` weigh the tones; the result is clipped to what prediction can take.
     """
     series = result['series']
     legs = 1.0 - transfer(series, 'latency', frequencies_hz) / transfer(
@@ -93,23 +52,9 @@ def attenuation_table(result, frequencies_hz, natural_frequency_hz, damping_rati
     """
     Return the payload vibration of each way against the passive stage.
 
-    Parameters
-    ----------
-    result : dict
-        The graph run, every window recorded.
-    frequencies_hz : sequence of float
-        The floor's tones [Hz].
-    natural_frequency_hz, damping_ratio : float
-        The mounts' model, for the measured transmissibility's comparison.
-
-    Returns
-    -------
-    dict
-        ``frequencies_hz``; ``db``: dB against passive by way (list per
-        tone); ``transmissibility``: measured and model ``|T|``;
-        ``margin_db``: hybrid better than open loop at each tone (dB) and
-        ``smallest_margin_db``; ``latency_s``.
-
+    ``result`` is the graph run, ``frequencies_hz`` the floor's tones, and the mounts'
+    model stands beside the measured transmissibility. The dict has ``frequencies_hz``,
+    ``db`` by way, ``transmissibility``, ``margin_db``, ``smallest_margin_db``, ``latency_s``.
     """
     series = result['series']
     passive = transfer(series, 'passive', frequencies_hz)
@@ -128,24 +73,7 @@ def attenuation_table(result, frequencies_hz, natural_frequency_hz, damping_rati
 
 
 def margin_verdict(table):
-    """
-    Say whether the hybrid legs isolated better than the uncompensated ones at every tone.
-
-    Parameters
-    ----------
-    table : dict
-        The table of :func:`attenuation_table`, of which the tones and
-        their margins count.
-
-    Returns
-    -------
-    better : bool
-        True if the margin is above 0 dB at every tone.
-    line : str
-        The finding, with the smallest margin, or the tones where the hybrid
-        legs did no better.
-
-    """
+    """Return ``(better, line)``: whether hybrid beat open-loop legs at every tone, and why."""
     worse = [f'{tone:g} Hz ({margin:+.1f} dB)' for tone, margin
              in zip(table['frequencies_hz'], table['margin_db']) if not margin > 0.0]
     if worse:
@@ -156,20 +84,7 @@ def margin_verdict(table):
 
 
 def format_table(table):
-    """
-    Return the attenuation table as Markdown.
-
-    Parameters
-    ----------
-    table : dict
-        As :func:`attenuation_table` returns.
-
-    Returns
-    -------
-    str
-        One row per way, one column per tone, then the margin.
-
-    """
+    """Return the attenuation table as Markdown, one row per way, one column per tone."""
     tones = table['frequencies_hz']
     lines = ['| payload vibration against passive [dB] | '
              + ' | '.join(f'{f:g} Hz' for f in tones) + ' |',
@@ -186,21 +101,7 @@ def format_table(table):
 
 
 def write_outputs(folder, table, result, window_s):
-    """
-    Write the table (JSON, Markdown) and the figure.
-
-    Parameters
-    ----------
-    folder : str
-        Output folder, created if needed.
-    table : dict
-        As :func:`attenuation_table` returns.
-    result : dict
-        The graph run.
-    window_s : float
-        Length of each window [s], for the figure.
-
-    """
+    """Write the table (JSON, Markdown) and the figure into ``folder``, created if needed."""
     os.makedirs(os.path.join(folder, 'figures'), exist_ok=True)
     write_files_atomically({
         os.path.join(folder, 'isolation.json'): json.dumps(table, indent=2) + '\n',

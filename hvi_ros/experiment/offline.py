@@ -1,9 +1,4 @@
-"""
-The paper's experiment with the offline loop of :mod:`hvi_ros.core`.
-
-The same runs as :mod:`hvi_ros.experiment.graph` makes through the ROS
-graph, in one process and a few seconds.
-"""
+"""The paper's experiment with the offline loop of :mod:`hvi_ros.core`, in one process."""
 
 from hvi_ros.core.closed_loop import build_loop, run_closed_loop
 from hvi_ros.core.identification import identify
@@ -36,15 +31,14 @@ def identify_plant(plant, sensor=DEFAULT_SENSOR):
     Parameters
     ----------
     plant : hvi_ros.core.plant.PlantParams
-        The plant (its hysteresis is the truth).
+        The plant; its hysteresis is the truth.
     sensor : hvi_ros.core.sensor.SensorParams, optional
         The sensor that measures it.
 
     Returns
     -------
     v, y : numpy.ndarray
-        The voltage held over each sample and the displacement measured at
-        its end [V], [m].
+        Voltage held over each sample [V] and displacement measured at its end [m].
     report : hvi_ros.core.identification.IdentificationReport
         Both methods' results and the choice.
 
@@ -63,20 +57,7 @@ def identify_plant(plant, sensor=DEFAULT_SENSOR):
 
 
 def paper_test_times(dt=CALIBRATED_PLANT.dt):
-    """
-    Return the sample times of the paper's test.
-
-    Parameters
-    ----------
-    dt : float, optional
-        Sample period [s].
-
-    Returns
-    -------
-    numpy.ndarray
-        ``PAPER_TEST['cycles']`` periods at 60 Hz [s].
-
-    """
+    """Return the sample times of the paper's test, ``dt`` apart [s]."""
     return _times(PAPER_TEST['frequency_hz'], PAPER_TEST['cycles'], dt)
 
 
@@ -91,8 +72,7 @@ def paper_test_run(model, name, horizon, t):
     name : str
         Key of ``EXPERIMENT_ROWS``.
     horizon : float
-        Loop delay the compensator looks ahead by in the rows that remove
-        it [samples].
+        Loop delay removed in the rows that remove it [samples].
     t : numpy.ndarray
         Sample times, from :func:`paper_test_times` [s].
 
@@ -114,20 +94,7 @@ def paper_test_run(model, name, horizon, t):
 
 
 def run_offline(say):
-    """
-    Run the whole experiment with the offline loop.
-
-    Parameters
-    ----------
-    say : callable
-        Takes a progress line.
-
-    Returns
-    -------
-    dict
-        As :func:`hvi_ros.experiment.graph.run_graph` returns.
-
-    """
+    """Run the whole experiment with the offline loop; return what ``graph.run_graph`` does."""
     plant, dt = CALIBRATED_PLANT, CALIBRATED_PLANT.dt
     drive = IDENTIFICATION_DRIVE
     nominal = plant.hysteresis.replace(k_v=drive['nominal_k_v'])

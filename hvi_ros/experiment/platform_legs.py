@@ -1,17 +1,8 @@
 """
-The legs of the example platform: each its own simulated stack and the model identified from it.
+The example platform's legs: each its own simulated stack and the model identified from it.
 
-``config/platform/leg_*.yaml`` and ``outer_loop.yaml`` are the output of
-``python -m hvi_ros.experiment.platform_legs config/platform``; a test
-checks that they agree. Each leg's stack differs from the calibrated one (:data:`LEG_STACKS`:
-gain, hysteresis and mounting offset, as three stacks of one type differ),
-and each leg's compensator and controller get the model identified from
-that stack with the identification run of ``hvi-experiment`` (open loop,
-2 V to 130 V at 10 Hz, measured by the leg's own sensor, fitted with
-``nls``), not its truth. A leg file also sets the leg's sensor seed and a
-reference (a sine about the leg's rest position, at a frequency of its
-own) for when the legs run without the outer loop; the outer loop's file
-gives it the legs and their rest setpoints.
+``python -m hvi_ros.experiment.platform_legs config/platform`` writes the
+platform's parameter files; a test checks that they agree.
 """
 
 from dataclasses import replace
@@ -29,8 +20,7 @@ LEG_STACKS = {
     'leg_b': {'k_v': 0.96, 'A': 1.1, 'shape': 1.05, 'y0': 0.4e-6, 'seed': 2},
     'leg_c': {'k_v': 1.04, 'A': 0.9, 'shape': 0.92, 'y0': -0.3e-6, 'seed': 3},
 }
-"""Each leg's stack: factors on the calibrated ``k_v``, ``A`` and ``beta``, ``gamma``
-(``shape``), its offset ``y0`` [m] and its sensor's noise seed."""
+"""Each leg's stack: factors on the calibrated model, offset ``y0`` [m], noise seed."""
 
 LEG_REFERENCES = {'leg_a': (1.0, 2e-6), 'leg_b': (1.4, 1.5e-6), 'leg_c': (2.2, 1e-6)}
 """Each leg's own reference without the outer loop: frequency [Hz] and amplitude [m]."""
@@ -42,20 +32,7 @@ _MODEL = ('k_v', 'A', 'beta', 'gamma', 'n', 'y0')
 
 
 def leg_stack(name):
-    """
-    Return one leg's simulated stack.
-
-    Parameters
-    ----------
-    name : str
-        A key of :data:`LEG_STACKS`.
-
-    Returns
-    -------
-    hvi_ros.core.plant.PlantParams
-        The calibrated plant with that leg's hysteresis.
-
-    """
+    """Return one leg's simulated stack (a PlantParams), by its name in :data:`LEG_STACKS`."""
     factors = LEG_STACKS[name]
     truth = CALIBRATED_HYSTERESIS.replace(
         k_v=CALIBRATED_HYSTERESIS.k_v * factors['k_v'], A=CALIBRATED_HYSTERESIS.A * factors['A'],
@@ -70,21 +47,7 @@ def _specs(node, values):
 
 
 def leg_model(name):
-    """
-    Return the model identified from one leg's stack.
-
-    Parameters
-    ----------
-    name : str
-        As for :func:`leg_stack`; the leg's ``seed`` seeds the sensor noise
-        of its identification run.
-
-    Returns
-    -------
-    hvi_ros.core.identification.IdentificationReport
-        Both methods' results and the choice; ``result.params`` is the model.
-
-    """
+    """Return the identification report of one leg's stack; ``result.params`` is the model."""
     seed = LEG_STACKS[name]['seed']
     return identify_plant(leg_stack(name), replace(DEFAULT_SENSOR, seed=seed))[2]
 
@@ -94,20 +57,7 @@ def _rest(model):
 
 
 def leg_file(name):
-    """
-    Return one leg's parameter file: its stack, its identified model, its reference.
-
-    Parameters
-    ----------
-    name : str
-        The leg, as for :func:`leg_stack` and :func:`leg_model`.
-
-    Returns
-    -------
-    str
-        The YAML text.
-
-    """
+    """Return one leg's parameter file (YAML text): stack, identified model, reference."""
     seed = LEG_STACKS[name]['seed']
     report = leg_model(name)
     model = report.result.params
@@ -138,20 +88,7 @@ def leg_file(name):
 
 
 def outer_loop_file(models):
-    """
-    Return the outer loop's parameter file: the legs and their rest setpoints.
-
-    Parameters
-    ----------
-    models : dict
-        Identified model by leg name, in the legs' order.
-
-    Returns
-    -------
-    str
-        The YAML text.
-
-    """
+    """Return the outer loop's parameter file (YAML text) from the models by leg."""
     legs = tuple(f'/{name}' for name in models)
     header = (
         'The outer isolation loop of the example platform (config/hvi_platform.yaml).\n\n'
@@ -167,20 +104,7 @@ def outer_loop_file(models):
 
 
 def main(argv=None):
-    """
-    Write every leg's parameter file into a folder.
-
-    Parameters
-    ----------
-    argv : list of str, optional
-        ``[folder]``; defaults to ``sys.argv[1:]``.
-
-    Returns
-    -------
-    int
-        Exit code: 0, or 2 without a folder.
-
-    """
+    """Write every leg's parameter file into the folder ``argv[0]``; return 0, or 2 without one."""
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1:
         sys.stderr.write('usage: python -m hvi_ros.experiment.platform_legs FOLDER\n')

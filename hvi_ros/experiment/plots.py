@@ -1,8 +1,4 @@
-"""
-Figures of the experiment, after the paper's Figs. 4, 7, 8 and 9.
-
-Only the experiment runner imports this module; the numerics never plot.
-"""
+"""Figures of the experiment, after the paper's Figs. 4, 7-9; only the runner imports it."""
 
 import matplotlib
 
@@ -56,19 +52,16 @@ def plot_identification(v, y, y_model, k_v, y0, path):
 
 def plot_run(t, y_d, y_a, y_m, v, title, path):
     """
-    Save a run's figure: time response, error, linearity and drive loop.
-
-    Every panel pairs the series at the same instant: sample ``k`` of each
-    is of ``t_k``, as eqs. (22)-(23) compare them.
+    Save a run's figure: time response, error, linearity and drive loop, sample by sample.
 
     Parameters
     ----------
     t : array_like
         Time [s].
     y_d, y_a, y_m : array_like
-        Setpoint, true output and measured output [m].
+        Setpoint, true and measured output [m].
     v : array_like
-        Drive voltage computed at each instant [V].
+        Drive voltage [V].
     title : str
         Figure title.
     path : str

@@ -1,25 +1,8 @@
 """
 The paper's test in real time: every node in ``time_mode: realtime``, recorded to bags.
 
-What the lockstep table says about the control, this run says about the
-package on a real stage, where each node samples on its own clock. All
-nodes run at one sample rate ``rate_hz`` (the highest this machine holds,
-see ``bench/realtime.py``); the test drive is the paper's, slowed by the
-same factor, so that a cycle keeps its samples: 60 Hz at 10 kHz is 166.7
-samples per cycle, and at 1 kHz the drive is 6 Hz. The PI's integral gain
-is scaled by the same factor, so that the loop keeps its gain per sample.
-The plant and the sensor are the same continuous models, sampled at
-``rate_hz``.
-
-Each row of :data:`REALTIME_ROWS` (the rows that do not remove the loop
-delay: prediction and preview horizons are identified in lockstep samples)
-starts the graph (one process, or one each) and a ``bag_recorder``, waits
-until the drive voltage flows, records ``cycles`` cycles more and stops.
-The nodes do not share a time base, so a row compares the setpoint and the
-output at the same instant of the recorder's receive time stamps: every
-``displacement`` message against the setpoint and the measurement
-interpolated at its stamp. The last half of the cycles is scored, with the
-same metrics as the lockstep table (eqs. 22-23 and the RMS error).
+Nodes share no time base, so a row compares setpoint and output at the same
+instant of the recorder's receive stamps, interpolated.
 """
 
 import os
@@ -49,20 +32,7 @@ _WARM_UP_CYCLES = 1.0
 
 
 def realtime_test_frequency(rate_hz):
-    """
-    Return the frequency of the test drive at a sample rate, at the paper's samples per cycle.
-
-    Parameters
-    ----------
-    rate_hz : float
-        Sample rate [Hz].
-
-    Returns
-    -------
-    float
-        ``60 Hz * rate_hz / 10 kHz`` [Hz].
-
-    """
+    """Return the test drive's frequency at ``rate_hz``, at the paper's samples per cycle [Hz]."""
     return PAPER_TEST['frequency_hz'] * rate_hz * CALIBRATED_PLANT.dt
 
 
@@ -99,20 +69,13 @@ def score_realtime_run(name, bag, frequency_hz, cycles):
         The row, a key of ``EXPERIMENT_ROWS``.
     bag : str
         The run's bag.
-    frequency_hz : float
-        Frequency of its drive [Hz].
-    cycles : float
-        Cycles recorded after the warm-up; the last half is scored.
+    frequency_hz, cycles : float
+        Its drive's frequency [Hz] and the cycles after the warm-up, the last half scored.
 
     Returns
     -------
-    row : dict
-        As :func:`hvi_ros.experiment.report.table_row`, with the output
-        rate of the plant and of the controller over the scored cycles
-        (``plant_rate_hz``, ``drive_rate_hz``).
-    series : dict
-        ``t`` [s, from the first scored sample], ``y_d``, ``y_a``, ``y_m``
-        and ``v`` at the plant's output instants of the scored cycles.
+    row, series : dict
+        The row (with ``plant_rate_hz``, ``drive_rate_hz``) and the scored series.
 
     Raises
     ------
@@ -158,16 +121,13 @@ def run_realtime(output, model, say, domain_id, rate_hz=REALTIME_RATE_HZ,
     output : str
         Output folder; bags go to ``output/bags/realtime_<row>``.
     model : hvi_ros.core.bouc_wen.BoucWenParams
-        The identified model, for the compensator and the controller.
+        The identified model.
     say : callable
         Takes a progress line.
     domain_id : int
         ROS domain of the processes.
-    rate_hz : float, optional
-        Sample rate of every node [Hz].
-    cycles : float, optional
-        Cycles of the drive recorded after the warm-up; the last half is
-        scored.
+    rate_hz, cycles : float, optional
+        Sample rate of every node [Hz]; cycles after the warm-up, the last half scored.
     one_process : bool, optional
         Whether the nodes of each run share one process.
     rows : sequence of str, optional
@@ -176,8 +136,7 @@ def run_realtime(output, model, say, domain_id, rate_hz=REALTIME_RATE_HZ,
     Returns
     -------
     dict
-        ``rows`` (as :func:`score_realtime_run`), ``series`` by row,
-        ``rate_hz``, ``frequency_hz`` and ``cycles``.
+        ``rows``, ``series`` by row, ``rate_hz``, ``frequency_hz`` and ``cycles``.
 
     """
     env = ros_environment(domain_id)
@@ -205,20 +164,7 @@ def write_realtime_outputs(output, realtime, model):
     """
     Write the real-time table (``table1_realtime.json`` and ``.md``) and its figures.
 
-    Parameters
-    ----------
-    output : str
-        Output folder.
-    realtime : dict
-        From :func:`run_realtime`.
-    model : hvi_ros.core.bouc_wen.BoucWenParams
-        The identified model the runs used.
-
-    Returns
-    -------
-    tuple of str
-        Paths of the JSON and Markdown tables.
-
+    Returns the paths of the JSON and Markdown tables.
     """
     extra = {'source': 'ROS 2 graph, every node in time_mode realtime, recorded to bags',
              'rate_hz': realtime['rate_hz'], 'frequency_hz': realtime['frequency_hz'],

@@ -1,13 +1,8 @@
 """
 Table 1 of the experiment: rows, JSON and Markdown beside the paper's numbers.
 
-A row is computed from a run's time series (setpoint, true output and its
-measurement, sample ``k`` of each of the same instant ``t_k``), whichever
-way the run was made: the offline loop or the ROS graph recorded to a bag,
-message ``k`` of ``displacement_setpoint`` against message ``k`` of
-``displacement`` and of ``measured_displacement``. Eqs. (22)-(23) are
-applied as the paper writes them, output and setpoint of the same instant,
-so the loop's delay counts as error.
+Eqs. (22)-(23) compare output and setpoint of the same instant, as the paper
+writes them, so the loop's delay counts as error.
 """
 
 import os
@@ -34,16 +29,14 @@ def table_row(control, y_d, y_a, y_m, settle_samples):
     control : str
         Run name, a key of ``EXPERIMENT_ROWS``.
     y_d, y_a, y_m : array_like
-        Setpoint, true output and measured output, sample ``k`` of each of
-        the same instant [m].
+        Setpoint, true and measured output, sample ``k`` of each at ``t_k`` [m].
     settle_samples : int
         Leading samples left out as settling.
 
     Returns
     -------
     dict
-        ``control``, ``delay_removal`` and, for ``true`` and ``measured``,
-        ``max_error_m``, ``nonlinearity_pct`` and ``rms_error_m``.
+        ``control``, ``delay_removal`` and per output the three metrics.
 
     """
     keep = slice(settle_samples, None)
@@ -54,22 +47,7 @@ def table_row(control, y_d, y_a, y_m, settle_samples):
 
 
 def format_table(rows):
-    """
-    Return the rows as a Markdown table beside the paper's Table 1.
-
-    Parameters
-    ----------
-    rows : list of dict
-        Rows from :func:`table_row`.
-
-    Returns
-    -------
-    str
-        Markdown: for the true and the measured output the maximum error
-        (eq. 22) [um], the non-linearity (eq. 23) [%] and the RMS error
-        [um], then the paper's.
-
-    """
+    """Return the rows of :func:`table_row` as Markdown beside the paper's Table 1."""
     lines = ['| control | loop delay removed by | true: max error [um] '
              '| true: non-linearity [%] | true: RMS [um] | measured: max error [um] '
              '| measured: non-linearity [%] | measured: RMS [um] '
@@ -91,24 +69,20 @@ def format_table(rows):
 def write_table(folder, rows, identified, plant, extra=None, name='table1',
                 title='Table 1: hysteresis linearization, sinusoidal drive'):
     """
-    Write ``<name>.json`` and ``<name>.md`` into a folder.
+    Write ``<name>.json`` and ``<name>.md`` into ``folder``, created if needed.
 
     Parameters
     ----------
     folder : str
-        Output folder, created if needed.
+        Output folder.
     rows : list of dict
         Rows from :func:`table_row`.
-    identified : dict
-        Identified Bouc-Wen parameters (SI).
-    plant : dict
-        True parameters of the simulated plant (SI).
+    identified, plant : dict
+        Identified and true Bouc-Wen parameters (SI).
     extra : dict, optional
-        More fields for the JSON document (settings of the run).
-    name : str, optional
-        File name without its extension.
-    title : str, optional
-        Heading of the Markdown file.
+        More fields for the JSON document.
+    name, title : str, optional
+        File name without its extension, heading of the Markdown file.
 
     Returns
     -------
@@ -129,23 +103,9 @@ def write_table(folder, rows, identified, plant, extra=None, name='table1',
 
 def write_outputs(output, results, source):
     """
-    Write the table, its JSON document and the figures of an experiment.
+    Write the table, its JSON document and the figures of an experiment's ``results``.
 
-    Parameters
-    ----------
-    output : str
-        Output folder.
-    results : dict
-        From :func:`hvi_ros.experiment.offline.run_offline` or
-        :func:`hvi_ros.experiment.graph.run_graph`.
-    source : str
-        How the runs were made, for the JSON document.
-
-    Returns
-    -------
-    tuple of str
-        Paths of the JSON and Markdown tables.
-
+    Returns the paths of the JSON and Markdown tables; ``source`` says how the runs were made.
     """
     model = results['model']
     extra = {'source': source, 'identification': results['identification'],
