@@ -9,21 +9,7 @@ __all__ = ['unwritable_reason', 'write_files_atomically', 'write_json_atomically
 
 
 def unwritable_reason(path):
-    """
-    Tell why a file could not be written at a path, before any work is done.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        Where a file is to be written (created or replaced).
-
-    Returns
-    -------
-    str or None
-        The reason, in one line; None if the folder exists, is writable
-        and the path is not a directory.
-
-    """
+    """Return why a file cannot be written at ``path``, in one line, before any work; else None."""
     path = Path(path)
     if path.is_dir():
         return f'{path} is a directory'
@@ -39,14 +25,13 @@ def write_files_atomically(contents):
     """
     Write several text files so that each is either complete or untouched.
 
-    Every file is first written to a temporary file in its own directory and
-    synced to disk; only when all are written are they renamed into place.
-    A failure before that leaves no file changed and no temporary behind.
+    Each goes to a synced temporary file in its own folder, renamed into place only
+    once all are written.
 
     Parameters
     ----------
     contents : mapping
-        Text to write, by path (str or path-like).
+        Text to write, by path.
 
     Raises
     ------
@@ -76,16 +61,6 @@ def write_files_atomically(contents):
 
 
 def write_json_atomically(path, document):
-    """
-    Write one JSON document atomically.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        Destination; its folder is created if needed.
-    document : object
-        JSON-serializable content.
-
-    """
+    """Write the JSON ``document`` atomically to ``path``, creating its folder if needed."""
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     write_files_atomically({path: json.dumps(document, indent=2) + '\n'})

@@ -22,18 +22,9 @@ _FIRST_PROBE = 64
 
 def mcap_storages(reader):
     """
-    Return the MCAP storages of an open AnyReader, if this module can read them.
+    Return the MCAP storages of an open AnyReader, one per file, if this module can read them.
 
-    Parameters
-    ----------
-    reader : rosbags.highlevel.AnyReader
-        An open reader.
-
-    Returns
-    -------
-    list of rosbags.rosbag2.storage_mcap.McapReader or None
-        One per storage file; None if any is something else (rosbags then reads).
-
+    None if any storage is something else; rosbags then reads them.
     """
     if not reader.is2:
         return None

@@ -79,20 +79,9 @@ class TopicSeries:
 
 def decode_float64(payloads, ros1=False):
     """
-    Decode serialized Float64 messages in bulk.
+    Decode serialized Float64 payloads in bulk into ``(values, fallback)``.
 
-    Parameters
-    ----------
-    payloads : sequence of bytes
-        Raw message payloads.
-    ros1 : bool, optional
-        As for :func:`decode_rows`.
-
-    Returns
-    -------
-    values, fallback : numpy.ndarray
-        As for :func:`decode_rows`; a payload of another length falls back too.
-
+    As :func:`decode_rows`; a payload of another length falls back too.
     """
     count = len(payloads)
     size = _ROS1_SIZE if ros1 else _CDR_SIZE
@@ -145,28 +134,10 @@ def decode_rows(rows, ros1=False):
 
 def resolve_topic(requested, available):
     """
-    Return the bag topic a requested name refers to.
+    Return the one bag topic of ``available`` that ``requested`` names, or raise BagError.
 
     An absolute name matches exactly; a relative one ``/name``, else the one topic
     ending in ``/name``.
-
-    Parameters
-    ----------
-    requested : str
-        Topic name, absolute or relative.
-    available : iterable of str
-        The bag's topic names.
-
-    Returns
-    -------
-    str
-        The matching bag topic.
-
-    Raises
-    ------
-    BagError
-        If no topic matches, or several do.
-
     """
     available = sorted(available)
     if requested.startswith('/'):
@@ -227,25 +198,7 @@ def _open(path):
 
 
 def bag_topics(path):
-    """
-    Return the topics of a bag, name to message type.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        Bag directory or storage file.
-
-    Returns
-    -------
-    dict
-        Topic name to message type name.
-
-    Raises
-    ------
-    BagError
-        If the path is not a readable bag.
-
-    """
+    """Return the topics of a bag, name to message type; BagError if it cannot be read."""
     path = Path(path)
     reader = _open(path)
     try:

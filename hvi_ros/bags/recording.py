@@ -17,35 +17,12 @@ CLOCK_MARGIN_NS = 2_000_000_000
 
 
 def default_output(now=None):
-    """
-    Return the default bag name, after the local time of day, as ``ros2 bag record`` does.
-
-    Parameters
-    ----------
-    now : float, optional
-        Seconds since the epoch; defaults to now.
-
-    Returns
-    -------
-    str
-        ``hvi_bag_YYYY_MM_DD-HH_MM_SS``.
-
-    """
+    """Return ``hvi_bag_YYYY_MM_DD-HH_MM_SS`` of local time ``now``, as ``ros2 bag record``."""
     return time.strftime('hvi_bag_%Y_%m_%d-%H_%M_%S', time.localtime(now))
 
 
 class TopicBuffer:
-    """
-    The messages of one recorded topic that wait to be written.
-
-    Parameters
-    ----------
-    topic : str
-        Resolved topic name.
-    limit : int
-        Messages to record at most; 0 = no limit.
-
-    """
+    """The messages of one recorded ``topic`` waiting to be written; ``limit`` 0 = no limit."""
 
     def __init__(self, topic, limit=0):
         self.topic = topic

@@ -52,18 +52,9 @@ def _duration(nanoseconds):
 
 def offered_qos(profile):
     """
-    Return a publisher's QoS profile as a bag records it.
+    Return a publisher's QoS profile (rclpy's ``QoSProfile`` or alike) as a bag records it.
 
-    Parameters
-    ----------
-    profile : rclpy.qos.QoSProfile or alike
-        Policies as rmw values (rclpy's enums), durations with ``nanoseconds``.
-
-    Returns
-    -------
-    rosbags.interfaces.Qos
-        The same profile; an infinite duration stays 9223372036 s 854775807 ns.
-
+    Policies are rmw values, durations have ``nanoseconds``; infinite stays infinite.
     """
     return Qos(
         history=QosHistory(int(profile.history)), depth=int(profile.depth),
@@ -77,20 +68,7 @@ def offered_qos(profile):
 
 
 def serialize_float64(values):
-    """
-    Serialize Float64 messages in bulk as little-endian CDR.
-
-    Parameters
-    ----------
-    values : array_like
-        Message values.
-
-    Returns
-    -------
-    bytes
-        The 12-byte payloads of all messages, concatenated.
-
-    """
+    """Return the 12-byte little-endian CDR payloads of Float64 ``values``, concatenated."""
     values = np.asarray(values, dtype='<f8').ravel()
     records = np.zeros((values.size, _RECORD), dtype=np.uint8)
     records[:, :2] = np.frombuffer(CDR_LE, dtype=np.uint8)
@@ -203,20 +181,9 @@ class Float64BagWriter:
 
     def set_offered_qos(self, topic, profiles):
         """
-        Set the QoS profiles recorded as offered on a topic, before its first message.
+        Set the QoS profiles (rosbags ``Qos``, one per publisher) offered on a topic.
 
-        Parameters
-        ----------
-        topic : str
-            A declared topic.
-        profiles : iterable of rosbags.interfaces.Qos
-            One profile per publisher; empty if none is known.
-
-        Raises
-        ------
-        BagError
-            If the topic is not declared or has messages already.
-
+        Raises BagError once the topic has messages, or if it is not declared.
         """
         name = self._declared(topic)
         if name in self._connections:

@@ -1,43 +1,11 @@
 """
 Bag player node: replay the std_msgs/Float64 topics of a bag.
 
-Reads ``bag_path`` (a rosbag2 directory, ``.mcap``, ``.db3`` or ROS 1
-``.bag``, through :func:`hvi_ros.bags.read_float64_topics`) and publishes
-its messages with their original timing relative to the first one, scaled
-by ``rate`` (2.0 plays twice as fast). ``topics`` selects topics (names as
-:func:`hvi_ros.bags.resolve_topic` matches them; empty = every Float64
-topic of the bag).
-
-Names. Each topic is published under its recorded name made relative
-(``/displacement`` as ``displacement``), so in the root namespace the names
-are the recorded ones, a namespace applies (``-r __ns:=/b`` plays
-``/b/displacement``) and ROS remapping renames a topic
-(``-r displacement:=displacement_replayed``). QoS: the loop's publisher
-profile (:data:`hvi_ros.ros.qos.LOOP_PUBLISHER_QOS`).
-
-Clock. With ``publish_clock`` the node publishes the bag's time on
-``/clock`` (rosgraph_msgs/Clock), so that nodes with ``use_sim_time:=true``
-run on the recorded time: with ``clock_rate_hz`` = 0, one clock message
-with each new message time stamp, just before the message (the compensator
-and controller then see every sample at its recorded time); with
-``clock_rate_hz`` > 0, at that rate of wall time, each tick showing the bag
-time of its scheduled instant (so successive ticks differ by exactly
-``rate / clock_rate_hz`` seconds of bag time).
-
-Timing. A playback thread sleeps until the next message (or clock tick) is
-due and then publishes everything due, so a late wake-up is caught up
-in order rather than dropped. ``rate`` and ``loop`` may change while
-playing; ``loop`` replays from the start (the bag time jumps back). With
-``wait_for_subscribers`` > 0 playback starts once the played topics have
-that many matched subscriptions in all (``/clock`` is not counted), and
-``start_delay_s`` later. Discovery is asymmetric: a subscription the player
-counts may not have matched the player yet, and a message published in
-between can be lost, so a delay of a fraction of a second makes sure.
-
-At the end (without ``loop``) the node waits until reliable subscribers
-have acknowledged every message and exits with status 0; it exits with 1
-and one error line when the bag cannot be read or the parameters are
-refused. Ctrl-C (SIGINT) or SIGTERM stop it at any time (status 0).
+Publishes each topic under its recorded name made relative, so a namespace and
+remapping apply, with the loop's publisher QoS and the recorded timing scaled by
+``rate``; ``publish_clock`` publishes the bag time on ``/clock``. Exit status 0
+at the end or on SIGINT/SIGTERM, 1 with one error line when the bag cannot be
+read or the parameters are refused.
 """
 
 import sys
@@ -106,11 +74,11 @@ class Playlist:
     topics : list of str
         Bag topic names, by index.
     t_ns : numpy.ndarray
-        Time stamps [ns], sorted.
+        Time stamps, sorted [ns].
     topic_index : numpy.ndarray
         Index into ``topics`` of each message.
     payloads : bytes
-        The messages' CDR payloads, 12 bytes each, in the same order.
+        The messages' CDR payloads, 12 bytes each, in time order.
 
     """
 
@@ -125,20 +93,7 @@ class Playlist:
         return int(self.t_ns.size)
 
     def payload(self, index):
-        """
-        Return the serialized message at a position.
-
-        Parameters
-        ----------
-        index : int
-            Position in time order.
-
-        Returns
-        -------
-        bytes
-            The CDR payload.
-
-        """
+        """Return the CDR payload of the message at position ``index`` in time order."""
         return self.payloads[_PAYLOAD_SIZE * index:_PAYLOAD_SIZE * (index + 1)]
 
     @property
@@ -156,8 +111,7 @@ def load_playlist(path, topics=()):
     path : str or os.PathLike
         Bag directory or storage file.
     topics : sequence of str, optional
-        Topics to play (see :func:`hvi_ros.bags.resolve_topic`); empty =
-        every Float64 topic of the bag.
+        Topics to play; empty = every Float64 topic of the bag.
 
     Returns
     -------
@@ -167,8 +121,7 @@ def load_playlist(path, topics=()):
     Raises
     ------
     hvi_ros.bags.BagError
-        If the bag cannot be read, a topic is missing or not Float64, or
-        there is nothing to play.
+        If the bag cannot be read, a topic is missing or not Float64, or nothing is left.
 
     """
     if not topics:
@@ -188,10 +141,9 @@ def load_playlist(path, topics=()):
 
 class BagPlayer(ParameterNode):
     """
-    The bag player.
+    The bag player; ``exit_code`` is 1 if playback failed.
 
-    Its ``exit_code`` is 1 if playback failed; a bag that cannot be read is
-    refused as its parameters are, with a ``ParameterError``.
+    A bag that cannot be read is refused as the parameters are, with a ``ParameterError``.
     """
 
     def __init__(self):

@@ -1,74 +1,12 @@
 """
 Bag recorder node: record std_msgs/Float64 topics to a rosbag2 bag.
 
-Records ``topics`` (relative names, so the node's namespace applies; by
-default the five topics of the loop) into a new bag at ``output``, in
-``storage`` format ``mcap`` or ``sqlite3``, written by
-:class:`hvi_ros.bags.Float64BagWriter` in the form ``ros2 bag info`` and
-``ros2 bag play`` of Jazzy read.
-
-Speed. The subscriptions are raw (``raw=True``): a message is taken as its
-CDR bytes, and no message object is built. They are not served by the
-executor (their callback group never runs anything): a timer takes every
-queued message of every subscription every 50 ms, so there is no executor
-wake-up per message, and the queues (:data:`RECORD_DEPTH` deep) fill in
-between. Every ``flush_period_s`` the taken messages are decoded in bulk
-with numpy and written, and the bag is flushed to disk. In all a message
-costs about 10 us of CPU.
-
-A killed recorder (SIGKILL, power loss) leaves what was flushed up to
-``flush_period_s`` before, but no ``metadata.yaml``: an ``sqlite3`` bag holds
-its committed rows, which :func:`hvi_ros.bags.read_float64_topics` reads
-as they are (``ros2 bag reindex`` writes the metadata for ``ros2 bag``); an
-``mcap`` bag holds its complete chunks but no summary and footer, which
-rosbags needs, so it must first be rewritten by ``mcap recover`` (then
-``ros2 bag reindex``).
-
-Time stamps are receive times of the node clock:
-
-* ROS time: the time the message reached this process (the middleware's
-  reception time stamp), which does not depend on how late the executor
-  takes it;
-* simulated time (``use_sim_time:=true``, as in a lockstep graph): the
-  node drains ``/clock`` as well and stamps each message with the latest
-  clock published before the message was (both compared by their
-  publication time stamps, one host clock). That is the simulated time a
-  node clock showed when the message came out, however late the
-  recorder's queues are taken, so every message of lockstep sample ``k``
-  is stamped with the sample's time exactly. Messages are written once
-  the clock has passed them, and messages published before the first
-  clock are stamped 0. rclpy's own ``/clock`` subscription, which would
-  wake the executor for every clock message (a third to a half of a core
-  at 1000 clock messages/s), is dropped: the node clock itself does not
-  follow ``/clock``, and ``use_sim_time`` cannot change while recording.
-
-Start of a lockstep run. The loop's topics are transient local, so a
-sample published before the recorder matched its publisher is still
-delivered, but only the last 10 000 (the publishers' lockstep history). A
-lockstep plant waits for its own ``displacement`` subscribers only; with
-``subscribe_last:=displacement`` the recorder subscribes that topic only
-once every other recorded topic has a publisher, so the plant starts when
-the recorder hears the whole loop and every sample from 0 on is recorded.
-
-Lost messages. The loop's publishers keep the last 100 messages (10 000 in
-lockstep) for a reliable reader that falls behind; a recorder process
-starved of CPU for longer than that (a loaded machine) misses messages even
-so. DDS reports
-them: the node logs the first loss of each topic and the counts at the
-end, so a bag with a gap says so (the events run in the callback group of
-:class:`hvi_ros.ros.qos_events.QosReportingNode`, which the executor does
-run).
-
-Stopping. Ctrl-C (SIGINT) and SIGTERM, any number of them, stop the node
-cleanly (:mod:`hvi_ros.ros.shutdown`): the spin loop ends, then the messages
-still queued are taken, everything is written and the bag is closed with
-its metadata, before the context shuts down. With ``stop_after_messages`` > 0
-the node stops by itself once it has recorded that many messages of
-``stop_topic``; it records exactly that many of that topic and everything
-else received until then.
-
-Exit status: 0 after a clean stop, 1 when the parameters are refused or
-the bag cannot be created or written, with one error line.
+Subscriptions are raw and drained in batches by a timer, not by the executor,
+so a message costs about 10 us. Stamps are receive times, or with
+``use_sim_time`` the latest ``/clock`` published before the message. A killed
+recorder keeps what it flushed, without ``metadata.yaml``. Exit status 0
+after a clean stop (SIGINT, SIGTERM, ``stop_after_messages``), 1 with one
+error line when the parameters are refused or the bag cannot be written.
 """
 
 from functools import partial
@@ -109,11 +47,7 @@ DEFAULT_TOPICS = ('displacement_setpoint', 'feedforward_voltage', 'drive_voltage
 """The topics of the loop, recorded by default."""
 
 RECORD_DEPTH = 10000
-"""History depth of the recorder's subscriptions [messages].
-
-Far deeper than the loop's: the queues are taken in batches, and a queue
-must hold what arrives while the recorder writes.
-"""
+"""History depth of the subscriptions, far deeper than the loop's: taken in batches [messages]."""
 
 # The subscriptions' reliability and durability by qos choice; the parameter's
 # description says what each matches.
@@ -168,9 +102,8 @@ class _TakenByTheNode(CallbackGroup):
     """
     A callback group whose entities the executor never waits on nor runs.
 
-    rclpy's executors (checked with rclpy 7.1.6, SingleThreadedExecutor)
-    skip an entity whose group's ``can_execute`` is False: its messages stay
-    queued for :meth:`BagRecorder._drain`, which takes them in batches.
+    rclpy 7.1.6's executors skip an entity whose group cannot execute, so its
+    messages stay queued for :meth:`BagRecorder._drain`.
     """
 
     def can_execute(self, entity):
@@ -202,17 +135,9 @@ def _rcl_reason(error):
 
 class BagRecorder(ParameterNode):
     """
-    The bag recorder.
+    The bag recorder; ``exit_code`` is 1 if the bag could not be written completely.
 
-    Its ``exit_code`` is 1 if the bag could not be written completely; a bag
-    that cannot be created is refused as its parameters are, with a
-    ``ParameterError``.
-
-    Attributes
-    ----------
-    finished : bool
-        True once ``stop_after_messages`` is reached or writing failed.
-
+    A bag that cannot be created is refused as the parameters are, with a ``ParameterError``.
     """
 
     def __init__(self):
@@ -378,7 +303,7 @@ class BagRecorder(ParameterNode):
         Record the QoS profiles of the topic's publishers, once the graph knows one.
 
         The graph learns of a publisher a little after the subscription matches it;
-        with ``now`` the profiles known are recorded, even none (before a first write).
+        with ``now`` the profiles known are recorded, even none.
         """
         profiles = [offered_qos(info.qos_profile)
                     for info in self.get_publishers_info_by_topic(topic)]
