@@ -1,33 +1,11 @@
 """
-Write ``std_msgs/msg/Float64`` topics to a rosbag2 bag.
+Write ``std_msgs/msg/Float64`` topics to a rosbag2 bag that ROS 2 Jazzy's ``ros2 bag`` reads.
 
-The bag is written by ``rosbags.rosbag2.Writer`` in the form that
-``ros2 bag info`` and ``ros2 bag play`` of ROS 2 Jazzy read: metadata
-version 9 (Jazzy's, with the QoS profiles as a YAML list of named policies),
-``cdr`` serialization, the message definition and its RIHS01 type
-description hash, and offered QoS profiles that ``ros2 bag play`` uses to
-publish (reliable, volatile, keep last 10, which also serves best-effort
-subscribers).
-
-Messages are serialized in bulk with numpy, byte for byte as the rosbags
-serializer and rclpy write them: the little-endian CDR header
-``00 01 00 00`` and the double.
-
-Durability. ``close`` (or leaving the ``with`` block, also on an error)
-writes everything and the metadata. If the writing process is killed:
-
-* sqlite3: everything up to the last ``flush`` (a committed transaction)
-  survives. ``metadata.yaml`` is missing; ``read_float64_topics`` reads the
-  directory's ``.db3`` file directly, and ``ros2 bag reindex DIR``
-  regenerates the metadata for ``ros2 bag``.
-* mcap: the file lacks its summary and footer, which rosbags (and so
-  ``read_float64_topics``) requires, so it cannot be read as is. The chunks
-  written up to the last ``flush`` are complete on disk; ``mcap recover
-  IN.mcap -o OUT.mcap`` (the MCAP command line tool) rewrites them into a
-  valid file, and ``ros2 bag reindex DIR`` then regenerates the metadata.
+Messages are serialized in bulk with numpy, byte for byte as rclpy does.
 """
 
 from pathlib import Path
+import re
 
 from hvi_ros.bags.reader import BagError, CDR_LE, FLOAT64_TYPE
 from hvi_ros.core.choices import require_choice
@@ -36,12 +14,19 @@ from rosbags.interfaces import (
     Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime,
 )
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.typesys import get_typestore, Stores
 
-__all__ = ['BAG_VERSION', 'Float64BagWriter', 'OFFERED_QOS', 'STORAGES', 'serialize_float64']
+__all__ = [
+    'BAG_VERSION', 'Float64BagWriter', 'OFFERED_QOS', 'ROS_DISTRO', 'STORAGES', 'offered_qos',
+    'serialize_float64',
+]
 
 BAG_VERSION = 9
 """rosbag2 metadata version written: the one ROS 2 Jazzy writes."""
+
+ROS_DISTRO = 'jazzy'
+"""Distribution the bags name in their metadata, as rosbag2 of Jazzy does."""
 
 _NO_DURATION = QosTime(sec=0, nsec=0)
 
@@ -50,35 +35,71 @@ OFFERED_QOS = Qos(
     durability=QosDurability.VOLATILE, deadline=_NO_DURATION, lifespan=_NO_DURATION,
     liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=_NO_DURATION,
     avoid_ros_namespace_conventions=False)
-"""QoS profile recorded as offered by each topic's publisher."""
+"""QoS profile recorded as offered on a topic unless ``set_offered_qos`` gives its own."""
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 """Storage formats by their rosbag2 names."""
 
 _RECORD = 12
+_NS_PER_S = 1_000_000_000
 _PROGRESS_EVERY = 65536
 
 
+def _duration(nanoseconds):
+    sec, nsec = divmod(int(nanoseconds), _NS_PER_S)
+    return QosTime(sec=sec, nsec=nsec)
+
+
+def offered_qos(profile):
+    """
+    Return a publisher's QoS profile (rclpy's ``QoSProfile`` or alike) as a bag records it.
+
+    Policies are rmw values, durations have ``nanoseconds``; infinite stays infinite.
+    """
+    return Qos(
+        history=QosHistory(int(profile.history)), depth=int(profile.depth),
+        reliability=QosReliability(int(profile.reliability)),
+        durability=QosDurability(int(profile.durability)),
+        deadline=_duration(profile.deadline.nanoseconds),
+        lifespan=_duration(profile.lifespan.nanoseconds),
+        liveliness=QosLiveliness(int(profile.liveliness)),
+        liveliness_lease_duration=_duration(profile.liveliness_lease_duration.nanoseconds),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+
+
 def serialize_float64(values):
-    """
-    Serialize Float64 messages in bulk as little-endian CDR.
-
-    Parameters
-    ----------
-    values : array_like
-        Message values.
-
-    Returns
-    -------
-    bytes
-        The 12-byte payloads of all messages, concatenated.
-
-    """
+    """Return the 12-byte little-endian CDR payloads of Float64 ``values``, concatenated."""
     values = np.asarray(values, dtype='<f8').ravel()
     records = np.zeros((values.size, _RECORD), dtype=np.uint8)
     records[:, :2] = np.frombuffer(CDR_LE, dtype=np.uint8)
     records[:, 4:] = values.view(np.uint8).reshape(-1, 8)
     return records.tobytes()
+
+
+# rosbags 0.11 names itself as the distribution; its YAML has the key on a line of its own.
+_ROSBAGS_DISTRO = re.compile(r'^(\s*ros_distro: )rosbags$', re.MULTILINE)
+
+
+def _with_distro(text):
+    return _ROSBAGS_DISTRO.sub(lambda match: match.group(1) + ROS_DISTRO, text)
+
+
+class _JazzyWriter(Writer):
+    """rosbags' writer, with Jazzy as the distribution wherever a bag names one."""
+
+    def close(self):
+        storage = self.storage
+        if storage is not None:
+            if isinstance(storage, Sqlite3Writer):
+                storage.cursor.execute('UPDATE schema SET ros_distro = ?', (ROS_DISTRO,))
+            close_storage = storage.close
+            storage.close = lambda version, metadata: close_storage(
+                version, _with_distro(metadata))
+        super().close()
+        if storage is not None:
+            temporary = self.metapath.with_suffix('.yaml.tmp')
+            temporary.write_text(_with_distro(self.metapath.read_text('utf8')), 'utf8')
+            temporary.replace(self.metapath)
 
 
 def _absolute(topic):
@@ -89,15 +110,12 @@ class Float64BagWriter:
     """
     Writer of Float64 topics to a new rosbag2 bag; also a context manager.
 
-    The bag is created by the constructor and completed by ``close`` (or at
-    the end of a ``with`` block).
-
     Parameters
     ----------
     path : str or os.PathLike
         Bag directory to create; must not exist.
     topics : iterable of str
-        Topic names; relative names are made absolute (``/name``).
+        Topic names; relative names are made absolute.
     storage : {'mcap', 'sqlite3'}, optional
         Storage format.
 
@@ -118,16 +136,16 @@ class Float64BagWriter:
             raise ValueError('give at least one topic')
         self.storage_format = storage
         try:
-            writer = Writer(self.path, version=BAG_VERSION,
-                            storage_plugin=STORAGES[self.storage_format])
+            writer = _JazzyWriter(self.path, version=BAG_VERSION,
+                                  storage_plugin=STORAGES[self.storage_format])
             writer.open()
         except WriterError as error:
             raise BagError(str(error)) from None
-        typestore = get_typestore(Stores.ROS2_JAZZY)
-        self._connections = {
-            topic: writer.add_connection(topic, FLOAT64_TYPE, typestore=typestore,
-                                         offered_qos_profiles=[OFFERED_QOS])
-            for topic in self.topics}
+        self._typestore = get_typestore(Stores.ROS2_JAZZY)
+        self._offered_qos = {topic: [OFFERED_QOS] for topic in self.topics}
+        # A topic's connection is added with its first message (or at close),
+        # so that its offered QoS can be set until then.
+        self._connections = {}
         self._writer = writer
 
     def __enter__(self):
@@ -144,29 +162,36 @@ class Float64BagWriter:
         except Exception:  # The block's own error is the one to report.
             pass
 
-    def _connection(self, topic):
+    def _declared(self, topic):
         if self._writer is None:
             raise BagError(f'bag {self.path} is closed')
-        try:
-            return self._connections[_absolute(topic)]
-        except KeyError:
+        name = _absolute(topic)
+        if name not in self._offered_qos:
             raise BagError(f'topic {topic!r} was not declared; the bag has '
-                           f'{", ".join(self.topics)}') from None
+                           f'{", ".join(self.topics)}')
+        return name
+
+    def _connection(self, topic):
+        name = self._declared(topic)
+        if name not in self._connections:
+            self._connections[name] = self._writer.add_connection(
+                name, FLOAT64_TYPE, typestore=self._typestore,
+                offered_qos_profiles=self._offered_qos[name])
+        return self._connections[name]
+
+    def set_offered_qos(self, topic, profiles):
+        """
+        Set the QoS profiles (rosbags ``Qos``, one per publisher) offered on a topic.
+
+        Raises BagError once the topic has messages, or if it is not declared.
+        """
+        name = self._declared(topic)
+        if name in self._connections:
+            raise BagError(f'topic {name} has messages already: its offered QoS is written')
+        self._offered_qos[name] = list(profiles)
 
     def write(self, topic, t_ns, value):
-        """
-        Write one message.
-
-        Parameters
-        ----------
-        topic : str
-            A declared topic.
-        t_ns : int
-            Receive time stamp [ns], >= 0.
-        value : float
-            Message value.
-
-        """
+        """Write one message: ``topic``, receive time ``t_ns`` [ns] and ``value``."""
         self.write_many(topic, [t_ns], [value])
 
     def write_many(self, topic, t_ns, values, progress=None):
@@ -178,17 +203,16 @@ class Float64BagWriter:
         topic : str
             A declared topic.
         t_ns : array_like
-            Receive time stamps [ns], integers >= 0.
+            Receive time stamps, integers >= 0 [ns].
         values : array_like
-            Message values, as many as stamps.
+            Message values, one per stamp.
         progress : callable, optional
-            Called as ``progress(done, total)`` while writing.
+            Called as ``progress(done, total)``.
 
         Raises
         ------
         ValueError
-            If the arrays disagree in length or a stamp is negative or not
-            an integer.
+            If the lengths disagree or a stamp is negative or not an integer.
 
         """
         connection = self._connection(topic)
@@ -213,10 +237,7 @@ class Float64BagWriter:
         """
         Make everything written so far survive a killed process.
 
-        sqlite3: commits the open transaction. mcap: closes the pending chunk
-        and flushes the file. Both reach into the rosbags 0.11 storage
-        writers, whose own API only commits on close.
-
+        Reaches into the rosbags 0.11 storage writers, which only commit on close.
         """
         storage = self._writer.storage if self._writer is not None else None
         if storage is None:
@@ -230,6 +251,9 @@ class Float64BagWriter:
 
     def close(self):
         """Write the remaining messages and the metadata; closing twice is harmless."""
+        if self._writer is None:
+            return
+        for topic in self.topics:
+            self._connection(topic)
         writer, self._writer = self._writer, None
-        if writer is not None:
-            writer.close()
+        writer.close()
