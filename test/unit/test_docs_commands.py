@@ -4,7 +4,7 @@ Every command in the shell blocks of the README and of docs/ names what exists.
 A line of a ``bash``, ``sh``, ``shell`` or ``console`` block is checked
 against the package itself: executables against its console scripts, node
 options and ``-p name:=value`` against the node's declared parameters
-(:func:`hvi_ros.ros.registry.declarations`; a value against its choices), the tools' options against
+(:func:`hvi_ros.ros.registry.declarations`; a value against choices), the tools' options against
 their argparse parsers, launch files and their ``name:=value`` arguments
 against the launch files' declarations, ``ros2 lifecycle``, ``ros2
 service``, ``ros2 param`` and ``ros2 topic`` lines against the nodes' names,
