@@ -102,18 +102,21 @@ class Stepper:
 
     A subclass names its record in ``params_type``, its state's length in
     ``state_size``, and defines ``reset()``, which the constructor calls.
-
-    Parameters
-    ----------
-    params : ParamsRecord
-        An instance of ``params_type``.
-
     """
 
     params_type = ParamsRecord
     state_size = 0
 
     def __init__(self, params):
+        """
+        Take a parameter record, its coefficients and a reset state.
+
+        Parameters
+        ----------
+        params : ParamsRecord
+            An instance of ``params_type``, else ``ValueError``.
+
+        """
         self.params = require_type(params, self.params_type)
         self.coeffs = params.coeffs()
         self.state = np.zeros(self.state_size)

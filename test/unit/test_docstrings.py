@@ -2,10 +2,11 @@
 Check the docstrings: their share of the package, and that the core's document every argument.
 
 The share is measured on the source (module, class, function and attribute
-docstrings over all lines); the arguments are checked as python-control's
-docstring test does, on the imported objects against their numpydoc
-Parameters section, and a Returns section is required where the body
-returns a value.
+docstrings over all lines). The arguments are checked as python-control's
+docstring test does, on the imported objects: a public function's against
+its numpydoc Parameters, with a Returns section where the body returns a
+value, and a public class's constructor's against its docstring; a public
+method needs a docstring, and one line is enough.
 """
 
 import ast
@@ -175,25 +176,58 @@ def _arguments(signature, skip_first):
     return names
 
 
-def _check(name, function, doc, skip_first, constructor=False):
+def _check(name, function, docs, skip_first, constructor=False):
+    """Return what the docstrings ``docs`` of a callable miss: arguments, Returns."""
     function = getattr(function, 'py_func', function)
+    docs = [doc for doc in docs if doc]
+    if not docs:
+        return [f'{name}: no docstring']
     try:
         arguments = _arguments(inspect.signature(function), skip_first)
     except (TypeError, ValueError):
         return []
-    needs_returns = not constructor and _returns_value(function)
-    if not doc:
-        return [f'{name}: no docstring'] if arguments or needs_returns else []
+    documented = set().union(*(_documented_names(doc) for doc in docs))
     problems = [f'{name}: argument {argument} not in Parameters'
-                for argument in arguments if argument not in _documented_names(doc)]
-    if needs_returns and _section(doc, 'Returns') is None:
+                for argument in arguments if argument not in documented]
+    if not constructor and _returns_value(function) and all(
+            _section(doc, 'Returns') is None for doc in docs):
         problems.append(f'{name}: returns a value but has no Returns section')
     return problems
 
 
+def _constructor(cls):
+    """Return the ``__init__`` a class gets from the package, or None."""
+    package = cls.__module__.partition('.')[0]
+    for base in cls.__mro__[:-1]:
+        if '__init__' in vars(base):
+            init = vars(base)['__init__']
+            module = getattr(init, '__module__', None) or ''
+            return init if module.partition('.')[0] == package else None
+    return None
+
+
+def _methods(cls):
+    """Return the public methods and properties of a class, with those of its private bases."""
+    package = cls.__module__.partition('.')[0]
+    bases = [base for base in cls.__mro__
+             if base is cls or (base.__name__.startswith('_')
+                                and base.__module__.partition('.')[0] == package)]
+    members = {}
+    for base in reversed(bases):
+        members.update(vars(base))
+    return {name: value for name, value in members.items() if not name.startswith('_')
+            and (inspect.isfunction(value) or isinstance(value, (staticmethod, classmethod,
+                                                                 property)))}
+
+
 def undocumented(module):
     """
-    List the public functions and methods of a module that miss a section or an argument.
+    List what the docstrings of a module's public names miss.
+
+    A public function documents every argument under Parameters and has a
+    Returns section if it returns a value; a public class documents its
+    constructor's arguments, in its own docstring or its constructor's; a
+    public method or property has a docstring, one line being enough.
 
     Parameters
     ----------
@@ -203,7 +237,7 @@ def undocumented(module):
     Returns
     -------
     list of str
-        One line per problem; empty if every argument is documented.
+        One line per problem; empty if nothing is missing.
 
     """
     problems = []
@@ -212,29 +246,17 @@ def undocumented(module):
         if inspect.isclass(member):
             if member.__module__ != module.__name__:
                 continue
-            init = member.__dict__.get('__init__')
+            init = _constructor(member)
             if init is not None:
-                problems += _check(name, init, member.__doc__, True, constructor=True)
-            elif '__dataclass_fields__' in member.__dict__:
-                problems += _check(name, member, member.__doc__, False, constructor=True)
-            # Public methods, also those a private base class of the package gives.
-            package = member.__module__.partition('.')[0]
-            bases = [base for base in member.__mro__
-                     if base is member or (base.__name__.startswith('_')
-                                           and base.__module__.partition('.')[0] == package)]
-            methods = {}
-            for base in reversed(bases):
-                methods.update(vars(base))
-            for attribute, value in methods.items():
-                if attribute.startswith('_'):
-                    continue
-                if isinstance(value, (staticmethod, classmethod)):
-                    problems += _check(f'{name}.{attribute}', value.__func__,
-                                       value.__func__.__doc__, isinstance(value, classmethod))
-                elif inspect.isfunction(value):
-                    problems += _check(f'{name}.{attribute}', value, value.__doc__, True)
+                problems += _check(name, init, (member.__doc__, init.__doc__), True,
+                                   constructor=True)
+            for attribute, value in _methods(member).items():
+                doc = (value.__func__ if isinstance(value, (staticmethod, classmethod))
+                       else value).__doc__
+                if not doc:
+                    problems.append(f'{name}.{attribute}: no docstring')
         elif callable(member) and getattr(member, '__module__', None) == module.__name__:
-            problems += _check(name, member, member.__doc__, False)
+            problems += _check(name, member, (member.__doc__,), False)
     return problems
 
 
@@ -251,7 +273,8 @@ def test_every_public_argument_of_the_core_is_documented(module_name):
 _SYNTHETIC = '''
 """A module with documentation faults."""
 
-__all__ = ['good', 'missing_argument', 'missing_returns', 'Thing']
+__all__ = ['good', 'missing_argument', 'missing_returns', 'no_docstring', 'Thing', 'Heavy',
+           'Weighed']
 
 
 def good(a, *args, **kwargs):
@@ -302,12 +325,19 @@ def missing_returns(a):
     return a + inner()
 
 
+def no_docstring():
+    pass
+
+
 class _Base:
     """A private base whose public methods count for its public subclasses."""
 
     def scaled(self, unit):
-        """Return the size in a unit."""
+        """Return the size in a ``unit``: a method needs no Parameters."""
         return self.size / unit
+
+    def undocumented(self):
+        return self.size
 
 
 class Thing(_Base):
@@ -325,9 +355,35 @@ class Thing(_Base):
         self.size = size
 
     def grow(self, factor):
-        """Grow; returns nothing."""
+        """Grow by a factor."""
         self.size *= factor
-        return None
+
+    @property
+    def area(self):
+        return self.size ** 2
+
+
+class _Weight:
+    """A private base whose constructor its public subclasses inherit."""
+
+    def __init__(self, weight):
+        self.weight = weight
+
+
+class Heavy(_Weight):
+    """Its inherited constructor's argument is documented nowhere."""
+
+
+class Weighed(_Weight):
+    """
+    Its inherited constructor's argument is documented here.
+
+    Parameters
+    ----------
+    weight : float
+        Its weight.
+
+    """
 '''
 
 
@@ -338,10 +394,11 @@ def test_the_check_finds_missing_arguments_and_returns(tmp_path):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     assert sorted(undocumented(module)) == [
-        'Thing.grow: argument factor not in Parameters',
-        'Thing.scaled: argument unit not in Parameters',
-        'Thing.scaled: returns a value but has no Returns section',
+        'Heavy: argument weight not in Parameters',
+        'Thing.area: no docstring',
+        'Thing.undocumented: no docstring',
         'Thing: argument colour not in Parameters',
         'missing_argument: argument b not in Parameters',
         'missing_returns: returns a value but has no Returns section',
+        'no_docstring: no docstring',
     ]
