@@ -1,6 +1,1 @@
-"""
-ROS-free core of hvi_ros: models, compensators, control, identification.
-
-Nothing in this package imports rclpy or rosbags. All quantities are SI:
-metres, volts, seconds.
-"""
+"""ROS-free core of hvi_ros (no rclpy, no rosbags): models, compensators, control; SI units."""

@@ -1,10 +1,8 @@
 """
 Optional numba compilation of the per-sample kernels, decided per process.
 
-A kernel runs compiled (numba imported at the first call, cached on disk)
-or as Python, with the same results: Python without numba, with
-``HVI_ROS_NO_JIT`` set, or after :func:`use_python_kernels`, which the node
-processes call to save numba's memory and start-up time.
+Compiled or as Python, a kernel gives the same results; Python without
+numba, with ``HVI_ROS_NO_JIT`` set, or after :func:`use_python_kernels`.
 """
 
 import importlib
@@ -34,7 +32,7 @@ def jit_active():
     Returns
     -------
     bool
-        True unless numba is missing or :func:`use_python_kernels` was called.
+        False without numba or after :func:`use_python_kernels`.
 
     """
     return _compile
@@ -65,15 +63,7 @@ class Kernel:
         return self.py_func(*args)
 
     def compiled(self):
-        """
-        Return the compiled kernel, compiling it and its callees at the first request.
-
-        Returns
-        -------
-        numba.core.registry.CPUDispatcher
-            The numba dispatcher.
-
-        """
+        """Return the numba dispatcher, compiling it and its callees at the first call."""
         if self._compiled is None:
             numba = importlib.import_module('numba')
             function = self.py_func

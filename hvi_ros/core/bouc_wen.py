@@ -1,8 +1,8 @@
 """
 Bouc-Wen hysteresis of the piezo stack, eqs. (1), (2) and (6) of the paper.
 
-``y = k_v v + y0 + z``, with ``z`` integrated in voltage (the model is
-rate-independent) by RK4, split where ``z`` crosses zero. SI units.
+``y = k_v v + y0 + z``, ``z`` integrated in voltage by RK4 (the model is
+rate-independent); docs/models.md gives the scheme. SI units.
 """
 
 from dataclasses import asdict, dataclass
@@ -35,12 +35,10 @@ class BoucWenParams(ParamsRecord):
 
     Parameters
     ----------
-    k_v : float
-        Linear gain from voltage to displacement [m/V], > 0.
-    A, beta, gamma : float
-        Slope at ``z = 0`` [m/V] and shape coefficients [m^(1-n)/V].
-    n : float
-        Exponent [-], > 0.
+    k_v, A : float
+        Linear gain, > 0, and slope of ``z`` at ``z = 0`` [m/V].
+    beta, gamma, n : float
+        Shape coefficients [m^(1-n)/V] and exponent [-], > 0.
     y0 : float, optional
         Displacement at zero voltage and zero hysteresis [m].
 
@@ -62,45 +60,16 @@ class BoucWenParams(ParamsRecord):
             raise ValueError(f'n must be > 0, got {self.n!r}')
 
     def coeffs(self):
-        """
-        Return the kernels' coefficients.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``[k_v, A, beta, gamma, n, y0]``.
-
-        """
+        """Return the kernels' coefficients ``[k_v, A, beta, gamma, n, y0]``."""
         return np.array([getattr(self, name) for name in _PARAM_NAMES], dtype=float)
 
     def to_dict(self):
-        """
-        Return the parameters as a dict of floats.
-
-        Returns
-        -------
-        dict
-            By field name.
-
-        """
+        """Return the parameters as a dict of floats by field name."""
         return {key: float(value) for key, value in asdict(self).items()}
 
     @classmethod
     def from_dict(cls, values):
-        """
-        Build parameters from a mapping, ignoring unrelated keys.
-
-        Parameters
-        ----------
-        values : mapping
-            ``k_v``, ``A``, ``beta``, ``gamma``, ``n`` and optionally ``y0``.
-
-        Returns
-        -------
-        BoucWenParams
-            The checked parameters; ``ValueError`` names a missing key.
-
-        """
+        """Build parameters from a mapping, ignoring unrelated keys; ``y0`` is optional."""
         missing = [name for name in _PARAM_NAMES[:5] if name not in values]
         if missing:
             raise ValueError(f'missing Bouc-Wen parameter(s): {", ".join(missing)}')
@@ -108,20 +77,7 @@ class BoucWenParams(ParamsRecord):
 
     @classmethod
     def from_micrometres(cls, k_v, A, beta, gamma, n, y0=0.0):
-        """
-        Build SI parameters from the paper's micrometre-based units.
-
-        Parameters
-        ----------
-        k_v, A, beta, gamma, n, y0 : float
-            As in SI, with um for m; ``y0`` optional.
-
-        Returns
-        -------
-        BoucWenParams
-            The same model in metres.
-
-        """
+        """Build SI parameters from the paper's micrometre-based units."""
         shape_scale = 1e-6 ** (1.0 - n)
         return cls(k_v=k_v * 1e-6, A=A * 1e-6, beta=beta * shape_scale,
                    gamma=gamma * shape_scale, n=n, y0=y0 * 1e-6)
@@ -134,10 +90,8 @@ def hysteresis_slope(z, direction, a, beta, gamma, n):
 
     Parameters
     ----------
-    z : float
-        Hysteretic displacement [m].
-    direction : float
-        Sign of the voltage change, +1.0 or -1.0.
+    z, direction : float
+        Hysteretic displacement [m] and sign of the voltage change, +1.0 or -1.0.
     a, beta, gamma, n : float
         Bouc-Wen parameters (SI).
 
@@ -170,11 +124,7 @@ def _rk4(z, h, direction, a, beta, gamma, n, k_v):
 
 @njit
 def integrate_branch(z, h, steps, direction, a, beta, gamma, n, k_v):
-    """
-    Integrate ``z`` along one branch in ``steps`` RK4 sub-steps of ``h``, split where it crosses 0.
-
-    ``k_v = 0`` integrates in the voltage, ``k_v > 0`` in the output ``k_v v + z``.
-    """
+    """Integrate ``z`` on a branch, in ``v`` (``k_v = 0``) or in ``y``, split where it is 0."""
     for _ in range(steps):
         z_next = _rk4(z, h, direction, a, beta, gamma, n, k_v)
         if z != 0.0 and (z_next > 0.0) != (z > 0.0) and z_next != 0.0:
@@ -188,12 +138,7 @@ def integrate_branch(z, h, steps, direction, a, beta, gamma, n, k_v):
 
 @njit
 def step_limit(z, a, beta, gamma, n, max_dv):
-    """
-    Return the largest voltage sub-step with ``h L <= STEP_ACCURACY`` from ``z``.
-
-    ``L`` bounds how fast the slope of eq. (6) changes with ``z``; the result
-    lies in ``[max_dv / 64, max_dv]``.
-    """
+    """Return the largest voltage sub-step from ``z`` with ``h L <= STEP_ACCURACY``."""
     scale = max(abs(z), abs(a) * max_dv, 1e-300)
     lipschitz = (abs(beta) + abs(gamma)) * n * scale ** (n - 1.0)
     if lipschitz * max_dv <= STEP_ACCURACY:
@@ -213,11 +158,7 @@ def advance_z(z, dv, a, beta, gamma, n, max_dv):
 
 @njit
 def bouc_wen_step(state, coeffs, v):
-    """
-    Advance ``state = [v, z]`` to voltage ``v``; return ``k_v v + y0 + z`` [m].
-
-    ``coeffs`` is ``[k_v, A, beta, gamma, n, y0, max_dv]``.
-    """
+    """Advance ``state = [v, z]`` to the voltage ``v``; return ``k_v v + y0 + z`` [m]."""
     z = advance_z(state[1], v - state[0], coeffs[1], coeffs[2], coeffs[3], coeffs[4],
                   coeffs[6])
     state[0] = v
@@ -308,34 +249,13 @@ class BoucWenModel:
         self.state = np.zeros(2)
 
     def reset(self, v=0.0, z=0.0):
-        """
-        Set the voltage and hysteretic state.
-
-        Parameters
-        ----------
-        v, z : float, optional
-            Voltage [V] and hysteretic displacement [m].
-
-        """
+        """Set the voltage ``v`` [V] and the hysteretic displacement ``z`` [m]."""
         self.state[:] = (v, z)
 
     z = state_value(1, 'Hysteretic displacement [m].')
 
     def step(self, v):
-        """
-        Apply a voltage sample and return the output displacement.
-
-        Parameters
-        ----------
-        v : float
-            Voltage [V].
-
-        Returns
-        -------
-        float
-            Output displacement [m].
-
-        """
+        """Apply a voltage sample ``v`` [V] and return the output displacement [m]."""
         return bouc_wen_step(self.state, self.coeffs, float(v))
 
 
@@ -365,10 +285,7 @@ class Monotonicity:
 
 def monotonicity(params, v_min, v_max, max_dv=DEFAULT_MAX_DV):
     """
-    Check whether ``y(v)`` is monotone, hence invertible, over a span.
-
-    The slope's extremes lie at the ends of the major loop's ``z`` range or
-    at ``z = 0``, so the major loop from ``z = 0`` at ``v_min`` decides.
+    Check whether ``y(v)`` is monotone, hence invertible, over a voltage span.
 
     Parameters
     ----------

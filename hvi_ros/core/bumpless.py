@@ -1,8 +1,4 @@
-"""
-Bumpless hand-overs of a drive voltage: start from a held voltage, park at rest, clear an integral.
-
-The arithmetic a managed controller or compensator shares, free of ROS.
-"""
+"""Bumpless hand-overs of a drive: start from a held voltage, park at rest, clear an integral."""
 
 import math
 import sys
@@ -15,24 +11,19 @@ __all__ = ['IntegralBleed', 'holding_integral', 'ramp', 'rested_hysteresis']
 
 def ramp(v_from, v_to, max_step):
     """
-    Return the samples of a slew-limited ramp between two voltages.
+    Return the fewest samples of a slew-limited ramp that reach ``v_to``, the last exactly.
 
     Parameters
     ----------
     v_from, v_to : float
-        Last drive voltage (not part of the ramp) and the end [V].
+        Last drive voltage (not part of the ramp) and the end [V], finite.
     max_step : float
         Largest change per sample [V], >= 0; 0 means one sample.
 
     Returns
     -------
     numpy.ndarray
-        The fewest samples that reach ``v_to``, the last exactly [V].
-
-    Raises
-    ------
-    ValueError
-        If a voltage is not finite or ``max_step`` is negative.
+        The ramp's samples [V].
 
     """
     if not (math.isfinite(v_from) and math.isfinite(v_to)):
@@ -79,8 +70,8 @@ class IntegralBleed:
     """
     Remove a PI integral over a time constant instead of at once.
 
-    Each :meth:`apply` removes the share ``1 - exp(-dt / T)`` of what is left;
-    what the PI integrates meanwhile is kept. ``remaining`` is what is left [V].
+    Each :meth:`apply` removes the share ``1 - exp(-dt / T)`` of what is left,
+    ``remaining`` [V]; what the PI integrates meanwhile is kept.
     """
 
     _NEGLIGIBLE_V = 1e-12
@@ -90,22 +81,7 @@ class IntegralBleed:
         self._share = 0.0
 
     def start(self, pi, time_constant, dt):
-        """
-        Start clearing the integral a PI holds now.
-
-        Parameters
-        ----------
-        pi : PIController
-            The PI.
-        time_constant, dt : float
-            Decay time constant and sample period [s], > 0, else ``ValueError``.
-
-        Returns
-        -------
-        float
-            The integral being cleared [V].
-
-        """
+        """Start clearing the integral of ``pi`` [V], which it returns; times in seconds."""
         if not (time_constant > 0.0 and dt > 0.0):
             raise ValueError(f'need time_constant > 0 s and dt > 0 s, got {time_constant!r} '
                              f'and {dt!r}')
@@ -114,15 +90,7 @@ class IntegralBleed:
         return self.remaining
 
     def apply(self, pi):
-        """
-        Remove one sample's share of the cleared integral from a PI.
-
-        Parameters
-        ----------
-        pi : PIController
-            The PI given to :meth:`start`.
-
-        """
+        """Remove one sample's share of the cleared integral from the PI given to :meth:`start`."""
         if self.remaining == 0.0:
             return
         removed = self.remaining * self._share

@@ -1,8 +1,8 @@
 """
 Offline closed loop: plant, sensor, feedforward and control law in one compiled run.
 
-A sample runs the kernels in the order of the ROS graph in lockstep, and
-the result pairs every series at the same instant, as eqs. (22)-(23) do.
+A sample runs the kernels in the lockstep graph's order; every series is
+of the sample's instant, as eqs. (22)-(23) pair them (docs/models.md).
 """
 
 from dataclasses import dataclass
@@ -84,10 +84,8 @@ def build_loop(plant_params, sensor_params, model, pi_params, feedforward='inver
     ----------
     plant_params, sensor_params : PlantParams, SensorParams
         The simulated plant (its hysteresis is the truth) and sensor.
-    model : BoucWenParams
-        The controller's identified model.
-    pi_params : PIParams
-        PI gains and limits.
+    model, pi_params : BoucWenParams, PIParams
+        The controller's identified model, and its PI gains and limits.
     feedforward, mode : str, optional
         One of ``FEEDFORWARD_METHODS`` and of ``CONTROL_MODES``.
     v_start : float, optional
@@ -136,12 +134,10 @@ class ClosedLoopResult:
 
     Parameters
     ----------
-    t : numpy.ndarray
-        Sample times [s].
-    y_d, y_a, y_m : numpy.ndarray
-        Setpoint, true output and its measurement [m].
+    t, y_d, y_a, y_m : numpy.ndarray
+        Sample times [s]; setpoint, true output and its measurement [m].
     v, v_ff : numpy.ndarray
-        Drive voltage held over the next interval and feedforward (NaN if none) [V].
+        Drive held over the next interval and feedforward (NaN if none) [V].
 
     """
 
@@ -153,20 +149,7 @@ class ClosedLoopResult:
     v_ff: np.ndarray
 
     def metrics(self, settle_time=0.0):
-        """
-        Return the paper's metrics after a settling time.
-
-        Parameters
-        ----------
-        settle_time : float, optional
-            Samples before this time are left out [s].
-
-        Returns
-        -------
-        dict
-            ``true`` and ``measured`` metrics, see :func:`tracking_metrics`.
-
-        """
+        """Return :func:`tracking_metrics` of the samples from ``settle_time`` [s] on."""
         keep = self.t >= settle_time
         return tracking_metrics(self.y_d[keep], self.y_a[keep], self.y_m[keep])
 
@@ -184,7 +167,7 @@ def run_closed_loop(elements, y_d, dt, disturbance=None, noise=None, preview=Non
     dt : float
         Sample period [s], for the time axis.
     disturbance : array_like, optional
-        Displacement added to the plant output [m].
+        Displacement added to the plant's output [m].
     noise : array_like, optional
         The sensor's standard normal draws; by default its generator's.
     preview : array_like, optional

@@ -1,11 +1,9 @@
 """
 The hybrid control law of eqs. (20)-(21) and its simpler modes.
 
-``open_loop`` drives ``(y_d - y0) / k_v``, ``feedforward`` passes ``v_ff``,
-``pi`` and ``hybrid`` add the PI (without and with ``v_ff``). The PI compares
-the measurement with the setpoint of its own instant, ``measurement_delay``
-samples back; the output stays within the limits and the slew limit, and
-an invalid measurement freezes the integral and drops the P term.
+The PI compares the measurement with the setpoint of its own instant, read
+``measurement_delay`` samples back; the order of the slew window and the
+clamp, and an invalid measurement, are in docs/models.md.
 """
 
 import math
@@ -45,13 +43,7 @@ def _setpoint_back(state, head, delay):
 
 @njit
 def hybrid_step(state, coeffs, pi_state, pi_coeffs, y_d, v_ff, y_m, measurement_valid):
-    """
-    Return the drive voltage of one sample for ``y_d``, ``v_ff`` and ``y_m``.
-
-    ``state`` is the last output, the head and the setpoint history; ``coeffs``
-    ``[mode, k_v, y0, v_min, v_max, max_step, delay]``. A non-finite ``y_d``
-    (or ``v_ff`` where used) holds the last output.
-    """
+    """Return the drive of one sample; a non-finite ``y_d`` or used ``v_ff`` holds the last."""
     mode = int(coeffs[_MODE])
     v_last = state[_V_LAST]
     if not math.isfinite(y_d) or (mode in (1, 3) and not math.isfinite(v_ff)):
@@ -86,6 +78,8 @@ class HybridControlLaw:
     """
     The drive-voltage law of the hybrid controller, one sample at a time.
 
+    ``ValueError`` names a value out of range.
+
     Parameters
     ----------
     mode : str
@@ -94,20 +88,13 @@ class HybridControlLaw:
         Model gain from voltage to displacement [m/V], > 0.
     pi : PIParams
         PI gains and limits; its command limits are narrowed to the voltage's.
-    v_min, v_max : float, optional
-        Drive voltage limits [V].
-    y0 : float, optional
-        Model offset [m], for ``open_loop``.
+    v_min, v_max, y0 : float, optional
+        Drive voltage limits [V] and model offset for ``open_loop`` [m].
     max_slew_rate : float, optional
         Largest rate of change of the drive [V/s]; 0 = none.
     measurement_delay : float, optional
         Age of the measurement against the newest setpoint [samples], 0 to
         ``MAX_MEASUREMENT_DELAY``: 0 offline and in lockstep.
-
-    Raises
-    ------
-    ValueError
-        If a value is out of range, with the reason.
 
     """
 
@@ -139,17 +126,7 @@ class HybridControlLaw:
         self.reset()
 
     def reset(self, voltage=None, setpoint=0.0):
-        """
-        Start from rest.
-
-        Parameters
-        ----------
-        voltage : float, optional
-            Output to start from [V]; ``v_min`` by default.
-        setpoint : float, optional
-            Value the setpoint history starts with [m].
-
-        """
+        """Rest at ``voltage`` [V] (``v_min``), the setpoint history all ``setpoint`` [m]."""
         self.pi.reset()
         self.state[:] = setpoint
         self.state[_HEAD] = 0.0
@@ -165,15 +142,7 @@ class HybridControlLaw:
         self.state[_V_LAST] = min(max(float(value), self.coeffs[_V_MIN]), self.coeffs[_V_MAX])
 
     def carry_state_from(self, old):
-        """
-        Continue from ``old``'s output, setpoint history and PI, within these limits.
-
-        Parameters
-        ----------
-        old : HybridControlLaw
-            The law whose state is taken over.
-
-        """
+        """Continue from ``old``'s drive, setpoint history and PI, within these limits."""
         require_type(old, HybridControlLaw)
         self.state[:] = old.state
         self.voltage = old.voltage
@@ -185,26 +154,7 @@ class HybridControlLaw:
         return float(self.coeffs[_DELAY])
 
     def step(self, y_d, v_ff, y_m, measurement_valid=True):
-        """
-        Return the drive voltage for one sample.
-
-        Parameters
-        ----------
-        y_d : float
-            Displacement setpoint [m].
-        v_ff : float
-            Feedforward voltage [V], unused by ``open_loop`` and ``pi``.
-        y_m : float
-            Measured displacement [m], unused by ``open_loop`` and ``feedforward``.
-        measurement_valid : bool, optional
-            False when the measurement is stale or was rejected.
-
-        Returns
-        -------
-        float
-            Drive voltage [V], within the limits.
-
-        """
+        """Return the drive [V] for ``y_d``, ``y_m`` [m] and ``v_ff`` [V], within the limits."""
         return hybrid_step(self.state, self.coeffs, self.pi.state, self.pi.coeffs,
                            float(y_d), float(v_ff), float(y_m),
                            1.0 if measurement_valid else 0.0)

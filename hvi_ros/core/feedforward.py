@@ -1,11 +1,9 @@
 """
 Feedforward hysteresis compensators: the paper's observer and an exact inverse.
 
-``PaperFeedforward`` is eq. (18), errata fixed: an observer driven by
-``v_r = (y_d - y0) / k_v``. ``InverseFeedforward`` solves
-``k_v v + y0 + z(v) = y_d`` exactly by integrating ``dz/dy = s / (k_v + s)``
-along the branch, which needs a monotone loop. Both clamp to the amplifier
-limits and invert the setpoint predicted at the instant their drive acts.
+``PaperFeedforward`` is eq. (18), errata fixed; ``InverseFeedforward``
+solves ``k_v v + y0 + z(v) = y_d`` exactly, for a monotone loop. Both
+clamp to the amplifier limits and invert the predicted setpoint.
 """
 
 import math
@@ -39,12 +37,7 @@ def _advance_z_in_output(z, dy, a, beta, gamma, n, k_v, max_dy):
 
 @njit
 def inverse_feedforward_step(state, coeffs, y_d):
-    """
-    Return the voltage at which the model's output is ``y_d``, within the limits.
-
-    ``state`` is ``[v, z]``, ``coeffs`` ``[k_v, A, beta, gamma, n, y0, max_dv,
-    v_min, v_max]``; clamped, the model follows to the clamped voltage.
-    """
+    """Return the voltage where the model's output is ``y_d``; clamped, the model follows."""
     v, z = state[0], state[1]
     if not math.isfinite(y_d):
         return v
@@ -75,11 +68,7 @@ def inverse_feedforward_step(state, coeffs, y_d):
 
 @njit
 def paper_feedforward_step(state, coeffs, y_d):
-    """
-    Return the paper's feedforward voltage for ``y_d``, eq. (18) with the errata fixed.
-
-    ``state`` is ``[v_r, z_hat, v_ff]``; ``coeffs`` as for the inverse.
-    """
+    """Return the paper's feedforward for ``y_d``; ``state`` is ``[v_r, z_hat, v_ff]``."""
     if not math.isfinite(y_d):
         return state[2]
     k_v = coeffs[_K_V]
@@ -113,30 +102,12 @@ class _Feedforward:
         self.reset()
 
     def reset(self, v=None, z=0.0):
-        """
-        Start from rest at a voltage and hysteretic state, with a new setpoint history.
-
-        Parameters
-        ----------
-        v : float, optional
-            Voltage [V]; ``v_min`` by default.
-        z : float, optional
-            Hysteretic displacement of the model there [m].
-
-        """
+        """Rest at ``v`` [V] (``v_min``) and ``z`` [m], with a new setpoint history."""
         self.rest_at(self.v_min if v is None else v, z)
         self.predictor.reset()
 
     def rest_at(self, v, z):
-        """
-        Rest the model at a voltage and hysteretic state, keeping the setpoint history.
-
-        Parameters
-        ----------
-        v, z : float
-            Voltage [V] and the model's hysteretic displacement there [m].
-
-        """
+        """Rest the model at ``v`` [V] and ``z`` [m], keeping the setpoint history."""
         v = float(v)
         self.state[:] = 0.0
         self.state[0] = v
@@ -159,42 +130,15 @@ class _Feedforward:
         return float(self.state[0])
 
     def snapshot(self):
-        """
-        Return a copy of the state, the setpoint history included.
-
-        Returns
-        -------
-        tuple of numpy.ndarray
-            What :meth:`restore` takes.
-
-        """
+        """Return a copy of the state and the setpoint history, for :meth:`restore`."""
         return self.state.copy(), self.predictor.state.copy()
 
     def restore(self, snapshot):
-        """
-        Go back to a state from :meth:`snapshot` of this compensator.
-
-        Parameters
-        ----------
-        snapshot : tuple of numpy.ndarray
-            The state and the setpoint history.
-
-        """
+        """Go back to a :meth:`snapshot` of this compensator."""
         self.state[:], self.predictor.state[:] = snapshot
 
     def carry_state_from(self, old):
-        """
-        Continue from ``old``, a compensator of other parameters, keeping the setpoint history.
-
-        Of the same class the state is copied, of the other the model rests at
-        ``old``'s voltage and ``z``.
-
-        Parameters
-        ----------
-        old : InverseFeedforward or PaperFeedforward
-            The compensator whose state is taken over.
-
-        """
+        """Continue from ``old``: its state, or of the other kind its ``v`` and ``z``."""
         if type(old) is type(self):
             self.state[:] = old.state
         else:
@@ -202,22 +146,7 @@ class _Feedforward:
         self.predictor.carry_state_from(old.predictor)
 
     def step(self, y_d, preview=math.nan):
-        """
-        Return the voltage for a displacement setpoint.
-
-        Parameters
-        ----------
-        y_d : float
-            Setpoint of this sample [m].
-        preview : float, optional
-            Setpoint at the prediction horizon from the source [m]; NaN predicts it.
-
-        Returns
-        -------
-        float
-            Feedforward voltage [V].
-
-        """
+        """Return the voltage [V] for ``y_d`` [m], predicted unless ``preview`` [m] is finite."""
         target = predicted_setpoint(self.predictor.state, self.predictor.coeffs, float(y_d),
                                     float(preview))
         return self._kernel(self.state, self.coeffs, target)
@@ -227,21 +156,16 @@ class InverseFeedforward(_Feedforward):
     """
     Exact inverse of a monotone Bouc-Wen model, one setpoint at a time.
 
+    ``ValueError`` if the limits are invalid or the loop not monotone over them.
+
     Parameters
     ----------
     params : BoucWenParams
         Identified model.
-    v_min, v_max : float, optional
-        Voltage limits [V].
-    max_dv : float, optional
-        Largest integration sub-step [V].
+    v_min, v_max, max_dv : float, optional
+        Voltage limits and largest integration sub-step [V].
     prediction_samples, prediction_order : float, int, optional
         Horizon [samples] (0 = none) and degree of the setpoint prediction.
-
-    Raises
-    ------
-    ValueError
-        If the limits are invalid or the loop is not monotone over them.
 
     """
 
@@ -265,11 +189,6 @@ class PaperFeedforward(_Feedforward):
     ----------
     params, v_min, v_max, max_dv, prediction_samples, prediction_order
         As for :class:`InverseFeedforward`.
-
-    Raises
-    ------
-    ValueError
-        If the limits or the prediction settings are invalid.
 
     """
 

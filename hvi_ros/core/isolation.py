@@ -1,9 +1,8 @@
 """
 The example platform's outer isolation loop and its measurements: a model, free of ROS.
 
-Piezo legs on a moving floor carry a payload on passive mounts; the outer
-loop commands every leg the predicted floor motion, negated, so the legs'
-linearity is the isolation. The mechanics and the loop are in docs/.
+The loop commands every leg the predicted floor motion, negated, so the
+legs' linearity is the isolation; docs/models.md gives the mechanics.
 """
 
 from dataclasses import dataclass
@@ -52,15 +51,7 @@ class PassiveStageParams:
                 raise ValueError(f'{reason}, got {self!r}')
 
     def coeffs(self):
-        """
-        Return the exact zero-order-hold discretization of ``T(s)`` in controllable form.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``[Ad (2x2, row-major), Bd (2), C (2)]`` of the state ``[q, q']``.
-
-        """
+        """Return ``T(s)`` held over a sample, ``[Ad (2x2, row-major), Bd, C]`` of ``[q, q']``."""
         omega = 2.0 * math.pi * self.natural_frequency_hz
         damping = 2.0 * self.damping_ratio * omega
         augmented = np.zeros((3, 3))
@@ -97,12 +88,7 @@ def transmissibility(frequency_hz, natural_frequency_hz, damping_ratio):
 
 @njit
 def passive_stage_step(state, coeffs, w):
-    """
-    Advance ``state = [q, q']`` by a sample of base motion ``w``; return the payload's.
-
-    The displacement is the one before the step: the payload answers the base
-    only through the mounts' dynamics.
-    """
+    """Advance ``[q, q']`` by a base motion ``w``; return the payload's, of before the step."""
     x_p = coeffs[6] * state[0] + coeffs[7] * state[1]
     q, q_dot = state[0], state[1]
     state[0] = coeffs[0] * q + coeffs[1] * q_dot + coeffs[4] * w
@@ -117,33 +103,12 @@ class PassiveStage(Stepper):
     state_size = 2
 
     def reset(self, displacement=0.0):
-        """
-        Put the payload at rest on a base standing at a displacement.
-
-        Parameters
-        ----------
-        displacement : float, optional
-            Base and payload displacement [m].
-
-        """
+        """Rest the payload on a base standing at ``displacement`` [m]."""
         omega = 2.0 * math.pi * self.params.natural_frequency_hz
         self.state[:] = (displacement / omega ** 2, 0.0)
 
     def step(self, w):
-        """
-        Advance one sample.
-
-        Parameters
-        ----------
-        w : float
-            Displacement of the mounts' base [m].
-
-        Returns
-        -------
-        float
-            Payload displacement [m].
-
-        """
+        """Advance one sample of base motion ``w`` [m]; return the payload displacement [m]."""
         return passive_stage_step(self.state, self.coeffs, float(w))
 
 
@@ -173,32 +138,11 @@ class IsolationLaw:
         self._predictor.reset()
 
     def carry_state_from(self, old):
-        """
-        Continue from the floor history of ``old``.
-
-        Parameters
-        ----------
-        old : IsolationLaw
-            The law whose history is taken over.
-
-        """
+        """Continue from the floor history of ``old``."""
         self._predictor.carry_state_from(require_type(old, IsolationLaw)._predictor)
 
     def step(self, floor):
-        """
-        Return the command of one sample, added to every leg's rest setpoint.
-
-        Parameters
-        ----------
-        floor : float
-            Measured floor displacement [m].
-
-        Returns
-        -------
-        float
-            ``-x_b`` predicted at the horizon, within ``+-max_command`` [m].
-
-        """
+        """Return the command [m] for the measured ``floor`` [m], added to every leg's rest."""
         command = -self._predictor.step(float(floor))
         return min(max(command, -self.max_command), self.max_command)
 

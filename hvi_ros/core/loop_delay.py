@@ -1,9 +1,8 @@
 """
 Identification of the loop delay from a record of held voltage steps.
 
-The hysteresis is rate-independent, so each step's response, normalised by
-its size, shows the linear dynamics alone; its delay is their centroid,
-``d = sum_j (1 - s[j])``, and steps are combined with weights ``size^2``.
+Each step's response, normalised by its size, shows the linear dynamics
+alone; its delay is their centroid (docs/models.md).
 """
 
 from dataclasses import asdict, dataclass
@@ -38,15 +37,7 @@ class LoopDelay:
     spread: float
 
     def to_dict(self):
-        """
-        Return the result as plain values.
-
-        Returns
-        -------
-        dict
-            ``samples``, ``steps`` and ``spread``.
-
-        """
+        """Return ``samples``, ``steps`` and ``spread`` as plain values."""
         return asdict(self)
 
 
@@ -61,6 +52,8 @@ def identify_loop_delay(v, y, window=40):
     """
     Identify the delay from the drive to the output from held voltage steps.
 
+    ``ValueError`` on invalid input, or if no step is held long enough after a hold.
+
     Parameters
     ----------
     v : array_like
@@ -74,11 +67,6 @@ def identify_loop_delay(v, y, window=40):
     -------
     LoopDelay
         The delay, the number of steps and their spread.
-
-    Raises
-    ------
-    ValueError
-        If the input is invalid or no step is held long enough after a hold.
 
     """
     if isinstance(window, bool) or not isinstance(window, numbers.Integral) or window < 1:

@@ -1,8 +1,8 @@
 """
 Tracking and hysteresis metrics: eqs. (22) and (23) of the paper, and more.
 
-Setpoint and output are paired at the same instant, so a lag is error.
-Every function raises ``ValueError`` on empty, mismatched or non-finite input.
+Setpoint and output are paired at the same instant, so a lag is error; empty,
+mismatched or non-finite input raises ``ValueError``.
 """
 
 import numbers
@@ -100,10 +100,10 @@ def _branch(v, y, mask):
 
 def hysteresis_width(v, y, bins=1000):
     """
-    Return the largest vertical gap between the rising and falling branches of a loop.
+    Return the largest vertical gap between a loop's rising and falling branches.
 
-    The branches, by the direction of the input's last change, are compared on
-    a grid over their overlap; pass whole, settled cycles.
+    The branches, by the direction of the input's last change, are compared on a
+    grid over their overlap; pass whole, settled cycles.
 
     Parameters
     ----------

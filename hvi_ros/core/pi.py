@@ -1,11 +1,9 @@
 """
 PI feedback of the hybrid controller, eq. (20), with limits and anti-windup.
 
-``u = v_ff + p e + I``, ``e`` in volts (eq. (21)), clamped to the command
-limits and to the sample's window (such as a slew limit's reach) inside the
-PI, so the anti-windup sees it. Names, order of operations and anti-windup
-strategies follow control_toolbox's ``Pid``; a non-finite input holds the
-last valid command.
+``u = v_ff + p e + I``, ``e`` in volts (eq. (21)), clamped inside the PI to
+the limits and the sample's window; names, order and anti-windup follow
+control_toolbox's ``Pid`` (docs/models.md).
 """
 
 from dataclasses import dataclass
@@ -35,16 +33,12 @@ class PIParams(ParamsRecord):
     ----------
     p, i : float
         Proportional gain on the error in volts [-] and integral gain [1/s], >= 0.
-    i_clamp_min, i_clamp_max : float, optional
-        Limits of the integral term [V]; may be infinite.
-    u_clamp_min, u_clamp_max : float, optional
-        Limits of the command, feedforward included [V]; may be infinite.
+    i_clamp_min, i_clamp_max, u_clamp_min, u_clamp_max : float, optional
+        Limits of the integral and of the command, feedforward included [V]; may be infinite.
     antiwindup_strategy : str, optional
         One of :data:`ANTIWINDUP_STRATEGIES`.
-    tracking_time_constant : float, optional
-        Back-calculation time constant [s], >= 0; 0 selects ``p / i``.
-    dt : float, optional
-        Sample period [s], > 0.
+    tracking_time_constant, dt : float, optional
+        Back-calculation time constant, >= 0 (0 selects ``p / i``), and sample period [s].
 
     """
 
@@ -87,16 +81,7 @@ class PIParams(ParamsRecord):
         return max(tracking, self.dt)
 
     def coeffs(self):
-        """
-        Return the kernel's coefficients.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``[p, i, i_clamp_min, i_clamp_max, u_clamp_min, u_clamp_max, strategy
-            code, effective tracking time constant, dt]``.
-
-        """
+        """Return the kernel's coefficients, the strategy as its index."""
         return np.array([self.p, self.i, self.i_clamp_min, self.i_clamp_max,
                          self.u_clamp_min, self.u_clamp_max,
                          ANTIWINDUP_STRATEGIES.index(self.antiwindup_strategy),
@@ -105,12 +90,7 @@ class PIParams(ParamsRecord):
 
 @njit
 def pi_step(state, coeffs, error, feedforward, integrate, low, high):
-    """
-    Return the PI command for ``error`` and ``feedforward`` in ``[low, high]``; integrate.
-
-    ``state`` is ``[integral, command, saturated, error]``; ``integrate`` 0.0
-    holds the integral (stale sensor).
-    """
+    """Return the command in ``[low, high]``; integrate ``error`` unless ``integrate`` is 0.0."""
     if not (math.isfinite(error) and math.isfinite(feedforward)):
         return state[_COMMAND]
     u_min, u_max = coeffs[_U_MIN], coeffs[_U_MAX]
@@ -148,15 +128,7 @@ class PIController(Stepper):
     state_size = 4
 
     def reset(self, integral=0.0):
-        """
-        Set the integral term and forget the last command and error.
-
-        Parameters
-        ----------
-        integral : float, optional
-            Integral term [V], finite, clamped into its limits; the held command too.
-
-        """
+        """Set the integral term to ``integral`` [V], clamped, and forget the last command."""
         integral = float(integral)
         if not math.isfinite(integral):
             raise ValueError(f'integral must be finite, got {integral!r}')
@@ -170,33 +142,14 @@ class PIController(Stepper):
                             'limits.', bool)
 
     def set_params(self, params):
-        """
-        Change gains and limits at run time without a jump in the command.
-
-        The integral absorbs a change of ``p`` at the last error (bumpless
-        transfer) and is clamped into the new limits, as the held command is.
-
-        Parameters
-        ----------
-        params : PIParams
-            New gains, limits and anti-windup.
-
-        """
+        """Change gains and limits at run time; the integral absorbs a change of ``p``."""
         new = PIController(require_type(params, PIParams))
         new.carry_state_from(self)
         self.params, self.coeffs = new.params, new.coeffs
         self.state[:] = new.state
 
     def carry_state_from(self, old):
-        """
-        Continue from the state of ``old`` with :meth:`set_params`'s bumpless transfer.
-
-        Parameters
-        ----------
-        old : PIController
-            The controller whose state is taken over.
-
-        """
+        """Continue from ``old`` with :meth:`set_params`'s bumpless transfer."""
         super().carry_state_from(old)
         p = self.params
         integral = self.integral + (old.params.p - p.p) * float(self.state[_ERROR])
@@ -204,23 +157,6 @@ class PIController(Stepper):
         self.state[_COMMAND] = min(max(self.command, p.u_clamp_min), p.u_clamp_max)
 
     def step(self, error, feedforward=0.0, integrate=True, low=-math.inf, high=math.inf):
-        """
-        Compute the command for one sample.
-
-        Parameters
-        ----------
-        error, feedforward : float
-            Error in volts and feedforward voltage [V].
-        integrate : bool, optional
-            False holds the integral, e.g. while the sensor is stale.
-        low, high : float, optional
-            Window of this sample [V]; none by default.
-
-        Returns
-        -------
-        float
-            Clamped command [V].
-
-        """
+        """Return the command [V] for ``error`` and ``feedforward`` [V], within ``[low, high]``."""
         return pi_step(self.state, self.coeffs, float(error), float(feedforward),
                        1.0 if integrate else 0.0, float(low), float(high))

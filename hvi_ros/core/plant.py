@@ -1,10 +1,9 @@
 """
 Simulated piezo plant standing for the paper's hybrid vibration isolator.
 
-Amplifier clamp and hold, the Bouc-Wen stack, first-order creep and a
-second-order output mode (creep and mode discretized exactly for the held
-input), plus a displacement disturbance. The output is the one at the end
-of the interval, so a loop sees it one sample later, as a sampled loop does.
+Amplifier clamp and hold, the Bouc-Wen stack, creep and an output mode,
+plus a disturbance; the output is the one at the end of the interval, so a
+loop sees it one sample later (docs/models.md).
 """
 
 from dataclasses import dataclass
@@ -71,16 +70,7 @@ class PlantParams:
             raise ValueError(f'need v_min < v_max, got {self.v_min!r} and {self.v_max!r}')
 
     def coeffs(self):
-        """
-        Return the kernel's coefficients.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``[k_v, A, beta, gamma, n, y0, max_dv, v_min, v_max, Ad (9), Bd (3)]``,
-            ``Ad`` row-major, from :func:`linear_discretization`.
-
-        """
+        """Return the kernel's coefficients, with :func:`linear_discretization`'s."""
         ad, bd = linear_discretization(self.natural_frequency_hz, self.damping_ratio,
                                        self.creep_gain, self.creep_time_constant_s, self.dt)
         return np.concatenate([self.hysteresis.coeffs(),
@@ -92,10 +82,6 @@ def linear_discretization(natural_frequency_hz, damping_ratio, creep_gain,
                           creep_time_constant_s, dt):
     """
     Discretize creep and output mode, driven by the quasi-static ``y_s``, for zero-order hold.
-
-    ``c' = (creep_gain y_s - c) / tau`` and ``x'' = w^2 (y_s + c - x) - 2 zeta w x'``
-    become ``s[k+1] = Ad s[k] + Bd y_s[k]`` for ``s = [c, x, x']``, by one
-    matrix exponential.
 
     Parameters
     ----------
@@ -109,9 +95,9 @@ def linear_discretization(natural_frequency_hz, damping_ratio, creep_gain,
     Returns
     -------
     ad : numpy.ndarray
-        3x3 state transition matrix.
+        3x3 transition matrix of ``s = [c, x, x']``.
     bd : numpy.ndarray
-        Input vector of length 3.
+        Input vector: ``s[k+1] = Ad s[k] + Bd y_s[k]``.
 
     """
     omega = 2.0 * math.pi * natural_frequency_hz
@@ -134,12 +120,7 @@ def linear_discretization(natural_frequency_hz, damping_ratio, creep_gain,
 
 @njit
 def plant_step(state, coeffs, v_command, disturbance):
-    """
-    Apply ``v_command`` over one interval to ``state = [v_applied, z, creep, x, x_dot]``.
-
-    Return the output at its end plus ``disturbance`` [m]; a non-finite
-    command holds the applied voltage, a non-finite disturbance adds nothing.
-    """
+    """Apply ``v_command`` over one interval; return the output at its end plus ``disturbance``."""
     if math.isfinite(v_command):
         v = min(max(v_command, coeffs[_V_MIN]), coeffs[_V_MAX])
     else:
@@ -162,17 +143,7 @@ class PiezoPlant(Stepper):
     state_size = _STATE_SIZE
 
     def reset(self, voltage=0.0, z=0.0):
-        """
-        Put the plant at rest at a constant voltage, creep settled.
-
-        Parameters
-        ----------
-        voltage : float, optional
-            Applied voltage [V], clamped into the limits.
-        z : float, optional
-            Hysteretic displacement there, the ``z0`` of an identification [m].
-
-        """
+        """Rest at ``voltage`` [V], clamped, and hysteretic state ``z`` [m], creep settled."""
         p = self.params
         v = min(max(float(voltage), p.v_min), p.v_max)
         y_s = p.hysteresis.k_v * v + p.hysteresis.y0 + float(z)
@@ -185,20 +156,5 @@ class PiezoPlant(Stepper):
                                   'disturbance [m].')
 
     def step(self, v_command, disturbance=0.0):
-        """
-        Apply a drive command over one interval and return the output.
-
-        Parameters
-        ----------
-        v_command : float
-            Drive command [V].
-        disturbance : float, optional
-            External displacement added to the output [m].
-
-        Returns
-        -------
-        float
-            Output displacement at the end of the interval [m].
-
-        """
+        """Apply ``v_command`` [V] over one interval; return the output at its end [m]."""
         return plant_step(self.state, self.coeffs, float(v_command), float(disturbance))

@@ -1,11 +1,9 @@
 """
 Setpoint prediction across the loop delay, and preview.
 
-A compensator inverts the setpoint of the instant its drive takes effect,
-``horizon`` samples ahead: the Lagrange extrapolation of the last
-``order + 1`` setpoints (horizon 0 passes them through bit for bit), or a
-preview from a source that knows its trajectory. Prediction amplifies noise
-and overshoots steps; the trade-off is in docs/.
+A compensator inverts the setpoint of the instant its drive acts, ``horizon``
+samples ahead: Lagrange extrapolation, or a source's preview. Its error and
+noise gain are in docs/models.md.
 """
 
 import math
@@ -60,12 +58,7 @@ def extrapolation_weights(order, horizon):
 
 @njit
 def predicted_setpoint(state, coeffs, y_d, preview):
-    """
-    Remember a finite setpoint ``y_d`` in ``state`` and return the one to invert.
-
-    That is ``preview`` where finite, else the prediction with the weights
-    ``coeffs``; a non-finite ``y_d`` is returned as it is.
-    """
+    """Remember a finite ``y_d``; return a finite ``preview``, else the prediction."""
     if not math.isfinite(y_d):
         return y_d
     if state[_STARTED] == 0.0:
@@ -102,11 +95,6 @@ class SetpointPredictor:
     order : int, optional
         Degree of the polynomial, 0 to ``MAX_PREDICTION_ORDER``.
 
-    Raises
-    ------
-    ValueError
-        If a value is out of range, with the reason.
-
     """
 
     def __init__(self, horizon=0.0, order=2):
@@ -122,32 +110,9 @@ class SetpointPredictor:
         self.state[:] = 0.0
 
     def carry_state_from(self, old):
-        """
-        Continue from the setpoint history of ``old``, of any horizon and order.
-
-        Parameters
-        ----------
-        old : SetpointPredictor
-            The predictor whose history is taken over.
-
-        """
+        """Continue from the setpoint history of ``old``, of any horizon and order."""
         self.state[:] = require_type(old, SetpointPredictor).state
 
     def step(self, y_d, preview=math.nan):
-        """
-        Remember a setpoint and return the one to invert.
-
-        Parameters
-        ----------
-        y_d : float
-            Setpoint of this sample [m].
-        preview : float, optional
-            Setpoint at the horizon from the source [m]; NaN for none.
-
-        Returns
-        -------
-        float
-            The preview if finite, else the prediction [m].
-
-        """
+        """Remember ``y_d`` [m]; return a finite ``preview`` [m], else the prediction."""
         return predicted_setpoint(self.state, self.coeffs, float(y_d), float(preview))

@@ -62,17 +62,12 @@ def _bound_text(meta):
 
 def check_quantities(record):
     """
-    Check every documented field of a record against its type and bounds.
+    Check a record's documented fields; ``ValueError`` names the first of wrong kind or bounds.
 
     Parameters
     ----------
     record : object
         A dataclass instance, as in its ``__post_init__``.
-
-    Raises
-    ------
-    ValueError
-        Naming the first field that is of the wrong kind or out of bounds.
 
     """
     for item in quantities(type(record)):

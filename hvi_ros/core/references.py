@@ -1,8 +1,8 @@
 """
 Reference signals: sine, triangle, steps, chirp and multisine.
 
-The functions take a time [s], scalar or array, return the same shape in
-the unit of ``amplitude`` and check nothing; :func:`make_reference` checks.
+They take a time [s], scalar or array, return its shape and check nothing;
+:func:`make_reference` checks.
 """
 
 import inspect
@@ -103,8 +103,7 @@ def chirp(t, amplitude, offset, f0_hz, f1_hz, duration, method='linear'):
     """
     Return a sine whose frequency sweeps from ``f0_hz`` to ``f1_hz`` over ``duration``.
 
-    The frequency is ``f0`` before and ``f1`` after the sweep; the phase is 0
-    at ``t = 0``.
+    Constant frequency before and after the sweep; phase 0 at ``t = 0``.
 
     Parameters
     ----------
@@ -141,10 +140,7 @@ def chirp(t, amplitude, offset, f0_hz, f1_hz, duration, method='linear'):
 
 def schroeder_phases(amplitudes):
     """
-    Return Schroeder's phases, which keep a multisine's crest factor low.
-
-    ``phi_k = -2 pi sum_{l < k} (k - l) p_l``, ``p_l`` the power share of
-    component ``l`` (Schroeder, IEEE Trans. Inf. Theory 16(1), 1970).
+    Return Schroeder's phases, which keep a multisine's crest factor low (IEEE TIT 16(1), 1970).
 
     Parameters
     ----------
@@ -154,7 +150,7 @@ def schroeder_phases(amplitudes):
     Returns
     -------
     numpy.ndarray
-        Phases [rad].
+        ``phi_k = -2 pi sum_{l < k} (k - l) p_l`` [rad], ``p_l`` the power share of ``l``.
 
     """
     power = np.asarray(amplitudes, dtype=float) ** 2
@@ -195,9 +191,6 @@ def multisine(t, amplitudes, frequencies_hz, offset=0.0, phases=None):
 def paper_test_voltage(t):
     """
     Return the paper's test drive, "60 Hz and 90 V sinusoidal": ``60 - 45 cos(2 pi 60 t)``.
-
-    The offset, which the paper does not give, leaves the compensators
-    headroom inside a 0-150 V amplifier.
 
     Parameters
     ----------
@@ -310,20 +303,7 @@ class Reference:
         self._function = _KINDS[kind][0]
 
     def __call__(self, t):
-        """
-        Evaluate the signal.
-
-        Parameters
-        ----------
-        t : float or array_like
-            Time [s].
-
-        Returns
-        -------
-        float or numpy.ndarray
-            The signal at ``t``.
-
-        """
+        """Return the signal at the time ``t`` [s]."""
         return self._function(t, **self.params)
 
     def __repr__(self):
@@ -341,17 +321,13 @@ def make_reference(kind, **kwargs):
     kind : str
         One of :data:`REFERENCE_KINDS`.
     **kwargs
-        Arguments of the kind's function except ``t``.
+        Arguments of the kind's function except ``t``; ``ValueError`` if one is
+        unknown, missing or invalid.
 
     Returns
     -------
     Reference
         Callable ``r(t)``.
-
-    Raises
-    ------
-    ValueError
-        On an unknown kind or parameter, a missing one or an invalid value.
 
     """
     if kind not in _KINDS:

@@ -57,16 +57,7 @@ class SensorParams:
                              f'{self.range_min_m!r} and {self.range_max_m!r}')
 
     def coeffs(self):
-        """
-        Return the kernel's coefficients.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``[noise_rms, offset, decay, range_min, range_max, resolution]``,
-            ``decay = exp(-2 pi bandwidth dt)``.
-
-        """
+        """Return the kernel's coefficients, the low-pass as ``exp(-2 pi bandwidth dt)``."""
         decay = math.exp(-2.0 * math.pi * self.bandwidth_hz * self.dt)
         return np.array([self.noise_rms_m, self.offset_m, decay, self.range_min_m,
                          self.range_max_m, self.resolution_m], dtype=float)
@@ -74,12 +65,7 @@ class SensorParams:
 
 @njit
 def sensor_step(state, coeffs, y_true, noise):
-    """
-    Measure ``y_true`` with a standard normal draw ``noise``, in ``state``.
-
-    ``state`` is ``[y_filtered, output, saturated]``; a non-finite ``y_true``
-    returns the last measurement.
-    """
+    """Return ``y_true`` measured with the normal draw ``noise``; if not finite, the last."""
     if not math.isfinite(y_true):
         return state[1]
     decay = coeffs[_DECAY]
@@ -102,15 +88,7 @@ class CapacitiveSensor(Stepper):
     state_size = 3
 
     def reset(self, displacement=0.0):
-        """
-        Re-seed the noise and settle the filter at a displacement.
-
-        Parameters
-        ----------
-        displacement : float, optional
-            True displacement [m], finite.
-
-        """
+        """Re-seed the noise and settle the filter at a true ``displacement`` [m]."""
         displacement = float(displacement)
         if not math.isfinite(displacement):
             raise ValueError(f'displacement must be finite, got {displacement!r}')
@@ -120,32 +98,11 @@ class CapacitiveSensor(Stepper):
         sensor_step(self.state, self.coeffs, displacement, 0.0)
 
     def draw_noise(self, count):
-        """
-        Draw the standard normal values of the next samples in one block.
-
-        Parameters
-        ----------
-        count : int
-            Number of samples; later calls of ``step`` follow on after them.
-
-        Returns
-        -------
-        numpy.ndarray
-            The values ``step`` would have drawn.
-
-        """
+        """Return the standard normal draws of the next ``count`` samples, in one block."""
         return self._rng.standard_normal(count)
 
     def carry_state_from(self, old):
-        """
-        Continue from the filter and the noise sequence of ``old``.
-
-        Parameters
-        ----------
-        old : CapacitiveSensor
-            The sensor whose state and noise generator state are taken over.
-
-        """
+        """Continue from the filter and the noise sequence of ``old``."""
         super().carry_state_from(old)
         self._rng.bit_generator.state = old._rng.bit_generator.state
 
@@ -153,19 +110,6 @@ class CapacitiveSensor(Stepper):
     saturated = state_value(2, 'Whether the last measurement was clamped to the range.', bool)
 
     def step(self, y_true):
-        """
-        Measure the true displacement once, drawing one noise value.
-
-        Parameters
-        ----------
-        y_true : float
-            True displacement [m].
-
-        Returns
-        -------
-        float
-            Measured displacement [m].
-
-        """
+        """Measure the true displacement ``y_true`` [m] once, drawing one noise value."""
         return sensor_step(self.state, self.coeffs, float(y_true),
                            self._rng.standard_normal())

@@ -1,8 +1,7 @@
 """
 What the parameter records and the stepped objects of the core share.
 
-A record's ``coeffs()`` packs it into the float64 array a kernel reads; a
-stepped object holds a record, its coefficients and the kernel's state.
+A record's ``coeffs()`` packs it into the float64 array a kernel reads.
 """
 
 from dataclasses import replace
@@ -79,20 +78,7 @@ class ParamsRecord:
     """Base of the frozen parameter dataclasses: checked copies."""
 
     def replace(self, **changes):
-        """
-        Return a copy with some parameters changed, checked.
-
-        Parameters
-        ----------
-        **changes
-            New values by parameter name.
-
-        Returns
-        -------
-        ParamsRecord
-            The copy, of the same class.
-
-        """
+        """Return a copy with the parameters ``**changes`` changed, checked."""
         return replace(self, **changes)
 
 
@@ -123,14 +109,6 @@ class Stepper:
         self.reset()
 
     def carry_state_from(self, old):
-        """
-        Continue from the state of ``old``, a sibling built from other parameters.
-
-        Parameters
-        ----------
-        old : Stepper
-            An object of the same class, else ``ValueError``.
-
-        """
+        """Continue from the state of ``old``, of the same class and other parameters."""
         require_type(old, type(self))
         self.state[:] = old.state
