@@ -126,7 +126,7 @@ class HybridControlLaw:
         self.reset()
 
     def reset(self, voltage=None, setpoint=0.0):
-        """Rest at ``voltage`` [V] (``v_min``), the setpoint history all ``setpoint`` [m]."""
+        """Rest at ``voltage`` [V] (``v_min``), PI reset, every past setpoint ``setpoint`` [m]."""
         self.pi.reset()
         self.state[:] = setpoint
         self.state[_HEAD] = 0.0

@@ -138,7 +138,7 @@ class _Feedforward:
         self.state[:], self.predictor.state[:] = snapshot
 
     def carry_state_from(self, old):
-        """Continue from ``old``: its state, or of the other kind its ``v`` and ``z``."""
+        """Continue from ``old``'s setpoint history and state (of the other kind, its v and z)."""
         if type(old) is type(self):
             self.state[:] = old.state
         else:

@@ -128,7 +128,7 @@ class PIController(Stepper):
     state_size = 4
 
     def reset(self, integral=0.0):
-        """Set the integral term to ``integral`` [V], clamped, and forget the last command."""
+        """Set the integral term to ``integral`` [V], clamped, and the held command to it."""
         integral = float(integral)
         if not math.isfinite(integral):
             raise ValueError(f'integral must be finite, got {integral!r}')
