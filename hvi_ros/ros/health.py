@@ -1,15 +1,8 @@
 """
 Health of a node, published as diagnostic_msgs/DiagnosticArray on ``/diagnostics``.
 
-:class:`HealthReporter` publishes, every ``diagnostics_period_s`` of steady
-(wall) time, one ``DiagnosticStatus`` for its node: ``name`` is the node's
-fully qualified name, ``hardware_id`` is ``'hvi_ros'``, and the level,
-message and key/values come from a callable of the node. The counters
-behind them are kept by :mod:`hvi_ros.ros.input_guard`; the timer runs
-on the steady clock, so a lockstep graph (simulated time) reports too, and
-the loop does no work for it.
-
-``/diagnostics`` is absolute, as ROS diagnostic aggregators expect.
+A steady-clock timer reports, so a lockstep graph reports too and the loop
+does no work for it; the keys and levels are in docs/safety.md.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -19,7 +12,7 @@ from hvi_ros.ros.usage import TopicSpec
 __all__ = ['DIAGNOSTICS', 'DIAGNOSTICS_TOPIC', 'ERROR', 'HealthReporter', 'OK', 'WARN']
 
 DIAGNOSTICS_TOPIC = '/diagnostics'
-"""Topic of the node health reports."""
+"""Topic of the node health reports, absolute as aggregators expect."""
 
 DIAGNOSTICS = TopicSpec('publishes', DIAGNOSTICS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray',
                         'Health report of the node every diagnostics_period_s [-]')
@@ -37,18 +30,16 @@ def _text(value):
 
 class HealthReporter:
     """
-    Publish a node's health periodically.
+    Publish a node's health every ``period_s`` of steady time.
 
     Parameters
     ----------
     node : rclpy.node.Node
-        The node.
+        The node; the status is named after its fully qualified name.
     period_s : float
-        Report period of steady time [s]; 0 publishes nothing.
+        Report period [s]; 0 publishes nothing.
     status : callable
-        ``status() -> (level, message, values)``: a level (:data:`OK`,
-        :data:`WARN`, :data:`ERROR`), a one-line message and a dict of
-        key/values (converted with ``str``).
+        ``status() -> (level, message, values)``, values a dict of key/values.
 
     """
 
@@ -61,15 +52,7 @@ class HealthReporter:
             node.create_timer(period_s, self.publish, clock=steady_clock())
 
     def report(self):
-        """
-        Return the node's current health.
-
-        Returns
-        -------
-        diagnostic_msgs.msg.DiagnosticStatus
-            One status, named after the node.
-
-        """
+        """Return the node's current health as one ``DiagnosticStatus``."""
         level, message, values = self._status()
         return DiagnosticStatus(
             level=level, name=self._node.get_fully_qualified_name(), message=message,

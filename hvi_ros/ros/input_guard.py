@@ -1,14 +1,9 @@
 """
-Checks of the values arriving on a node's input topics.
+Checks of the values arriving on a node's input topics (ROS-free bookkeeping).
 
-ROS-free bookkeeping used by every node of the graph (see
-:mod:`hvi_ros.ros.health` for how it is published). :class:`InputGuard`
-checks one input's samples. A non-finite sample is rejected: the node goes on
-with the last good value. A sample outside the input's range is, depending on
-the input, rejected, clamped into the range or passed on; either way it is
-counted. Rejections are logged once per burst: one warning when a burst
-starts, one info line with the count when good data resumes. It does a
-comparison and an increment per sample, so it costs the loop next to nothing.
+A non-finite sample is rejected and the last good value used; one outside
+the range is rejected, clamped or passed, and counted. A burst of rejections
+logs one warning and, when good data resumes, one line with the count.
 """
 
 import math
@@ -28,32 +23,15 @@ class InputGuard:
     Parameters
     ----------
     name : str
-        Input name, used in the log lines and diagnostic keys.
+        Input name, for the log lines and diagnostic keys.
     logger : object
-        Has ``warning(str)`` and ``info(str)`` (an rclpy logger).
+        Has ``warning(str)`` and ``info(str)``.
     initial : float, optional
         Value used until a good sample arrives (NaN: none).
     low, high : float, optional
-        Range of the input [unit of the input].
+        Range of the input.
     out_of_range : str, optional
-        One of :data:`OUT_OF_RANGE_ACTIONS`.
-
-    Attributes
-    ----------
-    last_good : float
-        Last accepted value.
-    rejected : int
-        Samples rejected since the start.
-    out_of_range : int
-        Finite samples outside the range since the start (clamped, passed or
-        rejected).
-    in_burst : bool
-        True while the latest sample was rejected.
-
-    Raises
-    ------
-    ValueError
-        If ``out_of_range`` is unknown.
+        One of :data:`OUT_OF_RANGE_ACTIONS`; ``ValueError`` if it is not.
 
     """
 
@@ -70,33 +48,11 @@ class InputGuard:
         self._burst = 0
 
     def set_range(self, low, high):
-        """
-        Change the range, e.g. after a parameter change.
-
-        Parameters
-        ----------
-        low, high : float
-            New range [unit of the input].
-
-        """
+        """Change the range to ``[low, high]``, e.g. after a parameter change."""
         self.low, self.high = low, high
 
     def check(self, value):
-        """
-        Return the value the node should use for one sample.
-
-        Parameters
-        ----------
-        value : float
-            The sample as it arrived.
-
-        Returns
-        -------
-        float
-            ``value``, clamped into the range where this input clamps, or
-            :attr:`last_good` if the sample is rejected.
-
-        """
+        """Return the value to use for sample ``value``: it, clamped, or the last good one."""
         if not math.isfinite(value):
             return self._reject(value)
         if not self.low <= value <= self.high:
@@ -124,14 +80,6 @@ class InputGuard:
         return self.last_good
 
     def items(self):
-        """
-        Return the counters as diagnostic key/values.
-
-        Returns
-        -------
-        dict
-            ``{'<name> rejected': int, '<name> out of range': int}``.
-
-        """
+        """Return the counters as diagnostic key/values."""
         return {f'{self.name} rejected': self.rejected,
                 f'{self.name} out of range': self.out_of_range}

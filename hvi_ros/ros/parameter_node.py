@@ -1,14 +1,4 @@
-"""
-The base of the package's nodes: a node that declares its parameter table when it is built.
-
-Every node of :mod:`hvi_ros.nodes` is built the same way: an rclpy node
-under the executable's name that declares its parameters from its table
-and checks the start-up values together
-(:class:`~hvi_ros.ros.parameters.NodeParameters`), reporting QoS
-incompatibilities (:class:`~hvi_ros.ros.qos_events.QosReportingNode`), with
-the ``exit_code`` that :func:`hvi_ros.ros.spin.run_nodes` returns after a
-stop.
-"""
+"""The base of the package's nodes: a node that declares its parameter table when it is built."""
 
 from hvi_ros.ros.parameters import NodeParameters
 from hvi_ros.ros.qos import publisher_qos
@@ -23,9 +13,8 @@ class ParameterNode(QosReportingNode):
     """
     A node whose parameters are declared and checked when it is built.
 
-    The node's accepted parameter changes go to its ``_apply(candidate,
-    changed)``; the checked start-up values are ``_node_parameters.values``
-    and what ``build`` made of them ``_node_parameters.candidate``.
+    Accepted changes go to ``_apply(candidate, changed)``; :attr:`exit_code`
+    (0 unless the node failed at its task) is what the process returns.
 
     Parameters
     ----------
@@ -34,19 +23,11 @@ class ParameterNode(QosReportingNode):
     specs : sequence of ParamSpec
         Its parameters.
     build : callable
-        ``build(values) -> candidate``, raising ``ValueError`` with the
-        reason (:class:`~hvi_ros.ros.parameters.NodeParameters`).
+        ``build(values) -> candidate``, raising ``ValueError`` with the reason.
     check_start : callable, optional
         ``check_start(values)``, on the start-up values only.
     **kwargs
-        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``,
-        ``parameter_overrides``, ...).
-
-    Attributes
-    ----------
-    exit_code : int
-        The process exit code after a stop: 0 unless the node failed at
-        what it was started for.
+        Passed to :class:`rclpy.node.Node`.
 
     Raises
     ------
@@ -67,21 +48,10 @@ class ParameterNode(QosReportingNode):
 
     def _create_loop_output(self, topic, create_publisher=None):
         """
-        Follow the clock of the time mode and create the node's loop output.
+        Follow the time mode's clock and create the loop output ``topic`` with its QoS.
 
-        Parameters
-        ----------
-        topic : str
-            Relative name of the ``std_msgs/Float64`` output topic.
-        create_publisher : callable, optional
-            ``create_publisher(msg_type, topic, qos)``: the node's own by
-            default; a managed node gives its lifecycle publisher's.
-
-        Returns
-        -------
-        rclpy.publisher.Publisher
-            With :func:`hvi_ros.ros.qos.publisher_qos` of the time mode.
-
+        ``create_publisher(msg_type, topic, qos)`` is the node's own unless a
+        managed node gives its lifecycle publisher's.
         """
         values = self._node_parameters.values
         follow_sim_time(self, values['time_mode'], values['follow_clock'])

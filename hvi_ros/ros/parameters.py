@@ -1,38 +1,11 @@
 """
 Parameters of the nodes: one table of specs, declared, checked and applied.
 
-A node lists its parameters as :class:`ParamSpec` entries and hands them to
-:class:`NodeParameters` with two functions of its own:
-
-* ``build(values)`` builds the candidate core objects from a full dict of
-  checked values and raises ``ValueError`` with the reason when they do not
-  fit together (``v_min >= v_max``, a non-monotone model for the inverse,
-  ...). It has no side effects;
-* ``apply(candidate, changed)`` hands a successful change to the running
-  node, keeping the state of its step objects.
-
-:class:`NodeParameters` declares every parameter with a
-``ParameterDescriptor`` (description with the unit, ``FloatingPointRange``
-or ``IntegerRange``, ``read_only``, the accepted choices), checks the values
-given at start-up (raising :class:`ParameterError`),
-and registers the callbacks: a pre-set callback turns integer values of
-double parameters into doubles, the on-set callback checks ranges and
-choices and then calls ``build`` on the candidate values (a ``ValueError``
-refuses the whole change with its reason), and the post-set callback calls
-``apply``, so a change takes effect without a restart.
-
-A managed (lifecycle) node declares its parameters at construction but
-checks them when it is configured: with ``deferred=True`` the values are
-checked and built by :meth:`NodeParameters.load`, and until then (and
-after :meth:`NodeParameters.unload`) a change is checked against its own
-spec only, since there is nothing to build yet.
-
-Types follow the default: ``float`` is a ROS double, ``int`` an integer,
-``bool`` a bool, ``str`` a string and a tuple of floats a double array.
-Double parameters are declared with ``dynamic_typing`` so that a parameter
-file may write ``p: 1`` (YAML reads that as an integer): the value is
-accepted and used as 1.0, and any later change through the parameter
-services is stored as a double. Other types are rejected with a reason.
+A node lists :class:`ParamSpec` entries and gives :class:`NodeParameters` a
+``build(values)`` that makes the candidate core objects (raising
+``ValueError`` with the reason when the values do not fit together) and an
+``apply(candidate, changed)`` that hands an accepted change to the running
+node, so a change is refused whole or applied live without a restart.
 """
 
 from dataclasses import dataclass
@@ -72,17 +45,7 @@ DIAGNOSTICS_PERIOD_S = 1.0
 
 
 class ParameterError(Exception):
-    """
-    Start-up parameters that a node refuses.
-
-    Parameters
-    ----------
-    reason : str
-        Why, in one line.
-    logger_name : str, optional
-        Logger of the refusing node.
-
-    """
+    """Start-up parameters that a node refuses: ``reason`` in one line, for ``logger_name``."""
 
     def __init__(self, reason, logger_name='hvi_ros'):
         super().__init__(' '.join(str(reason).split()))
@@ -116,15 +79,14 @@ def _is_number(value):
 @dataclass(frozen=True)
 class ParamSpec:
     """
-    One parameter of a node.
+    One parameter of a node; the Python type of its default sets the ROS type.
 
     Parameters
     ----------
     name : str
         Parameter name.
     default : float or int or bool or str or tuple of float or tuple of str
-        Default value; its Python type sets the ROS type. A tuple of
-        strings, or the empty tuple, is a string array.
+        A tuple of strings, or ``()``, is a string array.
     description : str
         What it is, with the unit in brackets, e.g. ``'[V]'``.
     low, high : float or int, optional
@@ -136,8 +98,7 @@ class ParamSpec:
     finite : bool, optional
         False if a double may be infinite.
     parse : callable, optional
-        Further check of a string value: raises ``ValueError`` with the
-        reason if the text does not say what it must (a CPU list, ...).
+        Further check of a string; raises ``ValueError`` with the reason.
 
     """
 
@@ -171,15 +132,7 @@ class ParamSpec:
         return list(self.default) if self.kind.endswith('_array') else self.default
 
     def descriptor(self):
-        """
-        Return the parameter's ROS descriptor.
-
-        Returns
-        -------
-        rcl_interfaces.msg.ParameterDescriptor
-            Description, range, read-only flag and constraints.
-
-        """
+        """Return the ROS descriptor; doubles are dynamically typed, so YAML may say ``p: 1``."""
         descriptor = ParameterDescriptor(name=self.name, description=self.description,
                                          read_only=self.read_only)
         kind = self.kind
@@ -200,24 +153,9 @@ class ParamSpec:
 
     def check(self, value):
         """
-        Check a value and return it in its Python type.
+        Return a value in its Python type (float for a double, tuple for an array).
 
-        Parameters
-        ----------
-        value : object
-            A parameter value as rclpy holds it.
-
-        Returns
-        -------
-        object
-            The value: float for doubles (integers accepted), tuple of
-            floats or strings for arrays (an unset string array is empty).
-
-        Raises
-        ------
-        ValueError
-            If the type, range or choice is wrong, with the reason.
-
+        Raises ``ValueError`` with the reason if the type, range or choice is wrong.
         """
         kind = self.kind
         if kind == 'double':
@@ -270,6 +208,9 @@ class NodeParameters:
     """
     Declare a node's parameters and keep its core objects in step with them.
 
+    Until :meth:`load` (for ``deferred``, a managed node, at configure) a
+    change is checked against its own spec only; then ``build`` checks it whole.
+
     Parameters
     ----------
     node : rclpy.node.Node
@@ -277,25 +218,13 @@ class NodeParameters:
     specs : sequence of ParamSpec
         Its parameters.
     build : callable
-        ``build(values) -> candidate``; raises ``ValueError`` with the
-        reason if the values do not fit together.
+        ``build(values) -> candidate``; raises ``ValueError`` with the reason.
     apply : callable
-        ``apply(candidate, changed)`` with the names that changed; called
-        after a change has been accepted and stored.
+        ``apply(candidate, changed)``, called after a change has been stored.
     check_start : callable, optional
-        ``check_start(values)``, run on the start-up values only (for
-        read-only values that matter only then); raises ``ValueError``.
+        ``check_start(values)``, run on the start-up values only.
     deferred : bool, optional
-        True to declare only; :meth:`load` checks and builds later.
-
-    Attributes
-    ----------
-    values : dict
-        Checked current values by name (empty until loaded).
-    candidate : object
-        What ``build`` returned for the start-up values (None until loaded).
-    loaded : bool
-        Whether the values have been checked and built.
+        True to declare only.
 
     Raises
     ------
@@ -332,18 +261,9 @@ class NodeParameters:
 
     def load(self):
         """
-        Check the current values and build the core objects from them.
+        Check the current values, build the core objects and return the candidate.
 
-        Returns
-        -------
-        object
-            What ``build`` returned, also kept as :attr:`candidate`.
-
-        Raises
-        ------
-        ParameterError
-            If a value is refused, with the reason; nothing is kept then.
-
+        Raises :class:`ParameterError` with the reason if a value is refused.
         """
         try:
             values = {name: spec.check(self._value(name))
@@ -365,23 +285,9 @@ class NodeParameters:
 
     def current(self, name):
         """
-        Return the checked current value of one parameter, loaded or not.
+        Return the checked current value of parameter ``name``, loaded or not.
 
-        Parameters
-        ----------
-        name : str
-            A declared parameter.
-
-        Returns
-        -------
-        object
-            Its value, as :meth:`ParamSpec.check` returns it.
-
-        Raises
-        ------
-        ParameterError
-            If the value is refused, with the reason.
-
+        Raises :class:`ParameterError` with the reason if the value is refused.
         """
         try:
             return self._specs[name].check(self._value(name))
@@ -437,17 +343,7 @@ class NodeParameters:
 
 
 def take_parameters(step_object, candidate):
-    """
-    Give a running step object the parameters of a candidate, keeping its state.
-
-    Parameters
-    ----------
-    step_object : object
-        A core step object with ``params`` and ``coeffs`` (plant, sensor).
-    candidate : object
-        A step object of the same class built from the new parameters.
-
-    """
+    """Give a running ``step_object`` the parameters of ``candidate``, keeping its state."""
     step_object.params = candidate.params
     step_object.coeffs = candidate.coeffs
 
@@ -469,7 +365,7 @@ _TIME_MODE = ParamSpec('time_mode', 'realtime',
 REALTIME_ONLY = ParamSpec('time_mode', 'realtime',
                           'The node runs in real time only: timers on the node clock [-]',
                           read_only=True, choices=('realtime',))
-"""``time_mode`` of a node that runs in real time only (the outer loop, the managed nodes)."""
+"""``time_mode`` of a node that runs in real time only."""
 
 _FOLLOW_CLOCK = ParamSpec('follow_clock', True,
                           'Lockstep: set use_sim_time, so that the node clock follows /clock; '
@@ -491,27 +387,11 @@ _REALTIME_PRIORITY = ParamSpec(
 
 def loop_specs(time_mode=_TIME_MODE, follow_clock=True):
     """
-    Return the specs that every node of the loop ends its table with.
+    Return the specs every node of the loop ends its table with.
 
-    Parameters
-    ----------
-    time_mode : ParamSpec, optional
-        The node's ``time_mode``: by default a read-only choice of
-        :data:`~hvi_ros.ros.timing.TIME_MODES`, ``'realtime'`` unless set;
-        :data:`REALTIME_ONLY` for a node without lockstep.
-    follow_clock : bool, optional
-        False for a node that has no ``follow_clock``: one that never
-        follows ``/clock``.
-
-    Returns
-    -------
-    tuple of ParamSpec
-        ``sample_rate_hz``, ``time_mode``, ``follow_clock`` (read-only switch
-        of ``use_sim_time`` in lockstep, default true), ``diagnostics_period_s``
-        (the report period of :mod:`hvi_ros.ros.health`), and the OS
-        scheduling of :func:`hvi_ros.ros.scheduling.schedule_node`:
-        ``cpu_affinity`` and ``realtime_priority``, both off by default.
-
+    ``sample_rate_hz``, ``time_mode`` (:data:`REALTIME_ONLY` for a node without
+    lockstep), ``follow_clock`` (unless ``follow_clock`` is False),
+    ``diagnostics_period_s``, ``cpu_affinity`` and ``realtime_priority``.
     """
     return (_SAMPLE_RATE, time_mode, *((_FOLLOW_CLOCK,) if follow_clock else ()),
             _DIAGNOSTICS_PERIOD, _CPU_AFFINITY, _REALTIME_PRIORITY)
@@ -519,29 +399,10 @@ def loop_specs(time_mode=_TIME_MODE, follow_clock=True):
 
 def horizon_specs(prefix, what, default_samples=1.0):
     """
-    Return the specs of a look-ahead horizon, in samples and in seconds.
+    Return the specs ``<prefix>_samples`` and ``<prefix>_horizon_s`` of a look-ahead.
 
-    In lockstep the loop's delay is a whole number of messages plus the
-    plant's lag, naturally counted in samples; in real time it is a latency,
-    naturally a time. A node takes ``<prefix>_samples`` in lockstep and
-    ``<prefix>_horizon_s`` in real time (see :func:`horizon_samples`).
-
-    Parameters
-    ----------
-    prefix : str
-        Start of the names, e.g. ``'prediction'``.
-    what : str
-        What the horizon is, for the descriptions.
-    default_samples : float, optional
-        Default in samples; the default in seconds is that many periods of
-        the default sample rate.
-
-    Returns
-    -------
-    tuple of ParamSpec
-        ``<prefix>_samples`` (0 to ``MAX_PREDICTION_HORIZON``) and
-        ``<prefix>_horizon_s``.
-
+    Lockstep counts the loop's delay in samples, real time as a latency; ``what``
+    names it in the descriptions, ``default_samples`` is the default.
     """
     return (
         ParamSpec(f'{prefix}_samples', float(default_samples),
@@ -554,28 +415,9 @@ def horizon_specs(prefix, what, default_samples=1.0):
 
 def horizon_samples(values, prefix):
     """
-    Return the horizon of a node's time mode in samples.
+    Return the horizon ``prefix`` of the time mode of checked ``values`` in samples.
 
-    Parameters
-    ----------
-    values : dict
-        Checked parameter values with ``time_mode``, ``sample_rate_hz`` and
-        the specs of :func:`horizon_specs`.
-    prefix : str
-        As given to :func:`horizon_specs`.
-
-    Returns
-    -------
-    float
-        ``<prefix>_samples`` in lockstep, ``<prefix>_horizon_s *
-        sample_rate_hz`` in real time [samples].
-
-    Raises
-    ------
-    ValueError
-        If the real-time horizon is longer than ``MAX_PREDICTION_HORIZON``
-        samples.
-
+    Raises ``ValueError`` if it is longer than ``MAX_PREDICTION_HORIZON`` samples.
     """
     if values['time_mode'] == 'lockstep':
         return values[f'{prefix}_samples']
@@ -587,24 +429,7 @@ def horizon_samples(values, prefix):
 
 
 def bouc_wen_specs(params, role, names=('k_v', 'A', 'beta', 'gamma', 'n', 'y0')):
-    """
-    Return the specs of Bouc-Wen parameters.
-
-    Parameters
-    ----------
-    params : hvi_ros.core.bouc_wen.BoucWenParams
-        Defaults.
-    role : str
-        Whose parameters, for the descriptions, e.g. ``'simulated stack'``.
-    names : tuple of str, optional
-        Which of them.
-
-    Returns
-    -------
-    tuple of ParamSpec
-        The specs, SI units.
-
-    """
+    """Return the specs of the Bouc-Wen parameters ``names`` of ``role``, defaults ``params``."""
     texts = {
         'k_v': ('Linear gain from voltage to displacement of the {} [m/V], > 0', 0.0),
         'A': ('Bouc-Wen hysteresis slope at z = 0 of the {} [m/V]', None),
@@ -619,25 +444,9 @@ def bouc_wen_specs(params, role, names=('k_v', 'A', 'beta', 'gamma', 'n', 'y0'))
 
 def quantity_specs(record, names, read_only=()):
     """
-    Return the specs of documented fields of a core record.
+    Return the specs of the documented fields ``names`` of a core ``record``.
 
-    Parameters
-    ----------
-    record : object
-        A record whose fields :func:`hvi_ros.core.quantities.quantity`
-        made; it gives the defaults.
-    names : tuple of str
-        Which fields, in the order of the table.
-    read_only : tuple of str, optional
-        Those of them that cannot change while the node runs.
-
-    Returns
-    -------
-    tuple of ParamSpec
-        Each with the field's description and range; a strict bound adds
-        ``', > low'`` to the description, since a ROS range is inclusive
-        (the record refuses the bound itself).
-
+    A strict bound adds ``', > low'`` to the description: a ROS range is inclusive.
     """
     documented = {item.name: item.metadata for item in quantities(type(record))}
 
@@ -651,104 +460,33 @@ def quantity_specs(record, names, read_only=()):
 
 
 def voltage_limit_specs(v_min, v_max, what):
-    """
-    Return the specs of ``v_min`` and ``v_max``.
-
-    Parameters
-    ----------
-    v_min, v_max : float
-        Defaults [V].
-    what : str
-        Whose limits, for the descriptions.
-
-    Returns
-    -------
-    tuple of ParamSpec
-        The two specs.
-
-    """
+    """Return the specs of ``v_min`` and ``v_max``, the limits of ``what``."""
     return (ParamSpec('v_min', float(v_min), f'Lowest {what} voltage [V], < v_max'),
             ParamSpec('v_max', float(v_max), f'Highest {what} voltage [V], > v_min'))
 
 
 def initial_voltage_spec(default=INITIAL_VOLTAGE):
-    """
-    Return the spec of ``initial_voltage``.
-
-    Parameters
-    ----------
-    default : float, optional
-        Default [V].
-
-    Returns
-    -------
-    ParamSpec
-        Read-only start voltage.
-
-    """
+    """Return the spec of the read-only ``initial_voltage`` [V], ``default`` by default."""
     return ParamSpec('initial_voltage', float(default),
                      'Voltage the loop rests at before the first sample, from v_min to '
                      'v_max [V]', read_only=True)
 
 
 def initial_state_spec(role):
-    """
-    Return the spec of ``z0``, the initial hysteretic state of a Bouc-Wen model.
-
-    ``hvi-identify`` and the identification node write it into their
-    parameter files (``hvi_ros.bags.identify_bag.INITIAL_STATE_KEY``).
-
-    Parameters
-    ----------
-    role : str
-        Whose state, for the description, e.g. ``'simulated stack'``.
-
-    Returns
-    -------
-    ParamSpec
-        Read-only state at ``initial_voltage``, default 0.
-
-    """
+    """Return the spec of ``z0``, the identified initial hysteretic state of ``role``."""
     return ParamSpec('z0', 0.0, f'Hysteretic displacement z of the {role} at rest at '
                      'initial_voltage: its initial state, as identified [m]', read_only=True)
 
 
 def check_voltage_limits(values):
-    """
-    Check ``v_min < v_max``.
-
-    Parameters
-    ----------
-    values : dict
-        Checked parameter values.
-
-    Raises
-    ------
-    ValueError
-        If not, with the reason.
-
-    """
+    """Raise ``ValueError`` unless ``v_min < v_max`` in checked ``values``."""
     if not values['v_min'] < values['v_max']:
         raise ValueError(f'need v_min < v_max, got {values["v_min"]!r} and '
                          f'{values["v_max"]!r} V')
 
 
 def within_voltage_limits(name):
-    """
-    Return the check that a voltage parameter lies within ``[v_min, v_max]``.
-
-    Parameters
-    ----------
-    name : str
-        The voltage parameter, e.g. ``'initial_voltage'``.
-
-    Returns
-    -------
-    callable
-        ``check(values)`` on checked parameter values; raises
-        ``ValueError`` with the reason if the voltage lies outside.
-
-    """
+    """Return the check ``check(values)`` that parameter ``name`` lies in ``[v_min, v_max]``."""
     def check(values):
         v_min, v_max, voltage = values['v_min'], values['v_max'], values[name]
         if not v_min <= voltage <= v_max:
@@ -763,22 +501,7 @@ check_initial_voltage = within_voltage_limits('initial_voltage')
 
 
 def with_check(build, check=None):
-    """
-    Return a build function that runs a check first.
-
-    Parameters
-    ----------
-    build : callable
-        ``build(values) -> candidate``.
-    check : callable, optional
-        ``check(values)``, raising ``ValueError``; None returns ``build``.
-
-    Returns
-    -------
-    callable
-        ``build`` preceded by ``check``.
-
-    """
+    """Return ``build`` preceded by ``check(values)``, or ``build`` if ``check`` is None."""
     if check is None:
         return build
 

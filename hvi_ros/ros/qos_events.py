@@ -1,20 +1,11 @@
 """
-A node that says, once per topic, when a peer's QoS cannot match its own.
+A node that says, once per topic and policy, when a peer's QoS cannot match its own.
 
-DDS connects a publisher and a subscription only if their QoS are
-compatible: a volatile publisher (``ros2 topic pub``, most drivers) cannot
-feed a transient-local subscription, a best-effort one cannot feed a
-reliable subscription, and so on. Nothing flows and nothing fails, so a
-node that only waits for its inputs stays silent. rclpy's default
-callbacks log a line for every such peer; :class:`QosReportingNode` logs
-one warning per topic, side and policy instead, naming the topic, the
-policy, the node's own profile and what to do about it, on every publisher
-and subscription the node creates (also those rclpy creates for it, such
-as ``/parameter_events`` and the ``/clock`` of ``use_sim_time``).
-
-The QoS event handlers run in a callback group of their own, so that they
-also fire for subscriptions whose group never runs anything (the bag
-recorder takes its messages itself).
+DDS silently connects nothing between incompatible QoS (a volatile publisher
+and a transient-local subscription, best effort and reliable), and rclpy's
+default logs a line per peer. The handlers have a callback group of their
+own, so they fire also for subscriptions whose group never runs (the bag
+recorder drains its own).
 """
 
 from functools import partial
@@ -39,21 +30,7 @@ _HINTS = {
 
 
 def describe_qos(profile):
-    """
-    Return a QoS profile in a few words.
-
-    Parameters
-    ----------
-    profile : rclpy.qos.QoSProfile
-        The profile.
-
-    Returns
-    -------
-    str
-        Reliability, durability and history, e.g. ``'reliable, transient
-        local, keep last 100'``.
-
-    """
+    """Return QoS ``profile`` in words, e.g. ``'reliable, transient local, keep last 100'``."""
     reliability = {ReliabilityPolicy.RELIABLE: 'reliable',
                    ReliabilityPolicy.BEST_EFFORT: 'best effort'}.get(
         profile.reliability, profile.reliability.name.lower())
@@ -65,15 +42,7 @@ def describe_qos(profile):
 
 
 class QosReportingNode(Node):
-    """
-    A Node that logs each QoS incompatibility of its publishers and subscriptions once.
-
-    Parameters
-    ----------
-    *args, **kwargs
-        Passed to :class:`rclpy.node.Node`.
-
-    """
+    """A Node that logs each QoS incompatibility of its publishers and subscriptions once."""
 
     def _events_group(self):
         # Created on first use: rclpy creates publishers inside Node.__init__.
