@@ -1,34 +1,10 @@
 """
-The executor a node process spins on, and how it spins.
+The executor a node process spins on (``--executor``), and how it spins.
 
-:data:`EXECUTORS` names the choices, given to a node executable as
-``--executor NAME`` before ``--ros-args``:
-
-* ``'events'`` (default): ``rclpy.experimental.EventsExecutor`` (rclpy 7.1.4
-  and later). It dispatches from C++ callbacks instead of rebuilding a wait
-  set per callback, and takes about half the CPU per message of the
-  single-threaded executor (``bench/realtime.py``, ``bench/ros_loop.py``).
-* ``'single_threaded'``: ``rclpy.executors.SingleThreadedExecutor``, the
-  fallback.
-
-What the EventsExecutor of rclpy 7.1.6 does not do, checked one case per
-process: it raises ``RuntimeError('Guard conditions not supported')`` for a
-node with a guard condition; it never runs an ``async def`` subscription
-callback and fails on an ``async def`` service callback (``async`` timer
-callbacks work); it ignores callback groups, so an entity whose group
-refuses to execute (the bag recorder's drained subscriptions) is dispatched
-anyway; and it has no threads to run callbacks in parallel. No loop node
-needs any of these. Its ``spin()`` and untimed ``spin_once()`` busy-wait (a
-fifth of a core for an idle node) and do not return when the context shuts
-down, so :func:`spin_until_shutdown` spins in slices of
-:data:`SPIN_SLICE_S`; a timed spin returns at once when the context shuts
-down or a task is created from another thread, but only once its queue is
-empty: under callbacks that never stop coming it does not return at all, so
-a timer ends it. Timers
-(one-shot by cancel or destroy included), transient-local subscriptions,
-parameter services, ``/clock`` time sources, several nodes on one executor,
-``spin_once`` and ``spin_until_future_complete`` behave as in the
-single-threaded executor.
+rclpy 7.1.6's EventsExecutor takes half the CPU per message of the
+single-threaded one, but busy-waits in ``spin()`` and does not return on a
+context shutdown, hence :func:`spin_until_shutdown`; what it does not
+support is listed in docs/ros.md.
 """
 
 from hvi_ros.core.choices import require_choice
@@ -60,25 +36,9 @@ _CLASSES = {'events': EventsExecutor, 'single_threaded': SingleThreadedExecutor}
 
 def make_executor(name=DEFAULT_EXECUTOR, context=None):
     """
-    Return a new executor.
+    Return a new executor ``name`` (one of :data:`EXECUTORS`) in ``context``.
 
-    Parameters
-    ----------
-    name : str, optional
-        One of :data:`EXECUTORS`.
-    context : rclpy.Context, optional
-        Context of the executor; defaults to rclpy's default context.
-
-    Returns
-    -------
-    rclpy.executors.Executor
-        The executor.
-
-    Raises
-    ------
-    ValueError
-        If the name is unknown.
-
+    Raises ``ValueError`` if the name is unknown.
     """
     require_choice('executor', name, EXECUTORS)
     return _CLASSES[name](context=context)
@@ -86,26 +46,10 @@ def make_executor(name=DEFAULT_EXECUTOR, context=None):
 
 def take_executor_option(args):
     """
-    Split ``--executor NAME`` (or ``--executor=NAME``) off a command line.
+    Split ``--executor NAME`` (or ``=NAME``) off command line ``args``; return ``(name, rest)``.
 
-    Parameters
-    ----------
-    args : list of str
-        The command line, program name first; only the arguments before
-        ``--ros-args`` are looked at.
-
-    Returns
-    -------
-    name : str
-        The executor asked for, :data:`DEFAULT_EXECUTOR` if none.
-    rest : list of str
-        The command line without the option.
-
-    Raises
-    ------
-    ValueError
-        If the option has no value or an unknown one.
-
+    Only what precedes ``--ros-args`` counts; ``name`` is :data:`DEFAULT_EXECUTOR`
+    if absent. Raises ``ValueError`` for a missing or unknown name.
     """
     try:
         name, rest = take_option(args, EXECUTOR_OPTION)
@@ -118,24 +62,9 @@ def take_executor_option(args):
 
 def spin_until_shutdown(executor, context, stop=None):
     """
-    Run the executor's callbacks until the context shuts down or a stop is asked.
+    Spin ``executor`` until ``context`` shuts down or ``stop()`` returns True.
 
-    Parameters
-    ----------
-    executor : rclpy.executors.Executor
-        The executor, with its nodes added.
-    context : rclpy.Context
-        The context whose shutdown ends the spin.
-    stop : callable, optional
-        Returns True when the spin should end, checked after every slice
-        (:data:`hvi_ros.ros.shutdown.STOP`'s ``requested``, for instance).
-
-    Raises
-    ------
-    rclpy.executors.ExternalShutdownException
-        If the context shuts down during a wait (the executors raise it
-        then; a shutdown between two waits just ends the loop).
-
+    Raises ``ExternalShutdownException`` if the context shuts down during a wait.
     """
     def ended():
         return not context.ok() or (stop is not None and stop())

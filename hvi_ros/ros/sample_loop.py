@@ -1,29 +1,11 @@
 """
 The sample clock of a real-time node: absolute deadlines on the monotonic clock.
 
-The deadlines are ``start_ns + j * period_ns`` of
-:func:`time.monotonic_ns`, ``j = 1, 2, ...``, with the period in whole
-nanoseconds, so they neither drift nor depend on the ROS clock (a jump of system time,
-a looped bag or an NTP step leaves them alone). :class:`SampleGrid` keeps
-that grid and counts, ROS-free; :class:`SampleLoop` wakes a node on it with
-an rclpy timer on the steady clock, which works on every executor (rcl's
-timers are absolute as well: a timer more than a period late moves on to
-its next deadline).
-
-Sample 0 is the first wake-up's (however long the node took to start
-spinning), and sample ``k`` is due ``k`` periods after it. At each wake-up
-the latest deadline passed is the sample that runs, once:
-
-* a deadline passed without its sample is a **missed** deadline, counted
-  and never made up, so outputs do not come in bursts of stale samples;
-* a wake-up before the next deadline (or a second one for the same
-  deadline) runs nothing, so two samples never share a period;
-* a sample run more than half a period after its deadline is **late**.
-
-The node's step gets the sample index, so a signal computed from it (the
-reference's ``t = k / sample_rate_hz``) keeps its phase however late the
-wake-up, and the monotonic time of the wake-up, to judge the age of its
-inputs on the same clock.
+Deadlines ``start + k * period`` in whole nanoseconds neither drift nor
+follow the ROS clock. At each wake-up the latest passed deadline runs once;
+deadlines passed without their sample are missed, never made up
+(docs/ros.md, time modes). The ROS-free :class:`SampleGrid` counts;
+:class:`SampleLoop` wakes a node on it with a steady-clock timer.
 """
 
 import time
@@ -39,27 +21,9 @@ class SampleGrid:
     """
     Absolute deadlines of a periodic loop, and what became of them.
 
-    Parameters
-    ----------
-    sample_rate_hz : float
-        Samples per second [Hz].
-    start_ns : int
-        Monotonic time of the start [ns]; the first deadline is one period
-        later.
-
-    Attributes
-    ----------
-    period_ns : int
-        Period [ns].
-    samples : int
-        Samples run.
-    missed : int
-        Deadlines that passed without their sample.
-    late : int
-        Samples run more than half a period after their deadline.
-    max_lateness_ns : int
-        Longest time from a deadline to its sample [ns].
-
+    Counts :attr:`samples`, :attr:`missed`, :attr:`late` and
+    :attr:`max_lateness_ns`; the first deadline is one period after
+    ``start_ns`` (monotonic) at ``sample_rate_hz``.
     """
 
     def __init__(self, sample_rate_hz, start_ns):
@@ -73,37 +37,14 @@ class SampleGrid:
         self.max_lateness_ns = 0
 
     def deadline_ns(self, index):
-        """
-        Return the deadline of a sample.
-
-        Parameters
-        ----------
-        index : int
-            Sample index, from 0.
-
-        Returns
-        -------
-        int
-            Monotonic time [ns].
-
-        """
+        """Return the monotonic deadline of sample ``index`` [ns]."""
         return self._first_ns + index * self.period_ns
 
     def due(self, now_ns):
         """
-        Return the sample to run at a wake-up, and count it.
+        Return the sample to run at a wake-up at ``now_ns``, and count it.
 
-        Parameters
-        ----------
-        now_ns : int
-            Monotonic time of the wake-up [ns].
-
-        Returns
-        -------
-        int or None
-            Index of the latest sample whose deadline has passed, or None
-            if it ran already (or none is due yet).
-
+        None if the latest passed deadline has run already, or none has passed.
         """
         if now_ns < self.deadline_ns(self._next or 0):
             return None
@@ -122,38 +63,17 @@ class SampleGrid:
         return index
 
     def items(self):
-        """
-        Return the counts as diagnostic key/values.
-
-        Returns
-        -------
-        dict
-            Missed deadlines, late samples and the longest lateness [s].
-
-        """
+        """Return the counts as diagnostic key/values."""
         return {'missed deadlines': self.missed, 'late samples': self.late,
                 'longest lateness [s]': self.max_lateness_ns / _NS_PER_S}
 
 
 class SampleLoop:
     """
-    Call a node's step once per deadline of a :class:`SampleGrid`.
+    Call ``step(index, now_ns)`` of ``node`` once per deadline of a :class:`SampleGrid`.
 
-    Parameters
-    ----------
-    node : rclpy.node.Node
-        The node; the loop's timer belongs to it.
-    sample_rate_hz : float
-        Samples per second [Hz].
-    step : callable
-        ``step(index, now_ns)``: the sample index and the monotonic time of
-        the wake-up [ns].
-
-    Attributes
-    ----------
-    grid : SampleGrid
-        The deadlines and their counts.
-
+    ``index`` is the sample, ``now_ns`` the monotonic time of the wake-up; the
+    grid at ``sample_rate_hz`` is :attr:`grid`.
     """
 
     def __init__(self, node, sample_rate_hz, step):

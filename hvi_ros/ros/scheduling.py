@@ -1,22 +1,8 @@
 """
 Optional OS scheduling of a node process: CPU affinity and SCHED_FIFO priority.
 
-Two read-only parameters of every node of the loop
-(:func:`hvi_ros.ros.parameters.loop_specs`), off by default, for a real-time
-node on a machine that allows them:
-
-* ``cpu_affinity``: the CPUs the process may run on, in the kernel's list
-  format (``'1'``, ``'0,2-3'``); empty leaves it alone;
-* ``realtime_priority``: 1 to 99 runs the process under ``SCHED_FIFO`` at
-  that priority; 0 leaves the normal scheduler.
-
-:func:`apply_scheduling` sets them at start on every thread of the process
-(the executor's and the middleware's; threads started later inherit them
-from the thread that starts them) and logs one line for each: what was set
-on how many threads, or why the OS refused it (``SCHED_FIFO`` needs
-``CAP_SYS_NICE`` or an ``rtprio`` limit, ``ulimit -r``, of at least the
-priority). A refusal does not stop the node: it runs on, unpinned or with
-the normal scheduler, as the line says.
+Set at start on every thread of the process (threads started later inherit
+them); a refusal of the OS is logged and the node runs on without it.
 """
 
 import os
@@ -29,23 +15,9 @@ MAX_PRIORITY = 99
 
 def parse_cpu_list(text):
     """
-    Read a CPU list in the kernel's format.
+    Return the CPU ids of a list in the kernel's format, e.g. ``'0,2-3'``, as a frozenset.
 
-    Parameters
-    ----------
-    text : str
-        Comma-separated CPU ids and ranges, e.g. ``'0,2-3'``.
-
-    Returns
-    -------
-    frozenset of int
-        The CPU ids; empty for an empty text.
-
-    Raises
-    ------
-    ValueError
-        If the text is not such a list.
-
+    Raises ``ValueError`` if ``text`` is not such a list.
     """
     cpus = set()
     for item in filter(None, (part.strip() for part in text.split(','))):
@@ -78,20 +50,9 @@ def apply_scheduling(logger, cpu_affinity='', realtime_priority=0):
     """
     Pin the process to CPUs and give it a SCHED_FIFO priority, where asked and allowed.
 
-    Parameters
-    ----------
-    logger : object
-        Has ``info(str)`` and ``warning(str)`` (an rclpy logger).
-    cpu_affinity : str, optional
-        CPU list (:func:`parse_cpu_list`); empty leaves the affinity.
-    realtime_priority : int, optional
-        SCHED_FIFO priority, 1 to 99; 0 leaves the scheduler.
-
-    Raises
-    ------
-    ValueError
-        If the CPU list is malformed or the priority outside 0-99.
-
+    ``cpu_affinity`` is a list for :func:`parse_cpu_list` (empty: unchanged),
+    ``realtime_priority`` 1 to 99 (0: unchanged); ``logger`` gets one line per
+    setting. Raises ``ValueError`` if either is malformed.
     """
     cpus = parse_cpu_list(cpu_affinity)
     if not 0 <= realtime_priority <= MAX_PRIORITY:
@@ -120,15 +81,5 @@ def apply_scheduling(logger, cpu_affinity='', realtime_priority=0):
 
 
 def schedule_node(node, values):
-    """
-    Apply a node's ``cpu_affinity`` and ``realtime_priority`` to its process.
-
-    Parameters
-    ----------
-    node : rclpy.node.Node
-        The node; its logger gets the lines.
-    values : dict
-        Its checked parameter values, with both keys.
-
-    """
+    """Give ``node``'s process the ``cpu_affinity`` and ``realtime_priority`` of ``values``."""
     apply_scheduling(node.get_logger(), values['cpu_affinity'], values['realtime_priority'])

@@ -1,35 +1,14 @@
 """
 The stop request of a node process: SIGINT, SIGTERM, or the node itself.
 
-A terminal's Ctrl-C sends SIGINT to the whole process group, and ``ros2
-launch`` then forwards a second SIGINT to each node (and SIGTERM after a
-timeout), so a node takes signals at any moment: while Python imports its
-modules, while it spins and while it tears down. rclpy's own handler shuts
-the context down from a thread of its own and chains to Python's, which
-raises ``KeyboardInterrupt`` wherever the main thread happens to be, for
-the second SIGINT typically inside ``destroy_node``.
-
-:func:`install_stop_handlers` replaces both: SIGINT and SIGTERM set
-:data:`STOP` and leave the context alone, so the node is torn down in order
-however many signals follow. A node that is done by itself (a recorder that
-has its messages, a player at the end of its bag) calls ``STOP.request()``
-from any thread. :func:`hvi_ros.ros.spin.run_nodes` spins in slices of
-:data:`hvi_ros.ros.executors.SPIN_SLICE_S` until the request, so Python
-runs its signal handler (only ever between two bytecodes of the main
-thread) within a slice.
-
-Start-up. Importing a node and compiling its kernels can take seconds on a
-loaded machine, longer than ``ros2 launch`` waits before it escalates to
-SIGTERM and SIGKILL. While :attr:`StopRequest.interrupts` is set (from the
-installation of the handlers until ``run_nodes`` starts to spin) the first
-stop signal therefore also raises :class:`StopInterrupt` in the main
-thread, which the entry point and ``run_nodes`` take as a requested stop,
-together with any exception that follows it (:attr:`StopRequest.interrupted`:
-a C extension being imported turns it into ImportError); later signals
-never raise. Where Python cannot raise it (a weakref callback of the import
-machinery), ``sys.unraisablehook`` takes it silently and the next signal
-interrupts instead. This module imports nothing but the standard library, so that
-an executable installs the handlers before its heavy imports.
+A node takes signals at any moment, also while importing and tearing down
+(Ctrl-C reaches the process group and ``ros2 launch`` forwards another).
+rclpy's handler would raise ``KeyboardInterrupt`` wherever the main thread
+is, e.g. inside ``destroy_node``; here a signal only sets :data:`STOP`, so
+the teardown runs in order. During the start-up the first signal also raises
+:class:`StopInterrupt`, because imports and kernel compilation can outlast
+``ros2 launch``'s patience. Standard library only, so that an executable
+installs the handlers before its heavy imports.
 """
 
 import signal
@@ -50,12 +29,7 @@ _IGNORED_IN_A_RACE = {f'Signal {int(number)} ignored due to race condition'
 
 
 class StopInterrupt(BaseException):
-    """
-    A stop signal during the start-up, raised where the main thread was.
-
-    A BaseException, as KeyboardInterrupt is, so that no ``except
-    Exception`` on the way takes it for an error.
-    """
+    """A stop signal during the start-up; a BaseException, so ``except Exception`` passes it."""
 
 
 class StopRequest:
@@ -65,14 +39,11 @@ class StopRequest:
     Attributes
     ----------
     reason : str or None
-        What asked first: a signal name (``'SIGINT'``) or the reason given
-        to :meth:`request`; None while nothing has.
+        What asked first: a signal name (``'SIGINT'``) or a given reason.
     interrupts : bool
-        While True, the next stop signal raises :class:`StopInterrupt` in
-        the main thread (and clears this flag).
+        While True, the next stop signal raises :class:`StopInterrupt`.
     interrupted : bool
-        True once a :class:`StopInterrupt` has been raised: any exception
-        after it counts as part of the requested stop.
+        True once it has: any exception after it is part of the stop.
 
     """
 
@@ -91,15 +62,7 @@ class StopRequest:
         return self._requested
 
     def request(self, reason='requested'):
-        """
-        Ask the process to stop; safe from any thread, repeatable.
-
-        Parameters
-        ----------
-        reason : str, optional
-            What asks, kept if it is the first request.
-
-        """
+        """Ask the process to stop, for ``reason`` if it is the first; any thread."""
         with self._lock:
             if self.reason is None:
                 self.reason = reason
@@ -107,30 +70,12 @@ class StopRequest:
 
     def takes_unraisable(self, unraisable):
         """
-        Take what Python reports of a stop signal instead of raising it.
+        Tell whether ``sys.unraisablehook``'s ``unraisable`` is a stop signal, and take it.
 
-        Python reports an exception of a weakref callback or of a
-        ``__del__`` (the import machinery has both) through
-        ``sys.unraisablehook`` and goes on; for a :class:`StopInterrupt`
-        the start-up then goes on too, so the next stop signal should
-        interrupt it again. Python also reports there a stop signal that
-        came just as :func:`ignore_stop_signals` set it to be ignored
-        (after Python last ran its handlers): ``OSError: Signal 2 ignored
-        due to race condition``. It is ignored, as asked, so it is taken
-        without a word.
-
-        Parameters
-        ----------
-        unraisable : object
-            What ``sys.unraisablehook`` gets (``exc_value``, ...).
-
-        Returns
-        -------
-        bool
-            True if it was a StopInterrupt or an ignored stop signal, now
-            taken; False for anything else, which the previous hook should
-            report.
-
+        A :class:`StopInterrupt` raised in a weakref callback of the import
+        machinery lands there (the next signal interrupts again), and so does
+        CPython's ``Signal 2 ignored due to race condition`` after
+        :func:`ignore_stop_signals`, ignored as asked.
         """
         error = unraisable.exc_value
         if isinstance(error, OSError):
@@ -160,19 +105,11 @@ _installed = False
 
 def install_stop_handlers():
     """
-    Make SIGINT and SIGTERM request a stop of the process; idempotent.
+    Make SIGINT and SIGTERM request a stop; return :data:`STOP`. Idempotent.
 
-    Call it from the main thread, as early as possible (before importing
-    numpy or rclpy). Signals ignored at start are taken as well: ``ros2
-    launch`` stops its nodes with SIGINT even when it was itself started
-    with SIGINT ignored. The first installation starts the start-up phase
-    (:attr:`StopRequest.interrupts`).
-
-    Returns
-    -------
-    StopRequest
-        :data:`STOP`.
-
+    Call it from the main thread before importing numpy or rclpy. Signals
+    ignored at start are taken too: ``ros2 launch`` stops its nodes with SIGINT
+    even when itself started with SIGINT ignored.
     """
     global _installed
     if not _installed:
@@ -194,10 +131,8 @@ def ignore_stop_signals():
     """
     Ignore SIGINT and SIGTERM from now on: the process is about to exit.
 
-    Python's finalization puts the default action (terminate) back for
-    every signal that has a Python handler, so a last SIGINT of a storm
-    would end a process that stopped cleanly with status -2; an ignored
-    signal stays ignored.
+    Python's finalization restores the terminating default of signals with a
+    Python handler, so a late SIGINT would turn a clean stop into status -2.
     """
     STOP.interrupts = False
     for number in STOP_SIGNALS:

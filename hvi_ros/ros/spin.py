@@ -1,34 +1,10 @@
 """
 Entry-point plumbing shared by the node executables: help, start, spin, stop.
 
-:func:`run_nodes` (and :func:`run_node` for one node) serves every node's
-``main`` and returns the exit code:
-
-* ``-h`` / ``--help``: the node's usage, parameters and topics, exit 0,
-  without initialising ROS;
-* 0 after a requested stop: SIGINT or SIGTERM, any number of them at any
-  moment (see :mod:`hvi_ros.ros.shutdown`), or a node's own
-  ``STOP.request()`` when it is done; a node then sets ``exit_code`` if it
-  ended with a failure;
-* 1 with one error line when the command line is refused (an unknown
-  ``--executor``; a parameter file that is missing or not valid YAML,
-  checked before rcl sees it, so that rcl adds no line of its own) or the
-  start-up parameters are;
-* 2 with one error line for an argument that is neither ROS's, nor
-  ``--executor``, nor help;
-* 1 with the traceback after any other error, also one raised while the
-  nodes are torn down;
-* 1 with the stacks of every thread when the teardown takes longer than
-  :data:`TEARDOWN_LIMIT_S` (DDS can hang in a node's destruction), rather
-  than a process that never ends.
-
-:func:`node_main` makes the ``main`` of a node module out of its node
-class and the tables of its help text.
-
-The nodes spin on the executor that ``--executor`` chooses
-(:mod:`hvi_ros.ros.executors`) unless the node's ``main`` gives its own,
-and their kernels run as Python: numba would double a node's memory and
-start-up time for a few microseconds per message (:mod:`hvi_ros.core._jit`).
+:func:`run_nodes` turns help, a refused command line or parameters, a stop
+request, an error and a hung teardown into one exit status each
+(docs/safety.md). The kernels run as Python in a node: numba would double
+its memory and start-up for microseconds per message.
 """
 
 import faulthandler
@@ -103,23 +79,7 @@ def _report_teardown_error():
 
 
 def run_node(factory, args=None, usage=None, executor_factory=None):
-    """
-    Run one node until it is asked to stop and return the process exit code.
-
-    Parameters
-    ----------
-    factory : callable
-        Builds the node, as each factory of :func:`run_nodes`.
-    args, usage, executor_factory : optional
-        As for :func:`run_nodes`; ``usage`` is usually made by
-        :func:`hvi_ros.ros.usage.format_usage`.
-
-    Returns
-    -------
-    int
-        The exit code, see the module notes.
-
-    """
+    """Run the node that ``factory`` builds, as :func:`run_nodes` does; return the exit code."""
     return run_nodes([factory], args, usage, executor_factory)
 
 
@@ -130,10 +90,7 @@ def run_nodes(factories, args=None, usage=None, executor_factory=None):
     Parameters
     ----------
     factories : sequence of callable
-        Each builds one node, with no arguments; may raise
-        :class:`~hvi_ros.ros.parameters.ParameterError`. The nodes are
-        built in order; each may have an ``exit_code`` attribute, returned
-        after a requested stop.
+        Each builds one node, in order; a node's ``exit_code`` is returned after a stop.
     args : list of str, optional
         The command line, program name first; defaults to ``sys.argv``.
     usage : str, optional
@@ -144,7 +101,7 @@ def run_nodes(factories, args=None, usage=None, executor_factory=None):
     Returns
     -------
     int
-        The exit code, see the module notes.
+        The exit status (docs/safety.md).
 
     """
     run = _Run()
@@ -225,14 +182,14 @@ def _start_and_spin(run, factories, args, usage, executor_factory):
 
 def node_main(factory, executable, docstring, parameters, topics, executor_factory=None):
     """
-    Return the ``main(args=None)`` of a node executable.
+    Return the ``main(args=None)`` of a node executable, with its help text.
 
     Parameters
     ----------
     factory : callable
-        Builds the node, as for :func:`run_node`.
+        Builds the node.
     executable : str
-        The executable's name, e.g. ``'hybrid_controller'``.
+        Its name, e.g. ``'hybrid_controller'``.
     docstring : str
         Its module's docstring, whose first paragraph says what it does.
     parameters : sequence of ParamSpec
@@ -245,10 +202,6 @@ def node_main(factory, executable, docstring, parameters, topics, executor_facto
     Returns
     -------
     callable
-        ``main(args=None)``: runs the node with the command line ``args``
-        (program name first, ``sys.argv`` by default) as :func:`run_node`
-        does, with the help text of :func:`hvi_ros.ros.usage.format_usage`,
-        and returns the exit code.
 
     """
     def main(args=None):
