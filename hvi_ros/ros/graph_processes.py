@@ -2,13 +2,7 @@
 Run nodes of the graph as separate processes, without ``ros2 launch``.
 
 The graph experiment, the integration tests and the benchmarks start nodes
-this way: :class:`NodeProcess` starts one node as ``python -m
-hvi_ros.nodes.entry_points <name>``, as its console script runs it, with
-``--ros-args`` (namespace, remappings, parameters, parameter files) in a
-given environment and stops it with a signal; :func:`start_graph` starts the
-five nodes of the loop.
-:func:`ros_environment` returns an environment confined to one ROS domain on
-this host (``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``).
+as their console scripts run them, confined to one ROS domain on this host.
 """
 
 import os
@@ -36,23 +30,9 @@ def recording_parameters(output=''):
     """
     Return the parameters of a bag_recorder that records a lockstep run from sample 0.
 
-    The recorder stamps with the simulated time and subscribes
-    ``displacement`` only once it hears every other recorded topic and
-    ``/clock``; a plant with :data:`RECORDING_PLANT` (one displacement
-    subscriber more) then starts only when the recorder hears the whole
-    loop. The launch file's ``record`` option and the graph experiment
-    record this way.
-
-    Parameters
-    ----------
-    output : str, optional
-        Bag folder; empty = the recorder's default name.
-
-    Returns
-    -------
-    dict
-        Parameter values by name.
-
+    It subscribes ``displacement`` last, so a plant with :data:`RECORDING_PLANT`
+    starts only once the recorder hears the whole loop; ``output`` is the bag
+    folder (empty: the recorder's default name).
     """
     parameters = {'use_sim_time': True, 'subscribe_last': 'displacement'}
     if output:
@@ -62,21 +42,9 @@ def recording_parameters(output=''):
 
 def ros_environment(domain_id, base=None):
     """
-    Return an environment that keeps ROS traffic in one domain on this host.
+    Return ``base`` (default ``os.environ``) confined to ROS domain ``domain_id`` on this host.
 
-    Parameters
-    ----------
-    domain_id : int
-        ROS domain.
-    base : mapping, optional
-        Environment to start from; defaults to ``os.environ``.
-
-    Returns
-    -------
-    dict
-        The environment, with unbuffered Python output. The import path is
-        left alone: the child imports the hvi_ros that is installed.
-
+    Python output is unbuffered.
     """
     env = dict(os.environ if base is None else base)
     env.update(ROS_DOMAIN_ID=str(int(domain_id)), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
@@ -85,21 +53,7 @@ def ros_environment(domain_id, base=None):
 
 
 def format_value(value):
-    """
-    Format a parameter value for ``-p name:=value``.
-
-    Parameters
-    ----------
-    value : bool or int or float or str or sequence
-        The value.
-
-    Returns
-    -------
-    str
-        Its YAML text; floats always carry a decimal point, so that they
-        stay doubles.
-
-    """
+    """Return the YAML text of a parameter ``value`` for ``-p``; floats keep a decimal point."""
     if isinstance(value, bool):
         return 'true' if value else 'false'
     if isinstance(value, float):
@@ -127,22 +81,7 @@ def _reads_back(text):
 
 
 def node_marker(node):
-    """
-    Return the part of a node process's command line that names its node.
-
-    Parameters
-    ----------
-    node : str
-        Executable name, e.g. ``'plant_simulator'``.
-
-    Returns
-    -------
-    str
-        What the ``/proc/<pid>/cmdline`` of the process started by
-        :func:`node_command` contains (arguments joined by spaces), and no
-        other node's does.
-
-    """
+    """Return what the command line of ``node``'s process, and no other node's, contains."""
     return f'hvi_ros.nodes.entry_points {node} '
 
 
@@ -158,26 +97,21 @@ def node_command(node, namespace='', parameters=None, params_files=(), remaps=()
     namespace : str, optional
         Node namespace, e.g. ``'/a'``.
     parameters : mapping, optional
-        Parameter values by name, given with ``-p`` after the files, so they
-        override the package's files (whose keys are all ``/**/<node>``, see
-        :mod:`hvi_ros.ros.config_file`).
+        Parameter values by name, given with ``-p`` after the files, so they win.
     params_files : sequence of str, optional
         Parameter files, applied in order.
     remaps : sequence of (str, str), optional
         Remapping rules ``(from, to)``.
     python_options : sequence of str, optional
-        Interpreter options before ``-m``, e.g. ``('-m', 'cProfile', '-o',
-        path)`` to profile the node.
+        Interpreter options before ``-m``, e.g. to profile the node.
     executor : str, optional
-        ``--executor`` of the node (:data:`hvi_ros.ros.executors.EXECUTORS`);
-        None leaves the node's default.
+        ``--executor`` of the node; None leaves its default.
     arguments : sequence of str, optional
         Further options of the executable, before ``--ros-args``.
 
     Returns
     -------
     list of str
-        The command.
 
     """
     command = [sys.executable, *python_options, '-m', 'hvi_ros.nodes.entry_points', node,
@@ -206,16 +140,12 @@ class NodeProcess:
         Module name in :mod:`hvi_ros.nodes`.
     env : mapping
         Environment of the process, see :func:`ros_environment`.
-    namespace, params_files, remaps, python_options, executor, arguments : optional
+    namespace, parameters, params_files, remaps, python_options, executor, arguments : optional
         As for :func:`node_command`.
-    parameters : mapping, optional
-        Parameter values by name; they override the files.
     process_group : int, optional
-        Process group to start the process in; 0 starts a new one, named
-        after the process id (as a shell starts a job).
+        Process group to start in; 0 starts a new one.
     node_parameters : mapping, optional
-        Parameter values by node name, each a mapping by parameter name, for
-        a process that runs several nodes; they override the files.
+        Parameter values by node name, for a process that runs several nodes.
 
     """
 
@@ -255,20 +185,7 @@ class NodeProcess:
         return self._process.poll()
 
     def wait(self, timeout):
-        """
-        Wait for the process to end.
-
-        Parameters
-        ----------
-        timeout : float
-            Longest wait [s].
-
-        Returns
-        -------
-        int or None
-            Exit code, None if it still runs.
-
-        """
+        """Wait at most ``timeout`` [s]; return the exit code, None if it still runs."""
         try:
             return self._process.wait(timeout)
         except subprocess.TimeoutExpired:
@@ -276,20 +193,9 @@ class NodeProcess:
 
     def stop(self, sig=signal.SIGINT, timeout=10.0):
         """
-        Send a signal and wait; kill the process if it does not end in time.
+        Send ``sig`` and wait ``timeout`` [s]; kill the process if it does not end in time.
 
-        Parameters
-        ----------
-        sig : int, optional
-            Signal to send.
-        timeout : float, optional
-            Longest wait after the signal [s].
-
-        Returns
-        -------
-        int or None
-            Exit code, None if the process had to be killed.
-
+        Return the exit code, None if the process had to be killed.
         """
         if self.returncode is None:
             self._process.send_signal(sig)
@@ -305,27 +211,11 @@ class NodeProcess:
         return stream.read().decode(errors='replace')
 
     def stdout(self):
-        """
-        Return what the process wrote to stdout so far.
-
-        Returns
-        -------
-        str
-            The output.
-
-        """
+        """Return what the process wrote to stdout so far."""
         return self._read(self._stdout)
 
     def stderr(self):
-        """
-        Return what the process wrote to stderr so far (the ROS log).
-
-        Returns
-        -------
-        str
-            The output.
-
-        """
+        """Return what the process wrote to stderr so far (the ROS log)."""
         return self._read(self._stderr)
 
     def close(self):
@@ -347,27 +237,24 @@ def start_graph(env, namespace='', parameters=None, params_files=(), remaps=(),
     env : mapping
         Environment of the processes, see :func:`ros_environment`.
     namespace : str, optional
-        Namespace of every node.
+        Node namespace, e.g. ``'/a'``.
     parameters : mapping, optional
-        Parameter values by node name, each a mapping by parameter name;
-        ``time_mode`` is lockstep where they do not set it, as in the
-        simulation's params file (the nodes' own default is real time).
+        Parameter values by node name, each a mapping by parameter name.
     params_files : sequence of str, optional
-        Parameter files given to every node.
+        Parameter files, applied in order.
     remaps : sequence of (str, str), optional
-        Remapping rules given to every node, e.g. ``[('/clock', 'clock')]``.
+        Given to every node, e.g. ``[('/clock', 'clock')]``.
     nodes : sequence of str, optional
-        Which nodes.
+        Which nodes, in start order.
     executor : str, optional
         ``--executor`` of every node; None leaves their default.
     one_process : bool, optional
-        True runs the nodes in one process (:mod:`hvi_ros.nodes.one_process`).
+        True runs the nodes in one process.
 
     Returns
     -------
     dict
-        :class:`NodeProcess` by node name; with ``one_process``, every name
-        maps to the one process.
+        :class:`NodeProcess` by node name (the same one with ``one_process``).
 
     """
     parameters = {node: {'time_mode': 'lockstep', **(parameters or {}).get(node, {})}

@@ -1,20 +1,10 @@
 """
 Drive managed nodes through their lifecycle services, from a supervisor node.
 
-:class:`LifecycleClient` calls one managed node's ``~/change_state`` (by
-transition label: ``configure``, ``activate``, ``deactivate``,
-``cleanup``, ``shutdown``) and ``~/get_state``, spinning a given executor
-until the answer comes or a timeout passes, which is how a test, a
-benchmark or a small supervisor without ``ros2 lifecycle`` uses them.
-:func:`bring_up` configures a set of nodes and then activates them, in
-order.
-
-A service's answer can be lost: the client sees the service once the
-server's request reader has matched it, which may be before the server's
-response writer has matched the client (discovery is asymmetric, and slow
-on a loaded machine). A call that has no answer after :data:`ATTEMPT_S` is
-therefore asked again until the timeout: ``get_state`` as it is, and a
-transition only if ``get_state`` shows that it has not taken place.
+An answer can be lost: the client sees the service once the server's
+request reader matches it, possibly before the server's response writer
+matches the client. A call unanswered after :data:`ATTEMPT_S` is made again,
+a transition only if ``get_state`` shows it has not taken place.
 """
 
 import time
@@ -38,15 +28,9 @@ class LifecycleError(RuntimeError):
 
 class LifecycleClient:
     """
-    Client of one managed node's lifecycle services.
+    Client of the lifecycle services of managed node ``target``, called from ``node``.
 
-    Parameters
-    ----------
-    node : rclpy.node.Node
-        The node that makes the calls.
-    target : str
-        Fully qualified name of the managed node, e.g. ``'/leg_a/hybrid_controller'``.
-
+    ``target`` is fully qualified, e.g. ``'/leg_a/hybrid_controller'``.
     """
 
     def __init__(self, node, target):
@@ -74,27 +58,10 @@ class LifecycleClient:
 
     def change_state(self, executor, transition, timeout):
         """
-        Request a transition and wait for the answer.
+        Request ``transition`` (a label, e.g. ``'configure'``) and return whether it succeeded.
 
-        Parameters
-        ----------
-        executor : rclpy.executors.Executor
-            Executor that spins the calling node.
-        transition : str
-            Transition label, e.g. ``'configure'``.
-        timeout : float
-            Longest wait for the service and for its answer [s].
-
-        Returns
-        -------
-        bool
-            Whether the transition succeeded.
-
-        Raises
-        ------
-        LifecycleError
-            If the service is not there or does not answer in time.
-
+        ``executor`` spins the calling node; ``timeout`` [s] bounds the wait. Raises
+        :class:`LifecycleError` if the service is absent or does not answer in time.
         """
         request = ChangeState.Request(transition=Transition(label=transition))
         goal = _GOAL_STATES.get(transition)
@@ -112,25 +79,9 @@ class LifecycleClient:
 
     def get_state(self, executor, timeout):
         """
-        Return the label of the node's current state.
+        Return the label of the node's current state, e.g. ``'active'``.
 
-        Parameters
-        ----------
-        executor : rclpy.executors.Executor
-            Executor that spins the calling node.
-        timeout : float
-            Longest wait [s].
-
-        Returns
-        -------
-        str
-            E.g. ``'unconfigured'``, ``'inactive'``, ``'active'``.
-
-        Raises
-        ------
-        LifecycleError
-            If the service is not there or does not answer in time.
-
+        Raises :class:`LifecycleError` if the service does not answer within ``timeout`` [s].
         """
         answer = self._call(self._get_state, GetState.Request(), executor, timeout)
         return self._answer(answer, self._get_state, timeout).current_state.label
@@ -138,22 +89,10 @@ class LifecycleClient:
 
 def bring_up(clients, executor, timeout):
     """
-    Configure every node, then activate every node, in the order given.
+    Configure every client's node, then activate every one, in order, spinning ``executor``.
 
-    Parameters
-    ----------
-    clients : sequence of LifecycleClient
-        The managed nodes; list compensators before the controllers they feed.
-    executor : rclpy.executors.Executor
-        Executor that spins the calling node.
-    timeout : float
-        Longest wait per call [s].
-
-    Raises
-    ------
-    LifecycleError
-        If a transition is refused or a service does not answer.
-
+    Each call waits at most ``timeout`` [s]; put compensators before the
+    controllers they feed. Raises :class:`LifecycleError` on a refusal or silence.
     """
     for transition in ('configure', 'activate'):
         for client in clients:

@@ -1,36 +1,9 @@
 """
 A platform of several legs: its description file and the nodes it runs.
 
-An isolation platform has several piezo legs, each with its own identified
-model. ``config/hvi_platform.yaml`` describes one::
-
-    platform:
-      namespace: /platform              # the outer loop and the recorder
-      params_file: platform/common.yaml # given to every node first
-      legs:
-        - name: leg_a
-          namespace: /leg_a
-          params_file: platform/leg_a.yaml  # that leg's plant and model
-        - ...
-      outer_loop:                       # optional
-        params_file: platform/outer_loop.yaml
-
-Paths are relative to the description file. Each leg runs its chain in its
-own namespace (:data:`LEG_EXECUTABLES`): the simulated hardware
-(``plant_simulator``, ``displacement_sensor``), the supervised (``autostart`` false)
-``feedforward_compensator`` and ``hybrid_controller``, and, when the
-setpoints come from the legs themselves, a ``reference_generator``. Every
-leg node gets the common file, then its leg's file (rcl applies the later
-file's entries last). The platform's own namespace holds the outer loop
-(``payload_simulator`` and ``isolation_controller``, see
-:mod:`hvi_ros.core.isolation`), which gets the common file then its own,
-and one ``bag_recorder`` for all legs;
-``/diagnostics`` is absolute, so all nodes report on one stream, each under
-its fully qualified name (``/leg_a/hybrid_controller``).
-
-``launch/hvi_platform.launch.py`` and :func:`start_platform` (tests and
-``hvi-isolation``, without ``ros2 launch``) start the same nodes, those of
-:meth:`Platform.nodes`. Nothing here imports rclpy.
+The launch file ``hvi_platform.launch.py`` and :func:`start_platform`
+(tests, ``hvi-isolation``) start the same :meth:`Platform.nodes`; the file
+format is in docs/ros.md. Nothing here imports rclpy.
 """
 
 from dataclasses import dataclass
@@ -54,8 +27,7 @@ LEG_EXECUTABLES = ('plant_simulator', 'displacement_sensor', 'feedforward_compen
 """Executables of every leg, in start order; plus ``reference_generator`` for ``reference``."""
 
 MANAGED_NODES = ('feedforward_compensator', 'hybrid_controller')
-"""Nodes of a leg that its supervisor brings up (``autostart`` false), in bring-up order: the
-compensator feeds the controller."""
+"""Nodes of a leg that its supervisor brings up, compensator first: it feeds the controller."""
 
 OUTER_LOOP_EXECUTABLES = ('payload_simulator', 'isolation_controller')
 """Executables of the outer loop, in the platform namespace."""
@@ -86,60 +58,24 @@ def _params_file(folder, value, what):
 
 @dataclass(frozen=True)
 class Leg:
-    """
-    A leg of the platform: where its chain runs and with which parameters.
-
-    Parameters
-    ----------
-    name : str
-        Its name, e.g. ``'leg_a'``.
-    namespace : str
-        Absolute namespace of its chain, e.g. ``'/leg_a'``.
-    params_file : pathlib.Path
-        Its parameter file: its plant (the truth) and its identified model.
-
-    """
+    """A leg: its ``name``, the absolute ``namespace`` of its chain and its ``params_file``."""
 
     name: str
     namespace: str
     params_file: Path
 
     def resolve(self, name):
-        """
-        Return a node or topic name in the leg's namespace.
-
-        Parameters
-        ----------
-        name : str
-            Relative name: ``'hybrid_controller'``, ``'drive_voltage'``, ...
-
-        Returns
-        -------
-        str
-            Absolute: ``'/leg_a/hybrid_controller'``, ``'/leg_a/drive_voltage'``, ...
-
-        """
+        """Return the relative node or topic ``name`` in the leg's namespace."""
         return f'{self.namespace}/{name}'
 
 
 @dataclass(frozen=True)
 class PlatformNode:
     """
-    One node that a platform runs, as the launch file and :func:`start_platform` start it.
+    One node that a platform runs.
 
-    Parameters
-    ----------
-    executable : str
-        Its executable in the package.
-    name : str
-        Its node name.
-    namespace : str
-        Its absolute namespace.
-    params_files : tuple of pathlib.Path
-        Its parameter files, in the order they apply.
-    parameters : dict
-        Parameter values after the files, by name.
-
+    Its ``executable`` and node ``name``, its absolute ``namespace``, its
+    ``params_files`` in the order they apply and its ``parameters`` after them.
     """
 
     executable: str
@@ -159,17 +95,9 @@ class Platform:
     """
     A platform description, as :func:`load_platform` reads it.
 
-    Parameters
-    ----------
-    namespace : str
-        Namespace of the outer loop and the recorder.
-    params_file : pathlib.Path
-        Parameter file given to every node first.
-    legs : tuple of Leg
-        The legs, in order.
-    outer_loop_params_file : pathlib.Path, optional
-        Parameter file of the outer loop, after ``params_file``.
-
+    ``namespace`` holds the outer loop and the recorder, ``params_file`` goes to
+    every node first, ``legs`` are :class:`Leg`, and ``outer_loop_params_file``
+    follows ``params_file`` for the outer loop.
     """
 
     namespace: str
@@ -178,102 +106,33 @@ class Platform:
     outer_loop_params_file: Path = None
 
     def outer_loop_params_files(self):
-        """
-        Return the parameter files of the outer loop's nodes, in order.
-
-        Returns
-        -------
-        tuple of pathlib.Path
-            The common file, then the outer loop's own if there is one.
-
-        """
+        """Return the parameter files of the outer loop's nodes, in order."""
         return (self.params_file,) + ((self.outer_loop_params_file,)
                                       if self.outer_loop_params_file else ())
 
     def managed_nodes(self):
-        """
-        Return the managed nodes in bring-up order.
-
-        Returns
-        -------
-        list of str
-            Fully qualified names: every leg's compensator and controller,
-            leg by leg.
-
-        """
+        """Return the fully qualified names of the managed nodes, in bring-up order."""
         return [leg.resolve(name) for leg in self.legs for name in MANAGED_NODES]
 
     def recorder_topics(self, setpoints):
-        """
-        Return the topics the platform recorder records.
-
-        Parameters
-        ----------
-        setpoints : str
-            One of :data:`SETPOINT_SOURCES`; the outer loop adds its topics.
-
-        Returns
-        -------
-        list of str
-            Absolute topic names: every leg's :data:`LEG_TOPICS`, then the
-            outer loop's.
-
-        """
+        """Return the absolute topics to record; ``setpoints`` ``outer_loop`` adds its own."""
         topics = [leg.resolve(name) for leg in self.legs for name in LEG_TOPICS]
         if setpoints == 'outer_loop':
             topics += [f'{self.namespace}/{name}' for name in OUTER_LOOP_TOPICS]
         return topics
 
     def leg_executables(self, setpoints):
-        """
-        Return the executables of one leg.
-
-        Parameters
-        ----------
-        setpoints : str
-            One of :data:`SETPOINT_SOURCES`.
-
-        Returns
-        -------
-        tuple of str
-            :data:`LEG_EXECUTABLES`, with ``reference_generator`` for
-            ``reference``.
-
-        Raises
-        ------
-        ValueError
-            If ``setpoints`` is unknown.
-
-        """
+        """Return the executables of one leg for ``setpoints``, one of :data:`SETPOINT_SOURCES`."""
         require_choice('setpoints', setpoints, SETPOINT_SOURCES)
         return LEG_EXECUTABLES + (('reference_generator',) if setpoints == 'reference' else ())
 
     def nodes(self, setpoints, record=None):
         """
-        Return every node of the platform, in start order.
+        Return every :class:`PlatformNode` of the platform, in start order.
 
-        Parameters
-        ----------
-        setpoints : str
-            One of :data:`SETPOINT_SOURCES`; ``outer_loop`` adds
-            :data:`OUTER_LOOP_EXECUTABLES` in the platform namespace, after
-            the legs.
-        record : str, optional
-            Output folder of one ``bag_recorder`` in the platform namespace,
-            last, that records :meth:`recorder_topics` (``''``: its default
-            name); None records nothing.
-
-        Returns
-        -------
-        tuple of PlatformNode
-            Leg by leg, each leg's :meth:`leg_executables` with the common
-            file then the leg's; then the outer loop's, then the recorder.
-
-        Raises
-        ------
-        ValueError
-            If ``setpoints`` is unknown.
-
+        The legs' nodes come first (the common file, then the leg's), then the outer
+        loop's for ``setpoints`` ``outer_loop``, then, unless ``record`` is None, a
+        ``bag_recorder`` writing to ``record`` (``''``: its default name).
         """
         groups = [(leg.namespace, (self.params_file, leg.params_file),
                    self.leg_executables(setpoints)) for leg in self.legs]
@@ -291,25 +150,9 @@ class Platform:
 
 def load_platform(path):
     """
-    Read a platform description.
+    Read the platform description at ``path``; its paths are relative to it.
 
-    Parameters
-    ----------
-    path : str or pathlib.Path
-        The YAML file.
-
-    Returns
-    -------
-    Platform
-        With absolute parameter file paths.
-
-    Raises
-    ------
-    ValueError
-        If the file is not a valid description, with the reason: missing
-        keys, namespaces that are not absolute or not unique, parameter
-        files that do not exist.
-
+    Raises ``ValueError`` with the reason if the file is not a valid description.
     """
     path = Path(path)
     try:
@@ -349,34 +192,25 @@ def load_platform(path):
 
 def start_platform(platform, env, setpoints='reference', parameters=None, record=None):
     """
-    Start every node of a platform, one process each, without ``ros2 launch``.
-
-    The supervised nodes start unconfigured: bring them up with
-    :func:`hvi_ros.ros.lifecycle_client.bring_up` on
-    :meth:`Platform.managed_nodes`.
+    Start every node of a platform, one process each; the supervised ones unconfigured.
 
     Parameters
     ----------
     platform : Platform
         The description.
     env : mapping
-        Environment of the processes, see
-        :func:`hvi_ros.ros.graph_processes.ros_environment`.
+        Environment of the processes (:func:`~hvi_ros.ros.graph_processes.ros_environment`).
     setpoints : str, optional
-        One of :data:`SETPOINT_SOURCES`; ``outer_loop`` starts
-        :data:`OUTER_LOOP_EXECUTABLES` in the platform namespace.
+        One of :data:`SETPOINT_SOURCES`.
     parameters : mapping, optional
-        Extra parameter values by executable, each a mapping by name,
-        applied after the files (e.g. a shorter ``diagnostics_period_s``).
+        Extra parameter values by executable, applied after the files.
     record : str, optional
-        Bag to record every leg (and the outer loop) into, with one
-        ``bag_recorder`` in the platform namespace; None records nothing.
+        Bag that one ``bag_recorder`` records into; None records nothing.
 
     Returns
     -------
     dict
-        :class:`~hvi_ros.ros.graph_processes.NodeProcess` by
-        ``(namespace, executable)``.
+        :class:`~hvi_ros.ros.graph_processes.NodeProcess` by ``(namespace, executable)``.
 
     """
     parameters = parameters or {}
