@@ -1,10 +1,8 @@
 """
 The executor a node process spins on (``--executor``), and how it spins.
 
-rclpy 7.1.6's EventsExecutor takes half the CPU per message of the
-single-threaded one, but busy-waits in ``spin()`` and does not return on a
-context shutdown, hence :func:`spin_until_shutdown`; what it does not
-support is listed in docs/ros.md.
+rclpy 7.1.6's EventsExecutor busy-waits in ``spin()`` and does not return on
+a context shutdown, hence :func:`spin_until_shutdown`; docs/ros.md lists its limits.
 """
 
 from hvi_ros.core.choices import require_choice

@@ -30,9 +30,8 @@ def recording_parameters(output=''):
     """
     Return the parameters of a bag_recorder that records a lockstep run from sample 0.
 
-    It subscribes ``displacement`` last, so a plant with :data:`RECORDING_PLANT`
-    starts only once the recorder hears the whole loop; ``output`` is the bag
-    folder (empty: the recorder's default name).
+    It subscribes ``displacement`` last, for a plant with :data:`RECORDING_PLANT`;
+    ``output`` is the bag folder (empty: the recorder's default name).
     """
     parameters = {'use_sim_time': True, 'subscribe_last': 'displacement'}
     if output:
@@ -41,11 +40,7 @@ def recording_parameters(output=''):
 
 
 def ros_environment(domain_id, base=None):
-    """
-    Return ``base`` (default ``os.environ``) confined to ROS domain ``domain_id`` on this host.
-
-    Python output is unbuffered.
-    """
+    """Return ``base`` (``os.environ``) with ROS in domain ``domain_id``, localhost only."""
     env = dict(os.environ if base is None else base)
     env.update(ROS_DOMAIN_ID=str(int(domain_id)), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1')
@@ -236,18 +231,12 @@ def start_graph(env, namespace='', parameters=None, params_files=(), remaps=(),
     ----------
     env : mapping
         Environment of the processes, see :func:`ros_environment`.
-    namespace : str, optional
-        Node namespace, e.g. ``'/a'``.
+    namespace, params_files, remaps, executor : optional
+        As for :func:`node_command`, for every node.
     parameters : mapping, optional
         Parameter values by node name, each a mapping by parameter name.
-    params_files : sequence of str, optional
-        Parameter files, applied in order.
-    remaps : sequence of (str, str), optional
-        Given to every node, e.g. ``[('/clock', 'clock')]``.
     nodes : sequence of str, optional
         Which nodes, in start order.
-    executor : str, optional
-        ``--executor`` of every node; None leaves their default.
     one_process : bool, optional
         True runs the nodes in one process.
 

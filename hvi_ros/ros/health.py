@@ -30,17 +30,10 @@ def _text(value):
 
 class HealthReporter:
     """
-    Publish a node's health every ``period_s`` of steady time.
+    Publish ``node``'s health every ``period_s`` [s] of steady time; 0 publishes nothing.
 
-    Parameters
-    ----------
-    node : rclpy.node.Node
-        The node; the status is named after its fully qualified name.
-    period_s : float
-        Report period [s]; 0 publishes nothing.
-    status : callable
-        ``status() -> (level, message, values)``, values a dict of key/values.
-
+    ``status()`` returns ``(level, message, values)``, the values a dict of
+    key/values; the status is named after the node's fully qualified name.
     """
 
     def __init__(self, node, period_s, status):

@@ -1,9 +1,7 @@
 """
 Checks of the values arriving on a node's input topics (ROS-free bookkeeping).
 
-A non-finite sample is rejected and the last good value used; one outside
-the range is rejected, clamped or passed, and counted. A burst of rejections
-logs one warning and, when good data resumes, one line with the count.
+What is rejected, clamped or passed, and what is logged, is in docs/safety.md.
 """
 
 import math
@@ -18,21 +16,12 @@ OUT_OF_RANGE_ACTIONS = ('reject', 'clamp', 'pass')
 
 class InputGuard:
     """
-    Accept, clamp or reject the samples of one input; count and report.
+    Accept, clamp or reject the samples of input ``name``; count and report.
 
-    Parameters
-    ----------
-    name : str
-        Input name, for the log lines and diagnostic keys.
-    logger : object
-        Has ``warning(str)`` and ``info(str)``.
-    initial : float, optional
-        Value used until a good sample arrives (NaN: none).
-    low, high : float, optional
-        Range of the input.
-    out_of_range : str, optional
-        One of :data:`OUT_OF_RANGE_ACTIONS`; ``ValueError`` if it is not.
-
+    A finite sample outside ``[low, high]`` is handled as ``out_of_range`` says
+    (one of :data:`OUT_OF_RANGE_ACTIONS`, else ``ValueError``); ``initial`` is
+    used until a good sample arrives (NaN: none); ``logger`` has ``warning`` and
+    ``info``. ``name`` also starts the diagnostic keys.
     """
 
     def __init__(self, name, logger, initial=math.nan, low=-math.inf, high=math.inf,

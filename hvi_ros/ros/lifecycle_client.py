@@ -1,10 +1,9 @@
 """
 Drive managed nodes through their lifecycle services, from a supervisor node.
 
-An answer can be lost: the client sees the service once the server's
-request reader matches it, possibly before the server's response writer
-matches the client. A call unanswered after :data:`ATTEMPT_S` is made again,
-a transition only if ``get_state`` shows it has not taken place.
+An answer can be lost (the server's response writer may match the client
+after its request reader has): a call unanswered after :data:`ATTEMPT_S` is
+made again, a transition only if ``get_state`` shows it has not taken place.
 """
 
 import time

@@ -14,7 +14,8 @@ class ParameterNode(QosReportingNode):
     A node whose parameters are declared and checked when it is built.
 
     Accepted changes go to ``_apply(candidate, changed)``; :attr:`exit_code`
-    (0 unless the node failed at its task) is what the process returns.
+    (0 unless the node failed at its task) is what the process returns. Raises
+    :class:`~hvi_ros.ros.parameters.ParameterError` for refused start-up values.
 
     Parameters
     ----------
@@ -28,11 +29,6 @@ class ParameterNode(QosReportingNode):
         ``check_start(values)``, on the start-up values only.
     **kwargs
         Passed to :class:`rclpy.node.Node`.
-
-    Raises
-    ------
-    hvi_ros.ros.parameters.ParameterError
-        If the start-up parameters are refused.
 
     """
 

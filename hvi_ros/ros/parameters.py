@@ -1,11 +1,9 @@
 """
 Parameters of the nodes: one table of specs, declared, checked and applied.
 
-A node lists :class:`ParamSpec` entries and gives :class:`NodeParameters` a
-``build(values)`` that makes the candidate core objects (raising
-``ValueError`` with the reason when the values do not fit together) and an
-``apply(candidate, changed)`` that hands an accepted change to the running
-node, so a change is refused whole or applied live without a restart.
+A node's ``build(values)`` makes the candidate core objects or raises
+``ValueError`` with the reason; its ``apply(candidate, changed)`` hands an
+accepted change to the running node: a change is refused whole or applied live.
 """
 
 from dataclasses import dataclass
@@ -208,8 +206,9 @@ class NodeParameters:
     """
     Declare a node's parameters and keep its core objects in step with them.
 
-    Until :meth:`load` (for ``deferred``, a managed node, at configure) a
-    change is checked against its own spec only; then ``build`` checks it whole.
+    Until :meth:`load` (for ``deferred``, a managed node, at configure) a change
+    is checked against its own spec only, then by ``build`` too. Raises
+    :class:`ParameterError` if a start-up value is refused.
 
     Parameters
     ----------
@@ -225,11 +224,6 @@ class NodeParameters:
         ``check_start(values)``, run on the start-up values only.
     deferred : bool, optional
         True to declare only.
-
-    Raises
-    ------
-    ParameterError
-        If a start-up value is refused.
 
     """
 

@@ -1,10 +1,8 @@
 """
 Quality-of-service profiles of the loop topics, defined once for every node.
 
-Publishers are reliable and transient local, so a lockstep start does not
-depend on discovery order and every reader connects; subscriptions match
-them in lockstep and are volatile in real time, so ``ros2 topic pub`` can
-drive a node. docs/ros.md gives each choice and its reason.
+docs/ros.md gives each profile and its reason: reliable, transient-local
+publishers for lockstep; volatile subscriptions in real time for any publisher.
 """
 
 from hvi_ros.core.choices import require_choice

@@ -1,11 +1,9 @@
 """
 A node that says, once per topic and policy, when a peer's QoS cannot match its own.
 
-DDS silently connects nothing between incompatible QoS (a volatile publisher
-and a transient-local subscription, best effort and reliable), and rclpy's
-default logs a line per peer. The handlers have a callback group of their
-own, so they fire also for subscriptions whose group never runs (the bag
-recorder drains its own).
+DDS connects nothing between incompatible QoS, silently, and rclpy's default
+logs a line per peer. The handlers have a callback group of their own, so
+they fire also where the group never runs (the bag recorder drains its own).
 """
 
 from functools import partial

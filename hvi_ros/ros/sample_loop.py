@@ -1,11 +1,9 @@
 """
 The sample clock of a real-time node: absolute deadlines on the monotonic clock.
 
-Deadlines ``start + k * period`` in whole nanoseconds neither drift nor
-follow the ROS clock. At each wake-up the latest passed deadline runs once;
-deadlines passed without their sample are missed, never made up
-(docs/ros.md, time modes). The ROS-free :class:`SampleGrid` counts;
-:class:`SampleLoop` wakes a node on it with a steady-clock timer.
+They neither drift nor follow the ROS clock; docs/ros.md says which deadline
+a wake-up runs. :class:`SampleGrid` counts, ROS-free; :class:`SampleLoop`
+wakes a node on it with a steady-clock timer.
 """
 
 import time

@@ -1,14 +1,10 @@
 """
 The stop request of a node process: SIGINT, SIGTERM, or the node itself.
 
-A node takes signals at any moment, also while importing and tearing down
-(Ctrl-C reaches the process group and ``ros2 launch`` forwards another).
-rclpy's handler would raise ``KeyboardInterrupt`` wherever the main thread
-is, e.g. inside ``destroy_node``; here a signal only sets :data:`STOP`, so
-the teardown runs in order. During the start-up the first signal also raises
-:class:`StopInterrupt`, because imports and kernel compilation can outlast
-``ros2 launch``'s patience. Standard library only, so that an executable
-installs the handlers before its heavy imports.
+rclpy's handler raises ``KeyboardInterrupt`` wherever the main thread is,
+e.g. in ``destroy_node`` at a forwarded second SIGINT; here a signal only
+sets :data:`STOP`, so the teardown runs in order (docs/safety.md). Standard
+library only, so an executable installs the handlers before heavy imports.
 """
 
 import signal
@@ -34,17 +30,11 @@ class StopInterrupt(BaseException):
 
 class StopRequest:
     """
-    Whether the process has been asked to stop, and why.
+    Whether the process has been asked to stop, and why (:attr:`reason`).
 
-    Attributes
-    ----------
-    reason : str or None
-        What asked first: a signal name (``'SIGINT'``) or a given reason.
-    interrupts : bool
-        While True, the next stop signal raises :class:`StopInterrupt`.
-    interrupted : bool
-        True once it has: any exception after it is part of the stop.
-
+    While :attr:`interrupts` is set (the start-up) the next stop signal raises
+    :class:`StopInterrupt`; :attr:`interrupted` then makes any later exception
+    part of the stop.
     """
 
     def __init__(self):
@@ -72,10 +62,8 @@ class StopRequest:
         """
         Tell whether ``sys.unraisablehook``'s ``unraisable`` is a stop signal, and take it.
 
-        A :class:`StopInterrupt` raised in a weakref callback of the import
-        machinery lands there (the next signal interrupts again), and so does
-        CPython's ``Signal 2 ignored due to race condition`` after
-        :func:`ignore_stop_signals`, ignored as asked.
+        A :class:`StopInterrupt` in a weakref callback of the import machinery lands
+        there, and so does CPython's ``Signal 2 ignored due to race condition``.
         """
         error = unraisable.exc_value
         if isinstance(error, OSError):

@@ -1,10 +1,8 @@
 """
 Entry-point plumbing shared by the node executables: help, start, spin, stop.
 
-:func:`run_nodes` turns help, a refused command line or parameters, a stop
-request, an error and a hung teardown into one exit status each
-(docs/safety.md). The kernels run as Python in a node: numba would double
-its memory and start-up for microseconds per message.
+Each outcome has one exit status (docs/safety.md). A node's kernels run as
+Python: numba would double its memory and start-up for microseconds per message.
 """
 
 import faulthandler
@@ -192,10 +190,8 @@ def node_main(factory, executable, docstring, parameters, topics, executor_facto
         Its name, e.g. ``'hybrid_controller'``.
     docstring : str
         Its module's docstring, whose first paragraph says what it does.
-    parameters : sequence of ParamSpec
-        Its parameters, for the help text.
-    topics : sequence of TopicSpec
-        Its topics and services, for the help text.
+    parameters, topics : sequence
+        Its ParamSpec and TopicSpec tables, for the help text.
     executor_factory : callable, optional
         Returns the executor, instead of the one ``--executor`` chooses.
 

@@ -1,10 +1,8 @@
 """
 Time modes of the graph (lockstep, real time, triggered) and their clocks.
 
-In lockstep the plant simulator publishes ``/clock`` and the other nodes
-follow it unless ``follow_clock`` is false (none needs it, and it costs a
-callback per sample); real time samples on the monotonic clock of
-:mod:`hvi_ros.ros.sample_loop`. docs/ros.md describes the modes.
+In lockstep the plant simulator publishes ``/clock``; real time samples on
+the monotonic clock of :mod:`hvi_ros.ros.sample_loop` (docs/ros.md).
 """
 
 from hvi_ros.ros.usage import TopicSpec
