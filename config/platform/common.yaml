@@ -41,8 +41,8 @@
 
 /**/feedforward_compensator:
   ros__parameters:
-    # The platform runs in real time (the supervised legs park at 75 V) [-]
-    time_mode: realtime
+    # In real time, one feedforward per setpoint (triggered) [-]
+    time_mode: triggered
     # Sample rate of every leg and of the outer loop [Hz]
     sample_rate_hz: 100.0
     # Voltage the legs rest at before the first sample [V]

@@ -1,5 +1,6 @@
 """
-The paper's test in real time: every node in ``time_mode: realtime``, recorded to bags.
+The paper's test in real time: every node clocked (``time_mode: realtime``) but the
+compensator (``triggered``, one feedforward per setpoint), recorded to bags.
 
 Nodes share no time base, so a row compares setpoint and output at the same
 instant of the recorder's receive stamps, interpolated.
@@ -41,8 +42,10 @@ def _realtime_parameters(name, model, rate_hz):
                               PAPER_TEST['v_amplitude'], realtime_test_frequency(rate_hz))
     parameters = row_parameters(name, model, reference, 0.0)
     parameters['hybrid_controller']['i'] = DEFAULT_PI.i * rate_hz * CALIBRATED_PLANT.dt
-    common = {'time_mode': 'realtime', 'sample_rate_hz': rate_hz}
-    return {node: {**parameters.get(node, {}), **common} for node in GRAPH_NODES}
+    # Clocked real time; the compensator keeps its default timing, one feedforward per setpoint.
+    return {node: {**parameters.get(node, {}), 'sample_rate_hz': rate_hz,
+                   'time_mode': 'triggered' if node == 'feedforward_compensator' else 'realtime'}
+            for node in GRAPH_NODES}
 
 
 def _record(env, bag, parameters, seconds, one_process, label):
@@ -166,7 +169,7 @@ def write_realtime_outputs(output, realtime, model):
 
     Returns the paths of the JSON and Markdown tables.
     """
-    extra = {'source': 'ROS 2 graph, every node in time_mode realtime, recorded to bags',
+    extra = {'source': 'ROS 2 graph in real time (the compensator triggered, the others clocked), recorded to bags',
              'rate_hz': realtime['rate_hz'], 'frequency_hz': realtime['frequency_hz'],
              'cycles': realtime['cycles'],
              'settle': 'the first half of the recorded cycles is left out',

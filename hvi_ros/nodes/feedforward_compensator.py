@@ -63,7 +63,8 @@ class FeedforwardCompensator(Stage):
                   'Rate of the output from the held voltage after a supervised activation and '
                   'of the parking ramp; 0 = one step [V/s]', low=0.0),
         *DRIVE_SPECS,
-        *loop_specs(),
+        # One feedforward per setpoint by default: a clock would only add its period.
+        *loop_specs('triggered'),
     )
     inputs = (
         _setpoint_input('displacement_setpoint', 'without preview; the trigger of triggered '

@@ -6,7 +6,7 @@ A node's ``build(values)`` makes the candidate core objects or raises
 accepted change to the running node: a change is refused whole or applied live.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 import numbers
 import re
@@ -384,9 +384,12 @@ def loop_specs(time_mode=_TIME_MODE, follow_clock=True):
     Return the specs every node of the loop ends its table with.
 
     ``sample_rate_hz``, ``time_mode`` (:data:`REALTIME_ONLY` for a node without
-    lockstep), ``follow_clock`` (unless ``follow_clock`` is False),
-    ``diagnostics_period_s``, ``cpu_affinity`` and ``realtime_priority``.
+    lockstep, or a timing name: the node's default timing), ``follow_clock`` (unless
+    ``follow_clock`` is False), ``diagnostics_period_s``, ``cpu_affinity`` and
+    ``realtime_priority``.
     """
+    if isinstance(time_mode, str):
+        time_mode = replace(_TIME_MODE, default=time_mode)
     return (_SAMPLE_RATE, time_mode, *((_FOLLOW_CLOCK,) if follow_clock else ()),
             _DIAGNOSTICS_PERIOD, _CPU_AFFINITY, _REALTIME_PRIORITY)
 

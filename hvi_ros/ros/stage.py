@@ -490,11 +490,17 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             self._bad_since_ns[index] = None
         if self._lockstep:
             self._on_lockstep(index, value)
-        elif not guard.in_burst:  # a rejected sample is not taken: the last good one ages
+            return
+        now_ns = time.monotonic_ns()
+        if not guard.in_burst:  # a rejected sample is not taken: the last good one ages
             self.latest[spec.topic] = value
-            self._received_ns[index] = time.monotonic_ns()
-            if index == self._trigger and self.lifecycle_state == 'active':
-                self._run(self._sample_now(None, self._received_ns[index]))
+            self._received_ns[index] = now_ns
+        if index == self._trigger and self.lifecycle_state == 'active':
+            # Every trigger is a sample, a rejected one too, as in lockstep.
+            x = self._sample_now(None, now_ns)
+            if guard.in_burst and spec.on_bad == 'invalid':
+                x.values[spec.topic], x.fresh[spec.topic] = math.nan, False
+            self._run(x)
 
     def _on_lockstep(self, index, value):
         spec = self._inputs[index]

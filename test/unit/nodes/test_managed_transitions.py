@@ -46,8 +46,9 @@ class ManagedFeedforwardCompensator(FeedforwardCompensator):
                                               *parameter_overrides], **kwargs)
 
 
-@pytest.mark.parametrize('specs', [CONTROLLER_PARAMETERS, COMPENSATOR_PARAMETERS])
-def test_drive_parameters_are_described_and_every_timing_offered(specs):
+@pytest.mark.parametrize('specs, timing', [(CONTROLLER_PARAMETERS, 'realtime'),
+                                           (COMPENSATOR_PARAMETERS, 'triggered')])
+def test_drive_parameters_are_described_and_every_timing_offered(specs, timing):
     names = [spec.name for spec in specs]
     assert len(names) == len(set(names))
     assert {'rest_voltage', 'fault_timeout_s', 'max_slew_rate', 'sample_rate_hz',
@@ -55,7 +56,7 @@ def test_drive_parameters_are_described_and_every_timing_offered(specs):
     for spec in specs:
         assert '[' in spec.description and ']' in spec.description, spec.name
     (time_mode,) = [spec for spec in specs if spec.name == 'time_mode']
-    assert time_mode.default == 'realtime'
+    assert time_mode.default == timing  # the compensator: one feedforward per setpoint
     assert time_mode.choices == ('lockstep', 'realtime', 'triggered')
     with pytest.raises(ValueError, match='one of lockstep'):
         time_mode.check('clocked')

@@ -324,5 +324,7 @@ def test_lockstep_nodes_follow_sim_time(make_node):
 
 def test_every_node_runs_in_real_time_by_default(make_node):
     """On its own, a node serves a real stage; the simulation sets lockstep."""
-    for module in NODE_CLASSES:
-        assert make_node(module).get_parameter('time_mode').value == 'realtime'
+    for module, node_class in NODE_CLASSES.items():
+        # The compensator computes on each setpoint; the others on their sample clocks.
+        expected = 'triggered' if node_class is FeedforwardCompensator else 'realtime'
+        assert make_node(module).get_parameter('time_mode').value == expected

@@ -129,7 +129,8 @@ def test_each_legs_supervised_nodes_get_its_own_model_and_configure(leg_node, le
     controller = leg_node(HybridController, leg)
     for node in (compensator, controller):
         assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
-        assert node._node_parameters.values['time_mode'] == 'realtime'
+        assert node._node_parameters.values['time_mode'] == (
+            'triggered' if node is compensator else 'realtime')
         assert node._node_parameters.values['rest_voltage'] == 75.0
     assert {key: compensator._node_parameters.values[key] for key in model} == model
     assert controller._node_parameters.values['k_v'] == model['k_v']
