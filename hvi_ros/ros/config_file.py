@@ -21,15 +21,28 @@ and make ``/**`` the key of the ``-p`` rules too, which the file's
 
 Regenerate the file when a default changes; a test checks that the two
 agree.
+
+:func:`check_parameter_files` refuses a node whose own section of a
+``--params-file`` sets a parameter it does not declare, a misspelt key
+that rclpy would ignore without a word; in a wildcard section, which often
+serves several nodes, such a key is a warning
+(:data:`ALLOW_UNDECLARED` makes the refusal a warning too).
 """
 
 import importlib
+import re
 import sys
 import textwrap
 
 from hvi_ros.ros.graph_processes import format_value, GRAPH_NODES
+from hvi_ros.ros.parameters import ParameterError, ParamSpec
+import yaml
 
-__all__ = ['SIMULATION_VALUES', 'format_parameter_file', 'graph_specs', 'main', 'node_specs']
+__all__ = [
+    'ALLOW_UNDECLARED', 'SIMULATION_VALUES', 'check_parameter_files', 'format_parameter_file',
+    'graph_specs', 'main', 'node_specs', 'parameter_file_entries', 'parameter_files',
+    'section_matches', 'undeclared_keys',
+]
 
 SIMULATION_VALUES = {'time_mode': 'lockstep'}
 """Values of the simulation that differ from the nodes' defaults, by parameter name."""
@@ -121,6 +134,179 @@ def format_parameter_file(sections, header=_HEADER, values=None):
             value = (values or {}).get(spec.name, spec.default)
             lines.append(f'    {spec.name}: {format_value(value)}')
     return '\n'.join(lines) + '\n'
+
+
+ALLOW_UNDECLARED = ParamSpec(
+    'allow_undeclared_parameters', False,
+    "true: a key of a params file's section under this node's own name that the node does "
+    'not declare is a warning; false: the node refuses to start [-]', read_only=True)
+"""The opt-out of :func:`check_parameter_files`, a parameter of every node it checks."""
+
+_ROS_ARGS, _END_OF_ROS_ARGS, _PARAMS_FILE = '--ros-args', '--', '--params-file'
+_PARAMETERS_KEY = 'ros__parameters'
+_WILDCARDS = ('*', '**')
+
+
+def parameter_files(args):
+    """
+    Return the ``--params-file`` arguments of a command line, in order.
+
+    Parameters
+    ----------
+    args : sequence of str
+        The command line, as given to ``rclpy.init``.
+
+    Returns
+    -------
+    list of str
+        The files, as written; only those inside ``--ros-args ... [--]``.
+
+    """
+    files, in_ros_args = [], False
+    for index, argument in enumerate(args):
+        if argument == _ROS_ARGS:
+            in_ros_args = True
+        elif argument == _END_OF_ROS_ARGS:
+            in_ros_args = False
+        elif in_ros_args and argument == _PARAMS_FILE and index + 1 < len(args):
+            files.append(args[index + 1])
+    return files
+
+
+def _flattened(parameters, prefix=''):
+    # rcl joins nested keys with dots: {a: {b: 1}} sets a.b.
+    for name, value in (parameters or {}).items():
+        if isinstance(value, dict):
+            yield from _flattened(value, f'{prefix}{name}.')
+        else:
+            yield f'{prefix}{name}'
+
+
+def _sections(mapping, path=()):
+    # rcl also reads a namespace and its node nested: {ns: {node: {ros__parameters: ...}}}.
+    for key, value in mapping.items():
+        if key == _PARAMETERS_KEY:
+            yield '/'.join(path), list(_flattened(value))
+        elif isinstance(value, dict):
+            yield from _sections(value, (*path, str(key).strip('/')))
+
+
+def parameter_file_entries(path):
+    """
+    Return the sections of a params file and the parameter names of each.
+
+    Parameters
+    ----------
+    path : str
+        A ``--params-file`` that rcl has read.
+
+    Returns
+    -------
+    list of tuple
+        ``(key, names)``: each section's node key, with a leading ``/`` as
+        rcl adds it, and its parameters, nested names joined by dots.
+
+    """
+    with open(path) as stream:
+        content = yaml.safe_load(stream) or {}
+    return [('/' + key.lstrip('/'), names) for key, names in _sections(content)]
+
+
+def section_matches(key, fully_qualified_name):
+    """
+    Return whether a params-file section applies to a node, as rcl decides it.
+
+    Parameters
+    ----------
+    key : str
+        The section's node key, e.g. ``'/**/hybrid_controller'`` or
+        ``'hybrid_controller'`` (which is ``/hybrid_controller``).
+    fully_qualified_name : str
+        The node's namespace and name, e.g. ``'/a/hybrid_controller'``.
+
+    Returns
+    -------
+    bool
+        True if it applies: ``*`` stands for one name of the path, ``**`` for
+        any number of them, none included.
+
+    """
+    pattern = ''
+    for token in key.strip('/').split('/'):
+        pattern += {'**': '(/[^/]+)*', '*': '/[^/]+'}.get(token, '/' + re.escape(token))
+    return re.fullmatch(pattern, fully_qualified_name) is not None
+
+
+def undeclared_keys(node, args, declared=None):
+    """
+    Return the keys of the params files a node gets that it does not declare.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node, with its parameters declared.
+    args : sequence of str
+        The command line its context was initialised with.
+    declared : collection of str, optional
+        The names it declares; by default those it has now.
+
+    Returns
+    -------
+    own : list of tuple
+        ``(name, file, key)`` of each undeclared name in a section under
+        the node's own name (its last part neither ``*`` nor ``**``).
+    wildcard : list of tuple
+        The same for the sections under a wildcard, e.g. ``/**``.
+
+    """
+    if declared is None:
+        declared = node.list_parameters([], 0).names
+    declared = set(declared)
+    name = node.get_fully_qualified_name()
+    own, wildcard = [], []
+    for path in parameter_files(args):
+        for key, names in parameter_file_entries(path):
+            if section_matches(key, name):
+                found = own if key.rpartition('/')[2] not in _WILDCARDS else wildcard
+                found += [(item, path, key) for item in names if item not in declared]
+    return own, wildcard
+
+
+def _listed(keys):
+    return '; '.join(f'{name} in {path} (section {key})' for name, path, key in keys)
+
+
+def check_parameter_files(node, args):
+    """
+    Refuse a node that its own params-file section gives an undeclared parameter.
+
+    Declares :data:`ALLOW_UNDECLARED` on the node first. Each key of a
+    wildcard section that the node does not declare is logged as a
+    warning, as those of its own sections are when that parameter is true.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node, with all its parameters declared.
+    args : sequence of str
+        The command line its context was initialised with.
+
+    Raises
+    ------
+    hvi_ros.ros.parameters.ParameterError
+        Naming each undeclared key of the node's own sections and its file.
+
+    """
+    allowed = node.declare_parameter(ALLOW_UNDECLARED.name, ALLOW_UNDECLARED.default,
+                                     ALLOW_UNDECLARED.descriptor()).value
+    own, wildcard = undeclared_keys(node, args)
+    if own and not allowed:
+        raise ParameterError(f'not a parameter of {node.get_fully_qualified_name()}: '
+                             f'{_listed(own)} ({ALLOW_UNDECLARED.name}:=true to start anyway)',
+                             node.get_logger().name)
+    if own or wildcard:
+        node.get_logger().warning(f'ignored, not a parameter of this node: '
+                                  f'{_listed(own + wildcard)}')
 
 
 def main():

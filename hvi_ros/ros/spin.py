@@ -13,7 +13,9 @@ Entry-point plumbing shared by the node executables: help, start, spin, stop.
 * 1 with one error line when the command line is refused (an unknown
   ``--executor``; a parameter file that is missing or not valid YAML,
   checked before rcl sees it, so that rcl adds no line of its own) or the
-  start-up parameters are;
+  start-up parameters are, a parameter in a params file's section under a
+  node's own name that the node does not declare included
+  (:func:`hvi_ros.ros.config_file.check_parameter_files`);
 * 2 with one error line for an argument that is neither ROS's, nor
   ``--executor``, nor help;
 * 1 with the traceback after any other error, also one raised while the
@@ -37,6 +39,7 @@ import sys
 import traceback
 
 from hvi_ros.core._jit import use_python_kernels
+from hvi_ros.ros.config_file import check_parameter_files
 from hvi_ros.ros.executors import make_executor, spin_until_shutdown, take_executor_option
 from hvi_ros.ros.parameters import ParameterError
 from hvi_ros.ros.shutdown import (
@@ -203,6 +206,7 @@ def _start_and_spin(run, factories, args, usage, executor_factory):
     try:
         for factory in factories:
             run.nodes.append(factory())
+            check_parameter_files(run.nodes[-1], args)
         run.executor = (executor_factory or (lambda: make_executor(executor_name)))()
         for node in run.nodes:
             run.executor.add_node(node)

@@ -54,3 +54,15 @@ def test_arguments_outside_ros_args_are_a_usage_error(tmp_path, arguments):
     lines = result.stderr.splitlines()
     assert len(lines) == 1 and 'unrecognized arguments: ' + arguments[0] in lines[0], lines
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize('executable', ['hybrid_controller', 'one_process'])
+def test_a_misspelt_key_in_the_nodes_own_section_refuses_to_start(tmp_path, executable):
+    """Exit 1 with one line that names the key and its file, in one process too."""
+    params = tmp_path / 'params.yaml'
+    params.write_text('/**/hybrid_controller:\n  ros__parameters:\n    kv: 2.0e-7\n')
+    result = _run(tmp_path, executable, '--ros-args', '--params-file', str(params))
+    assert result.returncode == 1, result.stderr
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1, lines
+    assert 'kv' in lines[0] and str(params) in lines[0] and 'hybrid_controller' in lines[0]

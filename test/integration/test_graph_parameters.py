@@ -215,8 +215,10 @@ IDENTIFIED = '/**:\n  ros__parameters:\n    k_v: 2.9e-07\n    y0: 1.0e-08\n'
     ('feedforward_compensator', ['hvi_sim.yaml', 'paper_printed.yaml'],
      {'beta': 100.0, 'method': 'paper'}),
     ('reference_generator', ['paper_printed.yaml'], {'amplitude_m': 1.0e-06}),
+    # The platform's files are for its managed controller (rest_voltage,
+    # fault_timeout_s): the unmanaged one starts on them only when told to.
     ('hybrid_controller', ['platform/common.yaml', 'platform/leg_a.yaml'],
-     {'p': 0.5, 'sample_rate_hz': 200.0, 'k_v': 2.5e-07}),
+     {'p': 0.5, 'sample_rate_hz': 200.0, 'k_v': 2.5e-07, 'allow_undeclared_parameters': True}),
     ('displacement_sensor', ['hvi_sim.yaml'], {'noise_rms_m': 0.0, 'follow_clock': False}),
 ])
 def test_p_after_the_params_files_overrides_them(ros, tmp_path, node, files, values):
