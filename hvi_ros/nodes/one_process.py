@@ -32,6 +32,7 @@ from hvi_ros.nodes.hybrid_controller import HybridController
 from hvi_ros.nodes.plant_simulator import PlantSimulator
 from hvi_ros.nodes.reference_generator import ReferenceGenerator
 from hvi_ros.ros.arguments import take_option
+from hvi_ros.ros.executors import EXECUTOR_USAGE
 from hvi_ros.ros.spin import run_nodes
 from hvi_ros.ros.usage import format_usage
 from rclpy.logging import get_logger
@@ -56,10 +57,12 @@ PARAMETERS = ()
 TOPICS = ()
 """Topics of its own: none; each node has its own."""
 
+_OPTIONS = (
+    (f'{NODES_OPTION} NAME,NAME,...',
+     f'the nodes to run, among {", ".join(NODES)}; default all of them'),
+    EXECUTOR_USAGE,
+)
 _NOTES = (
-    f'{NODES_OPTION} NAME,NAME,... (before --ros-args): the nodes to run, among '
-    f'{", ".join(NODES)}; default all of them. --executor events|single_threaded: the '
-    'executor of the process.',
     'Each node takes its parameters and has its topics as in its own executable: '
     '<node> --help lists them.',
 )
@@ -117,7 +120,7 @@ def main(args=None):
         get_logger('hvi_ros').error(f'invalid command line: {error}')
         return 1
     return run_nodes(classes, rest, usage=format_usage('one_process', __doc__, PARAMETERS,
-                                                       TOPICS, _NOTES))
+                                                       TOPICS, _NOTES, _OPTIONS))
 
 
 if __name__ == '__main__':

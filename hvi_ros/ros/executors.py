@@ -39,8 +39,8 @@ from rclpy.experimental import EventsExecutor
 from rclpy.task import Future
 
 __all__ = [
-    'DEFAULT_EXECUTOR', 'EXECUTOR_OPTION', 'EXECUTORS', 'SPIN_SLICE_S', 'make_executor',
-    'spin_until_shutdown', 'take_executor_option',
+    'DEFAULT_EXECUTOR', 'EXECUTOR_OPTION', 'EXECUTOR_USAGE', 'EXECUTORS', 'SPIN_SLICE_S',
+    'make_executor', 'spin_until_shutdown', 'take_executor_option',
 ]
 
 EXECUTORS = ('events', 'single_threaded')
@@ -51,6 +51,12 @@ DEFAULT_EXECUTOR = 'events'
 
 EXECUTOR_OPTION = '--executor'
 """Command-line option that chooses the executor, before ``--ros-args``."""
+
+EXECUTOR_USAGE = (
+    f'{EXECUTOR_OPTION} {{{",".join(EXECUTORS)}}}',
+    f'the executor the nodes spin on; default {DEFAULT_EXECUTOR} (EventsExecutor), '
+    'single_threaded: SingleThreadedExecutor')
+"""The option in a help text: synopsis and description (:func:`hvi_ros.ros.usage.format_usage`)."""
 
 SPIN_SLICE_S = 0.1
 """Longest single wait of :func:`spin_until_shutdown` [s]."""

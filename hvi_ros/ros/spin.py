@@ -17,7 +17,8 @@ Entry-point plumbing shared by the node executables: help, start, spin, stop.
   node's own name that the node does not declare included
   (:func:`hvi_ros.ros.config_file.check_parameter_files`);
 * 2 with one error line for an argument that is neither ROS's, nor
-  ``--executor``, nor help;
+  ``--executor`` (where the node's ``main`` does not give its own executor),
+  nor help;
 * 1 with the traceback after any other error, also one raised while the
   nodes are torn down;
 * 1 with the stacks of every thread when the teardown takes longer than
@@ -39,8 +40,10 @@ import sys
 import traceback
 
 from hvi_ros.core._jit import use_python_kernels
-from hvi_ros.ros.config_file import check_parameter_files
-from hvi_ros.ros.executors import make_executor, spin_until_shutdown, take_executor_option
+from hvi_ros.ros.config_file import ALLOW_UNDECLARED, check_parameter_files
+from hvi_ros.ros.executors import (
+    DEFAULT_EXECUTOR, EXECUTOR_USAGE, make_executor, spin_until_shutdown, take_executor_option,
+)
 from hvi_ros.ros.parameters import ParameterError
 from hvi_ros.ros.shutdown import (
     ignore_stop_signals, install_stop_handlers, STOP, StopInterrupt,
@@ -176,7 +179,10 @@ def run_nodes(factories, args=None, usage=None, executor_factory=None):
 def _start_and_spin(run, factories, args, usage, executor_factory):
     stop = install_stop_handlers()
     try:
-        executor_name, args = take_executor_option(sys.argv if args is None else args)
+        args = sys.argv if args is None else args
+        # --executor is an option only where it chooses something.
+        executor_name, args = (take_executor_option(args) if executor_factory is None
+                               else (DEFAULT_EXECUTOR, args))
         own_args = remove_ros_args(args)[1:]
     except ValueError as error:
         get_logger(_LOGGER).error(f'invalid command line: {error}')
@@ -251,12 +257,15 @@ def node_main(factory, executable, docstring, parameters, topics, executor_facto
     callable
         ``main(args=None)``: runs the node with the command line ``args``
         (program name first, ``sys.argv`` by default) as :func:`run_node`
-        does, with the help text of :func:`hvi_ros.ros.usage.format_usage`,
-        and returns the exit code.
+        does, with the help text of :func:`hvi_ros.ros.usage.format_usage`
+        (``--executor`` without ``executor_factory``, and
+        ``allow_undeclared_parameters`` after ``parameters``), and returns
+        the exit code.
 
     """
     def main(args=None):
-        usage = format_usage(executable, docstring, parameters, topics)
+        usage = format_usage(executable, docstring, (*parameters, ALLOW_UNDECLARED), topics,
+                             options=() if executor_factory else (EXECUTOR_USAGE,))
         return run_node(factory, args, usage=usage, executor_factory=executor_factory)
 
     main.__doc__ = (f'Run the {executable} executable with the command line ``args`` '

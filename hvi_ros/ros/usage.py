@@ -9,7 +9,10 @@ declares.
 
 The Float64 topics that link the nodes are described once, in
 :data:`LOOP_TOPICS`; a node lists one with :func:`loop_topic`, adding what
-is particular to its end.
+is particular to its end. The options of an executable before
+``--ros-args`` (:data:`hvi_ros.ros.executors.EXECUTOR_USAGE` where
+``--executor`` is accepted) appear in the usage line and under
+``options``; a section with nothing in it is left out.
 """
 
 from dataclasses import dataclass
@@ -128,7 +131,7 @@ def _parameter_lines(spec):
     return [f'  {spec.name} ({spec.kind}, {spec.unit}) = {default}'] + _wrapped('; '.join(notes))
 
 
-def format_usage(executable, docstring, parameters, topics, notes=()):
+def format_usage(executable, docstring, parameters, topics, notes=(), options=()):
     """
     Return the help text of a node executable.
 
@@ -144,27 +147,37 @@ def format_usage(executable, docstring, parameters, topics, notes=()):
         Its topics and services.
     notes : sequence of str, optional
         Further paragraphs, e.g. about parameters declared outside the table.
+    options : sequence of tuple, optional
+        ``(synopsis, description)`` of each option before ``--ros-args``,
+        e.g. :data:`hvi_ros.ros.executors.EXECUTOR_USAGE`.
 
     Returns
     -------
     str
-        The text, ending with a newline.
+        The text, ending with a newline; a section with nothing to list
+        (parameters, topics and services) is left out.
 
     """
+    synopsis = ''.join(f' [{option}]' for option, _ in options)
     lines = [
-        f'usage: ros2 run hvi_ros {executable} [-h] [--ros-args [-p NAME:=VALUE] '
+        f'usage: ros2 run hvi_ros {executable} [-h]{synopsis} [--ros-args [-p NAME:=VALUE] '
         '[--params-file FILE] [-r FROM:=TO] ...]',
         '',
         *textwrap.wrap(module_summary(docstring), _WIDTH),
         '',
         '-h, --help: print this text and exit. ROS arguments come after --ros-args;',
         'a -p after a --params-file of the package overrides the file.',
-        '',
-        'parameters (name (type, unit) = default; description):',
     ]
-    for spec in parameters:
-        lines += _parameter_lines(spec)
-    lines += ['', 'topics and services:']
+    if options:
+        lines += ['', 'options (before --ros-args):']
+        for option, description in options:
+            lines += [f'  {option}'] + _wrapped(' '.join(description.split()))
+    if parameters:
+        lines += ['', 'parameters (name (type, unit) = default; description):']
+        for spec in parameters:
+            lines += _parameter_lines(spec)
+    if topics:
+        lines += ['', 'topics and services:']
     for topic in topics:
         lines.append(f'  {topic.direction} {topic.name} ({topic.interface})')
         lines += _wrapped(' '.join(topic.description.split()))

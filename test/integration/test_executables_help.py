@@ -4,14 +4,18 @@
 The executables run as their console scripts do (``python -m
 hvi_ros.nodes.entry_points <node>``) in an empty working folder: help must
 print the usage, every parameter with its type, unit and default, and every
-topic, exit 0, and touch nothing (no ROS log line, no bag folder).
+topic, exit 0, and touch nothing (no ROS log line, no bag folder). It has
+no heading with nothing under it, and it lists ``--executor`` with its
+choices exactly where the executable accepts that option.
 """
 
 import importlib
+import re
 import subprocess
 import sys
 
 from hvi_ros.nodes.entry_points import NODE_EXECUTABLES
+from hvi_ros.ros.executors import EXECUTORS
 from hvi_ros.ros.graph_processes import format_value, ros_environment
 from hvi_ros.ros.spin import HELP_FLAGS
 import pytest
@@ -36,7 +40,8 @@ def test_help_lists_usage_parameters_and_topics_and_exits_0(tmp_path, executable
     assert result.stderr == ''
     assert list(tmp_path.iterdir()) == [], 'help must not record, write or create anything'
     text = result.stdout
-    assert text.startswith(f'usage: ros2 run hvi_ros {executable} [-h] [--ros-args')
+    assert re.match(rf'usage: ros2 run hvi_ros {executable} \[-h\]( \[--[a-z]+ [^]]+\])* '
+                    r'\[--ros-args ', text), text.splitlines()[0]
     module = importlib.import_module(f'hvi_ros.nodes.{executable}')
     for spec in getattr(module, 'MANAGED_PARAMETERS', module.PARAMETERS):
         default = format_value(spec.default) if spec.default != '' else "''"
@@ -44,6 +49,30 @@ def test_help_lists_usage_parameters_and_topics_and_exits_0(tmp_path, executable
         assert spec.unit, f'{executable}.{spec.name} has no unit in its description'
     for topic in getattr(module, 'MANAGED_TOPICS', module.TOPICS):
         assert f'\n  {topic.direction} {topic.name} ({topic.interface})\n' in text
+
+
+@pytest.mark.parametrize('executable', NODE_EXECUTABLES)
+def test_help_has_no_empty_section_and_lists_the_executor_where_it_is_accepted(
+        tmp_path, executable):
+    text = _run(tmp_path, executable, '--help').stdout
+    lines = text.splitlines()
+    # A heading: a line of its own after a blank one, lower case, ending in ':'.
+    headings = [index for index, line in enumerate(lines)
+                if line.endswith(':') and line[:1].islower() and index > 0
+                and not lines[index - 1]]
+    assert headings, text
+    for index in headings:
+        assert index + 1 < len(lines) and lines[index + 1].startswith('  '), lines[index]
+    option = f'--executor {{{",".join(EXECUTORS)}}}'
+    # An unknown executor: a refused value (1) where the option is taken, else
+    # an unrecognized argument (2); the node starts in neither case.
+    with_option = _run(tmp_path, executable, '--executor', 'unknown')
+    accepted = with_option.returncode == 1
+    assert with_option.returncode in (1, 2), with_option.stderr
+    assert ('--executor' in with_option.stderr) and ('unknown' in with_option.stderr)
+    assert (f'\n  {option}\n' in text) == accepted, (executable, accepted)
+    assert (f'[{option}]' in lines[0]) == accepted, lines[0]
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize('arguments', [['--verbose'], ['bag.mcap', '--ros-args', '-p', 'x:=1']])
