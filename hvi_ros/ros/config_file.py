@@ -39,9 +39,9 @@ from hvi_ros.ros.parameters import ParameterError, ParamSpec
 import yaml
 
 __all__ = [
-    'ALLOW_UNDECLARED', 'SIMULATION_VALUES', 'check_parameter_files', 'format_parameter_file',
-    'graph_specs', 'main', 'node_specs', 'parameter_file_entries', 'parameter_files',
-    'section_matches', 'undeclared_keys',
+    'ALLOW_UNDECLARED', 'SIMULATION_VALUES', 'check_parameter_files', 'declare_allow_undeclared',
+    'format_parameter_file', 'graph_specs', 'main', 'node_specs', 'parameter_file_entries',
+    'parameter_files', 'section_matches', 'undeclared_keys',
 ]
 
 SIMULATION_VALUES = {'time_mode': 'lockstep'}
@@ -191,6 +191,22 @@ def _sections(mapping, path=()):
             yield from _sections(value, (*path, str(key).strip('/')))
 
 
+class _AnyTagLoader(yaml.SafeLoader):
+    """A safe loader that reads a tag it does not know (``!!python/tuple``) as plain YAML."""
+
+
+def _untagged(loader, suffix, node):
+    if isinstance(node, yaml.MappingNode):
+        return loader.construct_mapping(node)
+    if isinstance(node, yaml.SequenceNode):
+        return loader.construct_sequence(node)
+    return loader.construct_scalar(node)
+
+
+# rcl ignores tags, and launch_ros writes a tuple of a parameters dict as one.
+_AnyTagLoader.add_multi_constructor('', _untagged)
+
+
 def parameter_file_entries(path):
     """
     Return the sections of a params file and the parameter names of each.
@@ -208,7 +224,7 @@ def parameter_file_entries(path):
 
     """
     with open(path) as stream:
-        content = yaml.safe_load(stream) or {}
+        content = yaml.load(stream, Loader=_AnyTagLoader) or {}  # noqa: S506, a safe loader
     return [('/' + key.lstrip('/'), names) for key, names in _sections(content)]
 
 
@@ -276,11 +292,37 @@ def _listed(keys):
     return '; '.join(f'{name} in {path} (section {key})' for name, path, key in keys)
 
 
+def declare_allow_undeclared(node):
+    """
+    Declare :data:`ALLOW_UNDECLARED` on a node unless it has it, and return its value.
+
+    A node declares it when it is built, before anything of its own
+    (:class:`~hvi_ros.ros.parameter_node.ParameterNode`): rclpy's
+    declaration needs the node's clock.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node.
+
+    Returns
+    -------
+    bool
+        The value, from its overrides (a params file, ``-p``) or the default.
+
+    """
+    if not node.has_parameter(ALLOW_UNDECLARED.name):
+        node.declare_parameter(ALLOW_UNDECLARED.name, ALLOW_UNDECLARED.default,
+                               ALLOW_UNDECLARED.descriptor())
+    return node.get_parameter(ALLOW_UNDECLARED.name).value
+
+
 def check_parameter_files(node, args):
     """
     Refuse a node that its own params-file section gives an undeclared parameter.
 
-    Declares :data:`ALLOW_UNDECLARED` on the node first. Each key of a
+    Declares :data:`ALLOW_UNDECLARED` on the node first, unless it has it
+    (:func:`declare_allow_undeclared`). Each key of a
     wildcard section that the node does not declare is logged as a
     warning, as those of its own sections are when that parameter is true.
 
@@ -297,8 +339,7 @@ def check_parameter_files(node, args):
         Naming each undeclared key of the node's own sections and its file.
 
     """
-    allowed = node.declare_parameter(ALLOW_UNDECLARED.name, ALLOW_UNDECLARED.default,
-                                     ALLOW_UNDECLARED.descriptor()).value
+    allowed = declare_allow_undeclared(node)
     own, wildcard = undeclared_keys(node, args)
     if own and not allowed:
         raise ParameterError(f'not a parameter of {node.get_fully_qualified_name()}: '

@@ -10,6 +10,7 @@ the ``exit_code`` that :func:`hvi_ros.ros.spin.run_nodes` returns after a
 stop.
 """
 
+from hvi_ros.ros.config_file import declare_allow_undeclared
 from hvi_ros.ros.parameters import NodeParameters
 from hvi_ros.ros.qos import publisher_qos
 from hvi_ros.ros.qos_events import QosReportingNode
@@ -57,6 +58,7 @@ class ParameterNode(QosReportingNode):
 
     def __init__(self, name, specs, build, check_start=None, **kwargs):
         super().__init__(name, **kwargs)
+        declare_allow_undeclared(self)  # read by run_nodes' check of the params files
         self.exit_code = 0
         self._node_parameters = self._declare_parameters(specs, build, check_start)
 

@@ -174,3 +174,10 @@ def test_declared_keys_and_other_nodes_sections_pass(ros_args, tmp_path):
     node = HybridController(context=context)
     ros_args.nodes.append(node)
     assert undeclared_keys(node, args) == ([], [])
+
+
+def test_tags_that_rcl_ignores_are_read_as_plain_yaml(tmp_path):
+    """launch_ros writes a tuple in a parameters dict as ``!!python/tuple``."""
+    path = _file(tmp_path, '/**/bag_recorder:\n  ros__parameters:\n    topics: !!python/tuple\n'
+                 '    - a\n    - b\n    output: !custom run\n')
+    assert parameter_file_entries(path) == [('/**/bag_recorder', ['topics', 'output'])]
