@@ -33,12 +33,16 @@ Launch arguments:
 * ``bag`` (``''``): the recorder's output folder; empty = its default name.
 
 Every node reports on the one ``/diagnostics`` topic under its fully
-qualified name (``/leg_a/hybrid_controller``).
+qualified name (``/leg_a/hybrid_controller``). The values the platform file
+sets on a node (the recorder's) reach it through a temporary params file,
+removed when the launch shuts down.
 
 Example: ``ros2 launch hvi_ros hvi_platform.launch.py outer_loop:=true``.
 """
 
-from hvi_ros.ros.launch_arguments import declare_arguments
+from hvi_ros.ros.launch_arguments import (
+    declare_arguments, overrides_text, remove_on_shutdown, temporary_params_file,
+)
 from hvi_ros.ros.platform_description import load_platform
 from launch import LaunchDescription
 from launch.actions import EmitEvent, OpaqueFunction, RegisterEventHandler
@@ -93,16 +97,21 @@ def _platform(context):
     platform = load_platform(LaunchConfiguration('platform_file').perform(context))
     outer_loop = LaunchConfiguration('outer_loop').perform(context).lower() == 'true'
     record = LaunchConfiguration('record').perform(context).lower() == 'true'
-    nodes = {}
+    nodes, written = {}, []
     for node in platform.nodes('outer_loop' if outer_loop else 'reference',
                                LaunchConfiguration('bag').perform(context) if record else None):
         node_class = LifecycleNode if node.managed else Node
+        files = [str(path) for path in node.params_files]
+        if node.parameters:
+            # A file of ours, not a parameters dict, which launch_ros would leave behind.
+            key = f'{node.namespace.rstrip("/")}/{node.name}'
+            written.append(temporary_params_file(overrides_text({key: node.parameters}),
+                                                 'hvi_platform_'))
+            files.append(written[-1])
         nodes[node.namespace, node.name] = node_class(
             package='hvi_ros', executable=node.executable, name=node.name,
-            namespace=node.namespace,
-            parameters=[str(path) for path in node.params_files]
-            + ([node.parameters] if node.parameters else []), **OUTPUT)
-    actions = list(nodes.values())
+            namespace=node.namespace, parameters=files, **OUTPUT)
+    actions = ([remove_on_shutdown(written)] if written else []) + list(nodes.values())
     for leg in platform.legs:
         actions += _bring_up(nodes[leg.namespace, 'feedforward_compensator'],
                              nodes[leg.namespace, 'hybrid_controller'])

@@ -16,7 +16,8 @@ Launch arguments:
 * ``time_mode`` and ``sample_rate_hz`` (empty: as the parameter file
   says): set on every node by a second parameter file with the same
   ``/**/<node>`` keys, so they win, e.g. ``time_mode:=realtime
-  sample_rate_hz:=1000.0`` for the loop in real time.
+  sample_rate_hz:=1000.0`` for the loop in real time. That file is a
+  temporary one, removed when the launch shuts down.
 * ``steps`` (empty: as the parameter file says, 0 = no limit): samples the
   plant simulates before it stops.
 * ``record`` (``false``): ``true`` also starts ``bag_recorder``, stamping
@@ -40,14 +41,15 @@ Examples: ``ros2 launch hvi_ros hvi_sim.launch.py namespace:=a one_process:=true
 (then Ctrl-C once the plant logs that it finished).
 """
 
-import tempfile
-
 from hvi_ros.ros.graph_processes import recording_parameters, RECORDING_PLANT
-from hvi_ros.ros.launch_arguments import declare_arguments
+from hvi_ros.ros.launch_arguments import (
+    declare_arguments, overrides_text, remove_on_shutdown, temporary_params_file,
+)
 from launch import LaunchDescription
 from launch.actions import OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+import yaml
 
 NODES = ('plant_simulator', 'displacement_sensor', 'reference_generator',
          'feedforward_compensator', 'hybrid_controller')
@@ -77,34 +79,37 @@ def _nodes(context):
         return LaunchConfiguration(name).perform(context)
 
     files = [value('params_file')]
-    shared = {name: value(name) for name in ('time_mode', 'sample_rate_hz') if value(name)}
-    overrides = {name: dict(shared) for name in NODES}
+    # Launch arguments are text, read as YAML as a -p value is.
+    shared = {name: yaml.safe_load(value(name)) for name in ('time_mode', 'sample_rate_hz')
+              if value(name)}
+    overrides = {f'/**/{name}': dict(shared) for name in NODES}
     record = value('record').lower() in _TRUE
     if record:
-        overrides['plant_simulator'].update(RECORDING_PLANT)
+        overrides['/**/plant_simulator'].update(RECORDING_PLANT)
     if value('steps'):
-        overrides['plant_simulator']['steps'] = int(value('steps'))
+        overrides['/**/plant_simulator']['steps'] = int(value('steps'))
+    written = []
     if any(overrides.values()):
-        with tempfile.NamedTemporaryFile('w', prefix='hvi_sim_', suffix='.yaml',
-                                         delete=False) as stream:
-            stream.write(''.join(
-                f'/**/{name}:\n  ros__parameters:\n' + ''.join(
-                    f'    {key}: {item}\n' for key, item in values.items())
-                for name, values in overrides.items() if values))
-        files.append(stream.name)
-    common = {'package': 'hvi_ros', 'namespace': value('namespace'), 'parameters': files,
-              'remappings': [('/clock', 'clock')], 'output': 'screen', 'emulate_tty': True}
+        written.append(temporary_params_file(overrides_text(overrides), 'hvi_sim_'))
+    common = {'package': 'hvi_ros', 'namespace': value('namespace'),
+              'parameters': files + written, 'remappings': [('/clock', 'clock')],
+              'output': 'screen', 'emulate_tty': True}
     executor = ['--executor', value('executor')]
     recorder = []
     if record:
+        # A file of ours, not a parameters dict, which launch_ros would leave behind.
+        written.append(temporary_params_file(overrides_text(
+            {'/**/bag_recorder': recording_parameters(value('bag'))}), 'hvi_sim_recorder_'))
         recorder = [Node(executable='bag_recorder', name='bag_recorder',
-                         **{**common, 'parameters': [recording_parameters(value('bag'))]})]
+                         **{**common, 'parameters': written[-1:]})]
+    cleanup = [remove_on_shutdown(written)] if written else []
     if value('one_process').lower() in _TRUE:
         # No name: a node name given to launch would rename every node of the process.
-        return [Node(executable='one_process', arguments=['--nodes', ','.join(NODES), *executor],
-                     **common)] + recorder
-    return [Node(executable=name, name=name, arguments=executor, **common)
-            for name in NODES] + recorder
+        return cleanup + [Node(executable='one_process',
+                               arguments=['--nodes', ','.join(NODES), *executor],
+                               **common)] + recorder
+    return cleanup + [Node(executable=name, name=name, arguments=executor, **common)
+                      for name in NODES] + recorder
 
 
 def generate_launch_description():

@@ -1,6 +1,11 @@
 """
 The launch files: the loop's recording and Ctrl-C on it; the platform's bring-up.
 
+The values that launch arguments set on some nodes (``steps``,
+``time_mode``, ...) reach them through a temporary params file, which the
+launch removes when it shuts down: no launch leaves a file in the temporary
+folder.
+
 ``record:=true`` starts bag_recorder inside the launch and makes the plant
 wait for it, so a run of ``steps`` samples leaves one message per sample on
 every loop topic (``steps`` setpoints, feedforward and drive voltages,
@@ -79,9 +84,13 @@ class Launch:
 
     def __init__(self, tmp_path, name, *arguments):
         self._log = open(tmp_path / 'launch.log', 'w+')
+        # A temporary folder of its own, to see what the launch leaves there.
+        self.temporary_folder = tmp_path / 'tmp'
+        self.temporary_folder.mkdir(exist_ok=True)
+        env = {**ros_environment(DOMAIN_ID), 'TMPDIR': str(self.temporary_folder)}
         self.process = subprocess.Popen(
             [sys.executable, '-c', textwrap.dedent(_LAUNCH), _installed_launch_file(name),
-             *arguments], env=ros_environment(DOMAIN_ID), cwd=tmp_path, stdout=self._log,
+             *arguments], env=env, cwd=tmp_path, stdout=self._log,
             stderr=subprocess.STDOUT, text=True, process_group=0)
 
     def output(self):
@@ -155,6 +164,17 @@ def test_record_option_records_every_sample_then_ctrl_c_ends_cleanly(launch, tmp
     output = graph.ctrl_c()
     _assert_clean_stop(output, len(GRAPH_NODES) + 1)
     _assert_every_sample_recorded(bag, STEPS)
+    assert list(graph.temporary_folder.iterdir()) == []
+
+
+@pytest.mark.parametrize('one_process', ['false', 'true'])
+def test_the_values_the_launch_arguments_set_leave_no_temporary_file(launch, one_process):
+    """The values of steps and time_mode go to a params file, which the shutdown removes."""
+    graph = launch(f'one_process:={one_process}', 'steps:=200', 'time_mode:=lockstep')
+    assert graph.wait_for('finished 200 samples', RUN_TIMEOUT), graph.output()
+    assert list(graph.temporary_folder.iterdir()), 'the file is there while the nodes run'
+    _assert_clean_stop(graph.ctrl_c(), 1 if one_process == 'true' else len(GRAPH_NODES))
+    assert list(graph.temporary_folder.iterdir()) == []
 
 
 def test_recording_as_the_launch_file_does_it_loses_no_sample(tmp_path, start_process):
@@ -198,6 +218,7 @@ def test_the_platform_launch_brings_every_leg_up_records_it_and_stops_cleanly(
         probe.destroy_node()
     output = platform.ctrl_c()
     _assert_clean_stop(output, len(PLATFORM.nodes('reference', record=str(bag))))
+    assert list(platform.temporary_folder.iterdir()) == []
     recorded = read_float64_topics(bag, PLATFORM.recorder_topics('reference'))
     for leg in PLATFORM.legs:
         drive = recorded[leg.resolve('drive_voltage')].values

@@ -202,7 +202,8 @@ def test_launch_file_uses_the_launch_api_of_jazzy_and_the_package():
         assert hasattr(importlib.import_module(module), name), (module, name)
     assert imported - package == {
         ('launch', 'LaunchDescription'), ('launch.actions', 'DeclareLaunchArgument'),
-        ('launch.actions', 'OpaqueFunction'),
+        ('launch.actions', 'OpaqueFunction'), ('launch.actions', 'RegisterEventHandler'),
+        ('launch.event_handlers', 'OnShutdown'),
         ('launch.substitutions', 'LaunchConfiguration'),
         ('launch.substitutions', 'PathJoinSubstitution'), ('launch_ros.actions', 'Node'),
         ('launch_ros.substitutions', 'FindPackageShare')}
