@@ -69,6 +69,9 @@
     # Configure and activate at start, as nav2 lifecycle manager does; false waits for a
     #   supervisor [-]; read-only
     autostart: true
+    # true: a key of a params file's section under this node's own name that the node does not
+    #   declare is a warning; false: the node refuses to start [-]; read-only
+    allow_undeclared_parameters: false
 
 /**/displacement_sensor:
   ros__parameters:
@@ -105,6 +108,9 @@
     # Configure and activate at start, as nav2 lifecycle manager does; false waits for a
     #   supervisor [-]; read-only
     autostart: true
+    # true: a key of a params file's section under this node's own name that the node does not
+    #   declare is a warning; false: the node refuses to start [-]; read-only
+    allow_undeclared_parameters: false
 
 /**/reference_generator:
   ros__parameters:
@@ -161,6 +167,9 @@
     # Configure and activate at start, as nav2 lifecycle manager does; false waits for a
     #   supervisor [-]; read-only
     autostart: true
+    # true: a key of a params file's section under this node's own name that the node does not
+    #   declare is a warning; false: the node refuses to start [-]; read-only
+    allow_undeclared_parameters: false
 
 /**/feedforward_compensator:
   ros__parameters:
@@ -227,6 +236,9 @@
     # Configure and activate at start, as nav2 lifecycle manager does; false waits for a
     #   supervisor [-]; read-only
     autostart: true
+    # true: a key of a params file's section under this node's own name that the node does not
+    #   declare is a warning; false: the node refuses to start [-]; read-only
+    allow_undeclared_parameters: false
 
 /**/hybrid_controller:
   ros__parameters:
@@ -296,3 +308,6 @@
     # Configure and activate at start, as nav2 lifecycle manager does; false waits for a
     #   supervisor [-]; read-only
     autostart: true
+    # true: a key of a params file's section under this node's own name that the node does not
+    #   declare is a warning; false: the node refuses to start [-]; read-only
+    allow_undeclared_parameters: false

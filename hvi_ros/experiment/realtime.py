@@ -1,6 +1,8 @@
 """
-The paper's test in real time: every node clocked (``time_mode: realtime``) but the
-compensator (``triggered``, one feedforward per setpoint), recorded to bags.
+The paper's test in real time, recorded to bags.
+
+Every node is clocked (``time_mode: realtime``) but the compensator (``triggered``,
+one feedforward per setpoint).
 
 Nodes share no time base, so a row compares setpoint and output at the same
 instant of the recorder's receive stamps, interpolated.

@@ -9,6 +9,7 @@ executor, which saves the transport between them (docs/ros.md).
 import sys
 
 from hvi_ros.ros.arguments import take_option
+from hvi_ros.ros.executors import EXECUTOR_USAGE
 from hvi_ros.ros.registry import LOOP_NODES, node_class
 from hvi_ros.ros.spin import run_nodes
 from hvi_ros.ros.usage import format_usage
@@ -25,10 +26,12 @@ PARAMETERS = ()
 TOPICS = ()
 """Topics of its own: none; each node has its own."""
 
+_OPTIONS = (
+    (f'{NODES_OPTION} NAME,NAME,...',
+     f'the nodes to run, among {", ".join(LOOP_NODES)}; default all of them'),
+    EXECUTOR_USAGE,
+)
 _NOTES = (
-    f'{NODES_OPTION} NAME,NAME,... (before --ros-args): the nodes to run, among '
-    f'{", ".join(LOOP_NODES)}; default all of them. --executor events|single_threaded: the '
-    'executor of the process.',
     'Each node takes its parameters and has its topics as in its own executable: '
     '<node> --help lists them. The ROS arguments apply to every node of the process; rename '
     'one node with -r <node>:__node:=<new>.',
@@ -87,7 +90,7 @@ def main(args=None):
         get_logger('hvi_ros').error(f'invalid command line: {error}')
         return 1
     return run_nodes(classes, rest, usage=format_usage('one_process', __doc__, PARAMETERS,
-                                                       TOPICS, _NOTES))
+                                                       TOPICS, _NOTES, _OPTIONS))
 
 
 if __name__ == '__main__':

@@ -1,5 +1,6 @@
 """The base of the package's nodes: a node that declares its parameter table when it is built."""
 
+from hvi_ros.ros.config_file import declare_allow_undeclared
 from hvi_ros.ros.parameters import NodeParameters
 from hvi_ros.ros.qos import publisher_qos
 from hvi_ros.ros.qos_events import QosReportingNode
@@ -34,6 +35,7 @@ class ParameterNode(QosReportingNode):
 
     def __init__(self, name, specs, build, check_start=None, **kwargs):
         super().__init__(name, **kwargs)
+        declare_allow_undeclared(self)  # read by run_nodes' check of the params files
         self.exit_code = 0
         self._node_parameters = self._declare_parameters(specs, build, check_start)
 

@@ -1,8 +1,9 @@
 """
 Entry-point plumbing shared by the node executables: help, start, spin, stop.
 
-Each outcome has one exit status (docs/safety.md). A node's kernels run as
-Python: numba would double its memory and start-up for microseconds per message.
+Each outcome has one exit status (docs/safety.md), a params-file key the node does not
+declare in its own section among the refusals. A node's kernels run as Python: numba would
+double its memory and start-up for microseconds per message.
 """
 
 import faulthandler
@@ -11,7 +12,10 @@ import sys
 import traceback
 
 from hvi_ros.core._jit import use_python_kernels
-from hvi_ros.ros.executors import make_executor, spin_until_shutdown, take_executor_option
+from hvi_ros.ros.config_file import ALLOW_UNDECLARED, check_parameter_files
+from hvi_ros.ros.executors import (
+    DEFAULT_EXECUTOR, EXECUTOR_USAGE, make_executor, spin_until_shutdown, take_executor_option,
+)
 from hvi_ros.ros.parameters import ParameterError
 from hvi_ros.ros.shutdown import (
     ignore_stop_signals, install_stop_handlers, STOP, StopInterrupt,
@@ -128,7 +132,10 @@ def run_nodes(factories, args=None, usage=None, executor_factory=None):
 def _start_and_spin(run, factories, args, usage, executor_factory):
     stop = install_stop_handlers()
     try:
-        executor_name, args = take_executor_option(sys.argv if args is None else args)
+        args = sys.argv if args is None else args
+        # --executor is an option only where it chooses something.
+        executor_name, args = (take_executor_option(args) if executor_factory is None
+                               else (DEFAULT_EXECUTOR, args))
         own_args = remove_ros_args(args)[1:]
     except ValueError as error:
         get_logger(_LOGGER).error(f'invalid command line: {error}')
@@ -158,6 +165,7 @@ def _start_and_spin(run, factories, args, usage, executor_factory):
     try:
         for factory in factories:
             run.nodes.append(factory())
+            check_parameter_files(run.nodes[-1], args)
         run.executor = (executor_factory or (lambda: make_executor(executor_name)))()
         for node in run.nodes:
             run.executor.add_node(node)
@@ -198,10 +206,13 @@ def node_main(factory, executable, docstring, parameters, topics, executor_facto
     Returns
     -------
     callable
+        ``main(args=None)``, with the help text of ``format_usage`` (``--executor``
+        without ``executor_factory``), returning the exit code.
 
     """
     def main(args=None):
-        usage = format_usage(executable, docstring, parameters, topics)
+        usage = format_usage(executable, docstring, (*parameters, ALLOW_UNDECLARED), topics,
+                             options=() if executor_factory else (EXECUTOR_USAGE,))
         return run_node(factory, args, usage=usage, executor_factory=executor_factory)
 
     main.__doc__ = (f'Run the {executable} executable with the command line ``args`` '

@@ -16,6 +16,8 @@ import sys
 import time
 
 from hvi_ros.core.bumpless import ramp
+from hvi_ros.ros.config_file import ALLOW_UNDECLARED
+from hvi_ros.ros.executors import EXECUTOR_USAGE
 from hvi_ros.ros.health import DIAGNOSTICS, ERROR, HealthReporter, OK, WARN
 from hvi_ros.ros.input_guard import InputGuard
 from hvi_ros.ros.parameters import (
@@ -280,7 +282,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
     @classmethod
     def all_params(cls):
         """Return every parameter of the stage, its own and the runtime's."""
-        return tuple(cls.params) + (AUTOSTART,)
+        return tuple(cls.params) + (AUTOSTART, ALLOW_UNDECLARED)
 
     @property
     def values(self):
@@ -718,7 +720,7 @@ def stage_main(cls):
     """
     def main(args=None):
         usage = format_usage(cls.name, sys.modules[cls.__module__].__doc__, cls.all_params(),
-                             cls.interfaces())
+                             cls.interfaces(), options=(EXECUTOR_USAGE,))
         return run_node(cls, args, usage=usage)
 
     main.__doc__ = f'Run the {cls.name} executable and return its exit code.'
