@@ -282,11 +282,13 @@ class BagIdentifier(ParameterNode):
 
     def _set_on(self, target, params, timeout):
         """Set the values on one node; return None, or why they were not set."""
+        # One group per target: while it is busy, a thread is still handling an answer.
+        group = MutuallyExclusiveCallbackGroup()
         lister = self.create_client(ListParameters, f'{target}/list_parameters',
-                                    callback_group=self._calls)
+                                    callback_group=group)
         setter = self.create_client(SetParametersAtomically,
                                     f'{target}/set_parameters_atomically',
-                                    callback_group=self._calls)
+                                    callback_group=group)
         try:
             reason = self._request_set(target, lister, setter, params, timeout)
         finally:
@@ -299,7 +301,7 @@ class BagIdentifier(ParameterNode):
     def _request_set(self, target, lister, setter, params, timeout):
         if not (lister.wait_for_service(timeout) and setter.wait_for_service(timeout)):
             return f'no parameter services within {timeout:g} s'
-        listed = self._answer(lister.call_async(ListParameters.Request()), timeout)
+        listed = self._answer(lister, lister.call_async(ListParameters.Request()), timeout)
         if listed is None:
             return f'no answer to list_parameters within {timeout:g} s'
         names = [name for name in IDENTIFIED_PARAMETERS if name in listed.result.names]
@@ -309,7 +311,7 @@ class BagIdentifier(ParameterNode):
         request = SetParametersAtomically.Request(parameters=[
             Parameter(name, Parameter.Type.DOUBLE, float(values[name])).to_parameter_msg()
             for name in names])
-        answer = self._answer(setter.call_async(request), timeout)
+        answer = self._answer(setter, setter.call_async(request), timeout)
         if answer is None:
             return f'no answer to set_parameters_atomically within {timeout:g} s'
         if not answer.result.successful:
@@ -317,10 +319,17 @@ class BagIdentifier(ParameterNode):
         self.get_logger().info(f'set {", ".join(names)} on {target}')
         return None
 
-    def _answer(self, future, timeout):
-        """Wait for a service answer that another executor thread receives."""
+    def _answer(self, client, future, timeout):
+        """
+        Wait for a service answer that another executor thread receives, and for that thread.
+
+        The thread shows the answer before it schedules the future's callbacks
+        on the executor; left running, it would meet an executor shut down
+        after an exit_when_done (an exception no one retrieves). It is done
+        when the client's callback group is free again.
+        """
         deadline = time.monotonic() + timeout
-        while not future.done():
+        while not (future.done() and client.callback_group.can_execute(client)):
             if time.monotonic() > deadline or STOP.requested:
                 future.cancel()
                 return None

@@ -13,6 +13,7 @@ Everything runs in this module's own ROS domain, on this host only.
 """
 
 from dataclasses import replace
+import os
 
 from hvi_ros.bags import Float64BagWriter
 from hvi_ros.core.bouc_wen import monotonicity, simulate_output
@@ -238,3 +239,47 @@ def test_bad_bag_is_a_clear_error(tmp_path, env, start_process):
         log = node.stderr()
         assert 'identification failed: ' in log and text in log
         assert 'Traceback' not in log
+
+
+SLOW_ANSWERS = """
+import time
+import rclpy.task
+
+_schedule = rclpy.task.Future._schedule_or_invoke_done_callbacks
+
+
+def _late(future):
+    # A service answer's future, bound to the executor that took it.
+    if future._executor() is not None and not isinstance(future, rclpy.task.Task):
+        time.sleep(0.3)
+    _schedule(future)
+
+
+rclpy.task.Future._schedule_or_invoke_done_callbacks = _late
+"""
+"""
+Injected into the node: the thread that takes a service answer pauses for 0.3 s (three
+spin slices) between showing the answer and scheduling its callbacks, as a loaded machine
+may pause it.
+"""
+
+
+@pytest.mark.parametrize('answers', ['prompt', 'slow'])
+def test_exit_when_done_sets_the_targets_and_exits_cleanly(answers, tmp_path, bag, env, rig,
+                                                           start_process):
+    """exit_when_done: the target takes the values, status 0, no task left to fail."""
+    if answers == 'slow':
+        (tmp_path / 'sitecustomize.py').write_text(SLOW_ANSWERS)
+        env['PYTHONPATH'] = os.pathsep.join(filter(None, [str(tmp_path),
+                                                          env.get('PYTHONPATH')]))
+    target = rig.target('hvi_test_exit_target', NAMES)
+    identification = start_process('identification', env, parameters={
+        'bag_path': str(bag), 'exit_when_done': True, 'target_nodes': ['/hvi_test_exit_target'],
+        'target_timeout_s': 20.0})
+    assert spin_until(rig.executor, lambda: identification.returncode is not None, TIMEOUT)
+
+    log = identification.stderr()
+    assert identification.returncode == 0, log
+    assert_close_to_truth({name: target.get_parameter(name).value for name in NAMES})
+    # An answer's handler left running into the shutdown fails in a task no one awaits.
+    assert 'never retrieved' not in log and 'Destroyable' not in log, log
