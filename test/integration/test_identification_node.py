@@ -13,10 +13,13 @@ Everything runs in this module's own ROS domain, on this host only.
 """
 
 from dataclasses import replace
+import json
 import os
 
 from hvi_ros.bags import Float64BagWriter
-from hvi_ros.core.bouc_wen import monotonicity, simulate_output
+from hvi_ros.bags.identification_summary import format_summary
+from hvi_ros.bags.identify_bag import identify_bag
+from hvi_ros.core.bouc_wen import BoucWenParams, monotonicity, simulate_output
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
 from hvi_ros.ros.graph_processes import ros_environment
 from hvi_ros.ros.topic_capture import spin_until
@@ -182,6 +185,36 @@ def test_start_identification_writes_files_and_reports_a_refusal(tmp_path, locks
     # The record starts at rest from z = 0; the fitted initial state is written.
     assert abs(written['z0']) < 0.01e-6
     assert output_report.is_file()
+
+
+def test_node_and_hvi_identify_scan_the_same_delays(tmp_path, env, start_process):
+    """
+    A record with a slow vibration the model lacks, so the delays are scanned.
+
+    The node runs the kernels as Python, hvi-identify compiles them: both
+    report the same scan and print the same line.
+    """
+    t = np.arange(5000) * 1e-4
+    v = 45.0 - 45.0 * np.cos(2.0 * np.pi * 60.0 * t)
+    stack = BoucWenParams.from_micrometres(k_v=0.3103, A=-0.08597, beta=0.021767,
+                                           gamma=0.005768, n=1.51, y0=0.2)
+    y = (simulate_output(v, stack) + 1e-7 * np.sin(2.0 * np.pi * 10.0 * t)
+         + 20e-9 * np.random.default_rng(0).standard_normal(t.size))
+    stamps = 1_000_000_000 + np.arange(t.size, dtype=np.int64) * 100_000
+    bag = write_bag(tmp_path / 'vibration', (stamps, v), (stamps + 50_000, y))
+    report = tmp_path / 'report.json'
+    node = start_process('identification', env, parameters={
+        'bag_path': str(bag), 'exit_when_done': True, 'output_report': str(report)})
+    # With Python kernels the fits take a minute or more on a loaded machine.
+    assert node.wait(scaled(300.0)) == 0, node.stderr()
+
+    expected = identify_bag(bag)
+    assert expected.verdict.delay is not None
+    assert json.loads(report.read_text())['verdict']['delay'] == expected.to_dict()[
+        'verdict']['delay']
+    line = next(line for line in format_summary(expected).splitlines()
+                if line.startswith('  input delay: '))
+    assert f']: {line}\n' in node.stderr()
 
 
 @pytest.fixture(scope='module')

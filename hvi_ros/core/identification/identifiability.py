@@ -21,10 +21,10 @@ intervals are the SI ones, which include that tie.
 from dataclasses import dataclass
 import math
 
-from hvi_ros.core.bouc_wen import DEFAULT_MAX_DV, simulate_hysteresis
+from hvi_ros.core.bouc_wen import DEFAULT_MAX_DV
 from hvi_ros.core.identification.excitation import _fit_windows
 from hvi_ros.core.identification.output_fit import (
-    _OutputFit, DEFAULT_MAX_POINTS, DEFAULT_MAX_SWEEPS, K_V_FLOOR, N_BOUNDS,
+    _OutputFit, DEFAULT_MAX_POINTS, DEFAULT_MAX_SWEEPS, K_V_FLOOR, N_BOUNDS, simulate_trial,
 )
 import numpy as np
 
@@ -175,7 +175,7 @@ def assess_identifiability(v, y, params, z0, max_dv=DEFAULT_MAX_DV):
 
     """
     fit = _OutputFit(v, y, _fit_windows(v, DEFAULT_MAX_SWEEPS), DEFAULT_MAX_POINTS, max_dv)
-    z_path = simulate_hysteresis(v[:fit.starts[-1] + 1], params, z0=z0, max_dv=max_dv)
+    z_path = simulate_trial(v[:fit.starts[-1] + 1], params, z0, max_dv)
     x = fit.to_x(params, z_path[fit.starts])
     return _from_jacobian(fit, x, fit.jacobian(x), fit.residuals(x), params)
 

@@ -5,11 +5,11 @@ It fits ``(k_v, A, beta, gamma, n, y0)`` and the unknown initial hysteretic
 state; this is the robust method.
 """
 
-from hvi_ros.core.bouc_wen import DEFAULT_MAX_DV, simulate_hysteresis
+from hvi_ros.core.bouc_wen import DEFAULT_MAX_DV
 from hvi_ros.core.identification.excitation import _check_record, _fit_windows
 from hvi_ros.core.identification.identifiability import _from_jacobian
 from hvi_ros.core.identification.output_fit import (
-    _OutputFit, DEFAULT_MAX_POINTS, DEFAULT_MAX_SWEEPS, K_V_FLOOR, N_BOUNDS,
+    _OutputFit, DEFAULT_MAX_POINTS, DEFAULT_MAX_SWEEPS, K_V_FLOOR, N_BOUNDS, simulate_trial,
 )
 from hvi_ros.core.identification.paper_method import identify_paper
 from hvi_ros.core.identification.results import IdentificationError
@@ -105,7 +105,7 @@ def identify_nls(v, y, initial=None, *, z0=None, offset_run=None,
         initial, z0 = start.params, start.z0
     elif z0 is None:
         z0 = y[0] - initial.k_v * v[0] - initial.y0
-    z_path = simulate_hysteresis(v[:fit.starts[-1] + 1], initial, z0=z0, max_dv=max_dv)
+    z_path = simulate_trial(v[:fit.starts[-1] + 1], initial, z0, max_dv)
     x0 = fit.to_x(initial, z_path[fit.starts])
     del z_path
     solution = _solve(fit, x0, max_nfev)

@@ -1,11 +1,11 @@
 """The output-error objective: the model's simulated output against the measured one."""
 
-from hvi_ros.core.bouc_wen import BoucWenParams, simulate_hysteresis
+from hvi_ros.core.bouc_wen import BoucWenModel, BoucWenParams, simulate_hysteresis
 from hvi_ros.core.identification.excitation import reduce_path
 from hvi_ros.core.identification.results import _make_params
 import numpy as np
 
-__all__ = ['DEFAULT_MAX_POINTS', 'DEFAULT_MAX_SWEEPS', 'K_V_FLOOR', 'N_BOUNDS']
+__all__ = ['DEFAULT_MAX_POINTS', 'DEFAULT_MAX_SWEEPS', 'K_V_FLOOR', 'N_BOUNDS', 'simulate_trial']
 
 
 DEFAULT_MAX_POINTS = 10000
@@ -22,6 +22,47 @@ N_BOUNDS = (0.05, 20.0)
 
 K_V_FLOOR = 1e-9
 """Lower bound of ``k_v`` in the output fit, in units of the data's slope scale."""
+
+
+def simulate_trial(v, params, z0, max_dv):
+    """
+    Return ``z`` along a path, non-finite from the sample where a trial diverges on.
+
+    Compiled kernels carry a diverging trial on in inf and NaN, Python kernels
+    (a node's) raise there: both give the same finite samples here, so a fit
+    goes the same way in the node and in ``hvi-identify``.
+
+    Parameters
+    ----------
+    v : numpy.ndarray
+        Voltage samples [V].
+    params : BoucWenParams
+        The trial parameters.
+    z0 : float
+        Hysteretic displacement at the first sample [m].
+    max_dv : float
+        Integration sub-step [V].
+
+    Returns
+    -------
+    numpy.ndarray
+        ``z`` at each sample [m]; not finite from where it diverges on.
+
+    """
+    try:
+        return simulate_hysteresis(v, params, z0=z0, max_dv=max_dv)
+    except (ArithmeticError, ValueError):
+        pass
+    model = BoucWenModel(params, max_dv)
+    model.reset(v[0], z0)
+    z = np.full(v.size, np.nan)
+    try:
+        for k, voltage in enumerate(v):
+            model.step(voltage)
+            z[k] = model.z
+    except (ArithmeticError, ValueError):
+        pass
+    return z
 
 
 class _OutputFit:
@@ -74,7 +115,7 @@ class _OutputFit:
         # Trial parameters may diverge; residuals() bounds what comes out.
         with np.errstate(over='ignore', invalid='ignore'):
             z = np.concatenate([
-                simulate_hysteresis(path, params, z0=z0 * self.y_scale, max_dv=self.max_dv)
+                simulate_trial(path, params, z0 * self.y_scale, self.max_dv)
                 for path, z0 in zip(self.paths, x[6:])]) / self.y_scale
         self._last = (x.copy(), z)
         return z
@@ -86,7 +127,7 @@ class _OutputFit:
             r = model - self.data / self.y_scale
         # A diverging trial (a shape coefficient of the wrong sign) gives
         # huge or non-finite errors; bounded ones make the solver step back.
-        return np.clip(np.nan_to_num(r, nan=1e3), -1e3, 1e3)
+        return np.where(np.isfinite(r), np.clip(r, -1e3, 1e3), 1e3)
 
     def jacobian(self, x):
         """Return d(residuals)/dx: k_v and y0 exactly, the rest by differences."""

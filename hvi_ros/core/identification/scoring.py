@@ -2,9 +2,10 @@
 
 import math
 
-from hvi_ros.core.bouc_wen import monotonicity, simulate_hysteresis
+from hvi_ros.core.bouc_wen import monotonicity
 from hvi_ros.core.identification.excitation import _settled_loops
 from hvi_ros.core.identification.noise import noise_floor
+from hvi_ros.core.identification.output_fit import simulate_trial
 from hvi_ros.core.identification.results import IdentificationResult
 import numpy as np
 
@@ -52,7 +53,7 @@ def score(v, y, params, z0, method, max_dv, identifiability=None):
 
     """
     # The output error k_v v + y0 + z - y, built in place on z.
-    error = simulate_hysteresis(v, params, z0=z0, max_dv=max_dv)
+    error = simulate_trial(v, params, z0, max_dv)
     error += params.y0
     error -= y
     _add_scaled(error, v, params.k_v)

@@ -10,11 +10,15 @@ error in ``n`` would read as a 2 % error in ``beta``).
 import json
 import math
 
-from hvi_ros.core.bouc_wen import BoucWenParams, simulate_hysteresis, simulate_output
+from hvi_ros.core import _jit
+from hvi_ros.core.bouc_wen import (
+    BoucWenParams, DEFAULT_MAX_DV, simulate_hysteresis, simulate_output,
+)
 from hvi_ros.core.identification import (
     align_zero_order_hold, IdentificationError, identify, identify_nls, identify_paper,
     reduce_path, turning_points,
 )
+from hvi_ros.core.identification.output_fit import _OutputFit, simulate_trial
 import numpy as np
 import pytest
 
@@ -325,3 +329,35 @@ def test_zero_order_hold_alignment():
     np.testing.assert_array_equal(kept, [2.0, 3.0, 4.0])
     with pytest.raises(IdentificationError, match='first voltage'):
         align_zero_order_hold(t_v, volts, t_y[:1], y[:1])
+
+
+@pytest.mark.skipif(not _jit.JIT_AVAILABLE, reason='numba is not available')
+@pytest.mark.parametrize('shape', [-0.02, -2.0])
+def test_a_diverging_trial_fits_alike_with_python_and_compiled_kernels(monkeypatch, shape):
+    """
+    Shape coefficients of the wrong sign blow the loop up within a sweep.
+
+    Compiled kernels go on in inf, Python kernels (a node's) raise: the fit
+    sees the same errors and Jacobian from both, so a node and hvi-identify
+    fit a record alike.
+    """
+    v = paper_drive(2)
+    y = simulate_output(v, STACK)
+    trial = BoucWenParams.from_micrometres(k_v=0.31, A=0.1, beta=shape, gamma=shape, n=1.5)
+    seen = []
+    for compiled in (True, False):
+        monkeypatch.setattr(_jit, '_compile', compiled)
+        fit = _OutputFit(v, y, [(0, v.size // 2), (v.size // 2, v.size)], 300, DEFAULT_MAX_DV)
+        x = fit.to_x(trial, [0.0, 0.0])
+        with np.errstate(over='ignore', invalid='ignore'):
+            seen.append((simulate_trial(v, trial, 0.0, DEFAULT_MAX_DV), fit.residuals(x),
+                         fit.jacobian(x)))
+    with np.errstate(over='ignore', invalid='ignore'), pytest.raises(ValueError):
+        simulate_hysteresis(v, trial)
+    (z_compiled, *compiled), (z_python, *python) = seen
+    finite = np.isfinite(z_compiled)
+    assert 0 < np.count_nonzero(finite) < v.size
+    np.testing.assert_array_equal(np.isfinite(z_python), finite)
+    np.testing.assert_array_equal(z_python[finite], z_compiled[finite])
+    for a, b in zip(compiled, python):
+        np.testing.assert_array_equal(a, b)
