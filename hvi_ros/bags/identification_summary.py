@@ -7,6 +7,7 @@ last but one, in one line (``verdict: accepted (...)``, ``verdict: linear:
 """
 
 from hvi_ros.bags.identify_bag import INPUT_DELAY_NOTE
+from hvi_ros.core.identification.delay import DELAY_PAYS
 
 __all__ = ['format_summary', 'format_verdict']
 
@@ -51,12 +52,17 @@ def _rests(excitation):
 def _delay(scan):
     if scan is None:
         return 'not scanned (the fit is at the noise floor, or the data are noise)'
-    errors = ', '.join(f'{rms * 1e9:.4g}' for rms in scan.rms_by_delay)
-    if not scan.samples:
-        return f'none pays (fit RMS for 0 to {len(scan.rms_by_delay) - 1} samples: {errors} nm)'
-    return (f'{scan.samples} samples, fitted and offered: fit RMS {_um(scan.rms_by_delay[0])} '
-            f'-> {_um(scan.refined.rms_error_m)} (for 0 to {len(scan.rms_by_delay) - 1} '
-            f'samples: {errors} nm); {INPUT_DELAY_NOTE}')
+    rms, best = scan.rms_by_delay, scan.best
+    table = (f'for 0 to {len(rms) - 1} samples: '
+             + ', '.join(f'{value * 1e9:.4g}' for value in rms) + ' nm')
+    if scan.samples:
+        return (f'{scan.samples} samples, fitted and offered: fit RMS {_um(rms[0])} -> '
+                f'{_um(rms[scan.samples])}, {1.0 - rms[scan.samples] / rms[0]:.0%} below no '
+                f'delay ({table}); {INPUT_DELAY_NOTE}')
+    if not best:
+        return f'none pays: the fit is best with no delay ({table})'
+    return (f'none pays: the best, {best} samples, is {1.0 - rms[best] / rms[0]:.1%} below no '
+            f'delay, not the {DELAY_PAYS:.0%} needed ({table})')
 
 
 def format_verdict(verdict):

@@ -1,5 +1,6 @@
 """Tests of the ``hvi-identify`` command on simulated bags."""
 
+from dataclasses import replace
 import json
 import os
 from pathlib import Path
@@ -11,6 +12,8 @@ from hvi_ros.bags import Float64BagWriter
 from hvi_ros.bags.identify_bag import params_yaml
 from hvi_ros.cli.identify import main
 from hvi_ros.core.bouc_wen import BoucWenParams, simulate_output
+from hvi_ros.core.plant import PiezoPlant
+from hvi_ros.core.presets import CALIBRATED_PLANT
 from hvi_ros.files import write_files_atomically
 import numpy as np
 import pytest
@@ -379,12 +382,51 @@ def test_input_delay_that_pays_is_written(tmp_path, capsys):
     assert_near_truth(values)
 
 
+def test_delay_scan_of_a_plant_record_is_the_fit_it_reports(tmp_path, capsys):
+    """
+    The simulated plant's output read 3 samples late: the scan picks 3 samples.
+
+    Its error at 3 samples is that of the fit reported, its error at none
+    that of the chosen result, and its line prints the numbers it chose by.
+    """
+    delay, count = 3, SAMPLES
+    # Without creep, which the model lacks too.
+    plant = PiezoPlant(replace(CALIBRATED_PLANT, creep_gain=0.0))
+    voltage = drive(count) + 15.0
+    plant.reset(voltage[0])
+    displacement = np.array([plant.step(v) for v in voltage]) + noise(count)
+    # The output of drive sample k is that at the end of its interval, read 3 samples late.
+    t_ns = stamps(count)
+    write_bag(tmp_path / 'bag', (t_ns, voltage), (t_ns + (1 + delay) * 100_000, displacement))
+    report_file = tmp_path / 'report.json'
+    assert main([str(tmp_path / 'bag'), '--report', str(report_file)]) == 0
+    out = capsys.readouterr().out
+    report = json.loads(report_file.read_text())
+    scan, fit = report['verdict']['delay'], report['verdict']['fit']
+    rms = scan['rms_by_delay_m']
+    assert scan['samples'] == delay == int(np.argmin(rms))
+    assert rms[delay] == fit['rms_error_m'] == scan['refined']['rms_error_m']
+    assert rms[0] == report['results'][report['method']]['rms_error_m']
+    assert rms[delay] <= 0.98 * rms[0]
+    # What is left is the plant's mode, a fraction of a sample late: near the noise.
+    assert fit['rms_over_noise'] < 1.5
+    printed = re.search(r'^  input delay: 3 samples, fitted and offered: fit RMS (\S+) um -> '
+                        r'(\S+) um, \d+% below no delay \(for 0 to \d+ samples: ([^)]*) nm\); ',
+                        out, re.MULTILINE)
+    assert printed, out
+    assert f'  fit: RMS {printed.group(2)} um ' in out
+    assert [float(value) for value in printed.group(1, 2)] == pytest.approx(
+        [rms[0] * 1e6, rms[delay] * 1e6], rel=1e-3)
+    assert [float(value) for value in printed.group(3).split(', ')] == pytest.approx(
+        [value * 1e9 for value in rms], rel=1e-3)
+
+
 def test_record_without_delay_reports_that_none_pays(tmp_path, capsys):
     """
     A slow vibration the model lacks: the delays are scanned, and none pays.
 
     The fit leaves several noise floors, so the scan runs; its error is
-    smallest at no delay, so nothing is refitted and the file has no delay.
+    smallest at no delay, so none is offered and the file has no delay.
     """
     vibration = 1e-7 * np.sin(2.0 * np.pi * 5.0 * np.arange(SAMPLES) / SAMPLES)
     write_response(tmp_path / 'bag', drive(), simulate_output(drive(), TRUTH) + vibration
@@ -393,11 +435,16 @@ def test_record_without_delay_reports_that_none_pays(tmp_path, capsys):
     assert main([str(tmp_path / 'bag'), '--output', str(params_file), '--report',
                  str(report_file)]) == 0
     out = capsys.readouterr().out
-    assert '  input delay: none pays (fit RMS for 0 to 8 samples: ' in out
     assert 'with an input delay' not in out and 'no node applies it' not in out
-    delay = json.loads(report_file.read_text())['verdict']['delay']
+    verdict = json.loads(report_file.read_text())['verdict']
+    delay = verdict['delay']
     assert delay['samples'] == 0 and delay['refined'] is None
     assert int(np.argmin(delay['rms_by_delay_m'])) == 0
+    # No delay is the fit reported, and the line prints the numbers it decided on.
+    assert delay['rms_by_delay_m'][0] == verdict['fit']['rms_error_m']
+    errors = ', '.join(f'{rms * 1e9:.4g}' for rms in delay['rms_by_delay_m'])
+    assert (f'  input delay: none pays: the fit is best with no delay (for 0 to '
+            f'{len(delay["rms_by_delay_m"]) - 1} samples: {errors} nm)\n') in out
     assert 'input_delay_samples' not in params_file.read_text()
 
 

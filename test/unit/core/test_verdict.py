@@ -270,6 +270,7 @@ def test_output_the_model_lacks_draws_a_warning():
     # The delays are scanned for what the model lacks, and none pays.
     assert verdict.delay.samples == 0 and verdict.delay.refined is None
     assert int(np.argmin(verdict.delay.rms_by_delay)) == 0
+    assert verdict.delay.rms_by_delay[0] == verdict.fit['rms_error_m']
     assert verdict.params == verdict.judged
     assert 'input delay' not in verdict.summary()
 
@@ -307,10 +308,14 @@ def test_an_input_delay_is_fitted_when_it_pays():
     v = drive(3003)
     y = simulate_output(v, STACK) + noise(v.size)
     # Drive sample k is paired with output sample k + 3.
-    verdict = verdict_of(v[3:], y[:-3])
+    report = identify(v[3:], y[:-3])
+    verdict = judge(v[3:], y[:-3], report)
     assert verdict.status == ACCEPTED
     assert verdict.delay.samples == 3
     assert int(np.argmin(verdict.delay.rms_by_delay)) == 3
+    # The scan's errors are those of the fits: the chosen one at 0, the one offered at 3.
+    assert verdict.delay.rms_by_delay[0] == report.result.rms_error_m
+    assert verdict.delay.rms_by_delay[3] == verdict.fit['rms_error_m']
     assert verdict.fit['rms_over_noise'] == pytest.approx(1.0, abs=0.1)
     assert verdict.params.k_v == pytest.approx(STACK.k_v, rel=0.01)
     assert verdict.params == verdict.delay.refined.params == verdict.judged
