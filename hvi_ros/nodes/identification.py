@@ -95,7 +95,7 @@ PARAMETERS = (
               'falls back to if the fit fails; paper: the analytical method only [-]',
               choices=('nls', 'paper')),
     ParamSpec('align', 'stamps', 'Pairing of the samples: stamps = each displacement with '
-              'the latest voltage recorded at or before it (hardware); sequence = voltage k '
+              'the latest voltage recorded strictly before it (hardware); sequence = voltage k '
               'with displacement k + 1 (bags of a lockstep simulation) [-]',
               choices=ALIGNMENTS),
     ParamSpec('output_params', '', 'ROS 2 parameter file to write with the identified '
