@@ -1,10 +1,4 @@
-"""
-A short human summary of a bag identification, for the terminal and the log.
-
-Shared by ``hvi-identify`` and the identification node. The verdict comes
-last but one, in one line (``verdict: accepted (...)``, ``verdict: linear:
-...`` or ``verdict: refused: ...``), followed by its measures, one line each.
-"""
+"""A short human summary of a bag identification, for ``hvi-identify`` and the node's log."""
 
 from hvi_ros.bags.identify_bag import INPUT_DELAY_NOTE
 from hvi_ros.core.identification.delay import DELAY_PAYS
@@ -77,9 +71,7 @@ def format_verdict(verdict):
     Returns
     -------
     list of str
-        ``verdict: ...`` in one line, then the fit, identifiability, the
-        intervals, monotonicity, excitation, rests, the straight line,
-        initial state, input delay, units and warnings, one line each.
+        ``verdict: ...``, then one line per measure.
 
     """
     fit, check = verdict.fit, verdict.identifiability
@@ -131,10 +123,7 @@ def format_summary(identification, written=()):
     Returns
     -------
     str
-        Lines of text: the data used, both methods' parameters in
-        micrometre units with their fit errors, the chosen method, the
-        offered parameters in SI units, the verdict with its measures, and
-        the files written.
+        The data, both methods' results, the choice, the verdict and the files.
 
     """
     report = identification.report

@@ -1,18 +1,8 @@
 """
-Identify the Bouc-Wen parameters from a bag of drive voltage and displacement.
+Identify the Bouc-Wen parameters from a bag: the one path ``hvi-identify`` and the node share.
 
-This is the one place that turns a recording into an identification, shared
-by the ``hvi-identify`` command and the identification node: read the two
-Float64 topics, drop non-finite samples, pair each displacement sample with
-the voltage held when it was measured (``align_zero_order_hold``), identify,
-judge the result (:func:`hvi_ros.core.identification.judge`: accepted,
-linear or refused) and format the results (a ROS 2 parameter file and a JSON
-report); the callers write them with
-:func:`hvi_ros.files.write_files_atomically`.
-
-Memory: the reader keeps 16 bytes per message; once the samples are paired
-the topics' arrays are let go, so the identification holds the 16 bytes per
-pair of voltage and displacement and its own working arrays.
+Read, drop non-finite samples, pair, identify, judge, and format the parameter
+file and the JSON report (docs/identification_report.md).
 """
 
 from dataclasses import dataclass
@@ -66,20 +56,14 @@ class BagIdentification:
 
     Parameters
     ----------
-    report : IdentificationReport
-        Results of both methods and the choice.
-    verdict : Verdict
-        What the chosen result is worth, and the model offered.
-    source : str
-        The bag's path.
-    voltage_topic, displacement_topic : str
-        The topics read, as named in the bag.
-    n_samples : int
-        Displacement samples used (after dropping and alignment).
+    report, verdict
+        The IdentificationReport and its Verdict.
+    source, voltage_topic, displacement_topic : str
+        The bag's path and the topics read, as named in the bag.
+    n_samples, dropped_voltage, dropped_displacement : int
+        Displacement samples used; non-finite samples dropped from each topic.
     time_span_s : float
         Time from the first to the last sample used [s].
-    dropped_voltage, dropped_displacement : int
-        Non-finite samples dropped from each topic.
 
     """
 
@@ -94,18 +78,7 @@ class BagIdentification:
     dropped_displacement: int
 
     def to_dict(self):
-        """
-        Return the JSON report of the identification.
-
-        Returns
-        -------
-        dict
-            Source and topics, sample count, time span, dropped samples,
-            chosen method and why, the verdict, the offered parameters and
-            initial state (what the parameter file holds), both methods'
-            results (SI) and the units.
-
-        """
+        """Return the JSON report of the identification."""
         report, verdict = self.report, self.verdict
         return {
             'source': self.source,
@@ -168,37 +141,21 @@ def identify_bag(path, voltage_topic=DEFAULT_VOLTAGE_TOPIC,
     path : str or os.PathLike
         Bag directory or storage file.
     voltage_topic, displacement_topic : str
-        Float64 topics of the voltage [V] and the displacement [m]; two
-        different topics.
-    method : {'nls', 'paper'}, optional
-        Preferred identification method (see ``identify``).
-    progress : callable, optional
-        Called with a line of text at each stage and while reading.
-    align : {'stamps', 'sequence'}, optional
-        How samples are paired. ``'stamps'``: each displacement with the
-        latest voltage recorded strictly before it (recordings of hardware,
-        and bags stamped with exact simulated time).
-        ``'sequence'``: the k-th voltage with the (k+1)-th displacement, for
-        bags of a lockstep simulation, where every sample has one message on
-        each topic but receipt stamps across topics are not reliable; the
-        displacement must have as many messages as the voltage, or one more.
+        Two different Float64 topics: voltage [V] and displacement [m].
+    method, progress, align : optional
+        ``'nls'`` or ``'paper'``; called with each stage's text; ``'stamps'`` or ``'sequence'``.
 
     Returns
     -------
     BagIdentification
-        The identification, its verdict and its provenance. A refused
-        model is returned too: the verdict says so and why.
+        The identification, its verdict (also a refusal) and its provenance.
 
     Raises
     ------
     BagError
         If the bag or a topic cannot be read, or both topics are one.
     IdentificationError
-        If the data cannot support an identification; the message adds
-        what the data alone show (units, coverage, noise). A displacement
-        that is mostly noise is refused so before any fit.
-    ValueError
-        If the method or the alignment is unknown.
+        If the data cannot support an identification (noise is refused before any fit).
 
     """
     require_choice('align', align, ALIGNMENTS)
@@ -261,13 +218,12 @@ def params_file(verdict):
     Parameters
     ----------
     verdict : hvi_ros.core.identification.Verdict
-        The verdict of an identification, such as ``identify_bag(path).verdict``.
+        The verdict, e.g. ``identify_bag(path).verdict``.
 
     Returns
     -------
     str
-        :func:`params_yaml` of the offered parameters, their initial state
-        and, if one was fitted, the input delay.
+        :func:`params_yaml` of the offered model, its state and any input delay.
 
     """
     delay = verdict.delay.samples if verdict.delay is not None else 0
@@ -287,7 +243,7 @@ def _yaml_float(value):
 
 def params_yaml(params, node='/**', z0=None, v_start=None, input_delay_samples=0):
     """
-    Return a ROS 2 parameter file that sets the Bouc-Wen parameters.
+    Return a ROS 2 parameter file that sets the Bouc-Wen parameters, at full precision.
 
     Parameters
     ----------
@@ -295,26 +251,15 @@ def params_yaml(params, node='/**', z0=None, v_start=None, input_delay_samples=0
         Parameters (SI).
     node : str, optional
         Node name the file applies to; ``/**`` is every node.
-    z0 : float, optional
-        The model's initial hysteretic state [m], written as
-        :data:`INITIAL_STATE_KEY`: the plant simulator and the feedforward
-        compensator start from it at their ``initial_voltage``.
-    v_start : float, optional
-        Voltage at which ``z0`` was identified [V], for a comment.
+    z0, v_start : float, optional
+        Initial hysteretic state [m] and the voltage it was identified at [V].
     input_delay_samples : int, optional
-        An input delay the identification found and fitted the model with
-        [samples], written as :data:`INPUT_DELAY_KEY` when not 0, with
-        :data:`INPUT_DELAY_NOTE` as a comment. No node declares or applies
-        it, so every node loads the file as before; the offered model was
-        fitted with it, so the compensator's prediction horizon has to
-        cover it.
+        A fitted input delay, written with :data:`INPUT_DELAY_NOTE` when not 0.
 
     Returns
     -------
     str
-        ``--params-file`` text with ``k_v``, ``A``, ``beta``, ``gamma``,
-        ``n``, ``y0`` and, if given, ``z0`` and the input delay, at full
-        precision.
+        The ``--params-file`` text.
 
     """
     lines = [f'{node}:', '  ros__parameters:']

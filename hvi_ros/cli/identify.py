@@ -1,32 +1,9 @@
 """
 ``hvi-identify``: identify the Bouc-Wen parameters from a recorded bag.
 
-::
-
-    hvi-identify BAG [--voltage-topic T] [--displacement-topic T]
-                 [--method paper|nls] [--align stamps|sequence]
-                 [--output PARAMS.yaml] [--report REPORT.json] [--force]
-                 [--quiet]
-
-Reads the drive voltage and measured displacement (``std_msgs/msg/Float64``)
-from a rosbag2 directory, ``.mcap``, ``.db3`` or ROS 1 ``.bag``, identifies
-the parameters and judges them (``hvi_ros.bags.identify_bag``), prints a
-summary ending in the verdict, and writes a ROS 2 parameter file that every
-node of the package loads with ``--params-file`` and a JSON report; both
-atomically, and nothing when the identification fails.
-
-Verdict. An accepted model is written. A linear one (no hysteresis
-resolved) is written as ``k_v`` and ``y0`` with ``z = 0``. A refused one
-(implausible units, too little of the record, a displacement that does not
-follow the voltage, not monotone, not identifiable) exits with status 1 and
-the reasons; it writes the report but no parameter file, unless ``--force``
-is given, and even then never over an existing file.
-
-Exit status: 0 for an accepted or linear model, 2 for a usage error or a
-bag that cannot be read as asked (missing, corrupt, missing topic, wrong
-type, one topic for both signals), 1 when the data cannot support an
-identification, the model is refused or the output cannot be written.
-Errors are one line, ``hvi-identify: error: ...``, on stderr.
+Exit status 0 for an accepted or linear model, 1 for data that cannot
+support one, a refused model or an unwritable output, 2 for a usage or bag
+error; see README and docs/identification_report.md.
 """
 
 import argparse
@@ -166,8 +143,7 @@ def main(argv=None):
     Returns
     -------
     int
-        Exit status: 0 success (accepted or linear model), 1 data or output
-        error or a refused model, 2 usage or bag error.
+        Exit status.
 
     """
     parser = build_parser()

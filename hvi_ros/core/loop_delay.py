@@ -1,31 +1,9 @@
 """
 Identification of the loop delay from a record of held voltage steps.
 
-The drive computed at sample ``k`` is held from ``t_k`` on; the plant's
-mode, the zero-order hold and the sensor make it show in the output
-gradually, in the samples after. For a setpoint that is slow against these
-dynamics their whole effect is a delay, the centroid of the response: the
-compensator removes it by inverting the setpoint predicted that far ahead
-(:mod:`hvi_ros.core.prediction`). At the paper's 60 Hz test a tenth of a
-sample of delay is 45 nm of error, so it is measured, not assumed.
-
-The record is of the open-loop stack driven by voltage steps, each held
-long enough for the mode to ring out. The hysteresis does not blur the
-measurement: it is rate-independent, so the static displacement jumps at
-the step, by however much the hysteresis makes it, and the shape of the
-response in time is the linear dynamics alone. Each step is normalised by
-its own size, ``s[j] = (y[k0 + j] - before) / (after - before)`` with
-``k0`` the first sample of the new voltage and ``before``, ``after`` the
-settled levels of the holds around it, and its delay is the area above the
-normalised response,
-
-    d = sum over j = 0 .. window - 1 of (1 - s[j]),
-
-the centroid of the impulse response (``d = 1`` for an output that reaches
-the new level exactly one sample after the step). Steps are combined with
-weights ``(after - before)^2``, since the noise of ``s`` falls with the size
-of the step. Creep, slow against a hold, adds a bias of the order of the
-creep reached during the window.
+A step's delay is the area above its normalised response over ``window``
+samples, the centroid of the impulse response (1 for an output at the new
+level one sample after the step); steps are weighted by their size squared.
 """
 
 from dataclasses import asdict, dataclass
@@ -60,15 +38,7 @@ class LoopDelay:
     spread: float
 
     def to_dict(self):
-        """
-        Return the result as plain values.
-
-        Returns
-        -------
-        dict
-            ``samples``, ``steps`` and ``spread``.
-
-        """
+        """Return ``samples``, ``steps`` and ``spread`` as plain values."""
         return asdict(self)
 
 
@@ -86,27 +56,16 @@ def identify_loop_delay(v, y, window=40):
     Parameters
     ----------
     v : array_like
-        Drive voltage computed at each sample and held from its instant on
-        [V]: constant over holds, changing in steps.
+        Drive voltage of each sample, held from its instant on [V].
     y : array_like
         Output measured at each sample's instant [m].
     window : int, optional
-        Samples after each step over which the response is summed, > 0:
-        long enough for the dynamics to settle (40 samples, 4 ms at
-        10 kHz, for a 3 kHz mode with 0.2 damping leaves 3e-7 of its
-        ringing).
+        Samples after each step summed, long enough for the dynamics to settle.
 
     Returns
     -------
     LoopDelay
         The delay [samples], with the number of steps and their spread.
-
-    Raises
-    ------
-    ValueError
-        If the input is empty, of different lengths or not finite, or if
-        no step is held, after a hold, for more than ``window + 10``
-        samples.
 
     """
     if isinstance(window, bool) or not isinstance(window, numbers.Integral) or window < 1:

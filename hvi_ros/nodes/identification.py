@@ -1,47 +1,13 @@
 """
 Identification node: identify the Bouc-Wen parameters from a bag and hand them out.
 
-At start (``identify_on_start``) and on each call of its ``~/identify``
-service (std_srvs/srv/Trigger), the node reads the Float64 topics
-``voltage_topic`` [V] and ``displacement_topic`` [m] of ``bag_path`` and
-identifies the parameters with :func:`hvi_ros.bags.identify_bag`, the same
-function ``hvi-identify`` runs, with the same ``method`` and ``align``
-(``sequence`` for bags of a lockstep simulation). Before reading the bag it
-checks that ``output_params`` and ``output_report`` can be written. Then
-it judges the model (the verdict of :func:`hvi_ros.core.identification.judge`:
-accepted, linear or refused) and:
+At start (``identify_on_start``) and on ``~/identify`` (std_srvs/Trigger) it
+runs :func:`hvi_ros.bags.identify_bag` as ``hvi-identify`` does, writes the
+same files, serves the offered model as its own parameters and sets it on
+``target_nodes`` atomically; a refused model sets nothing. See README.
 
-1. writes, if asked, the JSON report ``output_report`` and, unless the
-   model is refused, the ROS 2 parameter file ``output_params`` with the
-   offered model and its initial state ``z0`` (both atomically, as
-   ``hvi-identify`` writes them);
-2. unless the model is refused, serves the offered ``k_v``, ``A``,
-   ``beta``, ``gamma``, ``n``, ``y0`` and ``z0`` (SI; a linear model has
-   ``A = beta = gamma = 0``, ``n = 1``, ``z0 = 0``) as its own parameters,
-   declared after the first success. They are results, not settings: a
-   change from outside is refused with the reason. (They cannot carry
-   ``read_only`` in their descriptor, because rclpy then refuses the node
-   itself the update after a new identification.);
-3. unless the model is refused, sets the six model parameters (not
-   ``z0``, a start-up value of the nodes that take it) on every node of
-   ``target_nodes`` (names such as
-   ``/feedforward_compensator``) through its
-   ``set_parameters_atomically`` service, so that a model is replaced as a
-   whole and never checked half-changed, and only the names that node
-   declares (the hybrid controller has ``k_v`` and ``y0`` only). Each
-   node's answer is logged, with the reason of a refusal.
-
-The Trigger response says whether the identification and every target
-succeeded, and why not: a refused model gives ``success=False`` with the
-verdict's reasons, and no target is touched.
-
-Failures. If the identification at start fails (an output that cannot be
-written, no bag, corrupt bag, missing topic, data that cannot support an
-identification, a refused model), the node logs one error line and exits
-with status 1. Otherwise it stays up, serving the
-parameters and the service, until Ctrl-C or SIGTERM (status 0); with
-``exit_when_done`` it exits after the start identification instead,
-with status 0 if it and every target succeeded and 1 if not.
+Exit status 1 if the start identification fails or is refused; with
+``exit_when_done``, 0 once it and every target succeeded, else 1.
 """
 
 from functools import partial
@@ -193,8 +159,7 @@ class BagIdentifier(ParameterNode):
         Returns
         -------
         identified : bool
-            Whether the identification succeeded with a model that is not
-            refused (and the files were written).
+            Whether a model that is not refused was identified (and the files written).
         succeeded : bool
             Whether, in addition, every target node took the values.
         message : str
@@ -264,6 +229,7 @@ class BagIdentifier(ParameterNode):
         return list(contents)
 
     def _serve(self, params, z0):
+        # Not read_only: rclpy would then refuse the node itself the next update.
         values = {**params.to_dict(), INITIAL_STATE_KEY: z0}
         self._updating = True
         try:
@@ -321,12 +287,11 @@ class BagIdentifier(ParameterNode):
 
     def _answer(self, client, future, timeout):
         """
-        Wait for a service answer that another executor thread receives, and for that thread.
+        Wait for a service answer that another executor thread takes, and for that thread.
 
-        The thread shows the answer before it schedules the future's callbacks
-        on the executor; left running, it would meet an executor shut down
-        after an exit_when_done (an exception no one retrieves). It is done
-        when the client's callback group is free again.
+        It schedules the future's callbacks after the answer shows: left running, it
+        would meet an executor shut down after exit_when_done. It is done once the
+        client's callback group is free again.
         """
         deadline = time.monotonic() + timeout
         while not (future.done() and client.callback_group.can_execute(client)):

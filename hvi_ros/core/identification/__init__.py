@@ -1,30 +1,8 @@
 """
 Identification of the Bouc-Wen parameters from a voltage/displacement record.
 
-Two methods:
-
-* :func:`identify_paper` (:mod:`.paper_method`): the paper's analytical
-  method, eqs. (3)-(14) with the errata (``n`` by a least-squares fit of
-  ``ln|A - dz/dv|`` against ``ln|z|``, no sign assumption on
-  ``beta + gamma``). It differentiates the measured loop, so it degrades with
-  sensor noise.
-* :func:`identify_nls` (:mod:`.nls`): nonlinear least squares of the whole
-  simulated output (:mod:`.output_fit`) over ``(k_v, A, beta, gamma, n, y0)``
-  and the unknown initial hysteretic state, started from the analytical
-  estimate. This is the robust method.
-
-:func:`identify` (:mod:`.selection`) runs both and chooses, and
-:func:`judge` (:mod:`.verdict`) says what the chosen result is worth:
-accepted, linear (only ``k_v`` and ``y0`` resolved) or refused, with the
-reasons; it draws on :mod:`.identifiability` (confidence intervals, bounds,
-correlations), :mod:`.noise` (the noise floor of a record) and :mod:`.units`
-(unit sanity).
-:func:`align_zero_order_hold` and :func:`align_sequence` (:mod:`.alignment`)
-pair displacement samples with the voltage that produced them;
-:mod:`.excitation` finds what a record excites (reversals, rests);
-:mod:`.scoring` scores a parameter set against a record; :mod:`.delay`
-scans an input delay the model lacks; :mod:`.results` holds the result
-types.
+:func:`identify` runs the paper's method and the output fit and chooses;
+:func:`judge` says what the choice is worth (docs/identification_report.md).
 """
 
 from hvi_ros.core.identification.alignment import align_sequence, align_zero_order_hold

@@ -10,37 +10,19 @@ _BLOCK = 1 << 16
 
 def align_sequence(t_displacement, voltage, displacement, lag=1):
     """
-    Pair samples by their order: voltage ``k`` with displacement ``k + lag``.
-
-    For records of a lockstep simulation, in which every sample has exactly
-    one message on each topic and the displacement measured after the
-    voltage of sample ``k`` is the ``k + lag``-th. Pairs with a non-finite
-    member are dropped.
+    Pair samples by order, voltage ``k`` with displacement ``k + lag`` (lockstep records).
 
     Parameters
     ----------
-    t_displacement : array_like
-        Displacement time stamps (any unit).
-    voltage : array_like
-        Voltage samples in order [V].
-    displacement : array_like
-        Displacement samples in order [m].
+    t_displacement, voltage, displacement : array_like
+        Displacement stamps (any unit), voltage [V] and displacement [m] in order.
     lag : int, optional
-        Samples by which the displacement follows its voltage, >= 0.
+        Samples by which the displacement follows its voltage.
 
     Returns
     -------
-    t : numpy.ndarray
-        Time stamps of the kept displacement samples.
-    v : numpy.ndarray
-        Voltage of each pair [V].
-    y : numpy.ndarray
-        Displacement of each pair [m].
-
-    Raises
-    ------
-    IdentificationError
-        If no pair can be formed or the lengths of stamps and samples differ.
+    t, v, y : numpy.ndarray
+        Stamps, voltage and displacement of the finite pairs.
 
     """
     t_displacement = np.asarray(t_displacement)
@@ -58,42 +40,19 @@ def align_sequence(t_displacement, voltage, displacement, lag=1):
 
 def align_zero_order_hold(t_voltage, voltage, t_displacement, displacement):
     """
-    Pair each displacement sample with the voltage held when it was taken.
-
-    The drive is piecewise constant (the amplifier holds each commanded
-    voltage until the next one), and a displacement measured at time ``t``
-    is the response to the voltage applied before it. So each displacement
-    sample is paired with the latest voltage stamped strictly before it; a
-    voltage stamped at the same instant or later has not acted yet (in a
-    bag stamped with simulated time, the voltage computed from a measurement
-    carries that measurement's stamp). Displacement samples with no earlier
-    voltage have no cause in the record and are dropped.
+    Pair each displacement sample with the latest voltage stamped strictly before it.
 
     Parameters
     ----------
-    t_voltage : array_like
-        Voltage time stamps (any unit, e.g. ns), sorted or not.
-    voltage : array_like
-        Voltage samples [V].
-    t_displacement : array_like
-        Displacement time stamps, same unit.
-    displacement : array_like
-        Displacement samples [m].
+    t_voltage, voltage : array_like
+        Voltage stamps (any unit, sorted or not) and samples [V].
+    t_displacement, displacement : array_like
+        Displacement stamps (same unit) and samples [m].
 
     Returns
     -------
-    t : numpy.ndarray
-        Time stamps of the kept displacement samples.
-    v : numpy.ndarray
-        Voltage held at each of them [V].
-    y : numpy.ndarray
-        The kept displacement samples [m].
-
-    Raises
-    ------
-    IdentificationError
-        If the arrays' lengths disagree or no displacement sample follows a
-        voltage.
+    t, v, y : numpy.ndarray
+        Kept displacement stamps, the voltage held at each, the samples.
 
     """
     t_voltage = np.asarray(t_voltage)

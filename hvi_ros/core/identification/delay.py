@@ -1,10 +1,4 @@
-"""
-An input delay the model lacks: each delay fitted as the record is, the best offered if it pays.
-
-A model fitted without the delay takes it up as extra hysteresis, so every
-delay gets a fit of its own; delay 0 is the chosen result itself, so the
-scan's numbers are those of the fit reported (docs/identification_report.md).
-"""
+"""Input delays the model lacks: each fitted like the record, the best offered if it pays."""
 
 from dataclasses import dataclass
 import math
@@ -28,18 +22,16 @@ _PAST_BEST = 2
 @dataclass(frozen=True)
 class DelayScan:
     """
-    The fit error for each input delay scanned, and the delay offered.
+    The fit error at each input delay scanned, and the delay offered.
 
     Parameters
     ----------
     rms_by_delay : tuple of float
-        RMS output error over the whole record of the fit pairing output sample
-        ``k + d`` with drive sample ``k``, ``d = 0, 1, ...`` (``d = 0``: the chosen
-        result) [m]; inf where the fit failed.
+        Whole-record RMS error of the fit pairing output ``k + d`` with drive ``k`` [m].
     samples : int
         The delay offered; 0 if none pays.
     refined : IdentificationResult or None
-        The fit at that delay, if offered; its RMS is ``rms_by_delay[samples]``.
+        The fit at that delay, if offered.
 
     """
 
@@ -53,15 +45,7 @@ class DelayScan:
         return min(range(len(self.rms_by_delay)), key=self.rms_by_delay.__getitem__)
 
     def to_dict(self):
-        """
-        Return the scan as plain JSON-ready values (SI units).
-
-        Returns
-        -------
-        dict
-            ``rms_by_delay_m``, ``samples`` and ``refined`` (a dict, or None).
-
-        """
+        """Return the scan as plain JSON-ready values (SI units)."""
         return {'rms_by_delay_m': [float(value) for value in self.rms_by_delay],
                 'samples': int(self.samples),
                 'refined': None if self.refined is None else self.refined.to_dict()}
@@ -76,17 +60,14 @@ def scan_delay(v, y, result, max_dv=DEFAULT_MAX_DV, max_delay=MAX_DELAY_SAMPLES)
     v, y : numpy.ndarray
         Voltage [V] and displacement [m] of the aligned record.
     result : IdentificationResult
-        The chosen result: the fit at delay 0, and the start of the next.
-    max_dv : float, optional
-        Integration sub-step [V].
-    max_delay : int, optional
-        Longest delay scanned [samples].
+        The chosen result: the fit at delay 0.
+    max_dv, max_delay : optional
+        Integration sub-step [V]; longest delay scanned [samples].
 
     Returns
     -------
     DelayScan
-        The error at each delay scanned; the best delay and its fit if its
-        error is at least ``DELAY_PAYS`` below that of delay 0.
+        The errors, and the best delay if ``DELAY_PAYS`` below that of delay 0.
 
     """
     max_delay = min(int(max_delay), v.size // 10)

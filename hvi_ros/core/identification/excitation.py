@@ -21,11 +21,7 @@ def _steps(v):
 
 def turning_points(v):
     """
-    Return the indices of the voltage reversals of a path.
-
-    A reversal is the sample where the voltage stops moving one way and
-    starts moving the other; samples that repeat the previous voltage do not
-    count as a direction.
+    Return the indices of the voltage reversals of a path (held samples are no direction).
 
     Parameters
     ----------
@@ -35,8 +31,7 @@ def turning_points(v):
     Returns
     -------
     numpy.ndarray
-        Sorted indices of the extreme samples, first and last sample
-        excluded.
+        Sorted indices of the extreme samples, first and last excluded.
 
     """
     dv = np.diff(np.asarray(v, dtype=float))
@@ -51,11 +46,7 @@ def turning_points(v):
 
 def rest_segments(v, min_samples=REST_MIN_SAMPLES):
     """
-    Return the stretches of a record where the drive rests.
-
-    A rest is a run of at least ``min_samples`` samples over which the
-    voltage stays within 1e-6 of the record's voltage span: a held drive,
-    such as a quiet lead-in before the excitation.
+    Return the stretches where the drive rests (within 1e-6 of the span, a held drive).
 
     Parameters
     ----------
@@ -88,15 +79,7 @@ def rest_segments(v, min_samples=REST_MIN_SAMPLES):
 
 def reduce_path(v, max_points):
     """
-    Return sample indices that keep every voltage reversal of a path.
-
-    The Bouc-Wen model is rate-independent: its state after a monotone
-    stretch of voltage depends only on the stretch's end points. So
-    simulating only the kept samples gives exactly (to the integrator's
-    sub-step) the same output at those samples as simulating all of them,
-    provided every reversal is kept. In between, samples are kept at an
-    even stride so that about ``max_points`` remain (more if there are more
-    reversals than that).
+    Return indices that keep every reversal and an even stride between (exact: rate-independent).
 
     Parameters
     ----------
@@ -108,7 +91,7 @@ def reduce_path(v, max_points):
     Returns
     -------
     numpy.ndarray
-        Sorted unique indices, including the first and last sample.
+        Sorted unique indices, first and last sample included.
 
     """
     v = np.asarray(v, dtype=float)
@@ -119,14 +102,7 @@ def reduce_path(v, max_points):
 
 
 def _fit_windows(v, max_sweeps):
-    """
-    Split a record into windows whose total voltage travel fits a budget.
-
-    Returns ``(start, stop)`` index pairs. A record within the budget is one
-    window. Otherwise windows of equal travel are spread evenly over the
-    record, each starting at a reversal (the first at sample 0), so the fit
-    sees every part of a changing drive at a bounded simulation cost.
-    """
+    """Split a record into up to 8 ``(start, stop)`` windows of equal travel within a budget."""
     travel = np.empty(v.size)
     travel[0] = 0.0
     np.cumsum(_steps(v), out=travel[1:])
@@ -155,12 +131,7 @@ def _fit_windows(v, max_sweeps):
 
 
 def _rising_samples(v):
-    """
-    Return the samples of the rising branches and a segment id for each.
-
-    A rising segment runs from a minimum of the path to the next maximum,
-    both included; repeated voltages (a held drive) stay in their segment.
-    """
+    """Return the samples of the rising branches (minimum to next maximum) and their segment."""
     bounds = np.concatenate([[0], turning_points(v), [v.size - 1]])
     starts, stops = bounds[:-1], bounds[1:]
     up = v[stops] > v[starts]
@@ -174,15 +145,7 @@ def _rising_samples(v):
 
 
 def _settled_loops(v):
-    """
-    Return the slice of the record over its settled whole loops.
-
-    From one reversal to a later one of the same kind (maximum to maximum or
-    minimum to minimum) the hysteresis runs whole loops. A record that
-    starts from an unknown state settles onto its loop within about a
-    half cycle, so the loops start at the second reversal when at least a
-    whole loop follows it. Falls back to the whole record.
-    """
+    """Return the slice over the settled whole loops: second reversal to a later one alike."""
     reversals = turning_points(v)
     if reversals.size >= 4:
         reversals = reversals[1:]

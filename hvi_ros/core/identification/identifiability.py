@@ -1,21 +1,8 @@
 """
 Which parameters a record determines: confidence intervals, bounds, correlations.
 
-The output fit's Jacobian is evaluated at the identified parameters, on the
-same reduced path and windows the fit uses. With the residual variance it
-gives the covariance of the fit's unknowns (Gauss-Newton, white noise
-assumed), hence 95 % confidence intervals and correlations; the condition of
-the Jacobian with its columns normalized says how close the unknowns come to
-trading off against each other. Noise correlated in time makes the
-intervals too narrow, so they are a lower bound of the uncertainty.
-
-The unknowns are those of the fit: ``k_v``, ``A``, the shape coefficients
-as the slopes ``beta Z^n`` and ``gamma Z^n`` they give at ``|z| = Z`` (a
-tenth of the displacement span), ``n``, ``y0`` and ``z0``. That form keeps
-``beta`` and ``gamma`` apart from ``n``; in SI units they are tied to it
-through ``Z^n`` (``beta`` and ``n`` correlate at about 0.998 on any loop),
-so the judgement and the correlations use the fit's form, and the reported
-intervals are the SI ones, which include that tie.
+Gauss-Newton from the output fit's Jacobian on its own unknowns (white noise
+assumed, so a lower bound); see docs/identification_report.md.
 """
 
 from dataclasses import dataclass
@@ -53,18 +40,13 @@ class Identifiability:
     Parameters
     ----------
     ci95 : dict
-        95 % half-width of each of :data:`PARAMETER_NAMES` (SI units); inf
-        where the data do not determine it at all.
+        95 % half-width of each of :data:`PARAMETER_NAMES` (SI); inf if undetermined.
     undetermined : tuple of str
-        Parameters whose half-width in the fit's form exceeds its limit
-        (5 % of ``k_v``; 5 % of the data's slope for ``A``, ``beta Z^n``
-        and ``gamma Z^n``; 5 % of the span for ``y0`` and ``z0``; 0.25 for
-        ``n``).
+        Parameters whose half-width in the fit's form exceeds its limit.
     at_bounds : dict
-        Parameters that sit on a bound of the fit, with the bound.
+        Parameters on a bound of the fit, with the bound.
     correlations : tuple
-        ``(name, name, r)`` for each pair of the fit's unknowns with
-        ``|r| >= CORRELATION_LIMIT``, strongest first.
+        ``(name, name, r)`` of the fit's unknowns with ``|r| >= CORRELATION_LIMIT``.
     condition : float
         Condition number of the Jacobian with normalized columns.
 
@@ -82,17 +64,7 @@ class Identifiability:
         return not self.undetermined and not self.at_bounds
 
     def to_dict(self):
-        """
-        Return the assessment as plain JSON-ready values.
-
-        Returns
-        -------
-        dict
-            ``identifiable``, ``ci95`` (SI, null for unbounded),
-            ``undetermined``, ``at_bounds``, ``correlations`` (list of
-            ``[name, name, r]``) and ``condition`` (null for infinite).
-
-        """
+        """Return the assessment as plain JSON-ready values (null for inf)."""
         def finite(value):
             return float(value) if math.isfinite(value) else None
 
@@ -156,22 +128,19 @@ def _bounds_reached(fit, params):
 
 def assess_identifiability(v, y, params, z0, max_dv=DEFAULT_MAX_DV):
     """
-    Assess which parameters a record determines, at the identified values.
+    Assess what a record determines of identified parameters.
 
     Parameters
     ----------
     v, y, params, z0
-        The record and the identified parameters with their hysteretic
-        displacement at the first sample, as for
-        :func:`hvi_ros.core.identification.scoring.score`.
+        The record, the parameters and their state at the first sample.
     max_dv : float, optional
         Integration sub-step [V].
 
     Returns
     -------
     Identifiability
-        Confidence intervals, undetermined parameters, bounds reached,
-        strong correlations and the Jacobian's condition.
+        Intervals, undetermined parameters, bounds, correlations, condition.
 
     """
     fit = _OutputFit(v, y, _fit_windows(v, DEFAULT_MAX_SWEEPS), DEFAULT_MAX_POINTS, max_dv)

@@ -13,14 +13,12 @@ _Z95 = 1.959964
 @dataclass(frozen=True)
 class LineFit:
     """
-    The least-squares straight line ``y = k_v v + y0`` through a record.
+    The least-squares line ``y = k_v v + y0`` through a record.
 
     Parameters
     ----------
-    k_v : float
-        Slope [m/V].
-    y0 : float
-        Intercept [m].
+    k_v, y0 : float
+        Slope [m/V] and intercept [m].
     rms_error_m : float
         RMS of the line minus the data [m].
     ci95_k_v, ci95_y0 : float
@@ -35,15 +33,7 @@ class LineFit:
     ci95_y0: float
 
     def to_dict(self):
-        """
-        Return the line as plain JSON-ready values (SI units).
-
-        Returns
-        -------
-        dict
-            ``k_v``, ``y0``, ``rms_error_m``, ``ci95_k_v``, ``ci95_y0``.
-
-        """
+        """Return the line as plain JSON-ready values (SI units)."""
         return {name: float(getattr(self, name))
                 for name in ('k_v', 'y0', 'rms_error_m', 'ci95_k_v', 'ci95_y0')}
 

@@ -1,9 +1,4 @@
-"""
-Nonlinear least squares of the whole simulated output, started from the paper's estimate.
-
-It fits ``(k_v, A, beta, gamma, n, y0)`` and the unknown initial hysteretic
-state; this is the robust method.
-"""
+"""Nonlinear least squares of the whole simulated output, started from the paper's estimate."""
 
 from hvi_ros.core.bouc_wen import DEFAULT_MAX_DV
 from hvi_ros.core.identification.excitation import _check_record, _fit_windows
@@ -43,57 +38,27 @@ def identify_nls(v, y, initial=None, *, z0=None, offset_run=None,
     """
     Identify the parameters by nonlinear least squares of the model output.
 
-    Minimizes the squared difference between ``simulate_output`` and the
-    measured displacement over ``(k_v, A, beta, gamma, n, y0)`` and the
-    unknown initial hysteretic state (real data starts from an unknown
-    state) with ``scipy.optimize.least_squares``, started from ``initial``
-    or else from the ``identify_paper`` estimate.
-
-    Data reduction, for speed: the model is rate-independent, so the path
-    is reduced by ``reduce_path`` (every reversal kept, even stride in
-    between) and the model is compared with the measured output at the
-    kept samples only. That comparison is exact for the model. Averaging
-    the measurement between kept samples would use more of the data, but
-    the model output is curved in ``v`` there, so the bin average differs
-    from the model at any one voltage by a bias that more data does not
-    remove; a few thousand samples already make the noise contribution to
-    the parameters small. A record whose voltage travel exceeds
-    ``max_sweeps`` traversals of its span is fitted on up to 8 windows of
-    equal travel spread over it, each with its own fitted initial state,
-    which bounds the cost of a simulation. The reported errors are over all
-    samples.
+    Over ``(k_v, A, beta, gamma, n, y0)`` and the initial state, on the path
+    reduced by ``reduce_path``, for a long record on up to 8 windows; errors
+    are over all samples.
 
     Parameters
     ----------
     v, y : array_like
-        The record: voltage [V] and displacement [m], as for ``identify_paper``.
-    initial : BoucWenParams, optional
-        Starting parameters; defaults to the analytical estimate.
-    z0 : float, optional
-        Starting hysteretic state at the first sample [m], with ``initial``;
-        defaults to ``y[0] - k_v v[0] - y0``.
+        Voltage [V] and displacement [m].
+    initial, z0 : optional
+        Starting parameters and state [m]; default: the analytical estimate.
     offset_run : tuple of array_like, optional
-        ``(v2, y2)`` for the analytical estimate (see ``identify_paper``).
-    max_points : int, optional
-        Samples kept for the fit, over all windows.
-    max_sweeps : float, optional
-        Voltage travel budget of the fit, in traversals of the span.
-    max_dv : float, optional
-        Integration sub-step [V].
-    max_nfev : int, optional
-        Most residual evaluations of the solver.
+        ``(v2, y2)`` for the analytical estimate.
+    max_points, max_sweeps : optional
+        Samples kept for the fit; its voltage travel budget in traversals of the span.
+    max_dv, max_nfev : optional
+        Integration sub-step [V]; most residual evaluations of the solver.
 
     Returns
     -------
     IdentificationResult
-        The fitted parameters, the fitted state at the first sample and the
-        output error over all samples.
-
-    Raises
-    ------
-    IdentificationError
-        If the data are unusable, no starting estimate exists, or the solver
-        fails or returns invalid parameters.
+        The fitted parameters, state at the first sample and output errors.
 
     """
     v, y = _check_record(v, y)

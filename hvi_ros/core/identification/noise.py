@@ -16,19 +16,12 @@ _MAD_TO_RMS = 1.4826
 
 def noise_floor(signal):
     """
-    Estimate the RMS of the white noise in a sampled signal.
-
-    The signal, in its sample order, is smoothed by a local quadratic over
-    7 samples; what the smoother leaves is the noise (a smooth signal, well
-    sampled, passes it almost unchanged). Its scale is the median absolute
-    deviation, so that the few samples where the signal has a kink (a
-    voltage reversal) do not count; if that is zero (a quantized signal
-    that mostly repeats), the RMS of the residual is used instead.
+    Estimate the RMS of the white noise in a sampled signal (docs/identification_report.md).
 
     Parameters
     ----------
     signal : array_like
-        Samples in time order, e.g. the output error of a fitted model [m].
+        Samples in time order, e.g. a fit's output error [m].
 
     Returns
     -------

@@ -26,27 +26,19 @@ K_V_FLOOR = 1e-9
 
 def simulate_trial(v, params, z0, max_dv):
     """
-    Return ``z`` along a path, non-finite from the sample where a trial diverges on.
+    Return ``z`` along a path, NaN from where a trial diverges, alike with either kernels.
 
-    Compiled kernels carry a diverging trial on in inf and NaN, Python kernels
-    (a node's) raise there: both give the same finite samples here, so a fit
-    goes the same way in the node and in ``hvi-identify``.
+    Compiled kernels go on in inf there, Python kernels (a node's) raise.
 
     Parameters
     ----------
-    v : numpy.ndarray
-        Voltage samples [V].
-    params : BoucWenParams
-        The trial parameters.
-    z0 : float
-        Hysteretic displacement at the first sample [m].
-    max_dv : float
-        Integration sub-step [V].
+    v, params, z0, max_dv
+        Voltage [V], trial parameters, state at the first sample [m], sub-step [V].
 
     Returns
     -------
     numpy.ndarray
-        ``z`` at each sample [m]; not finite from where it diverges on.
+        ``z`` at each sample [m].
 
     """
     try:
@@ -69,11 +61,8 @@ class _OutputFit:
     """
     Residuals and Jacobian of the scaled output fit over the fit windows.
 
-    Unknowns ``x = [k_v/S, A/S, b/S, g/S, n, y0/Y, z0_1/Y, ...]``, one
-    initial state per window, with ``S`` the data's slope scale, ``Y`` its
-    displacement range, and ``b = beta Z^n``, ``g = gamma Z^n`` the shape
-    coefficients as slopes at ``|z| = Z = Y/10``: this keeps the unknowns of
-    order one and decouples ``n`` from ``beta`` and ``gamma``.
+    Unknowns ``[k_v/S, A/S, b/S, g/S, n, y0/Y, z0_1/Y, ...]`` (``S`` the slope
+    scale, ``Y`` the span, ``b = beta Z^n``, ``g = gamma Z^n``, ``Z = Y/10``).
     """
 
     def __init__(self, v, y, windows, max_points, max_dv):

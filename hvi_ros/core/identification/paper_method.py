@@ -1,11 +1,7 @@
 """
 The paper's analytical identification, eqs. (3)-(14), with the errata.
 
-``n`` comes from a least-squares fit of ``ln|A - dz/dv|`` against ``ln|z|``
-(eq. (9) sums where it must average) and no sign is assumed for
-``beta + gamma``. It differentiates the measured loop, so it degrades with
-sensor noise; the ``k_v`` scan picks the gain whose estimate fits the output
-best.
+It differentiates the measured loop, so it degrades with sensor noise (README, Methods).
 """
 
 from hvi_ros.core.bouc_wen import DEFAULT_MAX_DV
@@ -25,14 +21,7 @@ __all__ = ['identify_paper']
 
 
 def _secant_slopes(v, z, segment, window):
-    """
-    Return secant slopes dz/dv over about ``window`` volts on each segment.
-
-    Each sample is paired with the first later sample of the same segment
-    at least ``window`` volts higher. The secant slope, assigned to the mean
-    ``z`` of the pair, is second-order accurate in the window, and its noise
-    falls as ``1 / window``. Returns the slopes and their ``z``.
-    """
+    """Return secant slopes dz/dv over about ``window`` volts on each segment, and their ``z``."""
     # Offsetting each segment keeps a pair from reaching into another one.
     spacing = 2.0 * (np.ptp(v) + window) + 1.0
     u = segment * spacing
@@ -96,12 +85,8 @@ def _hysteresis_estimate(s_rise, z_rise, bins, zero_band, iterations=4):
     """
     Return ``(A, beta, gamma, n)`` from rising-branch slopes ``s`` at ``z``, eqs. (6)-(14).
 
-    ``A`` starts as the slope at ``z = 0`` (eq. 7). Then, alternately, ``n``
-    comes from the log-linear fit with the current ``A`` and ``A``,
-    ``beta + gamma`` and ``gamma - beta`` from the least-squares solution of
-    eq. (6) over the binned rising-branch slopes for that ``n`` (eqs. 9 and
-    12 solved jointly, which removes the bias of reading ``A`` off a finite
-    band around ``z = 0``).
+    ``n`` (log-linear fit) and ``A``, ``beta + gamma``, ``gamma - beta`` (eq. 6
+    by least squares) are updated alternately, from ``A`` at ``z = 0``.
     """
     positive, negative = z_rise > 0.0, z_rise < 0.0
     if np.count_nonzero(positive) < 3 or np.count_nonzero(negative) < 3:
@@ -165,13 +150,9 @@ def _first_k_v(v, y, offset_run, loops):
 
 def _offset_for(v, y, k_v, loops):
     """
-    Return ``y0`` as the mean of ``y - k_v v`` over the settled loops.
+    Return ``y0``: the mean of ``y - k_v v`` over the settled loops, weighted by voltage travel.
 
-    The mean is weighted by voltage travel: a Bouc-Wen loop is point
-    symmetric about its centre (the slope law is unchanged by reversing
-    both ``z`` and the direction), so ``z`` averages to zero over a loop in
-    voltage, whatever the drive's time course and sampling. A sample's
-    travel is the sum of its steps to either neighbour.
+    A loop is point symmetric, so ``z`` averages to zero over it in voltage.
     """
     v, y = v[loops], y[loops]
     steps = _steps(v)
@@ -187,12 +168,9 @@ _K_V_GRID = np.linspace(-0.5, 0.5, 21)
 
 def _scan_k_v(v, y, k_line, fit, loops, window, bins, zero_band):
     """
-    Return the ``k_v`` near ``k_line`` whose analytical estimate fits best.
+    Return the ``k_v`` near ``k_line`` whose analytical estimate fits the output best.
 
-    The estimate for each trial ``k_v`` is made on the first fit window (to
-    keep the scan cheap) and scored by its output error on the reduced
-    path; a grid of +-50 % in 5 % steps is refined by a bounded scalar
-    search around its best point.
+    A +-50 % grid on the first fit window, refined by a bounded scalar search.
     """
     if not k_line > 0.0:
         raise IdentificationError(
@@ -229,46 +207,17 @@ def identify_paper(v, y, *, offset_run=None, k_v=None, scan_k_v=True, window=Non
     """
     Identify the Bouc-Wen parameters with the paper's analytical method.
 
-    ``k_v`` comes from the two-offset protocol of eqs. (3)-(5) when a second
-    run ``v + q`` is given. A single run has only the least-squares straight
-    line through the loop (the paper's Fig. 4 decomposition), whose slope is
-    biased by the hysteresis' own mean slope ``cov(z, v) / var(v)``: for a
-    stack-like loop it reads ``k_v`` about 20 % low, and the analysis below
-    then fails or returns nonsense. So, unless ``scan_k_v`` is False, ``k_v``
-    is scanned within +-50 % of the line's slope and the value whose
-    analytical estimate best reproduces the measured output is kept.
-    ``y0`` is the mean of ``y - k_v v`` over whole loops, weighted by voltage
-    travel.
-
-    With ``z = y - k_v v - y0``, dz/dv is estimated on the rising branches
-    by secants over ``window`` volts and averaged in bins of ``z``; then
-
-    * ``A`` (eq. 7) starts as the slope at ``z = 0``, the intercept of a
-      line fit of dz/dv against ``z`` over ``|z| < zero_band max|z|``;
-    * ``n`` (eqs. 8-10, corrected) is the slope of a weighted least-squares
-      fit of ``ln|A - dz/dv|`` against ``ln z`` over ``z > 0``, with the
-      sign of ``A - dz/dv`` taken from the data (no sign assumption);
-    * ``A``, ``beta + gamma`` (from ``z > 0``, eq. 9) and ``gamma - beta``
-      (from ``z < 0``, eq. 12) are then the least-squares solution of
-      eq. (6) for that ``n``; ``n`` and these are updated alternately a few
-      times, which removes the bias of reading ``A`` off a finite band;
-    * ``beta`` and ``gamma`` follow from eqs. (13)-(14).
-
-    On clean data this recovers the parameters to a fraction of a percent.
-    It differentiates the measurement, so it degrades with sensor noise:
-    averaging the secants in bins keeps it within a few percent at 20 nm
-    RMS on a 28 um stroke (the printed point-by-point formulas collapse
-    there), but at 100 nm some of its errors reach tens of percent.
+    ``k_v`` from the two-offset protocol if ``offset_run`` is given, else from
+    the loop's line refined by a scan; dz/dv from secants binned in ``z``;
+    ``A``, ``n`` (log fit, no sign assumed) and ``beta``, ``gamma`` from
+    eqs. (6)-(14), ``n`` and the rest updated alternately.
 
     Parameters
     ----------
-    v : array_like
-        Voltage samples [V].
-    y : array_like
-        Measured displacement [m].
+    v, y : array_like
+        Voltage [V] and measured displacement [m].
     offset_run : tuple of array_like, optional
-        ``(v2, y2)``: the same drive shifted by a constant ``q`` and its
-        measured displacement, started from the same state.
+        ``(v2, y2)``: the same drive shifted by a constant, from the same state.
     k_v : float, optional
         A known ``k_v`` [m/V] instead of estimating it.
     scan_k_v : bool, optional
@@ -278,24 +227,14 @@ def identify_paper(v, y, *, offset_run=None, k_v=None, scan_k_v=True, window=Non
     bins : int, optional
         Number of ``|z|`` bins on each side of zero.
     zero_band : float, optional
-        Half-width of the band around ``z = 0`` for the first ``A``, as a
-        fraction of ``max|z|``.
+        Half-width of the band around ``z = 0`` for the first ``A``, of ``max|z|``.
     max_dv : float, optional
         Integration sub-step [V].
 
     Returns
     -------
     IdentificationResult
-        The estimate, ``z0`` from the decomposition at the first sample, and
-        its output error over all samples.
-
-    Raises
-    ------
-    IdentificationError
-        If the record is too short, non-finite, constant, without reversal,
-        or its hysteresis never changes sign on a rising branch.
-    ValueError
-        If both ``offset_run`` and ``k_v`` are given.
+        The estimate, its ``z0`` at the first sample and its output errors.
 
     """
     v, y = _check_record(v, y)

@@ -18,7 +18,7 @@ class IdentificationError(ValueError):
 @dataclass(frozen=True)
 class IdentificationResult:
     """
-    Parameters identified by one method and how well they fit the data.
+    Parameters identified by one method and how well they fit (the report's ``results``).
 
     Parameters
     ----------
@@ -26,29 +26,16 @@ class IdentificationResult:
         Identified parameters (SI).
     z0 : float
         Hysteretic displacement at the first sample [m].
-    rms_error_m : float
-        RMS of the model output minus the data over all samples [m].
-    max_error_m : float
-        Largest absolute model output error over all samples [m].
+    rms_error_m, max_error_m, steady_rms_error_m, noise_floor_m : float
+        Output error: RMS, largest, RMS over settled loops, noise floor [m].
     n_samples : int
         Number of samples of the record.
     method : str
         ``'paper'`` or ``'nls'``.
-    monotone : bool
-        Whether the identified loop is monotone over the data's voltage span.
-    min_slope : float
-        Smallest ``dy/dv`` of the loop over that span [m/V]; <= 0 where it
-        is not monotone.
-    steady_rms_error_m : float
-        RMS of the output error over the record's settled whole loops (the
-        whole record if it has none) [m].
-    noise_floor_m : float
-        RMS of the white noise in the output error, estimated from the
-        error itself (see :func:`~hvi_ros.core.identification.noise.noise_floor`)
-        [m].
+    monotone, min_slope : bool, float
+        Whether the loop is monotone over the voltage span; its smallest slope [m/V].
     identifiability : Identifiability or None, optional
-        What the record determines of these parameters, when the method
-        has it at hand (the nonlinear fit, from its solver's Jacobian).
+        From the fit's own Jacobian, where the method has it.
 
     """
 
@@ -65,17 +52,7 @@ class IdentificationResult:
     identifiability: object = None
 
     def to_dict(self):
-        """
-        Return the result as plain JSON-ready values (SI units).
-
-        Returns
-        -------
-        dict
-            ``params`` (dict), ``z0``, ``rms_error_m``, ``max_error_m``,
-            ``n_samples``, ``method``, ``monotone``, ``min_slope``,
-            ``steady_rms_error_m``, ``noise_floor_m``.
-
-        """
+        """Return the result as plain JSON-ready values (SI units)."""
         return {
             'params': self.params.to_dict(), 'z0': float(self.z0),
             'rms_error_m': float(self.rms_error_m), 'max_error_m': float(self.max_error_m),
@@ -96,11 +73,9 @@ class IdentificationReport:
     paper : IdentificationResult
         Result of the analytical method.
     nls : IdentificationResult or None
-        Result of the nonlinear fit; None if it was not run or failed.
-    chosen : str
-        ``'paper'`` or ``'nls'``.
-    reason : str
-        Why that method was chosen (e.g. why the fit was rejected).
+        Result of the nonlinear fit; None if not run or failed.
+    chosen, reason : str
+        ``'paper'`` or ``'nls'``, and why.
 
     """
 

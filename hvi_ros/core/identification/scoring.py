@@ -32,24 +32,18 @@ def score(v, y, params, z0, method, max_dv, identifiability=None):
     Parameters
     ----------
     v, y : numpy.ndarray
-        Voltage [V] and measured displacement [m] of the record.
-    params : BoucWenParams
-        The parameters.
-    z0 : float
-        Hysteretic displacement at the first sample [m].
+        Voltage [V] and measured displacement [m].
+    params, z0
+        The parameters and their hysteretic state at the first sample [m].
     method : str
         Name of the method that found them.
-    max_dv : float
-        Integration sub-step [V].
-    identifiability : Identifiability, optional
-        What the record determines of the parameters, if known.
+    max_dv, identifiability
+        Integration sub-step [V]; what the record determines of them, if known.
 
     Returns
     -------
     IdentificationResult
-        The parameters with their output errors (over all samples and over
-        the settled loops), the noise floor of the error, and their loop's
-        monotonicity over the record's voltage span.
+        Output errors, noise floor and monotonicity of the loop.
 
     """
     # The output error k_v v + y0 + z - y, built in place on z.

@@ -13,37 +13,21 @@ _METHODS = ('nls', 'paper')
 
 def identify(v, y, method='nls', *, offset_run=None, max_dv=DEFAULT_MAX_DV, **nls_options):
     """
-    Identify the parameters with both methods and choose one.
-
-    The analytical estimate is computed first. With ``method='nls'`` the
-    nonlinear fit is started from it and chosen unless it fails or fits the
-    output worse; then the analytical estimate is chosen and the report
-    says why.
+    Identify with both methods and choose: the fit, unless it fails or fits worse.
 
     Parameters
     ----------
     v, y : array_like
-        The record: voltage [V] and displacement [m], as for ``identify_paper``.
+        Voltage [V] and displacement [m].
     method : {'nls', 'paper'}, optional
         Preferred method.
-    offset_run : tuple of array_like, optional
-        Second run for the paper's ``k_v`` protocol (see ``identify_paper``).
-    max_dv : float, optional
-        Integration sub-step [V].
-    **nls_options
-        Further keyword arguments of ``identify_nls``.
+    offset_run, max_dv, **nls_options
+        Second run for the paper's ``k_v``; sub-step [V]; options of ``identify_nls``.
 
     Returns
     -------
     IdentificationReport
-        Both results and the choice.
-
-    Raises
-    ------
-    IdentificationError
-        If the data cannot support the analytical estimate.
-    ValueError
-        If the method is unknown.
+        Both results and the choice, with its reason.
 
     """
     if method not in _METHODS:

@@ -1,14 +1,7 @@
 """
 Unit sanity of a record: is it in metres and volts, and if not, in what.
 
-A piezo stack moves by nanometres to a fraction of a millimetre and has a
-gain ``k_v`` of roughly 1e-10 to 1e-5 m/V. A displacement span above 1 mm,
-or a ``k_v`` outside that range, is almost certainly a unit mistake: a
-displacement recorded in micrometres, nanometres or millimetres, scaled to
-metres twice (1e6 too small), or a voltage in kilovolts or millivolts. The
-likely unit is the one that brings both back into range with the fewest
-changes (when several do, the one nearest a typical stack: 1e-7 m/V and a
-10 um span).
+The limits and the choice of the likely unit are in docs/identification_report.md.
 """
 
 from dataclasses import dataclass
@@ -40,15 +33,12 @@ class UnitCheck:
 
     Parameters
     ----------
-    displacement_span_m : float
-        Span of the displacement, read as metres [m].
-    k_v : float
-        Gain the check was made with [m/V]; NaN if none.
+    displacement_span_m, k_v : float
+        Span read as metres [m]; the gain checked with [m/V], NaN if none.
     problems : tuple of str
-        What is implausible, one sentence each; empty if nothing.
+        What is implausible, one sentence each.
     likely : str
-        The likely units, e.g. ``'the displacement looks like micrometres'``;
-        empty if the values are plausible or no unit explains them.
+        The likely units, or empty.
 
     """
 
@@ -63,16 +53,7 @@ class UnitCheck:
         return not self.problems
 
     def to_dict(self):
-        """
-        Return the check as plain JSON-ready values.
-
-        Returns
-        -------
-        dict
-            ``plausible``, ``displacement_span_m``, ``k_v``, ``problems``,
-            ``likely``.
-
-        """
+        """Return the check as plain JSON-ready values."""
         return {'plausible': self.plausible,
                 'displacement_span_m': float(self.displacement_span_m),
                 'k_v': float(self.k_v) if math.isfinite(self.k_v) else None,
@@ -111,10 +92,9 @@ def check_units(displacement_span, k_v):
     Parameters
     ----------
     displacement_span : float
-        Span of the displacement samples as recorded (meant as metres).
+        Span of the displacement as recorded (meant as metres).
     k_v : float or None
-        Identified gain (meant as m/V), > 0; None checks the span alone
-        (when the gain means nothing, as for a displacement of noise).
+        Identified gain (meant as m/V); None checks the span alone.
 
     Returns
     -------

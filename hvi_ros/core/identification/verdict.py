@@ -1,28 +1,8 @@
 """
 The verdict on an identification: accept it, offer its linear part, or refuse it.
 
-:func:`judge` looks at the record and the chosen result together:
-
-* the fit: RMS error relative to the output span and to a noise floor
-  estimated from the data (:func:`~hvi_ros.core.identification.noise.noise_floor`
-  of the fit's error);
-* identifiability (:mod:`.identifiability`): parameters on a bound of the
-  fit, confidence intervals, strong correlations, the Jacobian's condition;
-* monotonicity of the loop over the recorded voltage span;
-* the excitation: voltage span, reversals, the fraction of the record in
-  which both signals exist, and the rests of the drive;
-* unit sanity (:mod:`.units`).
-
-When the fit leaves more than noise, input delays are scanned
-(:mod:`.delay`); a delay that pays is fitted, and that fit is what is
-judged and offered.
-
-A model that is implausible (units), fed by too little of the record, fitted
-to a displacement that does not follow the voltage, not monotone, or not
-determined by the data is **refused**. When a straight line fits the record
-as well as the hysteresis model does, the data resolve no hysteresis: the
-verdict is **linear** and offers ``k_v`` and ``y0`` alone, with ``z = 0``
-(``A = beta = gamma = 0``, ``n = 1``). Otherwise the model is **accepted**.
+Linear when a straight line fits as well (no hysteresis resolved); the
+measures and the order of the reasons are in docs/identification_report.md.
 """
 
 from dataclasses import dataclass
@@ -81,19 +61,13 @@ def describe_excitation(v, t=None, overlap=1.0):
     ----------
     v : array_like
         Voltage samples [V].
-    t : array_like, optional
-        Time of each sample [s], for the start and duration of the rests.
-    overlap : float, optional
-        Fraction of the record's time in which both signals exist.
+    t, overlap : optional
+        Time of each sample [s], for the rests; fraction of the record both signals cover.
 
     Returns
     -------
     dict
-        ``voltage_min``, ``voltage_max`` [V], ``reversals``,
-        ``overlap_fraction``, ``rests`` (``start_sample``, ``samples``,
-        ``voltage``, ``start_s``, ``duration_s``; the times None without
-        ``t``) and ``lead_in_s``, the duration of a rest at the start (0 if
-        none, None without ``t``).
+        The ``excitation`` of the report (times None without ``t``).
 
     """
     v = np.asarray(v, dtype=float)
@@ -137,8 +111,7 @@ def noise_reason(y):
     Returns
     -------
     str or None
-        The reason when its RMS spread is within :data:`MIN_SIGNAL_TO_NOISE`
-        times its noise floor (then it does not follow the voltage), else None.
+        The reason, or None if its spread exceeds ``MIN_SIGNAL_TO_NOISE`` noise floors.
 
     """
     spread = float(np.std(y))
@@ -160,12 +133,7 @@ def _unit_reasons(units):
 
 def data_refusals(v, y, overlap=1.0):
     """
-    Return the reasons to refuse a record that need no model.
-
-    For a record on which the identification itself failed: units (with the
-    line's slope as ``k_v``), coverage of the excitation, and a displacement
-    that is mostly noise (then ``k_v`` means nothing and only the span's
-    unit is checked).
+    Return the reasons to refuse a record that need no model (units, coverage, noise).
 
     Parameters
     ----------
@@ -194,46 +162,22 @@ def data_refusals(v, y, overlap=1.0):
 @dataclass(frozen=True)
 class Verdict:
     """
-    What an identification is worth, and the model it offers.
+    What an identification is worth, and the model it offers (fields as in the report).
 
     Parameters
     ----------
     status : str
         :data:`ACCEPTED`, :data:`LINEAR` or :data:`REFUSED`.
-    reasons : tuple of str
-        Why it was refused (or, for linear, why only the line is offered).
-    warnings : tuple of str
-        What is doubtful without being a reason to refuse.
-    params : BoucWenParams
-        The model offered: the chosen result's, or the line's for a linear
-        verdict; for a refused one, the refused model.
-    judged : BoucWenParams
-        The hysteresis model the measures are of: the chosen result's, or
-        its refit with an input delay that pays.
-    z0 : float
-        Its hysteretic displacement at the record's first sample [m].
-    v_start : float
-        The record's first voltage, where ``z0`` holds [V].
-    fit : dict
-        ``rms_error_m``, ``steady_rms_error_m``, ``span_m``,
-        ``rms_of_span``, ``noise_floor_m``, ``rms_over_noise``.
-    identifiability : Identifiability
-        Of the chosen result.
-    monotonicity : dict
-        ``monotone``, ``min_slope`` [m/V], ``voltage_min``,
-        ``voltage_max`` [V].
-    excitation : dict
-        ``voltage_min``, ``voltage_max`` [V], ``reversals``,
-        ``overlap_fraction``, ``rests`` (start sample, samples, voltage,
-        start and duration [s]) and ``lead_in_s``.
-    units : UnitCheck
-        Unit sanity with the chosen ``k_v``.
-    line : LineFit
-        The straight line through the record.
-    delay : DelayScan or None
-        The input delays scanned when the fit leaves more than noise (None
-        otherwise); if one pays, every measure here is of its refit, which
-        is the model offered.
+    reasons, warnings : tuple of str
+        Why it was refused (for linear: why only the line), and what is doubtful.
+    params, judged : BoucWenParams
+        The model offered, and the hysteresis model the measures are of.
+    z0, v_start : float
+        The offered state at the first sample [m], and the voltage there [V].
+    fit, monotonicity, excitation : dict
+        The measures of the fit, the loop and the drive.
+    identifiability, units, line, delay
+        Identifiability, UnitCheck, LineFit, and DelayScan or None.
 
     """
 
@@ -258,15 +202,7 @@ class Verdict:
         return self.status != REFUSED
 
     def summary(self):
-        """
-        Return the verdict in one line.
-
-        Returns
-        -------
-        str
-            ``accepted (...)``, ``linear: ...`` or ``refused: reason; ...``.
-
-        """
+        """Return the verdict in one line, as ``hvi-identify`` prints it."""
         fit = self.fit
         if self.status == REFUSED:
             return 'refused: ' + '; '.join(self.reasons)
@@ -283,18 +219,7 @@ class Verdict:
                 f'{delay})')
 
     def to_dict(self):
-        """
-        Return the verdict as plain JSON-ready values (SI units).
-
-        Returns
-        -------
-        dict
-            ``status``, ``accepted``, ``summary``, ``reasons``,
-            ``warnings``, ``offered`` (``params``, ``z0``, ``v_start``),
-            ``fit``, ``identifiability``, ``monotonicity``, ``excitation``,
-            ``units``, ``line`` and ``delay`` (null unless scanned).
-
-        """
+        """Return the verdict as plain JSON-ready values (SI units)."""
         return {
             'status': self.status, 'accepted': self.accepted, 'summary': self.summary(),
             'reasons': list(self.reasons), 'warnings': list(self.warnings),
@@ -336,15 +261,8 @@ def judge(v, y, report, *, t=None, overlap=1.0, excitation=None, max_dv=DEFAULT_
         Voltage [V] and displacement [m] of the aligned record.
     report : IdentificationReport
         The identification of that record.
-    t : array_like, optional
-        Time of each sample [s], for the durations of the rests.
-    overlap : float, optional
-        Fraction of the record's time in which both signals exist (the bag
-        layer knows it; 1 for a record given as pairs).
-    excitation : dict, optional
-        :func:`describe_excitation` of the record, made before (so that the
-        time stamps need not be kept); ``t`` and ``overlap`` are then
-        unused.
+    t, overlap, excitation : optional
+        As for :func:`describe_excitation`, or its result made before.
     max_dv : float, optional
         Integration sub-step [V].
 
