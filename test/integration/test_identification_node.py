@@ -13,9 +13,13 @@ Everything runs in this module's own ROS domain, on this host only.
 """
 
 from dataclasses import replace
+import json
+import os
 
 from hvi_ros.bags import Float64BagWriter
-from hvi_ros.core.bouc_wen import monotonicity, simulate_output
+from hvi_ros.bags.identification_summary import format_summary
+from hvi_ros.bags.identify_bag import identify_bag
+from hvi_ros.core.bouc_wen import BoucWenParams, monotonicity, simulate_output
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
 from hvi_ros.ros.graph_processes import ros_environment
 from hvi_ros.ros.topic_capture import spin_until
@@ -183,6 +187,36 @@ def test_start_identification_writes_files_and_reports_a_refusal(tmp_path, locks
     assert output_report.is_file()
 
 
+def test_node_and_hvi_identify_scan_the_same_delays(tmp_path, env, start_process):
+    """
+    A record with a slow vibration the model lacks, so the delays are scanned.
+
+    The node runs the kernels as Python, hvi-identify compiles them: both
+    report the same scan and print the same line.
+    """
+    t = np.arange(5000) * 1e-4
+    v = 45.0 - 45.0 * np.cos(2.0 * np.pi * 60.0 * t)
+    stack = BoucWenParams.from_micrometres(k_v=0.3103, A=-0.08597, beta=0.021767,
+                                           gamma=0.005768, n=1.51, y0=0.2)
+    y = (simulate_output(v, stack) + 1e-7 * np.sin(2.0 * np.pi * 10.0 * t)
+         + 20e-9 * np.random.default_rng(0).standard_normal(t.size))
+    stamps = 1_000_000_000 + np.arange(t.size, dtype=np.int64) * 100_000
+    bag = write_bag(tmp_path / 'vibration', (stamps, v), (stamps + 50_000, y))
+    report = tmp_path / 'report.json'
+    node = start_process('identification', env, parameters={
+        'bag_path': str(bag), 'exit_when_done': True, 'output_report': str(report)})
+    # With Python kernels the fits take a minute or more on a loaded machine.
+    assert node.wait(scaled(300.0)) == 0, node.stderr()
+
+    expected = identify_bag(bag)
+    assert expected.verdict.delay is not None
+    assert json.loads(report.read_text())['verdict']['delay'] == expected.to_dict()[
+        'verdict']['delay']
+    line = next(line for line in format_summary(expected).splitlines()
+                if line.startswith('  input delay: '))
+    assert f']: {line}\n' in node.stderr()
+
+
 @pytest.fixture(scope='module')
 def micrometre_bag(tmp_path_factory, run):
     """Write the recording with the displacement in micrometres instead of metres."""
@@ -238,3 +272,47 @@ def test_bad_bag_is_a_clear_error(tmp_path, env, start_process):
         log = node.stderr()
         assert 'identification failed: ' in log and text in log
         assert 'Traceback' not in log
+
+
+SLOW_ANSWERS = """
+import time
+import rclpy.task
+
+_schedule = rclpy.task.Future._schedule_or_invoke_done_callbacks
+
+
+def _late(future):
+    # A service answer's future, bound to the executor that took it.
+    if future._executor() is not None and not isinstance(future, rclpy.task.Task):
+        time.sleep(0.3)
+    _schedule(future)
+
+
+rclpy.task.Future._schedule_or_invoke_done_callbacks = _late
+"""
+"""
+Injected into the node: the thread that takes a service answer pauses for 0.3 s (three
+spin slices) between showing the answer and scheduling its callbacks, as a loaded machine
+may pause it.
+"""
+
+
+@pytest.mark.parametrize('answers', ['prompt', 'slow'])
+def test_exit_when_done_sets_the_targets_and_exits_cleanly(answers, tmp_path, bag, env, rig,
+                                                           start_process):
+    """exit_when_done: the target takes the values, status 0, no task left to fail."""
+    if answers == 'slow':
+        (tmp_path / 'sitecustomize.py').write_text(SLOW_ANSWERS)
+        env['PYTHONPATH'] = os.pathsep.join(filter(None, [str(tmp_path),
+                                                          env.get('PYTHONPATH')]))
+    target = rig.target('hvi_test_exit_target', NAMES)
+    identification = start_process('identification', env, parameters={
+        'bag_path': str(bag), 'exit_when_done': True, 'target_nodes': ['/hvi_test_exit_target'],
+        'target_timeout_s': 20.0})
+    assert spin_until(rig.executor, lambda: identification.returncode is not None, TIMEOUT)
+
+    log = identification.stderr()
+    assert identification.returncode == 0, log
+    assert_close_to_truth({name: target.get_parameter(name).value for name in NAMES})
+    # An answer's handler left running into the shutdown fails in a task no one awaits.
+    assert 'never retrieved' not in log and 'Destroyable' not in log, log

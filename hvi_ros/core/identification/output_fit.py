@@ -1,11 +1,11 @@
 """The output-error objective: the model's simulated output against the measured one."""
 
-from hvi_ros.core.bouc_wen import BoucWenParams, simulate_hysteresis
+from hvi_ros.core.bouc_wen import BoucWenModel, BoucWenParams, simulate_hysteresis
 from hvi_ros.core.identification.excitation import reduce_path
 from hvi_ros.core.identification.results import _make_params
 import numpy as np
 
-__all__ = ['DEFAULT_MAX_POINTS', 'DEFAULT_MAX_SWEEPS', 'K_V_FLOOR', 'N_BOUNDS']
+__all__ = ['DEFAULT_MAX_POINTS', 'DEFAULT_MAX_SWEEPS', 'K_V_FLOOR', 'N_BOUNDS', 'simulate_trial']
 
 
 DEFAULT_MAX_POINTS = 10000
@@ -24,15 +24,45 @@ K_V_FLOOR = 1e-9
 """Lower bound of ``k_v`` in the output fit, in units of the data's slope scale."""
 
 
+def simulate_trial(v, params, z0, max_dv):
+    """
+    Return ``z`` along a path, NaN from where a trial diverges, alike with either kernels.
+
+    Compiled kernels go on in inf there, Python kernels (a node's) raise.
+
+    Parameters
+    ----------
+    v, params, z0, max_dv
+        Voltage [V], trial parameters, state at the first sample [m], sub-step [V].
+
+    Returns
+    -------
+    numpy.ndarray
+        ``z`` at each sample [m].
+
+    """
+    try:
+        return simulate_hysteresis(v, params, z0=z0, max_dv=max_dv)
+    except (ArithmeticError, ValueError):
+        pass
+    model = BoucWenModel(params, max_dv)
+    model.reset(v[0], z0)
+    z = np.full(v.size, np.nan)
+    try:
+        for k, voltage in enumerate(v):
+            model.step(voltage)
+            z[k] = model.z
+    except (ArithmeticError, ValueError):
+        pass
+    return z
+
+
 class _OutputFit:
     """
     Residuals and Jacobian of the scaled output fit over the fit windows.
 
-    Unknowns ``x = [k_v/S, A/S, b/S, g/S, n, y0/Y, z0_1/Y, ...]``, one
-    initial state per window, with ``S`` the data's slope scale, ``Y`` its
-    displacement range, and ``b = beta Z^n``, ``g = gamma Z^n`` the shape
-    coefficients as slopes at ``|z| = Z = Y/10``: this keeps the unknowns of
-    order one and decouples ``n`` from ``beta`` and ``gamma``.
+    Unknowns ``[k_v/S, A/S, b/S, g/S, n, y0/Y, z0_1/Y, ...]`` (``S`` the slope
+    scale, ``Y`` the span, ``b = beta Z^n``, ``g = gamma Z^n``, ``Z = Y/10``).
     """
 
     def __init__(self, v, y, windows, max_points, max_dv):
@@ -74,7 +104,7 @@ class _OutputFit:
         # Trial parameters may diverge; residuals() bounds what comes out.
         with np.errstate(over='ignore', invalid='ignore'):
             z = np.concatenate([
-                simulate_hysteresis(path, params, z0=z0 * self.y_scale, max_dv=self.max_dv)
+                simulate_trial(path, params, z0 * self.y_scale, self.max_dv)
                 for path, z0 in zip(self.paths, x[6:])]) / self.y_scale
         self._last = (x.copy(), z)
         return z
@@ -86,7 +116,7 @@ class _OutputFit:
             r = model - self.data / self.y_scale
         # A diverging trial (a shape coefficient of the wrong sign) gives
         # huge or non-finite errors; bounded ones make the solver step back.
-        return np.clip(np.nan_to_num(r, nan=1e3), -1e3, 1e3)
+        return np.where(np.isfinite(r), np.clip(r, -1e3, 1e3), 1e3)
 
     def jacobian(self, x):
         """Return d(residuals)/dx: k_v and y0 exactly, the rest by differences."""
