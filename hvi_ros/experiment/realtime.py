@@ -171,7 +171,8 @@ def write_realtime_outputs(output, realtime, model):
 
     Returns the paths of the JSON and Markdown tables.
     """
-    extra = {'source': 'ROS 2 graph in real time (the compensator triggered, the others clocked), recorded to bags',
+    extra = {'source': 'ROS 2 graph in real time (the compensator triggered, the others '
+                       'clocked), recorded to bags',
              'rate_hz': realtime['rate_hz'], 'frequency_hz': realtime['frequency_hz'],
              'cycles': realtime['cycles'],
              'settle': 'the first half of the recorded cycles is left out',
