@@ -140,9 +140,9 @@ class BagRecorder(ParameterNode):
     A bag that cannot be created is refused as the parameters are, with a ``ParameterError``.
     """
 
-    def __init__(self):
+    def __init__(self, **kwargs):
         # Every parameter is read-only: nothing changes while recording.
-        super().__init__(NODE_NAME, PARAMETERS, dict)
+        super().__init__(NODE_NAME, PARAMETERS, dict, **kwargs)
         self.finished = False
         self._bag = None
         values = self._node_parameters.values
@@ -187,7 +187,7 @@ class BagRecorder(ParameterNode):
                 self._held = stream
             else:
                 self._subscribe(stream)
-        self._clock = ClockHistory() if self._sim_time else None
+        self._clock_history = ClockHistory() if self._sim_time else None
         self._clock_subscription = None
         if self._sim_time:
             self._stop_following_clock()
@@ -274,7 +274,7 @@ class BagRecorder(ParameterNode):
                     if taken is None:
                         break
                     message, info = taken
-                    self._clock.add(info['source_timestamp'],
+                    self._clock_history.add(info['source_timestamp'],
                                     message.clock.sec * _NS_PER_S + message.clock.nanosec)
         if not self.finished and any(stream.full for stream in self._streams):
             stream = next(stream for stream in self._streams if stream.full)
@@ -316,7 +316,7 @@ class BagRecorder(ParameterNode):
         for stream in self._streams:
             if stream.topic not in self._qos_recorded and (stream.times or final):
                 self._record_offered_qos(stream.topic)
-        write_ready(self._bag, self._streams, _values, self._clock, final)
+        write_ready(self._bag, self._streams, _values, self._clock_history, final)
 
     def close(self):
         """Take what is still queued, write it and close the bag; closing twice is harmless."""

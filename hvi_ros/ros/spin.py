@@ -9,6 +9,7 @@ double its memory and start-up for microseconds per message.
 import faulthandler
 import re
 import sys
+import time
 import traceback
 
 from hvi_ros.core._jit import use_python_kernels
@@ -169,10 +170,11 @@ def _start_and_spin(run, factories, args, usage, executor_factory):
         run.executor = (executor_factory or (lambda: make_executor(executor_name)))()
         for node in run.nodes:
             run.executor.add_node(node)
+        finalized = _ends_when_finalized(run.nodes)
         # From here on a signal only sets the request, which the spin checks.
         stop.interrupts = False
         spin_until_shutdown(run.executor, rclpy.get_default_context(),
-                            lambda: stop.requested)
+                            lambda: stop.requested or finalized())
     except ExternalShutdownException:
         pass  # the context was shut down from outside: a stop like any other
     except Exception as error:
@@ -184,6 +186,22 @@ def _start_and_spin(run, factories, args, usage, executor_factory):
             traceback.print_exc()
         return 1
     return 0
+
+
+def _ends_when_finalized(nodes, linger_s=0.3):
+    """Return ``finalized()``: true a moment after every node went through shutdown."""
+    since = []
+
+    def finalized():
+        if not all(getattr(node, 'lifecycle_state', None) == 'finalized' for node in nodes):
+            return False
+        if not since:
+            since.append(time.monotonic())
+            get_logger(_LOGGER).info('every node of the process is finalized: it ends')
+        # The shutdown's answer goes out before the participant does.
+        return time.monotonic() - since[0] >= linger_s
+
+    return finalized
 
 
 def node_main(factory, executable, docstring, parameters, topics, executor_factory=None):

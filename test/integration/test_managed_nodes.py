@@ -36,6 +36,7 @@ from lifecycle_msgs.msg import TransitionEvent
 import pytest
 from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_test_env import module_domain_id, scaled
 from std_msgs.msg import Float64
@@ -303,3 +304,26 @@ def test_every_process_ends_cleanly(record):
     assert codes == dict.fromkeys(codes, 0), record['logs']
     for name, log in record['logs'].items():
         assert 'Traceback' not in log, f'{name}:\n{log}'
+
+
+@pytest.mark.parametrize('state', ['unconfigured', 'active'])
+def test_shutdown_ends_the_process(context, state):
+    """A supervisor's shutdown finalizes the node, answers, and the process exits 0."""
+    namespace = f'/shutdown_{state}'
+    process = NodeProcess('hybrid_controller', ros_environment(DOMAIN_ID), namespace=namespace,
+                          parameters={**SHARED, **MANAGED})
+    probe = Node('shutdown_supervisor', namespace=namespace, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    try:
+        client = LifecycleClient(probe, f'{namespace}/hybrid_controller')
+        if state == 'active':
+            assert client.change_state(executor, 'configure', TIMEOUT)
+            assert client.change_state(executor, 'activate', TIMEOUT)
+        assert client.change_state(executor, 'shutdown', TIMEOUT)
+        assert process.wait(TIMEOUT) == 0, process.stderr()
+        assert 'every node of the process is finalized: it ends' in process.stderr()
+        assert 'Traceback' not in process.stderr()
+    finally:
+        process.close()
+        probe.destroy_node()
