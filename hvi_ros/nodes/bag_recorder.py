@@ -274,8 +274,9 @@ class BagRecorder(ParameterNode):
                     if taken is None:
                         break
                     message, info = taken
-                    self._clock_history.add(info['source_timestamp'],
-                                    message.clock.sec * _NS_PER_S + message.clock.nanosec)
+                    self._clock_history.add(
+                        info['source_timestamp'],
+                        message.clock.sec * _NS_PER_S + message.clock.nanosec)
         if not self.finished and any(stream.full for stream in self._streams):
             stream = next(stream for stream in self._streams if stream.full)
             self.get_logger().info(f'{stream.received} messages of {stream.topic}: stopping')
