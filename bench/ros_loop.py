@@ -126,9 +126,10 @@ def offline_output(steps):
         2.0 * math.pi * PAPER_TEST['frequency_hz'] * t)
     y_d = CALIBRATED_HYSTERESIS.k_v * v + CALIBRATED_HYSTERESIS.y0
     # The compensator's default prediction across the loop delay, as the node's.
-    from hvi_ros.nodes.feedforward_compensator import PARAMETERS
+    from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator
 
-    (horizon,) = [spec.default for spec in PARAMETERS if spec.name == 'prediction_samples']
+    (horizon,) = [spec.default for spec in FeedforwardCompensator.all_params()
+                  if spec.name == 'prediction_samples']
     loop = build_loop(CALIBRATED_PLANT, DEFAULT_SENSOR, CALIBRATED_HYSTERESIS, DEFAULT_PI,
                       'inverse', 'hybrid', v_start=V_START, prediction_samples=horizon)
     return run_closed_loop(loop, y_d, 1.0 / SAMPLE_RATE_HZ).y_a

@@ -489,8 +489,8 @@ def test_every_exemption_is_still_used():
     assert unused == []
 
 
-@pytest.mark.parametrize('path', [ROOT / 'README.md', *(ROOT / 'docs' / name for name in (
-    'ros.md', 'identification.md', 'experiment.md', 'safety.md'))], ids=lambda path: path.name)
+@pytest.mark.parametrize('path', [ROOT / 'README.md', *sorted((ROOT / 'docs').glob('*.md'))],
+                         ids=lambda path: path.name)
 def test_a_doc_opens_with_a_command_block(path):
     lines = path.read_text().splitlines()[:40]
     assert any(re.match(r'^```(' + '|'.join(SHELL_LANGUAGES) + r')\s*$', line)
