@@ -28,8 +28,7 @@ __all__ = [
     'REALTIME_ONLY', 'SAMPLE_RATE_HZ',
     'bouc_wen_specs', 'check_initial_voltage', 'check_voltage_limits',
     'horizon_samples', 'horizon_specs', 'initial_state_spec', 'initial_voltage_spec',
-    'loop_specs', 'quantity_specs', 'take_parameters',
-    'voltage_limit_specs', 'with_check', 'within_voltage_limits',
+    'loop_specs', 'quantity_specs', 'voltage_limit_specs', 'within_voltage_limits',
 ]
 
 SAMPLE_RATE_HZ = 10000.0
@@ -336,12 +335,6 @@ class NodeParameters:
             f'{name}={self.values[name]!r}' for name in sorted(changed)))
 
 
-def take_parameters(step_object, candidate):
-    """Give a running ``step_object`` the parameters of ``candidate``, keeping its state."""
-    step_object.params = candidate.params
-    step_object.coeffs = candidate.coeffs
-
-
 _SAMPLE_RATE = ParamSpec('sample_rate_hz', SAMPLE_RATE_HZ,
                          'Sample rate of the loop; the same on every node [Hz]',
                          low=1.0, high=1e6, read_only=True)
@@ -495,15 +488,3 @@ def within_voltage_limits(name):
 
 check_initial_voltage = within_voltage_limits('initial_voltage')
 """Check that ``initial_voltage`` lies within ``[v_min, v_max]``."""
-
-
-def with_check(build, check=None):
-    """Return ``build`` preceded by ``check(values)``, or ``build`` if ``check`` is None."""
-    if check is None:
-        return build
-
-    def checked(values):
-        check(values)
-        return build(values)
-
-    return checked
