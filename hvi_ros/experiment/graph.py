@@ -220,7 +220,9 @@ def row_parameters(name, model, reference, horizon):
             **model_values, 'method': 'inverse' if feedforward == 'none' else feedforward,
             'prediction_samples': horizon if removal == 'prediction' else 0.0,
             'preview': removal == 'preview'},
-        'hybrid_controller': {**model_values, 'mode': mode},
+        # The controller holds the linear part of the model only.
+        'hybrid_controller': {**{name: model_values[name] for name in (
+            'k_v', 'y0', 'initial_voltage')}, 'mode': mode},
     }
 
 

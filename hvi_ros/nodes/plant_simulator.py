@@ -85,7 +85,7 @@ class PlantSimulator(Stage):
             values = self.values
             self.core.reset(values['initial_voltage'], values['z0'])
             self._clock_msg = Clock()
-            if self._lockstep:
+            if self._lockstep and not hasattr(self, '_clock_pub'):
                 self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC,
                                                         publisher_qos('lockstep'))
         return result

@@ -62,7 +62,6 @@ DRIVE_SPECS = (
 """Parameters of a stage whose output drives the stack."""
 
 _ACK_TIMEOUT = Duration(seconds=1.0)
-_ALWAYS = None
 
 
 @dataclass(frozen=True)
@@ -109,8 +108,8 @@ class In:
 
     topic: str
     note: str = ''
-    needed: object = _ALWAYS
-    exists: object = _ALWAYS
+    needed: object = None
+    exists: object = None
     trigger: bool = False
     aligned: bool = True
     on_bad: str = 'hold'
@@ -148,7 +147,7 @@ class Out:
     topic: str
     note: str = ''
     drive: bool = False
-    exists: object = _ALWAYS
+    exists: object = None
 
 
 class Sample:
