@@ -42,6 +42,7 @@ Examples: ``ros2 launch hvi_ros hvi_sim.launch.py namespace:=a one_process:=true
 """
 
 from hvi_ros.ros.graph_processes import recording_parameters, RECORDING_PLANT
+from hvi_ros.ros.registry import LOOP_NODES
 from hvi_ros.ros.launch_arguments import (
     declare_arguments, overrides_text, remove_on_shutdown, temporary_params_file,
 )
@@ -50,9 +51,6 @@ from launch.actions import OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 import yaml
-
-NODES = ('plant_simulator', 'displacement_sensor', 'reference_generator',
-         'feedforward_compensator', 'hybrid_controller')
 
 _TRUE = ('true', '1', 'yes')
 
@@ -82,7 +80,7 @@ def _nodes(context):
     # Launch arguments are text, read as YAML as a -p value is.
     shared = {name: yaml.safe_load(value(name)) for name in ('time_mode', 'sample_rate_hz')
               if value(name)}
-    overrides = {f'/**/{name}': dict(shared) for name in NODES}
+    overrides = {f'/**/{name}': dict(shared) for name in LOOP_NODES}
     record = value('record').lower() in _TRUE
     if record:
         overrides['/**/plant_simulator'].update(RECORDING_PLANT)
@@ -106,10 +104,10 @@ def _nodes(context):
     if value('one_process').lower() in _TRUE:
         # No name: a node name given to launch would rename every node of the process.
         return cleanup + [Node(executable='one_process',
-                               arguments=['--nodes', ','.join(NODES), *executor],
+                               arguments=['--nodes', ','.join(LOOP_NODES), *executor],
                                **common)] + recorder
     return cleanup + [Node(executable=name, name=name, arguments=executor, **common)
-                      for name in NODES] + recorder
+                      for name in LOOP_NODES] + recorder
 
 
 def generate_launch_description():

@@ -10,7 +10,7 @@ import sys
 
 from hvi_ros.ros.arguments import take_option
 from hvi_ros.ros.executors import EXECUTOR_USAGE
-from hvi_ros.ros.registry import LOOP_NODES, node_class
+from hvi_ros.ros.registry import LOOP_NODES, stage_class
 from hvi_ros.ros.spin import run_nodes
 from hvi_ros.ros.usage import format_usage
 from rclpy.logging import get_logger
@@ -59,13 +59,13 @@ def node_classes(text):
 
     """
     if text is None:
-        return [node_class(name) for name in LOOP_NODES]
+        return [stage_class(name) for name in LOOP_NODES]
     names = [name.strip() for name in text.split(',') if name.strip()]
     unknown = [name for name in names if name not in LOOP_NODES]
     if unknown or not names or len(set(names)) != len(names):
         raise ValueError(f'{NODES_OPTION} takes distinct names among {", ".join(LOOP_NODES)}, '
                          f'got {text!r}')
-    return [node_class(name) for name in names]
+    return [stage_class(name) for name in names]
 
 
 def main(args=None):

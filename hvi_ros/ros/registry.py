@@ -2,16 +2,16 @@
 The package's node executables, listed once.
 
 ``setup.py`` (console scripts), :mod:`hvi_ros.nodes.entry_points`, ``one_process``, the
-graph launcher, the params-file and node-reference generators and the launch files read
-these tuples. Each name is a module of :mod:`hvi_ros.nodes` whose node class is the name in
-CamelCase (``hybrid_controller`` -> ``HybridController``). This module imports nothing, so
-``setup.py`` can run it.
+graph launcher and the params-file and node-reference generators read these tuples. Each
+name is a module of :mod:`hvi_ros.nodes`; a stage's class is the name in CamelCase
+(``hybrid_controller`` -> ``HybridController``). This module imports nothing of the
+package at its top, so ``setup.py`` can run it.
 """
 
 import importlib
 
 __all__ = ['LOOP_NODES', 'NODE_EXECUTABLES', 'PLATFORM_NODES', 'TOOL_NODES', 'declarations',
-           'node_class', 'node_module']
+           'node_module', 'stage_class']
 
 LOOP_NODES = ('plant_simulator', 'displacement_sensor', 'reference_generator',
               'feedforward_compensator', 'hybrid_controller')
@@ -49,24 +49,6 @@ def node_module(name):
     if name not in NODE_EXECUTABLES:
         raise ValueError(f'{name!r} is not a node executable of hvi_ros')
     return importlib.import_module(f'hvi_ros.nodes.{name}')
-
-
-def node_class(name):
-    """
-    Return the node class of an executable.
-
-    Parameters
-    ----------
-    name : str
-        One of :data:`NODE_EXECUTABLES` except ``one_process``.
-
-    Returns
-    -------
-    type
-        The class named after the executable in CamelCase.
-
-    """
-    return getattr(node_module(name), _class_name(name))
 
 
 def declarations(name):

@@ -7,13 +7,13 @@ from hvi_ros.nodes.displacement_sensor import DisplacementSensor
 from hvi_ros.nodes.hybrid_controller import HybridController
 from hvi_ros.nodes.one_process import node_classes
 from hvi_ros.ros.graph_processes import GRAPH_NODES
-from hvi_ros.ros.registry import LOOP_NODES, node_class
+from hvi_ros.ros.registry import LOOP_NODES, stage_class
 import pytest
 
 
 def test_the_default_is_the_whole_loop_in_start_order():
     assert list(LOOP_NODES) == list(GRAPH_NODES)
-    assert node_classes(None) == [node_class(name) for name in GRAPH_NODES]
+    assert node_classes(None) == [stage_class(name) for name in GRAPH_NODES]
     assert [cls.name for cls in node_classes(None)] == list(GRAPH_NODES)
 
 

@@ -23,7 +23,7 @@ from hvi_ros.nodes import (
 from hvi_ros.ros.config_file import format_parameter_file, graph_specs, SIMULATION_VALUES
 from hvi_ros.ros.graph_processes import format_value, GRAPH_NODES
 from hvi_ros.ros.parameters import ParameterError
-from hvi_ros.ros.registry import node_class
+from hvi_ros.ros.registry import stage_class
 import pytest
 import rclpy
 from ros_test_env import module_domain_id
@@ -78,7 +78,7 @@ def test_default_file_holds_every_default_and_the_simulations_lockstep():
         'node keys only: a /** key would make -p lose to them')
     for node in GRAPH_NODES:
         expected = {spec.name: _plain(SIMULATION_VALUES.get(spec.name, spec.default))
-                    for spec in node_class(node).all_params()}
+                    for spec in stage_class(node).all_params()}
         assert sections[f'/**/{node}'] == expected
         assert sections[f'/**/{node}']['time_mode'] == 'lockstep'
 
@@ -127,7 +127,7 @@ def test_calibrated_plant_file_is_the_calibrated_plant():
 @pytest.mark.parametrize('name', GRAPH_NODES)
 def test_rcl_reads_the_default_file_in_a_namespace(nodes_with_args, name):
     node = nodes_with_args(name, '--params-file', str(CONFIG / 'hvi_sim.yaml'))
-    for spec in node_class(name).all_params():
+    for spec in stage_class(name).all_params():
         expected = SIMULATION_VALUES.get(spec.name, spec.default)
         assert _plain(node.get_parameter(spec.name).value) == _plain(expected), spec.name
 

@@ -4,7 +4,7 @@ from pathlib import Path
 import re
 
 from hvi_ros.ros.node_reference import format_reference
-from hvi_ros.ros.registry import LOOP_NODES, node_class, PLATFORM_NODES
+from hvi_ros.ros.registry import LOOP_NODES, PLATFORM_NODES, stage_class
 from hvi_ros.ros.topic_capture import spin_until
 import pytest
 from rcl_interfaces.msg import ParameterType
@@ -53,7 +53,7 @@ def _number(text):
 def test_the_reference_describes_the_running_node(context, make_node, name):
     """Types, defaults, ranges, read-only flags and texts; topic types and QoS in real time."""
     overrides = {'diagnostics_period_s': 0.0}
-    node = make_node(node_class(name), **overrides)
+    node = make_node(stage_class(name), **overrides)
     rows = _section(name)
     parameters = {_unquote(row[0]): row for row in rows if len(row) == 7}
     assert parameters, name
@@ -79,7 +79,7 @@ def test_the_reference_describes_the_running_node(context, make_node, name):
                 (low, high)) or kind == 'integer', parameter
         elif accepted and kind == 'string':
             assert descriptor.additional_constraints == f'one of: {accepted}', parameter
-    optional = make_node(node_class(name), **overrides, **OPTIONAL_TOPICS.get(name, {}))
+    optional = make_node(stage_class(name), **overrides, **OPTIONAL_TOPICS.get(name, {}))
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     executor.add_node(optional)
