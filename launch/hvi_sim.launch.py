@@ -42,10 +42,10 @@ Examples: ``ros2 launch hvi_ros hvi_sim.launch.py namespace:=a one_process:=true
 """
 
 from hvi_ros.ros.graph_processes import recording_parameters, RECORDING_PLANT
-from hvi_ros.ros.registry import LOOP_NODES
 from hvi_ros.ros.launch_arguments import (
     declare_arguments, overrides_text, remove_on_shutdown, temporary_params_file,
 )
+from hvi_ros.ros.registry import LOOP_NODES
 from launch import LaunchDescription
 from launch.actions import OpaqueFunction
 from launch.substitutions import LaunchConfiguration
