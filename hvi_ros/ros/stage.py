@@ -536,6 +536,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             self._run(Sample(self._samples, values, fresh, fresh))
 
     def _on_sample(self, index, now_ns):
+        if self.lifecycle_state != 'active':
+            return  # a wake-up the executor had queued before the clock was destroyed
         if self._trigger is not None and self._fresh(self._trigger, now_ns):
             return  # triggered timing: the trigger runs the samples while it is fresh
         self._run(self._sample_now(index, now_ns))

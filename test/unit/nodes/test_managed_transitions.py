@@ -220,3 +220,16 @@ def test_compensator_joins_a_setpoint_away_from_rest_at_the_slew_limit(make_node
     target = unlimited.core.voltage
     assert outputs[-1] == pytest.approx(target, abs=0.5) and outputs[-1] > 99.0
     assert outputs[-1] == outputs[-2]
+
+
+@pytest.mark.parametrize('transition', ['shutdown', 'deactivate'])
+def test_a_clock_wake_up_queued_before_a_transition_computes_nothing(make_node, transition):
+    """The executor may still hand over a sample clock's wake-up after the clock went."""
+    node = make_node(ManagedHybridController, sample_rate_hz=RATE)
+    node.trigger_configure()
+    node.trigger_activate()
+    node.drive = []
+    getattr(node, f'trigger_{transition}')()
+    node._publisher = SimpleNamespace(publish=lambda msg: node.drive.append(msg.data))
+    node._on_sample(0, time.monotonic_ns())
+    assert node.drive == []
