@@ -62,7 +62,7 @@ ARGUMENTS = (
     ('one_process', 'false', 'true: the five nodes in one process, on one executor'),
     ('executor', 'events', 'Executor of every node process', ('events', 'single_threaded')),
     ('time_mode', '', "time_mode of every node; empty: the parameter file's",
-     ('', 'lockstep', 'realtime')),
+     ('', 'lockstep', 'realtime', 'triggered')),
     ('sample_rate_hz', '', "sample_rate_hz of every node [Hz]; empty: the parameter file's"),
     ('steps', '', "Samples the plant simulates; empty: the parameter file's"),
     ('record', 'false', 'true: record the loop with bag_recorder, from the first sample'),
