@@ -1,5 +1,5 @@
-# A simulated isolation platform with three piezo legs (a model: see the README,
-# "Several actuators" and "An outer isolation loop"). Read by
+# A simulated isolation platform with three piezo legs (a model: see docs/ros.md,
+# "Several actuators", and docs/experiment.md, "An outer isolation loop"). Read by
 # launch/hvi_platform.launch.py and hvi_ros.ros.platform_description.load_platform.
 #
 # Each leg runs its own chain in its own namespace, in real time: plant_simulator

@@ -47,7 +47,7 @@ from hvi_ros.ros.launch_arguments import (
 )
 from hvi_ros.ros.registry import LOOP_NODES
 from launch import LaunchDescription
-from launch.actions import OpaqueFunction
+from launch.actions import OpaqueFunction, Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 import yaml
@@ -98,7 +98,10 @@ def _nodes(context):
         # A file of ours, not a parameters dict, which launch_ros would leave behind.
         written.append(temporary_params_file(overrides_text(
             {'/**/bag_recorder': recording_parameters(value('bag'))}), 'hvi_sim_recorder_'))
+        # A recorder that cannot record (its bag exists, say) ends the launch, rather
+        # than leave the plant waiting for it.
         recorder = [Node(executable='bag_recorder', name='bag_recorder',
+                         on_exit=Shutdown(reason='bag_recorder ended'),
                          **{**common, 'parameters': written[-1:]})]
     cleanup = [remove_on_shutdown(written)] if written else []
     if value('one_process').lower() in _TRUE:

@@ -70,8 +70,9 @@ def declarations(name):
     stage = stage_class(name)
     if stage is not None:
         return stage.all_params(), stage.interfaces()
+    from hvi_ros.ros.config_file import ALLOW_UNDECLARED  # every node declares it
     module = node_module(name)
-    return module.PARAMETERS, module.TOPICS
+    return (*module.PARAMETERS, ALLOW_UNDECLARED), module.TOPICS
 
 
 def stage_class(name):

@@ -23,7 +23,7 @@ from hvi_ros.nodes import (
 from hvi_ros.ros.config_file import format_parameter_file, graph_specs, SIMULATION_VALUES
 from hvi_ros.ros.graph_processes import format_value, GRAPH_NODES
 from hvi_ros.ros.parameters import ParameterError
-from hvi_ros.ros.registry import stage_class
+from hvi_ros.ros.registry import LOOP_NODES, stage_class
 import pytest
 import rclpy
 from ros_test_env import module_domain_id
@@ -183,9 +183,12 @@ def test_launch_file_defines_its_description_and_nodes():
     tree = _launch_tree()
     functions = [node.name for node in tree.body if isinstance(node, ast.FunctionDef)]
     assert 'generate_launch_description' in functions
-    (nodes,) = [node.value for node in tree.body if isinstance(node, ast.Assign)
-                and [target.id for target in node.targets] == ['NODES']]
-    assert ast.literal_eval(nodes) == GRAPH_NODES
+    # Its nodes are the registry's loop, the graph's.
+    imports = {(node.module, alias.name) for node in ast.walk(tree)
+               if isinstance(node, ast.ImportFrom) for alias in node.names}
+    assert ('hvi_ros.ros.registry', 'LOOP_NODES') in imports and LOOP_NODES == GRAPH_NODES
+    assert any(isinstance(node, ast.Name) and node.id == 'LOOP_NODES'
+               and isinstance(node.ctx, ast.Load) for node in ast.walk(tree))
     strings = {node.value for node in [*ast.walk(tree), *ast.walk(_launch_arguments_tree())]
                if isinstance(node, ast.Constant) and isinstance(node.value, str)}
     assert {'params_file', 'namespace', 'one_process', 'executor', 'time_mode',
@@ -203,6 +206,7 @@ def test_launch_file_uses_the_launch_api_of_jazzy_and_the_package():
     assert imported - package == {
         ('launch', 'LaunchDescription'), ('launch.actions', 'DeclareLaunchArgument'),
         ('launch.actions', 'OpaqueFunction'), ('launch.actions', 'RegisterEventHandler'),
+        ('launch.actions', 'Shutdown'),
         ('launch.event_handlers', 'OnShutdown'),
         ('launch.substitutions', 'LaunchConfiguration'),
         ('launch.substitutions', 'PathJoinSubstitution'), ('launch_ros.actions', 'Node'),
