@@ -96,7 +96,8 @@ class HybridController(Stage):
            'the trigger of triggered timing',
            needed=lambda values: values['mode'] in PI_MODES, trigger=True, on_bad='invalid',
            out_of_range='reject', qos_param='measurement_qos',
-           stale_text='measurement stale: integral frozen, no proportional term'),
+           stale_text='measurement stale: integral frozen, no proportional term',
+           episodes_key='stale measurement episodes'),
     )
     outputs = (Out('drive_voltage', 'always within [v_min, v_max]', drive=True),)
     extra_interfaces = (

@@ -95,6 +95,8 @@ class In:
         ``initial(values) -> float``: the value before the first sample (NaN by default).
     stale_text, missing_text : str
         The condition logged while it is stale (judged only if given) or never received.
+    episodes_key : str
+        Diagnostics key that counts the times it went stale.
     qos_param : str
         Parameter with the subscription's reliability.
     qos : rclpy.qos.QoSProfile, optional
@@ -118,6 +120,7 @@ class In:
     initial: object = None
     stale_text: str = ''
     missing_text: str = ''
+    episodes_key: str = ''
     qos_param: str = ''
     qos: object = None
     timings: tuple = ('lockstep', 'realtime', 'triggered')
@@ -334,7 +337,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self._set_ranges()
         self._samples = self._saturated = self._saturated_run = 0
         self._conditions = ()
-        self._stale_since_ns, self._stale_for_ns, self._stale_episodes = None, 0, 0
+        self._stale_since_ns, self._stale_for_ns = None, 0
         self._sampling = None
         self._supervised = self._drives and not values['autostart']
         if self._drives:
@@ -372,6 +375,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
                        for spec, guard in zip(self._inputs, self._input_guards)}
         self._received_ns = [None] * count
         self._bad_since_ns = [None] * count
+        self._stale = [False] * count
+        self._episodes = [0] * count
         self._queues = [deque() for _ in range(count)]
         self._owed = [0] * count
         self._trigger = None if self._mode != 'triggered' else next(
@@ -554,9 +559,13 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             values[topic] = self.latest[topic]
             received[topic] = self._received_ns[k] is not None
             fresh[topic] = self._fresh(k, now_ns)
+            stale_now = bool(spec.stale_text) and self._needed[k] and not fresh[topic]
+            if stale_now and not self._stale[k]:
+                self._episodes[k] += 1
+            self._stale[k] = stale_now
             if spec.missing_text and not received[topic]:
                 conditions.append(spec.missing_text)
-            elif spec.stale_text and self._needed[k] and not fresh[topic]:
+            elif stale_now:
                 conditions.append(spec.stale_text)
                 stale = True
         self._track(tuple(conditions), stale, now_ns)
@@ -564,8 +573,6 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
 
     def _track(self, conditions, stale, now_ns):
         if conditions != self._conditions:
-            if stale and not any(text in self._conditions for text in conditions):
-                self._stale_episodes += 1
             self._conditions = conditions
             if conditions:
                 self.get_logger().warning('; '.join(conditions))
@@ -661,7 +668,9 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         if any(spec.stale_text for spec in self._inputs):
             stale_s = self._stale_for_ns * 1e-9
             report.update({'stale inputs': '; '.join(self._conditions) or 'none',
-                           'stale episodes': self._stale_episodes, 'stale for [s]': stale_s})
+                           'stale for [s]': stale_s})
+            report.update({spec.episodes_key: count for spec, count in
+                           zip(self._inputs, self._episodes) if spec.episodes_key})
             lasting.append(('inputs stale', stale_s))
         if self._sampling is not None:
             report.update(self._sampling.grid.items())
@@ -687,8 +696,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             if spec.msg is Float64:
                 rows.append(_float64_row('subscribes', spec.topic, spec.note))
             else:
-                rows.append(TopicSpec('subscribes', spec.topic, 'rosgraph_msgs/msg/Clock',
-                                      spec.note))
+                interface = f'{spec.msg.__module__.partition(".")[0]}/msg/{spec.msg.__name__}'
+                rows.append(TopicSpec('subscribes', spec.topic, interface, spec.note))
         rows += [_float64_row('publishes', out.topic, out.note) for out in cls.outputs]
         rows += list(cls.extra_interfaces)
         if any(spec.name == 'follow_clock' for spec in cls.params):

@@ -152,6 +152,7 @@ def test_triggered_controller_drives_once_per_measurement(make_node):
     assert len(drive) == len(measurements) + 1
     assert drive[-1] == pytest.approx(50.0 + integral, abs=1e-9)
     assert any(text.startswith('measurement stale') for text in node._conditions)
+    assert node._health()[2]['stale measurement episodes'] == 1
 
 
 def test_a_supervised_triggered_controller_parks_when_its_trigger_stops(make_node):
