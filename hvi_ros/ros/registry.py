@@ -72,6 +72,8 @@ def declarations(name):
         return stage.all_params(), stage.interfaces()
     from hvi_ros.ros.config_file import ALLOW_UNDECLARED  # every node declares it
     module = node_module(name)
+    if name == 'one_process':  # no node of its own: its nodes declare theirs
+        return module.PARAMETERS, module.TOPICS
     return (*module.PARAMETERS, ALLOW_UNDECLARED), module.TOPICS
 
 
