@@ -75,8 +75,10 @@ def test_the_reference_describes_the_running_node(context, make_node, name):
         ranges = descriptor.floating_point_range or descriptor.integer_range
         if accepted.startswith('['):
             low, high = (_number(part.strip()) for part in accepted[1:-1].split(','))
+            if kind == 'integer':  # an IntegerRange has finite bounds: the int64 limits
+                low, high = (max(low, -2 ** 63), min(high, 2 ** 63 - 1))
             assert (ranges[0].from_value, ranges[0].to_value) == pytest.approx(
-                (low, high)) or kind == 'integer', parameter
+                (low, high)), parameter
         elif accepted and kind == 'string':
             assert descriptor.additional_constraints == f'one of: {accepted}', parameter
     optional = make_node(stage_class(name), **overrides, **OPTIONAL_TOPICS.get(name, {}))
