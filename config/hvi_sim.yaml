@@ -12,7 +12,10 @@
 # the file wins: rcl ranks keys by where they first appear on the command
 # line, -p under `/**`, and the key that appears last wins. In lockstep every
 # node but plant_simulator sets use_sim_time itself unless follow_clock is
-# false.
+# false. A value that follows others (sample_rate_hz follows time_mode, the
+# controller's i and loop_delay_s and the test's frequency_hz follow the rate)
+# is commented out, at its lockstep value, so that the time_mode and
+# sample_rate_hz in use derive it; uncomment it to fix it.
 
 /**/plant_simulator:
   ros__parameters:
@@ -53,8 +56,9 @@
     expected_displacement_subscribers: 1
     # Lockstep start: matched subscriptions of /clock to wait for [-]; read-only
     expected_clock_subscribers: 1
-    # Sample rate of the loop; the same on every node [Hz]; read-only
-    sample_rate_hz: 10000.0
+    # Sample rate of the loop; the same on every node; default 10000 in lockstep, 1000 in real
+    #   time [Hz]; read-only
+    # sample_rate_hz: 10000.0
     # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a
     #   sample per message of the trigger input (a clock where there is none); lockstep: one
     #   sample per message, /clock from plant_simulator, as the simulation's params file and
@@ -89,8 +93,9 @@
     range_max_m: 7.5e-05
     # Seed of the noise generator [-]; read-only
     seed: 0
-    # Sample rate of the loop; the same on every node [Hz]; read-only
-    sample_rate_hz: 10000.0
+    # Sample rate of the loop; the same on every node; default 10000 in lockstep, 1000 in real
+    #   time [Hz]; read-only
+    # sample_rate_hz: 10000.0
     # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a
     #   sample per message of the trigger input (a clock where there is none); lockstep: one
     #   sample per message, /clock from plant_simulator, as the simulation's params file and
@@ -120,8 +125,9 @@
     amplitude_m: 1.1886354456854458e-05
     # Mean value: sine, triangle, chirp, multisine [m]
     offset_m: 1.5848472609139278e-05
-    # Frequency: sine, triangle [Hz]
-    frequency_hz: 60.0
+    # Frequency: sine, triangle; default: the paper's 60 Hz at 10 kHz, scaled to sample_rate_hz
+    #   (its samples per cycle) [Hz]
+    # frequency_hz: 60.0
     # Phase at t = 0: sine [rad]
     phase_rad: -1.5707963267948966
     # Levels held one after the other: steps [m]
@@ -148,8 +154,9 @@
     # Real time: how far after each sample the previewed setpoint is, as a time (at most 10
     #   samples at sample_rate_hz); 0 = none [s]
     preview_horizon_s: 0.0001
-    # Sample rate of the loop; the same on every node [Hz]; read-only
-    sample_rate_hz: 10000.0
+    # Sample rate of the loop; the same on every node; default 10000 in lockstep, 1000 in real
+    #   time [Hz]; read-only
+    # sample_rate_hz: 10000.0
     # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a
     #   sample per message of the trigger input (a clock where there is none); lockstep: one
     #   sample per message, /clock from plant_simulator, as the simulation's params file and
@@ -217,8 +224,9 @@
     # Supervised (autostart false) and active: time a needed input may stay lost or rejected
     #   before the node parks its output through error processing; 0 = never [s]
     fault_timeout_s: 0.5
-    # Sample rate of the loop; the same on every node [Hz]; read-only
-    sample_rate_hz: 10000.0
+    # Sample rate of the loop; the same on every node; default 10000 in lockstep, 1000 in real
+    #   time [Hz]; read-only
+    # sample_rate_hz: 10000.0
     # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a
     #   sample per message of the trigger input (a clock where there is none); lockstep: one
     #   sample per message, /clock from plant_simulator, as the simulation's params file and
@@ -246,8 +254,13 @@
     mode: hybrid
     # Proportional gain on the error in volts, eq. (21) [-]
     p: 0.3
-    # Integral gain [1/s]
-    i: 5000.0
+    # Integral gain; default from loop_delay_s by the delay rule of docs/safety.md, which keeps
+    #   the margins of the tuned lockstep loop [1/s]
+    # i: 5000.0
+    # Delay from a drive to the receipt of its measured response, which the PI gains are
+    #   checked against; default: the timing's estimate (docs/safety.md), a real-time delay run
+    #   measures it [s]; read-only
+    # loop_delay_s: 7.194e-05
     # Lower limit of the integral term; -.inf = none [V]
     i_clamp_min: -150.0
     # Upper limit of the integral term; .inf = none [V]
@@ -289,8 +302,9 @@
     # Supervised (autostart false) and active: time a needed input may stay lost or rejected
     #   before the node parks its output through error processing; 0 = never [s]
     fault_timeout_s: 0.5
-    # Sample rate of the loop; the same on every node [Hz]; read-only
-    sample_rate_hz: 10000.0
+    # Sample rate of the loop; the same on every node; default 10000 in lockstep, 1000 in real
+    #   time [Hz]; read-only
+    # sample_rate_hz: 10000.0
     # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a
     #   sample per message of the trigger input (a clock where there is none); lockstep: one
     #   sample per message, /clock from plant_simulator, as the simulation's params file and

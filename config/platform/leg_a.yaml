@@ -56,7 +56,8 @@
     amplitude_m: 2.0e-06
     # Mean value: sine, triangle, chirp, multisine [m]
     offset_m: 1.987497944931809e-05
-    # Frequency: sine, triangle [Hz]
+    # Frequency: sine, triangle; default: the paper's 60 Hz at 10 kHz, scaled to sample_rate_hz
+    #   (its samples per cycle) [Hz]
     frequency_hz: 1.0
     # Phase at t = 0: sine [rad]
     phase_rad: 0.0

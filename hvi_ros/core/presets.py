@@ -13,7 +13,7 @@ from hvi_ros.core.sensor import SensorParams
 
 __all__ = [
     'CALIBRATED_HYSTERESIS', 'CALIBRATED_PLANT', 'DEFAULT_PI', 'DEFAULT_SENSOR',
-    'PAPER_PRINTED_HYSTERESIS', 'PAPER_TEST', 'paper_test_setpoint',
+    'PAPER_PRINTED_HYSTERESIS', 'PAPER_TEST', 'paper_test_frequency', 'paper_test_setpoint',
 ]
 
 PAPER_PRINTED_HYSTERESIS = BoucWenParams.from_micrometres(
@@ -41,6 +41,24 @@ DEFAULT_PI = PIParams(
 
 PAPER_TEST = {'frequency_hz': 60.0, 'v_mean': 60.0, 'v_amplitude': 45.0, 'cycles': 6}
 """The paper's test drive: 60 Hz, 90 V peak to peak, here around 60 V."""
+
+
+def paper_test_frequency(rate_hz):
+    """
+    Return the test's frequency at a sample rate: the paper's samples per cycle at 10 kHz.
+
+    Parameters
+    ----------
+    rate_hz : float
+        Sample rate [Hz].
+
+    Returns
+    -------
+    float
+        Frequency [Hz]: 60 Hz at 10 kHz.
+
+    """
+    return PAPER_TEST['frequency_hz'] * rate_hz / 10000.0
 
 
 def paper_test_setpoint(t, k_v, y0=0.0):

@@ -43,7 +43,7 @@ def leg_stack(name):
 
 def _specs(node, values):
     specs = {spec.name: spec for spec in node_specs(node)}
-    return [replace(specs[name], default=value) for name, value in values.items()]
+    return [replace(specs[name], default=value, derive=()) for name, value in values.items()]
 
 
 def leg_model(name):

@@ -12,16 +12,17 @@ import os
 import time
 
 from hvi_ros.bags import read_float64_topics
-from hvi_ros.core.presets import CALIBRATED_PLANT, DEFAULT_PI, PAPER_TEST
+from hvi_ros.core.loop_delay import identify_stamped_loop_delay
+from hvi_ros.core.presets import CALIBRATED_PLANT, PAPER_TEST, paper_test_frequency
 from hvi_ros.experiment import plots
-from hvi_ros.experiment.design import EXPERIMENT_ROWS, REALTIME_RATE_HZ, ROW_LABELS
+from hvi_ros.experiment.design import DELAY_RUN, EXPERIMENT_ROWS, REALTIME_RATE_HZ, ROW_LABELS
 from hvi_ros.experiment.graph import recorded_graph, row_parameters, sine_setpoint
 from hvi_ros.experiment.report import table_row, write_table
 from hvi_ros.ros.graph_processes import GRAPH_NODES, ros_environment
 from hvi_ros.ros.topic_capture import spin_until
 import numpy as np
 
-__all__ = ['REALTIME_ROWS', 'realtime_test_frequency', 'run_realtime',
+__all__ = ['REALTIME_ROWS', 'measure_realtime_delay', 'run_realtime',
            'score_realtime_run', 'write_realtime_outputs']
 
 REALTIME_ROWS = tuple(name for name, (_, _, removal) in EXPERIMENT_ROWS.items()
@@ -34,20 +35,68 @@ _START_TIMEOUT_S = 60.0
 _WARM_UP_CYCLES = 1.0
 
 
-def realtime_test_frequency(rate_hz):
-    """Return the test drive's frequency at ``rate_hz``, at the paper's samples per cycle [Hz]."""
-    return PAPER_TEST['frequency_hz'] * rate_hz * CALIBRATED_PLANT.dt
+# Real-time delay run: each level held this many periods, the response settled after
+# _DELAY_WINDOW of them.
+_DELAY_HOLD, _DELAY_WINDOW = 60, 20
 
 
-def _realtime_parameters(name, model, rate_hz):
-    reference = sine_setpoint(model.k_v, model.y0, PAPER_TEST['v_mean'],
-                              PAPER_TEST['v_amplitude'], realtime_test_frequency(rate_hz))
-    parameters = row_parameters(name, model, reference, 0.0)
-    parameters['hybrid_controller']['i'] = DEFAULT_PI.i * rate_hz * CALIBRATED_PLANT.dt
+def _timed(parameters, rate_hz):
     # Clocked real time; the compensator keeps its default timing, one feedforward per setpoint.
     return {node: {**parameters.get(node, {}), 'sample_rate_hz': rate_hz,
                    'time_mode': 'triggered' if node == 'feedforward_compensator' else 'realtime'}
             for node in GRAPH_NODES}
+
+
+def _realtime_parameters(name, model, rate_hz, loop_delay_s):
+    reference = sine_setpoint(model.k_v, model.y0, PAPER_TEST['v_mean'],
+                              PAPER_TEST['v_amplitude'], paper_test_frequency(rate_hz))
+    parameters = row_parameters(name, model, reference, 0.0)
+    # The integral gain follows the measured delay by the controller's own rule.
+    parameters['hybrid_controller']['loop_delay_s'] = loop_delay_s
+    return _timed(parameters, rate_hz)
+
+
+def measure_realtime_delay(env, bag, rate_hz, one_process, say):
+    """
+    Measure the real-time loop's delay from held voltage steps, as the lockstep delay run does.
+
+    Parameters
+    ----------
+    env : mapping
+        Environment of the processes.
+    bag : str
+        Bag folder to write.
+    rate_hz : float
+        Sample rate of every node [Hz].
+    one_process : bool
+        Whether the nodes share one process.
+    say : callable
+        Takes a progress line.
+
+    Returns
+    -------
+    hvi_ros.core.loop_delay.LoopDelay
+        The delay and its spread in seconds, from the recorder's receive stamps.
+
+    """
+    hold_s = max(DELAY_RUN['hold_s'], _DELAY_HOLD / rate_hz)
+    levels = DELAY_RUN['levels_v']
+    parameters = _timed({
+        'reference_generator': {'kind': 'steps', 'step_duration_s': hold_s, 'step_levels_m': [
+            DELAY_RUN['nominal_k_v'] * level for level in levels]},
+        'hybrid_controller': {'mode': 'open_loop', 'k_v': DELAY_RUN['nominal_k_v'],
+                              'y0': 0.0}}, rate_hz)
+    say(f'[real time] delay run: {len(levels)} voltage steps held {hold_s * 1e3:g} ms each, '
+        f'every node at {rate_hz:g} Hz')
+    _record(env, bag, parameters, len(levels) * hold_s, one_process, 'real-time delay run')
+    recorded = read_float64_topics(bag, ['drive_voltage', 'measured_displacement'])
+    drive, measured = recorded['drive_voltage'], recorded['measured_displacement']
+    delay = identify_stamped_loop_delay(drive.t_ns, drive.values, measured.t_ns,
+                                        measured.values, 1.0 / rate_hz,
+                                        _DELAY_WINDOW / rate_hz)
+    say(f'      loop delay {delay.samples * 1e3:.3f} ms (spread {delay.spread * 1e3:.3f} ms) '
+        f'over {delay.steps} steps')
+    return delay
 
 
 def _record(env, bag, parameters, seconds, one_process, label):
@@ -147,22 +196,24 @@ def run_realtime(output, model, say, domain_id, rate_hz=REALTIME_RATE_HZ,
     env = ros_environment(domain_id)
     bags = os.path.join(output, 'bags')
     os.makedirs(bags, exist_ok=True)
-    frequency_hz = realtime_test_frequency(rate_hz)
+    frequency_hz = paper_test_frequency(rate_hz)
     seconds = (_WARM_UP_CYCLES + cycles) / frequency_hz
+    delay = measure_realtime_delay(env, os.path.join(bags, 'realtime_delay'), rate_hz,
+                                   one_process, say)
     table, series = [], {}
     for index, name in enumerate(rows, 1):
         say(f'[real time] run {index}/{len(rows)}: {ROW_LABELS[name]}, every node '
             f'at {rate_hz:g} Hz, drive at {frequency_hz:g} Hz')
         bag = os.path.join(bags, f'realtime_{name}')
         started = time.monotonic()
-        _record(env, bag, _realtime_parameters(name, model, rate_hz), seconds, one_process,
-                f'real-time {name}')
+        _record(env, bag, _realtime_parameters(name, model, rate_hz, delay.samples), seconds,
+                one_process, f'real-time {name}')
         row, series[name] = score_realtime_run(name, bag, frequency_hz, cycles)
         table.append(row)
         say(f'      {time.monotonic() - started:.1f} s; plant at {row["plant_rate_hz"]:.0f} Hz, '
             f'controller at {row["drive_rate_hz"]:.0f} Hz over the scored cycles')
     return {'rows': table, 'series': series, 'rate_hz': rate_hz, 'frequency_hz': frequency_hz,
-            'cycles': cycles}
+            'cycles': cycles, 'loop_delay_s': delay.samples}
 
 
 def write_realtime_outputs(output, realtime, model):
@@ -174,6 +225,7 @@ def write_realtime_outputs(output, realtime, model):
     extra = {'source': 'ROS 2 graph in real time (the compensator triggered, the others '
                        'clocked), recorded to bags',
              'rate_hz': realtime['rate_hz'], 'frequency_hz': realtime['frequency_hz'],
+             'loop_delay_s': realtime['loop_delay_s'],
              'cycles': realtime['cycles'],
              'settle': 'the first half of the recorded cycles is left out',
              'metrics': 'eqs. (22)-(23) and the RMS error, each plant output against the '

@@ -11,11 +11,12 @@ import sys
 
 from hvi_ros.core.bumpless import holding_integral, IntegralBleed
 from hvi_ros.core.controller import CONTROL_MODES, HybridControlLaw, MAX_MEASUREMENT_DELAY
+from hvi_ros.core.gain_rule import estimated_loop_delay, integral_gain_for_delay, loop_margins
 from hvi_ros.core.pi import ANTIWINDUP_STRATEGIES, PIParams
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI
 from hvi_ros.ros.parameters import (
     bouc_wen_specs, check_voltage_limits, initial_voltage_spec,
-    loop_specs, ParamSpec, voltage_limit_specs,
+    loop_specs, ParamSpec, SAMPLE_RATE_HZ, voltage_limit_specs,
 )
 from hvi_ros.ros.qos import RELIABILITY_CHOICES, subscription_qos
 from hvi_ros.ros.stage import DRIVE_SPECS, In, Out, Stage, stage_main
@@ -25,6 +26,8 @@ from std_srvs.srv import Trigger
 __all__ = ['HybridController', 'main']
 
 PI_MODES = ('pi', 'hybrid')
+THIN_MARGINS = (30.0, 1.5)
+"""Phase [deg] and gain margins below which the diagnostics WARN."""
 FEEDFORWARD_MODES = ('feedforward', 'hybrid')
 
 
@@ -34,6 +37,29 @@ def _measurement_delay(values):
         raise ValueError(f'measurement_delay_s is {delay:g} samples at sample_rate_hz, more '
                          f'than {MAX_MEASUREMENT_DELAY:g}')
     return delay
+
+
+def _delay_default(values):
+    return estimated_loop_delay(values['time_mode'], values['sample_rate_hz'])
+
+
+def _integral_default(values):
+    return integral_gain_for_delay(values['loop_delay_s'], 1.0 / values['sample_rate_hz'])
+
+
+def _check_margins(values):
+    """Return the loop's margins; refuse an integral gain that makes it oscillate."""
+    margins = loop_margins(values['p'], values['i'], values['loop_delay_s'],
+                           1.0 / values['sample_rate_hz'])
+    # Below p = 1 an oscillation comes from the integral, slow enough for the plant to be the
+    # unit gain the rule assumes; above, the plant's own roll-off decides: only a warning.
+    if values['mode'] in PI_MODES and not margins[1] > 1.0 and values['p'] < 1.0:
+        p, i, delay = values['p'], values['i'], values['loop_delay_s']
+        raise ValueError(
+            f'p {p:g} and i {i:g} 1/s oscillate at a loop delay of {delay * 1e3:.3g} ms (gain '
+            f'margin {margins[1]:.2f}); the integral gain of the delay rule is '
+            f'{_integral_default(values):.4g} 1/s')
+    return margins
 
 
 def _linear_reach(values):
@@ -49,7 +75,15 @@ class HybridController(Stage):
         ParamSpec('mode', 'hybrid', 'Control law [-]', choices=CONTROL_MODES),
         ParamSpec('p', DEFAULT_PI.p, 'Proportional gain on the error in volts, eq. (21) [-]',
                   low=0.0),
-        ParamSpec('i', DEFAULT_PI.i, 'Integral gain [1/s]', low=0.0),
+        ParamSpec('i', DEFAULT_PI.i, 'Integral gain; default from loop_delay_s by the delay '
+                  'rule of docs/safety.md, which keeps the margins of the tuned lockstep loop '
+                  '[1/s]', low=0.0,
+                  derive=(_integral_default, ('loop_delay_s', 'sample_rate_hz'))),
+        ParamSpec('loop_delay_s', estimated_loop_delay('lockstep', SAMPLE_RATE_HZ),
+                  'Delay from a drive to the receipt of its measured response, which the PI '
+                  "gains are checked against; default: the timing's estimate (docs/safety.md), "
+                  'a real-time delay run measures it [s]', low=0.0, read_only=True,
+                  derive=(_delay_default, ('time_mode', 'sample_rate_hz'))),
         ParamSpec('i_clamp_min', DEFAULT_PI.i_clamp_min,
                   'Lower limit of the integral term; -.inf = none [V]', finite=False),
         ParamSpec('i_clamp_max', DEFAULT_PI.i_clamp_max,
@@ -114,6 +148,7 @@ class HybridController(Stage):
     @staticmethod
     def configure(values):
         check_voltage_limits(values)
+        _check_margins(values)
         subscription_qos(values['time_mode'], values['measurement_qos'])
         for name in ('sensor_timeout_s', 'reset_time_constant_s'):
             if values[name] <= 0.0:
@@ -195,7 +230,14 @@ class HybridController(Stage):
         return response
 
     def health_items(self, law):
-        return [], {'mode': law.mode, 'integral': law.pi.integral}
+        problems, items = [], {'mode': law.mode, 'integral': law.pi.integral}
+        if law.mode in PI_MODES:
+            phase, gain = _check_margins(self.values)
+            items.update({'phase margin [deg]': phase, 'gain margin': gain})
+            if phase < THIN_MARGINS[0] or gain < THIN_MARGINS[1]:
+                problems.append(f'thin stability margins at loop_delay_s: {phase:.3g} deg, '
+                                f'gain margin {gain:.3g}')
+        return problems, items
 
 
 main = stage_main(HybridController)

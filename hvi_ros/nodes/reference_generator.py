@@ -10,7 +10,7 @@ lists its parameters and topics.
 import math
 import sys
 
-from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, PAPER_TEST
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, PAPER_TEST, paper_test_frequency
 from hvi_ros.core.references import CHIRP_METHODS, make_reference
 from hvi_ros.ros.parameters import horizon_samples, horizon_specs, loop_specs, ParamSpec
 from hvi_ros.ros.stage import In, Out, Stage, stage_main
@@ -39,8 +39,11 @@ _PARAMETERS = (
     ParamSpec('kind', 'sine', 'Signal kind [-]', choices=tuple(_ARGUMENTS)),
     ParamSpec('amplitude_m', _AMPLITUDE, 'Peak amplitude: sine, triangle, chirp [m]', low=0.0),
     ParamSpec('offset_m', _OFFSET, 'Mean value: sine, triangle, chirp, multisine [m]'),
-    ParamSpec('frequency_hz', PAPER_TEST['frequency_hz'], 'Frequency: sine, triangle [Hz]',
-              low=0.0),
+    ParamSpec('frequency_hz', PAPER_TEST['frequency_hz'],
+              "Frequency: sine, triangle; default: the paper's 60 Hz at 10 kHz, scaled to "
+              'sample_rate_hz (its samples per cycle) [Hz]', low=0.0,
+              derive=(lambda values: paper_test_frequency(values['sample_rate_hz']),
+                      ('sample_rate_hz',))),
     ParamSpec('phase_rad', -0.5 * math.pi, 'Phase at t = 0: sine [rad]'),
     ParamSpec('step_levels_m', (_OFFSET - _AMPLITUDE, _OFFSET, _OFFSET + _AMPLITUDE),
               'Levels held one after the other: steps [m]'),

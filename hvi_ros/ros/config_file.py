@@ -62,7 +62,10 @@ file after this one. The keys are all node keys, no `/**`, so that a -p after
 the file wins: rcl ranks keys by where they first appear on the command
 line, -p under `/**`, and the key that appears last wins. In lockstep every
 node but plant_simulator sets use_sim_time itself unless follow_clock is
-false.
+false. A value that follows others (sample_rate_hz follows time_mode, the
+controller's i and loop_delay_s and the test's frequency_hz follow the rate)
+is commented out, at its lockstep value, so that the time_mode and
+sample_rate_hz in use derive it; uncomment it to fix it.
 """
 
 
@@ -123,7 +126,8 @@ def format_parameter_file(sections, header=_HEADER, values=None):
     Returns
     -------
     str
-        The YAML text, each parameter preceded by its description.
+        The YAML text, each parameter preceded by its description; a derived one that
+        ``values`` does not give is commented out.
 
     """
     lines = ['# ' + line if line else '#' for line in header.splitlines()]
@@ -132,7 +136,8 @@ def format_parameter_file(sections, header=_HEADER, values=None):
         for spec in specs:
             lines += _comment(spec)
             value = (values or {}).get(spec.name, spec.default)
-            lines.append(f'    {spec.name}: {format_value(value)}')
+            derived = spec.derive and spec.name not in (values or {})
+            lines.append(f'    {"# " if derived else ""}{spec.name}: {format_value(value)}')
     return '\n'.join(lines) + '\n'
 
 

@@ -12,7 +12,7 @@ from hvi_ros.ros.qos import publisher_qos, subscription_qos
 from hvi_ros.ros.qos_events import describe_qos
 from hvi_ros.ros.registry import declarations, NODE_EXECUTABLES, node_module, stage_class
 from hvi_ros.ros.stage import LIFECYCLE_INTERFACES
-from hvi_ros.ros.usage import module_summary
+from hvi_ros.ros.usage import default_text, module_summary
 
 __all__ = ['format_reference', 'loop_qos', 'main', 'parameter_range', 'stage_reference']
 
@@ -134,10 +134,9 @@ def _section(name, docstring, parameters, interfaces, stage):
         lines += ['| parameter | type | default | unit | range | read-only | description |',
                   '| --- | --- | --- | --- | --- | --- | --- |']
         for spec in parameters:
-            default = format_value(spec.default) if spec.default != '' else "''"
             lines.append('| ' + ' | '.join(_cell(cell) for cell in (
-                f'`{spec.name}`', spec.kind, f'`{default}`', spec.unit, parameter_range(spec),
-                'yes' if spec.read_only else '', spec.description)) + ' |')
+                f'`{spec.name}`', spec.kind, default_text(spec, parameters, '`'), spec.unit,
+                parameter_range(spec), 'yes' if spec.read_only else '', spec.description)) + ' |')
         lines.append('')
     rows = [topic for topic in interfaces if topic not in LIFECYCLE_INTERFACES]
     if rows:

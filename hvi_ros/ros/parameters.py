@@ -25,14 +25,17 @@ from rclpy.parameter import Parameter
 
 __all__ = [
     'DIAGNOSTICS_PERIOD_S', 'INITIAL_VOLTAGE', 'NodeParameters', 'ParamSpec', 'ParameterError',
-    'REALTIME_ONLY', 'SAMPLE_RATE_HZ',
-    'bouc_wen_specs', 'check_initial_voltage', 'check_voltage_limits',
+    'REALTIME_ONLY', 'REALTIME_SAMPLE_RATE_HZ', 'SAMPLE_RATE_HZ',
+    'bouc_wen_specs', 'check_initial_voltage', 'check_voltage_limits', 'derived_defaults',
     'horizon_samples', 'horizon_specs', 'initial_state_spec', 'initial_voltage_spec',
     'loop_specs', 'quantity_specs', 'voltage_limit_specs', 'within_voltage_limits',
 ]
 
 SAMPLE_RATE_HZ = 10000.0
-"""Default sample rate of the loop [Hz], that of the core presets."""
+"""Default sample rate of the loop in lockstep [Hz], that of the core presets."""
+
+REALTIME_SAMPLE_RATE_HZ = 1000.0
+"""Default sample rate of the loop in real time [Hz], what two cores hold (docs/safety.md)."""
 
 INITIAL_VOLTAGE = PAPER_TEST['v_mean'] - PAPER_TEST['v_amplitude']
 """Default rest voltage [V]: where the paper's test drive starts, 15 V."""
@@ -96,6 +99,10 @@ class ParamSpec:
         False if a double may be infinite.
     parse : callable, optional
         Further check of a string; raises ``ValueError`` with the reason.
+    derive : tuple, optional
+        ``(function, names)``: the default is ``function(values)`` of the parameters
+        ``names``, as the node starts with them; ``default`` is its value in lockstep at
+        10 kHz, for the docs.
 
     """
 
@@ -108,6 +115,7 @@ class ParamSpec:
     choices: tuple = ()
     finite: bool = True
     parse: object = None
+    derive: tuple = ()
 
     @property
     def kind(self):
@@ -201,6 +209,22 @@ class ParamSpec:
         return value
 
 
+def derived_defaults(specs, time_mode):
+    """Return the default of every spec for a node started in ``time_mode`` with no override."""
+    values = {spec.name: spec.default for spec in specs if not spec.derive}
+    values['time_mode'] = time_mode
+    pending = [spec for spec in specs if spec.derive]
+    while pending:
+        ready = [spec for spec in pending if all(name in values for name in spec.derive[1])]
+        if not ready:
+            raise TypeError(f'{pending[0].name} derives from an undeclared parameter')
+        for spec in ready:
+            function, names = spec.derive
+            values[spec.name] = function({name: values[name] for name in names})
+            pending.remove(spec)
+    return values
+
+
 class NodeParameters:
     """
     Declare a node's parameters and keep its core objects in step with them.
@@ -235,8 +259,10 @@ class NodeParameters:
         self._logger_name = node.get_logger().name
         self.values, self.candidate, self.loaded = {}, None, False
         try:
-            declared = node.declare_parameters(
-                '', [(spec.name, spec.declared_default, spec.descriptor()) for spec in specs])
+            declared = node.declare_parameters('', [
+                (spec.name, spec.declared_default, spec.descriptor())
+                for spec in specs if not spec.derive])
+            declared += self._declare_derived([spec for spec in specs if spec.derive])
             unset = [Parameter(parameter.name, Parameter.Type.STRING_ARRAY, [])
                      for parameter in declared
                      if parameter.value is None and not self._specs[parameter.name].read_only]
@@ -251,6 +277,24 @@ class NodeParameters:
         node.add_pre_set_parameters_callback(self._as_declared_types)
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._update)
+
+    def _declare_derived(self, specs):
+        """Declare each derived parameter once those it follows are declared."""
+        declared, node = [], self._node
+        while specs:
+            ready = [spec for spec in specs
+                     if all(node.has_parameter(name) for name in spec.derive[1])]
+            if not ready:
+                raise TypeError(f'{specs[0].name} derives from an undeclared parameter')
+            for spec in ready:
+                function, names = spec.derive
+                try:
+                    default = function({name: self._value(name) for name in names})
+                except (ArithmeticError, TypeError, ValueError):
+                    default = spec.default  # the start refuses the bad value it came from
+                declared.append(node.declare_parameter(spec.name, default, spec.descriptor()))
+                specs.remove(spec)
+        return declared
 
     def load(self):
         """
@@ -335,9 +379,15 @@ class NodeParameters:
             f'{name}={self.values[name]!r}' for name in sorted(changed)))
 
 
+def _default_rate(values):
+    return SAMPLE_RATE_HZ if values['time_mode'] == 'lockstep' else REALTIME_SAMPLE_RATE_HZ
+
+
 _SAMPLE_RATE = ParamSpec('sample_rate_hz', SAMPLE_RATE_HZ,
-                         'Sample rate of the loop; the same on every node [Hz]',
-                         low=1.0, high=1e6, read_only=True)
+                         'Sample rate of the loop; the same on every node; default '
+                         f'{SAMPLE_RATE_HZ:g} in lockstep, {REALTIME_SAMPLE_RATE_HZ:g} in real '
+                         'time [Hz]', low=1.0, high=1e6, read_only=True,
+                         derive=(_default_rate, ('time_mode',)))
 
 # A node started on its own serves a real stage and takes ordinary
 # (volatile) publishers; the simulation's params file and launch file choose

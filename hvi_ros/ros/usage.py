@@ -121,14 +121,26 @@ def _wrapped(text, indent=_INDENT):
                          break_on_hyphens=False)
 
 
-def _parameter_lines(spec):
+def default_text(spec, specs, quote=''):
+    """Return a spec's default as text; a derived one's in lockstep and in real time."""
+    if not spec.derive:
+        return quote + (format_value(spec.default) if spec.default != '' else "''") + quote
+    from hvi_ros.ros.parameters import derived_defaults  # parameters imports this module
+    modes = next(other.choices for other in specs if other.name == 'time_mode')
+    shown = {'lockstep' if mode == 'lockstep' else 'real time':
+             derived_defaults(specs, mode)[spec.name] for mode in modes}
+    return ', '.join(f'{quote}{format_value(value)}{quote} {label}'
+                     for label, value in shown.items())
+
+
+def _parameter_lines(spec, specs):
     notes = [' '.join(spec.description.split())]
     if spec.read_only:
         notes.append('read-only')
     if spec.choices:
         notes.append('one of ' + ', '.join(spec.choices))
-    default = format_value(spec.default) if spec.default != '' else "''"
-    return [f'  {spec.name} ({spec.kind}, {spec.unit}) = {default}'] + _wrapped('; '.join(notes))
+    return ([f'  {spec.name} ({spec.kind}, {spec.unit}) = {default_text(spec, specs)}']
+            + _wrapped('; '.join(notes)))
 
 
 def format_usage(executable, docstring, parameters, topics, notes=(), options=()):
@@ -175,7 +187,7 @@ def format_usage(executable, docstring, parameters, topics, notes=(), options=()
     if parameters:
         lines += ['', 'parameters (name (type, unit) = default; description):']
         for spec in parameters:
-            lines += _parameter_lines(spec)
+            lines += _parameter_lines(spec, parameters)
     if topics:
         lines += ['', 'topics and services:']
     for topic in topics:

@@ -9,14 +9,13 @@ own instants plus a known error.
 
 from hvi_ros.bags import Float64BagWriter
 from hvi_ros.core.metrics import tracking_metrics
-from hvi_ros.experiment.realtime import (
-    REALTIME_ROWS, realtime_test_frequency, score_realtime_run,
-)
+from hvi_ros.core.presets import paper_test_frequency
+from hvi_ros.experiment.realtime import REALTIME_ROWS, score_realtime_run
 import numpy as np
 import pytest
 
 RATE_HZ = 1000.0
-FREQUENCY_HZ = realtime_test_frequency(RATE_HZ)
+FREQUENCY_HZ = paper_test_frequency(RATE_HZ)
 CYCLES = 4
 START_NS = 7_000_000_000
 
@@ -78,6 +77,6 @@ def test_a_bag_shorter_than_the_scored_cycles_is_refused(tmp_path):
 
 
 def test_the_real_time_test_keeps_the_papers_samples_per_cycle():
-    assert realtime_test_frequency(1000.0) == pytest.approx(6.0)
-    assert realtime_test_frequency(10000.0) == pytest.approx(60.0)
+    assert paper_test_frequency(1000.0) == pytest.approx(6.0)
+    assert paper_test_frequency(10000.0) == pytest.approx(60.0)
     assert 'hybrid' in REALTIME_ROWS and 'hybrid_predicted' not in REALTIME_ROWS

@@ -136,9 +136,9 @@ def _sample(node, y_d, v_ff, y_m):
 
 def test_reset_bleeds_the_integral_out_without_a_jump(make_node):
     tau = 0.02
-    node = _controller(make_node, i=2000.0, reset_time_constant_s=tau)
+    node = _controller(make_node, i=500.0, reset_time_constant_s=tau, loop_delay_s=1e-4)
     y_d, v_ff = K_V * 50.0, 50.0
-    for _ in range(20):
+    for _ in range(80):
         _sample(node, y_d, v_ff, y_d - K_V * 0.5)
     integral = node.core.pi.integral
     assert integral > 9.0

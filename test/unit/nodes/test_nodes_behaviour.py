@@ -337,7 +337,7 @@ def test_realtime_controller_falls_back_safely(rig, capfd):
 def test_realtime_controller_freezes_the_integral_on_a_stale_sensor(rig):
     drive = rig.probe.record('drive_voltage')
     node = rig.start(HybridController, time_mode='realtime', sample_rate_hz=200.0,
-                     i=200.0, sensor_timeout_s=0.5)
+                     i=200.0, sensor_timeout_s=0.5, loop_delay_s=1e-4)
     # The feedforward equals the linear voltage, so that the drive does not
     # depend on whether it is fresh.
     setpoint, error = K_V * 50.0 + Y0, 1e-8

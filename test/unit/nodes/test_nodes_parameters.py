@@ -191,7 +191,7 @@ def test_lockstep_refuses_a_best_effort_measurement():
 
 
 def test_integer_overrides_of_doubles_are_accepted(make_node):
-    node = make_node(hybrid_controller, p=1, i=2000, v_max=120)
+    node = make_node(hybrid_controller, p=1, i=2000, v_max=120, loop_delay_s=0)
     law = node.core
     assert law.pi.params.p == 1.0 and law.pi.params.i == 2000.0
     assert law.pi.params.u_clamp_max == 120.0
@@ -328,3 +328,45 @@ def test_every_node_runs_in_real_time_by_default(make_node):
         # The compensator computes on each setpoint; the others on their sample clocks.
         expected = 'triggered' if node_class is FeedforwardCompensator else 'realtime'
         assert make_node(module).get_parameter('time_mode').value == expected
+
+
+@pytest.mark.parametrize('time_mode, rate, frequency', [
+    ('lockstep', 10000.0, 60.0), ('realtime', 1000.0, 6.0), ('triggered', 1000.0, 6.0)])
+def test_the_rate_the_gain_and_the_test_follow_the_timing(make_node, time_mode, rate, frequency):
+    controller = make_node(hybrid_controller, time_mode=time_mode)
+    reference = make_node(reference_generator, time_mode=time_mode)
+    assert controller.get_parameter('sample_rate_hz').value == rate
+    assert reference.get_parameter('frequency_hz').value == pytest.approx(frequency, rel=1e-12)
+    delay = controller.get_parameter('loop_delay_s').value
+    i = controller.get_parameter('i').value
+    assert controller.core.pi.params.i == i
+    if time_mode == 'lockstep':
+        assert (delay, i) == (0.7194e-4, DEFAULT_PI.i)
+    else:  # the tuned loop's i times its loop time, 5000 1/s * 0.17194 ms
+        assert delay == pytest.approx(0.75e-3 + 1.2e-3)
+        assert i * (delay + 1.0 / rate) == pytest.approx(DEFAULT_PI.i * 1.7194e-4)
+
+
+def test_what_is_given_wins_and_what_follows_it_follows(make_node):
+    node = make_node(hybrid_controller, sample_rate_hz=500.0, loop_delay_s=0.004)
+    assert node.get_parameter('i').value == pytest.approx(DEFAULT_PI.i * 1.7194e-4 / 0.006)
+    node = make_node(hybrid_controller, i=100.0)
+    assert node.get_parameter('i').value == 100.0
+    assert make_node(reference_generator, sample_rate_hz=2000.0).get_parameter(
+        'frequency_hz').value == pytest.approx(12.0)
+
+
+def test_an_integral_gain_that_oscillates_at_the_delay_is_refused(make_node):
+    refusal = r'i 5000 1/s oscillate at a loop delay of 1.95 ms.*delay rule is 291.4 1/s'
+    with pytest.raises(ParameterError, match=refusal):
+        make_node(hybrid_controller, i=5000.0)
+    node = make_node(hybrid_controller)
+    (result,) = node.set_parameters([Parameter('i', value=5000.0)])
+    assert not result.successful and 'oscillate' in result.reason
+    # Without a PI nothing oscillates; a proportional gain of 1 or more only warns, since
+    # the plant's own roll-off, which the rule does not know, decides there.
+    assert make_node(hybrid_controller, i=5000.0, mode='feedforward').core is not None
+    node = make_node(hybrid_controller, p=1.2)
+    level, message, items = node._health()
+    assert level == b'\x01' and 'thin stability margins' in message
+    assert items['gain margin'] < 1.0

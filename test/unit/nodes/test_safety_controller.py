@@ -162,7 +162,7 @@ def test_saturating_setpoint_does_not_wind_up_the_integral(nodes, time_mode):
     The integral stays within ``[v_min, v_max]`` (anti-windup), so the drive
     leaves the limit on the first sample after the setpoint comes back.
     """
-    node = nodes(time_mode, i=2000.0, mode='pi')
+    node = nodes(time_mode, i=700.0, mode='pi', loop_delay_s=1e-4)
     lockstep = time_mode == 'lockstep'
     v_max = node._node_parameters.values['v_max']
     far = K_V * 10 * v_max + Y0

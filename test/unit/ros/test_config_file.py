@@ -77,8 +77,10 @@ def test_default_file_holds_every_default_and_the_simulations_lockstep():
     assert list(sections) == [f'/**/{node}' for node in GRAPH_NODES], (
         'node keys only: a /** key would make -p lose to them')
     for node in GRAPH_NODES:
+        # A derived default is left to the node (commented out), so that the time_mode and
+        # sample_rate_hz given on the command line derive it.
         expected = {spec.name: _plain(SIMULATION_VALUES.get(spec.name, spec.default))
-                    for spec in stage_class(node).all_params()}
+                    for spec in stage_class(node).all_params() if not spec.derive}
         assert sections[f'/**/{node}'] == expected
         assert sections[f'/**/{node}']['time_mode'] == 'lockstep'
 

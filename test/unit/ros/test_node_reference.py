@@ -45,6 +45,14 @@ def _unquote(cell):
     return cell.strip('`')
 
 
+def _default(cell, time_mode):
+    """Return a default cell's value for ``time_mode``; a derived one shows one per timing."""
+    shown = {label: value for value, label in re.findall(r'`([^`]*)` ([a-z ]+)', cell)}
+    if not shown:
+        return _unquote(cell)
+    return shown['lockstep' if time_mode == 'lockstep' else 'real time']
+
+
 def _number(text):
     return float(text)  # 'inf' and '-inf' included
 
@@ -65,7 +73,7 @@ def test_the_reference_describes_the_running_node(context, make_node, name):
         assert descriptor.read_only == (read_only == 'yes'), parameter
         if parameter not in overrides:
             value = node.get_parameter(parameter).value
-            shown = _unquote(default)
+            shown = _default(default, node.get_parameter('time_mode').value)
             if kind == 'bool':
                 assert value == (shown == 'true'), parameter
             elif kind == 'double':
