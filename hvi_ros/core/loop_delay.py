@@ -10,7 +10,7 @@ import numbers
 
 import numpy as np
 
-__all__ = ['LoopDelay', 'identify_loop_delay']
+__all__ = ['LoopDelay', 'identify_loop_delay', 'identify_stamped_loop_delay']
 
 _MIN_TAIL = 10
 # Fewest samples of a hold after the window; their mean is its settled level.
@@ -97,3 +97,39 @@ def identify_loop_delay(v, y, window=40):
     mean = float(np.average(delays, weights=weights))
     spread = float(np.sqrt(np.average((delays - mean) ** 2, weights=weights)))
     return LoopDelay(samples=mean, steps=int(delays.size), spread=spread)
+
+
+def identify_stamped_loop_delay(v_ns, v, y_ns, y, period_s, window_s, oversample=10):
+    """
+    Identify the delay of a real-time record, whose samples carry their own times, in seconds.
+
+    Both series are held from their stamps onto a grid ``oversample`` times finer than the
+    loop's period, as :func:`identify_loop_delay` takes them.
+
+    Parameters
+    ----------
+    v_ns, y_ns : array_like
+        Stamps of the drive voltages and of the outputs, increasing [ns].
+    v, y : array_like
+        The drive voltages [V] and the outputs [m].
+    period_s, window_s : float
+        Sample period of the loop, and the time after a step over which it settles [s].
+    oversample : int, optional
+        Grid points per period.
+
+    Returns
+    -------
+    LoopDelay
+        ``samples`` and ``spread`` in seconds here, and the number of steps.
+
+    """
+    v_ns, y_ns = np.asarray(v_ns, dtype=float), np.asarray(y_ns, dtype=float)
+    if v_ns.size < 2 or y_ns.size < 2:
+        raise ValueError('need two stamped samples of the drive and of the output at least')
+    step_ns = period_s * 1e9 / oversample
+    grid = np.arange(max(v_ns[0], y_ns[0]), min(v_ns[-1], y_ns[-1]), step_ns)
+    held = [np.asarray(values, dtype=float)[np.searchsorted(stamps, grid, side='right') - 1]
+            for stamps, values in ((v_ns, v), (y_ns, y))]
+    found = identify_loop_delay(*held, window=max(1, int(round(window_s * 1e9 / step_ns))))
+    return LoopDelay(samples=found.samples * step_ns * 1e-9, steps=found.steps,
+                     spread=found.spread * step_ns * 1e-9)

@@ -64,7 +64,9 @@ def main(argv=None):
         print(f'\nIn real time: every node at {realtime["rate_hz"]:g} Hz, the drive at '
               f'{realtime["frequency_hz"]:g} Hz (the samples per cycle of 60 Hz at 10 kHz), '
               f'the last {0.5 * realtime["cycles"]:g} of {realtime["cycles"]:g} recorded '
-              'cycles, output and setpoint at the same receive time')
+              'cycles, output and setpoint at the same receive time; the PI integral gain '
+              f'from the loop delay measured in real time, {realtime["loop_delay_s"] * 1e3:.3f} '
+              'ms')
         print(format_table(realtime['rows']))
         print('achieved rates over the scored cycles: ' + '; '.join(
             f'{row["control"]} plant {row["plant_rate_hz"]:.0f} Hz, controller '

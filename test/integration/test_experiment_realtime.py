@@ -7,6 +7,7 @@ well or how fast it ran: that depends on the machine's load.
 """
 
 import math
+import re
 import subprocess
 import sys
 
@@ -36,6 +37,10 @@ def test_a_real_time_row_is_recorded_and_scored(tmp_path):
                                     'measured_displacement'])
     assert all(len(series) > 0 for series in recorded.values())
     assert any('every node at 200 Hz, drive at 1.2 Hz' in line for line in lines)
+    # The delay run's steps: the chain of clocked nodes delays a drive by a few periods.
+    assert 0.5 / RATE_HZ < realtime['loop_delay_s'] < 10.0 / RATE_HZ
+    assert any(re.fullmatch(r'loop delay [0-9.]+ ms \(spread [0-9.]+ ms\) over 1[12] steps',
+                            line.strip()) for line in lines)
 
 
 def test_real_time_needs_the_graph():

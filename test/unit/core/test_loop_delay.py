@@ -2,7 +2,7 @@
 
 from hvi_ros.core.bouc_wen import simulate_output
 from hvi_ros.core.closed_loop import build_loop, run_closed_loop
-from hvi_ros.core.loop_delay import identify_loop_delay
+from hvi_ros.core.loop_delay import identify_loop_delay, identify_stamped_loop_delay
 from hvi_ros.core.plant import linear_discretization
 from hvi_ros.core.presets import (
     CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR,
@@ -75,3 +75,25 @@ def test_a_slower_mode_is_a_longer_delay():
 def test_bad_records_are_refused_with_a_reason(v, y, reason):
     with pytest.raises(ValueError, match=reason):
         identify_loop_delay(v, y)
+
+
+@pytest.mark.parametrize('delay_s, period_s', [(2e-3, 1e-3), (0.7e-3, 0.5e-3), (5e-3, 2e-3)])
+def test_a_stamped_record_gives_its_delay_in_seconds(delay_s, period_s):
+    # Drive steps at jittered stamps; each output, at its own jittered stamp t, is the
+    # drive held until t - delay_s. A step shows from the first output stamp at or after
+    # its own stamp + delay_s: that wait is its delay, seen as the held outputs show it.
+    rng = np.random.default_rng(4)
+    count = int(LEVELS.size * 0.1 / period_s)
+    v_ns = (np.arange(count) + rng.uniform(0.0, 0.2, count)) * period_s * 1e9
+    v = np.repeat(LEVELS, count // LEVELS.size + 1)[:count]
+    y_ns = (np.arange(count) + rng.uniform(0.0, 1.0, count)) * period_s * 1e9
+    index = np.searchsorted(v_ns, y_ns - delay_s * 1e9, side='right') - 1
+    y = v[np.maximum(index, 0)] * CALIBRATED_HYSTERESIS.k_v
+    found = identify_stamped_loop_delay(v_ns, v, y_ns, y, period_s, 0.02)
+    changes = np.flatnonzero(np.diff(v)) + 1
+    shown = y_ns[np.searchsorted(y_ns, v_ns[changes] + delay_s * 1e9)]
+    waits = (shown - v_ns[changes]) * 1e-9
+    expected = np.average(waits, weights=np.diff(LEVELS) ** 2)
+    assert delay_s <= expected <= delay_s + period_s
+    assert found.samples == pytest.approx(expected, abs=0.1 * period_s)
+    assert found.steps == LEVELS.size - 1
