@@ -51,7 +51,8 @@ def main(argv=None):
                   + ', lockstep over DDS, recorded to bags')
     realtime = None
     if args.realtime:
-        from hvi_ros.experiment.realtime import run_realtime, write_realtime_outputs
+        from hvi_ros.experiment.realtime import (
+            format_realtime_table, run_realtime, write_realtime_outputs)
         realtime = run_realtime(args.output, results['model'], say, args.domain_id,
                                 args.realtime_rate, one_process=not args.processes)
         write_realtime_outputs(args.output, realtime, results['model'])
@@ -66,11 +67,8 @@ def main(argv=None):
               f'the last {0.5 * realtime["cycles"]:g} of {realtime["cycles"]:g} recorded '
               'cycles, output and setpoint at the same receive time; the PI integral gain '
               f'from the loop delay measured in real time, {realtime["loop_delay_s"] * 1e3:.3f} '
-              'ms')
-        print(format_table(realtime['rows']))
-        print('achieved rates over the scored cycles: ' + '; '.join(
-            f'{row["control"]} plant {row["plant_rate_hz"]:.0f} Hz, controller '
-            f'{row["drive_rate_hz"]:.0f} Hz' for row in realtime['rows']))
+              f'ms; each row the median of {realtime["runs"]} runs, and the worst')
+        print(format_realtime_table(realtime['rows']))
     print(f'written to {args.output}/ in {time.monotonic() - started:.1f} s')
     return 0
 

@@ -22,8 +22,8 @@ from hvi_ros.ros.graph_processes import GRAPH_NODES, ros_environment
 from hvi_ros.ros.topic_capture import spin_until
 import numpy as np
 
-__all__ = ['REALTIME_ROWS', 'measure_realtime_delay', 'run_realtime',
-           'score_realtime_run', 'write_realtime_outputs']
+__all__ = ['REALTIME_ROWS', 'REALTIME_RUNS', 'format_realtime_table', 'measure_realtime_delay',
+           'run_realtime', 'score_realtime_run', 'write_realtime_outputs']
 
 REALTIME_ROWS = tuple(name for name, (_, _, removal) in EXPERIMENT_ROWS.items()
                       if removal == 'none')
@@ -165,8 +165,39 @@ def score_realtime_run(name, bag, frequency_hz, cycles):
     return row, {'t': (stamps - stamps[0]) * 1e-9, 'y_d': y_d, 'y_a': y_a, 'y_m': y_m, 'v': v}
 
 
+REALTIME_RUNS = 3
+"""Runs of each real-time row: the table gives their median and their worst."""
+
+
+def _median_and_worst(runs):
+    """Return the run of median true non-linearity, with every run's figures and the worst."""
+    ranked = sorted(runs, key=lambda run: run[0]['true']['nonlinearity_pct'])
+    row, series = ranked[(len(ranked) - 1) // 2]
+    worst = ranked[-1][0]
+    return {**row, 'runs': len(runs),
+            'worst': {'true': worst['true'], 'measured': worst['measured']},
+            'all_runs': [{key: run[key] for key in ('true', 'plant_rate_hz', 'drive_rate_hz')}
+                         for run, _ in runs]}, series
+
+
+def format_realtime_table(rows):
+    """Return real-time rows as Markdown: the median run and the worst, true output."""
+    lines = ['| control | runs | true: max error [um], median | worst | true: non-linearity [%], '
+             'median | worst | plant, controller achieved [Hz], slowest run |',
+             '| --- | ---: | ---: | ---: | ---: | ---: | ---: |']
+    for row in rows:
+        median, worst = row['true'], row['worst']['true']
+        slowest = min(row['all_runs'], key=lambda run: run['drive_rate_hz'])
+        lines.append(f'| {ROW_LABELS[row["control"]]} | {row["runs"]} '
+                     f'| {median["max_error_m"] * 1e6:.4f} | {worst["max_error_m"] * 1e6:.4f} '
+                     f'| {median["nonlinearity_pct"]:.3f} | {worst["nonlinearity_pct"]:.3f} '
+                     f'| {slowest["plant_rate_hz"]:.0f}, {slowest["drive_rate_hz"]:.0f} |')
+    return '\n'.join(lines) + '\n'
+
+
 def run_realtime(output, model, say, domain_id, rate_hz=REALTIME_RATE_HZ,
-                 cycles=PAPER_TEST['cycles'], one_process=True, rows=REALTIME_ROWS):
+                 cycles=PAPER_TEST['cycles'], one_process=True, rows=REALTIME_ROWS,
+                 runs=REALTIME_RUNS):
     """
     Run the rows of :data:`REALTIME_ROWS` in real time and return their table.
 
@@ -186,11 +217,14 @@ def run_realtime(output, model, say, domain_id, rate_hz=REALTIME_RATE_HZ,
         Whether the nodes of each run share one process.
     rows : sequence of str, optional
         Which rows, keys of ``EXPERIMENT_ROWS``.
+    runs : int, optional
+        Runs of each row; a row is the median run, with the worst beside it.
 
     Returns
     -------
     dict
-        ``rows``, ``series`` by row, ``rate_hz``, ``frequency_hz`` and ``cycles``.
+        ``rows``, ``series`` by row, ``rate_hz``, ``frequency_hz``, ``cycles``, ``runs``
+        and ``loop_delay_s``.
 
     """
     env = ros_environment(domain_id)
@@ -202,18 +236,23 @@ def run_realtime(output, model, say, domain_id, rate_hz=REALTIME_RATE_HZ,
                                    one_process, say)
     table, series = [], {}
     for index, name in enumerate(rows, 1):
-        say(f'[real time] run {index}/{len(rows)}: {ROW_LABELS[name]}, every node '
-            f'at {rate_hz:g} Hz, drive at {frequency_hz:g} Hz')
-        bag = os.path.join(bags, f'realtime_{name}')
-        started = time.monotonic()
-        _record(env, bag, _realtime_parameters(name, model, rate_hz, delay.samples), seconds,
-                one_process, f'real-time {name}')
-        row, series[name] = score_realtime_run(name, bag, frequency_hz, cycles)
+        scored = []
+        for run in range(1, runs + 1):
+            say(f'[real time] row {index}/{len(rows)}, run {run}/{runs}: {ROW_LABELS[name]}, '
+                f'every node at {rate_hz:g} Hz, drive at {frequency_hz:g} Hz')
+            bag = os.path.join(bags, f'realtime_{name}_{run}')
+            started = time.monotonic()
+            _record(env, bag, _realtime_parameters(name, model, rate_hz, delay.samples),
+                    seconds, one_process, f'real-time {name}')
+            scored.append(score_realtime_run(name, bag, frequency_hz, cycles))
+            row = scored[-1][0]
+            say(f'      {time.monotonic() - started:.1f} s; plant at {row["plant_rate_hz"]:.0f} '
+                f'Hz, controller at {row["drive_rate_hz"]:.0f} Hz over the scored cycles; '
+                f'true non-linearity {row["true"]["nonlinearity_pct"]:.3f} %')
+        row, series[name] = _median_and_worst(scored)
         table.append(row)
-        say(f'      {time.monotonic() - started:.1f} s; plant at {row["plant_rate_hz"]:.0f} Hz, '
-            f'controller at {row["drive_rate_hz"]:.0f} Hz over the scored cycles')
     return {'rows': table, 'series': series, 'rate_hz': rate_hz, 'frequency_hz': frequency_hz,
-            'cycles': cycles, 'loop_delay_s': delay.samples}
+            'cycles': cycles, 'runs': runs, 'loop_delay_s': delay.samples}
 
 
 def write_realtime_outputs(output, realtime, model):
@@ -226,14 +265,16 @@ def write_realtime_outputs(output, realtime, model):
                        'clocked), recorded to bags',
              'rate_hz': realtime['rate_hz'], 'frequency_hz': realtime['frequency_hz'],
              'loop_delay_s': realtime['loop_delay_s'],
-             'cycles': realtime['cycles'],
+             'cycles': realtime['cycles'], 'runs': realtime['runs'],
+             'row': 'the run of median true non-linearity; worst: the run of the largest',
              'settle': 'the first half of the recorded cycles is left out',
              'metrics': 'eqs. (22)-(23) and the RMS error, each plant output against the '
                         'setpoint and the sensor reading interpolated at its receive time'}
     paths = write_table(output, realtime['rows'], model.to_dict(),
                         CALIBRATED_PLANT.hysteresis.to_dict(), extra, name='table1_realtime',
                         title=f'Table 1 in real time: every node at {realtime["rate_hz"]:g} Hz, '
-                              f'drive at {realtime["frequency_hz"]:g} Hz')
+                              f'drive at {realtime["frequency_hz"]:g} Hz',
+                        formatter=format_realtime_table)
     folder = os.path.join(output, 'figures')
     os.makedirs(folder, exist_ok=True)
     for name, run in realtime['series'].items():

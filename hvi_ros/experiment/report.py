@@ -67,7 +67,7 @@ def format_table(rows):
 
 
 def write_table(folder, rows, identified, plant, extra=None, name='table1',
-                title='Table 1: hysteresis linearization, sinusoidal drive'):
+                title='Table 1: hysteresis linearization, sinusoidal drive', formatter=None):
     """
     Write ``<name>.json`` and ``<name>.md`` into ``folder``, created if needed.
 
@@ -83,6 +83,8 @@ def write_table(folder, rows, identified, plant, extra=None, name='table1',
         More fields for the JSON document.
     name, title : str, optional
         File name without its extension, heading of the Markdown file.
+    formatter : callable, optional
+        ``formatter(rows)``: the Markdown table; :func:`format_table` by default.
 
     Returns
     -------
@@ -97,7 +99,7 @@ def write_table(folder, rows, identified, plant, extra=None, name='table1',
                                       'units': units, **(extra or {})})
     with open(md_path, 'w') as stream:
         stream.write(f'# {title}\n\n')
-        stream.write(format_table(rows))
+        stream.write((formatter or format_table)(rows))
     return json_path, md_path
 
 

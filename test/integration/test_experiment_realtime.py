@@ -24,7 +24,7 @@ RATE_HZ = 200.0
 def test_a_real_time_row_is_recorded_and_scored(tmp_path):
     lines = []
     realtime = run_realtime(str(tmp_path), CALIBRATED_HYSTERESIS, lines.append, DOMAIN_ID,
-                            RATE_HZ, cycles=2, rows=('feedforward_inverse',))
+                            RATE_HZ, cycles=2, rows=('feedforward_inverse',), runs=2)
     assert realtime['rate_hz'] == RATE_HZ
     assert realtime['frequency_hz'] == pytest.approx(1.2)
     (row,) = realtime['rows']
@@ -32,7 +32,11 @@ def test_a_real_time_row_is_recorded_and_scored(tmp_path):
     for output in ('true', 'measured'):
         assert all(math.isfinite(value) and value > 0.0 for value in row[output].values())
     assert row['plant_rate_hz'] > 0.0 and row['drive_rate_hz'] > 0.0
-    recorded = read_float64_topics(tmp_path / 'bags' / 'realtime_feedforward_inverse',
+    # Two runs: the row is the better one (the median of two is the lower), the worst the other.
+    assert row['runs'] == 2 and len(row['all_runs']) == 2
+    assert sorted(run['true']['nonlinearity_pct'] for run in row['all_runs']) == [
+        row['true']['nonlinearity_pct'], row['worst']['true']['nonlinearity_pct']]
+    recorded = read_float64_topics(tmp_path / 'bags' / 'realtime_feedforward_inverse_2',
                                    ['displacement_setpoint', 'displacement', 'drive_voltage',
                                     'measured_displacement'])
     assert all(len(series) > 0 for series in recorded.values())

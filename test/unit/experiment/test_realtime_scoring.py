@@ -10,7 +10,10 @@ own instants plus a known error.
 from hvi_ros.bags import Float64BagWriter
 from hvi_ros.core.metrics import tracking_metrics
 from hvi_ros.core.presets import paper_test_frequency
-from hvi_ros.experiment.realtime import REALTIME_ROWS, score_realtime_run
+from hvi_ros.experiment import realtime
+from hvi_ros.experiment.realtime import (
+    format_realtime_table, REALTIME_ROWS, REALTIME_RUNS, run_realtime, score_realtime_run,
+)
 import numpy as np
 import pytest
 
@@ -80,3 +83,21 @@ def test_the_real_time_test_keeps_the_papers_samples_per_cycle():
     assert paper_test_frequency(1000.0) == pytest.approx(6.0)
     assert paper_test_frequency(10000.0) == pytest.approx(60.0)
     assert 'hybrid' in REALTIME_ROWS and 'hybrid_predicted' not in REALTIME_ROWS
+
+
+def _run(nonlinearity, rate):
+    true = {'max_error_m': nonlinearity * 1e-8, 'nonlinearity_pct': nonlinearity,
+            'rms_error_m': 0.0}
+    return ({'control': 'hybrid', 'true': true, 'measured': true, 'plant_rate_hz': rate,
+             'drive_rate_hz': rate - 1.0}, {'t': nonlinearity})
+
+
+def test_a_row_is_its_median_run_and_the_worst_beside_it():
+    assert REALTIME_RUNS >= 3 and run_realtime.__defaults__[-1] == REALTIME_RUNS
+    row, series = realtime._median_and_worst([_run(2.0, 990.0), _run(0.5, 1000.0),
+                                              _run(1.0, 995.0)])
+    assert row['true']['nonlinearity_pct'] == 1.0 and series == {'t': 1.0}
+    assert row['worst']['true']['nonlinearity_pct'] == 2.0 and row['runs'] == 3
+    table = format_realtime_table([row])
+    assert '| hybrid, exact inverse + PI | 3 | 0.0100 | 0.0200 | 1.000 | 2.000 | 990, 989 |' in (
+        table)
