@@ -275,8 +275,12 @@
     measurement_delay_s: 0.0
     # Voltage the loop rests at before the first sample, from v_min to v_max [V]; read-only
     initial_voltage: 15.0
-    # Real time: age beyond which a measurement or feedforward voltage is stale [s], > 0
+    # Real time: floor of the staleness timeout of a measurement or feedforward voltage, which
+    #   is 4 of its recent longest arrival intervals up to sensor_timeout_max_s
+    #   (docs/safety.md) [s], > 0
     sensor_timeout_s: 0.01
+    # Real time: cap of the staleness timeout, however slowly an input arrives [s], > 0
+    sensor_timeout_max_s: 0.1
     # Diagnostics: a drive at a voltage limit, or an input the mode needs stale, without a
     #   break for longer than this is an ERROR (a WARN before); 0 = never [s]
     error_after_s: 1.0

@@ -72,7 +72,11 @@ class HybridController(Stage):
                   low=0.0),
         initial_voltage_spec(),
         ParamSpec('sensor_timeout_s', 0.01,
-                  'Real time: age beyond which a measurement or feedforward voltage is stale '
+                  'Real time: floor of the staleness timeout of a measurement or feedforward '
+                  'voltage, which is 4 of its recent longest arrival intervals up to '
+                  'sensor_timeout_max_s (docs/safety.md) [s], > 0', low=0.0),
+        ParamSpec('sensor_timeout_max_s', 0.1,
+                  'Real time: cap of the staleness timeout, however slowly an input arrives '
                   '[s], > 0', low=0.0),
         ParamSpec('error_after_s', 1.0,
                   'Diagnostics: a drive at a voltage limit, or an input the mode needs stale, '
@@ -104,6 +108,7 @@ class HybridController(Stage):
         TopicSpec('serves', '~/reset', 'std_srvs/srv/Trigger',
                   'Clear the integral without a jump, over reset_time_constant_s [-]'),)
     timeout_param = 'sensor_timeout_s'
+    timeout_cap_param = 'sensor_timeout_max_s'
 
     def __init__(self, **kwargs):
         self._bleed = IntegralBleed()
@@ -115,7 +120,7 @@ class HybridController(Stage):
     def configure(values):
         check_voltage_limits(values)
         subscription_qos(values['time_mode'], values['measurement_qos'])
-        for name in ('sensor_timeout_s', 'reset_time_constant_s'):
+        for name in ('sensor_timeout_s', 'sensor_timeout_max_s', 'reset_time_constant_s'):
             if values[name] <= 0.0:
                 raise ValueError(f'{name} must be > 0 s, got {values[name]!r}')
         pi = PIParams(p=values['p'], i=values['i'], i_clamp_min=values['i_clamp_min'],

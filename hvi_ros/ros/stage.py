@@ -62,6 +62,10 @@ DRIVE_SPECS = (
 """Parameters of a stage whose output drives the stack."""
 
 _ACK_TIMEOUT = Duration(seconds=1.0)
+# Staleness (docs/safety.md): the timeout is this many held-peak arrival intervals, within
+# the floor and the cap; an input is slower than the loop while its mean interval is beyond
+# _SLOW (and until it is below _SLOW_END) times the loop's period, judged from _RATE_ARRIVALS on.
+_TIMEOUT_INTERVALS, _SLOW, _SLOW_END, _RATE_ARRIVALS = 4.0, 2.0, 1.25, 8
 
 
 @dataclass(frozen=True)
@@ -201,8 +205,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
     """
     A lifecycle node of the loop, built from its class's declarations.
 
-    A subclass sets ``name``, ``params``, ``inputs``, ``outputs`` (and
-    ``extra_interfaces``, ``timeout_param``) and overrides :meth:`configure` and :meth:`update`;
+    A subclass sets ``name``, ``params``, ``inputs``, ``outputs`` (and ``extra_interfaces``,
+    ``timeout_param``, ``timeout_cap_param``) and overrides :meth:`configure` and :meth:`update`;
     :meth:`rest`, :meth:`activate`, :meth:`carry` and :meth:`health_items` are optional.
 
     Parameters
@@ -224,6 +228,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
     outputs = ()
     extra_interfaces = ()
     timeout_param = ''
+    timeout_cap_param = ''
 
     def __init__(self, **kwargs):
         QosReportingNode.__init__(self, self.name, **kwargs)
@@ -313,8 +318,10 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
                 guard.set_range(*spec.limits(values))
         self._needed = [_holds(spec.needed, values) for spec in self._inputs]
         self._limits = (values['v_min'], values['v_max']) if self._drives else None
-        timeout_s = values[self.timeout_param] if self.timeout_param else math.inf
-        self._timeout_ns = timeout_s * 1e9
+        floor_s = values[self.timeout_param] if self.timeout_param else math.inf
+        cap_s = values[self.timeout_cap_param] if self.timeout_cap_param else floor_s
+        self._floor_ns, self._cap_ns = floor_s * 1e9, cap_s * 1e9
+        self._period_ns = 1e9 / values['sample_rate_hz']
 
     # -- lifecycle -------------------------------------------------------------------------
 
@@ -376,6 +383,9 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self._received_ns = [None] * count
         self._bad_since_ns = [None] * count
         self._stale = [False] * count
+        self._lost, self._slow = [False] * count, [False] * count
+        self._interval_ns, self._peak_ns = [None] * count, [None] * count
+        self._quick, self._arrivals = [True] * count, [0] * count
         self._episodes = [0] * count
         self._queues = [deque() for _ in range(count)]
         self._owed = [0] * count
@@ -500,6 +510,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         now_ns = time.monotonic_ns()
         if not guard.in_burst:  # a rejected sample is not taken: the last good one ages
             self.latest[spec.topic] = value
+            if self._received_ns[index] is not None:
+                self._note_interval(index, now_ns - self._received_ns[index])
             self._received_ns[index] = now_ns
         if index == self._trigger and self.lifecycle_state == 'active':
             # Every trigger is a sample, a rejected one too, as in lockstep.
@@ -547,9 +559,41 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             return  # triggered timing: the trigger runs the samples while it is fresh
         self._run(self._sample_now(index, now_ns))
 
+    def _note_interval(self, index, interval_ns):
+        # An outage counts as the cap at most: the mean follows the rate, the peak holds the
+        # longest recent interval (decaying) for the timeout.
+        self._quick[index] = interval_ns <= self._cap_ns
+        self._arrivals[index] += 1
+        interval_ns = min(interval_ns, self._cap_ns)
+        mean, peak = self._interval_ns[index], self._peak_ns[index]
+        if mean is None:
+            self._interval_ns[index] = self._peak_ns[index] = interval_ns
+            return
+        self._interval_ns[index] = mean + (interval_ns - mean) / 8.0
+        self._peak_ns[index] = max(interval_ns, peak + (interval_ns - peak) / 64.0)
+
+    def _timeout_ns(self, index):
+        peak = self._peak_ns[index]
+        if peak is None:
+            return self._floor_ns  # the rate is not known yet
+        return max(self._floor_ns, min(_TIMEOUT_INTERVALS * peak, self._cap_ns))
+
     def _fresh(self, index, now_ns):
         received = self._received_ns[index]
-        return received is not None and now_ns - received <= self._timeout_ns
+        return received is not None and now_ns - received <= self._timeout_ns(index)
+
+    def _judge(self, index, now_ns):
+        # Hysteresis: stale past the timeout, fresh again at an arrival within the cap of
+        # the one before (a sensor slower than the cap stays stale).
+        fresh = self._fresh(index, now_ns) and (not self._lost[index] or self._quick[index])
+        self._lost[index] = not fresh
+        mean = self._interval_ns[index]
+        period = self._period_ns
+        if self._trigger is not None and self._interval_ns[self._trigger] is not None:
+            period = self._interval_ns[self._trigger]  # triggered: the trigger's rate
+        if index != self._trigger and self._arrivals[index] >= _RATE_ARRIVALS:
+            self._slow[index] = mean > (_SLOW_END if self._slow[index] else _SLOW) * period
+        return fresh
 
     def _sample_now(self, index, now_ns):
         values, fresh, received, conditions = {}, {}, {}, []
@@ -558,7 +602,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             topic = spec.topic
             values[topic] = self.latest[topic]
             received[topic] = self._received_ns[k] is not None
-            fresh[topic] = self._fresh(k, now_ns)
+            fresh[topic] = (self._judge(k, now_ns) if spec.stale_text
+                            else self._fresh(k, now_ns))
             stale_now = bool(spec.stale_text) and self._needed[k] and not fresh[topic]
             if stale_now and not self._stale[k]:
                 self._episodes[k] += 1
@@ -568,6 +613,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             elif stale_now:
                 conditions.append(spec.stale_text)
                 stale = True
+            if self._slow[k] and self._needed[k]:
+                conditions.append(f'{topic} slower than the loop')
         self._track(tuple(conditions), stale, now_ns)
         return Sample(self._samples if index is None else index, values, fresh, received)
 
@@ -672,6 +719,10 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             report.update({spec.episodes_key: count for spec, count in
                            zip(self._inputs, self._episodes) if spec.episodes_key})
             lasting.append(('inputs stale', stale_s))
+        for k, spec in enumerate(self._inputs):
+            if spec.stale_text and self._interval_ns[k] is not None:
+                report.update({f'{spec.topic} rate [Hz]': 1e9 / max(self._interval_ns[k], 1.0),
+                               f'{spec.topic} timeout [s]': self._timeout_ns(k) * 1e-9})
         if self._sampling is not None:
             report.update(self._sampling.grid.items())
         problems = list(self._conditions) + problems + [

@@ -1,0 +1,124 @@
+"""
+Staleness and its log lines in hybrid_controller, in process.
+
+The node is built in this module's ROS context and driven by calling its callbacks with
+arrival times of a fake monotonic clock, so every sample is deterministic; its drive
+publisher is replaced by a list. docs/safety.md defines the rules checked here.
+"""
+
+from types import SimpleNamespace
+
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
+from hvi_ros.nodes.hybrid_controller import HybridController
+from hvi_ros.ros.health import WARN
+import hvi_ros.ros.stage
+import pytest
+from ros_test_env import module_domain_id
+from std_msgs.msg import Float64
+
+DOMAIN_ID = module_domain_id(__file__)
+K_V, Y0 = CALIBRATED_HYSTERESIS.k_v, CALIBRATED_HYSTERESIS.y0
+SETPOINT, FEEDFORWARD, MEASUREMENT = range(3)
+MS = 1_000_000
+Y_D = K_V * 50.0 + Y0
+
+
+class Clock:
+    """The stage's monotonic clock, set by the test [ns]."""
+
+    def __init__(self):
+        self.now_ns = 10 ** 12
+
+    def monotonic_ns(self):
+        return self.now_ns
+
+
+@pytest.fixture
+def clock(monkeypatch):
+    fake = Clock()
+    monkeypatch.setattr(hvi_ros.ros.stage, 'time', SimpleNamespace(
+        monotonic_ns=fake.monotonic_ns, monotonic=lambda: fake.now_ns / 1e9,
+        sleep=lambda seconds: None))
+    return fake
+
+
+class Recorder:
+    """Stands in for a publisher."""
+
+    def __init__(self):
+        self.messages = []
+
+    def publish(self, msg):
+        self.messages.append(list(msg.data) if hasattr(msg.data, '__len__') else msg.data)
+
+
+def _controller(make_node, **overrides):
+    node = make_node(HybridController, diagnostics_period_s=0.0, **overrides)
+    node._publisher = Recorder()
+    return node
+
+
+def _run_measurements(node, clock, intervals_ms, sample_ms=1.0):
+    """Publish a measurement after each interval [ms], sample between; return the conditions."""
+    seen = []
+    arrival = clock.now_ns
+    for interval in intervals_ms:
+        arrival += round(interval * MS)
+        while clock.now_ns + sample_ms * MS < arrival:
+            clock.now_ns += round(sample_ms * MS)
+            node._on_sample(0, clock.now_ns)
+            seen.append(node._conditions)
+        clock.now_ns = arrival
+        node._on_message(MEASUREMENT, Float64(data=Y_D))
+    return seen
+
+
+def _stale(seen):
+    return [any('measurement stale' in text for text in conditions) for conditions in seen]
+
+
+def test_a_jittery_100_hz_measurement_does_not_flap_where_a_fixed_timeout_would(
+        make_node, clock):
+    node = _controller(make_node, sample_rate_hz=1000.0, mode='pi')
+    node._on_message(SETPOINT, Float64(data=Y_D))
+    # 10 ms on average, every fourth gap 14 ms: beyond the 10 ms of sensor_timeout_s.
+    intervals = [10.0, 10.0, 6.0, 14.0] * 50
+    stale = _stale(_run_measurements(node, clock, intervals))
+    # Stale until the first measurement, then fresh throughout.
+    assert stale == sorted(stale, reverse=True) and stale[0] and not stale[-1]
+    assert max(intervals) > 10.0  # a fixed timeout of sensor_timeout_s would have flapped
+    # The timeout is 4 peak intervals, within sensor_timeout_s and sensor_timeout_max_s.
+    assert node._timeout_ns(MEASUREMENT) == pytest.approx(min(4 * 14.0, 100.0) * MS, rel=0.05)
+    items = node._health()[2]
+    assert float(items['measured_displacement rate [Hz]']) == pytest.approx(100.0, rel=0.05)
+
+
+def test_a_measurement_that_slows_to_5_hz_goes_stale_and_stays_stale(make_node, clock):
+    node = _controller(make_node, sample_rate_hz=1000.0, mode='pi')
+    node._on_message(SETPOINT, Float64(data=Y_D))
+    _run_measurements(node, clock, [10.0] * 50)
+    assert not any('measurement stale' in text for text in node._conditions)
+    episodes = node._episodes[MEASUREMENT]
+    stale = _stale(_run_measurements(node, clock, [200.0] * 10))
+    # Stale once the first slow gap passes the timeout, and never fresh again: each
+    # arrival comes later than sensor_timeout_max_s after the one before.
+    first = stale.index(True)
+    assert all(stale[first:]) and first * 1e-3 <= 4 * 10e-3 + 1e-3
+    assert node._episodes[MEASUREMENT] == episodes + 1
+    # Fresh again at the first arrival within the cap of the one before.
+    _run_measurements(node, clock, [10.0])
+    node._on_sample(0, clock.now_ns)
+    assert not any('measurement stale' in text for text in node._conditions)
+
+
+def test_an_input_slower_than_the_loop_is_a_warning_logged_once(make_node, clock):
+    node = _controller(make_node, sample_rate_hz=1000.0, mode='pi')
+    node._on_message(SETPOINT, Float64(data=Y_D))
+    warned = []
+    node.get_logger().warning = warned.append
+    seen = _run_measurements(node, clock, [5.0] * 100)
+    slow = 'measured_displacement slower than the loop'
+    assert any(slow in conditions for conditions in seen)
+    assert sum(slow in line for line in warned) == 1, warned
+    level, message, _ = node._health()
+    assert level == WARN and slow in message
