@@ -2,15 +2,16 @@
 The sample clock of a real-time node: absolute deadlines on the monotonic clock.
 
 They neither drift nor follow the ROS clock; docs/ros.md says which deadline
-a wake-up runs. :class:`SampleGrid` counts, ROS-free; :class:`SampleLoop`
-wakes a node on it with a steady-clock timer.
+a wake-up runs. :class:`SampleGrid` counts and :class:`LoopTiming` measures, ROS-free;
+:class:`SampleLoop` wakes a node on the grid with a steady-clock timer.
 """
 
+import math
 import time
 
 from hvi_ros.ros.timing import steady_clock
 
-__all__ = ['SampleGrid', 'SampleLoop']
+__all__ = ['LoopTiming', 'SampleGrid', 'SampleLoop']
 
 _NS_PER_S = 1_000_000_000
 
@@ -64,6 +65,58 @@ class SampleGrid:
         """Return the counts as diagnostic key/values."""
         return {'missed deadlines': self.missed, 'late samples': self.late,
                 'longest lateness [s]': self.max_lateness_ns / _NS_PER_S}
+
+
+class LoopTiming:
+    """
+    Achieved rate, jitter and latency of a loop's outputs over one diagnostics window.
+
+    :meth:`sample` is called at each output, :meth:`items` reports the window since the
+    previous report (or ``start_ns``) and starts the next; docs/safety.md defines the figures.
+    """
+
+    def __init__(self, start_ns):
+        self._start_ns = start_ns
+        self._last_ns = self._receipt_ns = None
+        self._clear()
+
+    def _clear(self):
+        self._samples = self._intervals = self._latencies = 0
+        self._sum = self._squares = self._longest = self._latency_sum = self._latency_max = 0.0
+
+    def sample(self, now_ns, receipt_ns=None):
+        """Count an output at ``now_ns``; ``receipt_ns``: its trigger's receipt [ns], or None."""
+        self._samples += 1
+        if self._last_ns is not None:
+            interval = (now_ns - self._last_ns) / _NS_PER_S
+            self._intervals += 1
+            self._sum += interval
+            self._squares += interval * interval
+            self._longest = max(self._longest, interval)
+        self._last_ns = now_ns
+        if receipt_ns is not None and receipt_ns != self._receipt_ns:
+            # Each trigger message counts once: at the first output computed with it.
+            self._receipt_ns = receipt_ns
+            latency = (now_ns - receipt_ns) / _NS_PER_S
+            self._latencies += 1
+            self._latency_sum += latency
+            self._latency_max = max(self._latency_max, latency)
+
+    def items(self, now_ns):
+        """Return the window's figures as diagnostic key/values and start a new window."""
+        window = (now_ns - self._start_ns) / _NS_PER_S
+        count = self._intervals
+        mean = self._sum / count if count else math.nan
+        spread = math.sqrt(max(self._squares / count - mean * mean, 0.0)) if count else math.nan
+        items = {'achieved rate [Hz]': self._samples / window if window > 0.0 else math.nan,
+                 'jitter [s]': spread,
+                 'longest interval [s]': self._longest if count else math.nan,
+                 'latency mean [s]': (self._latency_sum / self._latencies if self._latencies
+                                      else math.nan),
+                 'latency max [s]': self._latency_max if self._latencies else math.nan}
+        self._start_ns = now_ns
+        self._clear()
+        return items
 
 
 class SampleLoop:

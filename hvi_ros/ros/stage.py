@@ -25,7 +25,7 @@ from hvi_ros.ros.parameters import (
 )
 from hvi_ros.ros.qos import publisher_qos, subscription_qos
 from hvi_ros.ros.qos_events import QosReportingNode
-from hvi_ros.ros.sample_loop import SampleLoop
+from hvi_ros.ros.sample_loop import LoopTiming, SampleLoop
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
@@ -389,8 +389,9 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self._episodes = [0] * count
         self._queues = [deque() for _ in range(count)]
         self._owed = [0] * count
-        self._trigger = None if self._mode != 'triggered' else next(
-            (k for k, spec in enumerate(self._inputs) if spec.trigger), None)
+        first_trigger = next((k for k, spec in enumerate(self._inputs) if spec.trigger), None)
+        self._trigger = None if self._mode != 'triggered' else first_trigger
+        self._latency_input = None if self._lockstep else first_trigger
         self._subscriptions_of_loop = [
             self.create_subscription(
                 spec.msg, spec.topic, partial(self._on_message, index),
@@ -401,6 +402,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
     def on_activate(self, state):
         """Start the timing of ``time_mode`` from the held output and enable the outputs."""
         self._active_since_ns = time.monotonic_ns()
+        self._timing = LoopTiming(self._active_since_ns)
         # The autostart's activation starts from the rest state that configure set.
         self.activate(self.core, None if self._autostarting else self._held)
         if not self._lockstep:  # clocked, or the fallback clock of a triggered stage
@@ -663,6 +665,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         if not isinstance(result, tuple):
             result = (result,)
         self._samples += 1
+        self._timing.sample(time.monotonic_ns(), None if self._latency_input is None
+                            else self._received_ns[self._latency_input])
         for out, publisher, msg, value in zip(self._outputs,
                                               (*self._extra_publishers, self._publisher),
                                               self._messages, result):
@@ -725,6 +729,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
                                f'{spec.topic} timeout [s]': self._timeout_ns(k) * 1e-9})
         if self._sampling is not None:
             report.update(self._sampling.grid.items())
+        if state == 'active':
+            report.update(self._timing.items(time.monotonic_ns()))
         problems = list(self._conditions) + problems + [
             f'rejecting {guard.name}' for guard in self._input_guards if guard.in_burst]
         limit = values.get('error_after_s', 0.0)

@@ -1,5 +1,5 @@
 """
-Log lines of the controller and the compensator in real time, over DDS.
+Log lines and live timing of the controller and the compensator in real time, over DDS.
 
 The two scenarios of docs/safety.md, each with real node processes at their default rates
 and an input published at 100 Hz from this process (a timer, jitter included):
@@ -10,8 +10,8 @@ and an input published at 100 Hz from this process (a timer, jitter included):
 
 Every ``/rosout`` line the nodes log until the last input message is counted (the lines
 that its end causes are not); the count is bounded by :data:`MAX_LINES` however long
-the run. The diagnostics carry the input's rate and timeout. No wall-clock time is
-asserted.
+the run. The diagnostics carry the input's rate and timeout
+and the loop's achieved rate, jitter and latency. No wall-clock time is asserted.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -131,6 +131,10 @@ def test_a_standalone_controller_fed_the_measurement_at_100_hz_logs_a_few_lines(
     timeout_s = float(report['measured_displacement timeout [s]'])
     assert 0.01 <= timeout_s <= 0.1, report
     assert 'measurement stale' not in report['stale inputs'], report
+    assert float(report['achieved rate [Hz]']) > 0.0
+    for key in ('jitter [s]', 'longest interval [s]', 'latency mean [s]', 'latency max [s]'):
+        assert 0.0 <= float(report[key]) < 1.0, (key, report)
+    assert float(report['latency mean [s]']) <= float(report['latency max [s]'])
 
 
 def test_a_supervised_compensator_and_controller_fed_a_100_hz_setpoint_log_a_few_lines(
@@ -152,3 +156,8 @@ def test_a_supervised_compensator_and_controller_fed_a_100_hz_setpoint_log_a_few
                             'feedforward_voltage rate [Hz]')
     assert 'feedforward stale' not in report['stale inputs'], report
     assert 10.0 < float(report['feedforward_voltage rate [Hz]']) <= 2 * RATE_HZ, report
+    compensator = _active_report(observer, f'{namespace}/feedforward_compensator',
+                                 'achieved rate [Hz]')
+    # Triggered: about one feedforward per setpoint, each some time after its receipt.
+    assert 0.0 < float(compensator['achieved rate [Hz]']) <= 2 * RATE_HZ, compensator
+    assert 0.0 <= float(compensator['latency mean [s]']) < 1.0, compensator

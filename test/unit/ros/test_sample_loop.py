@@ -1,16 +1,18 @@
 """
-Tests of the real-time sample clock: the grid with given times, the loop on each executor.
+Tests of the real-time sample clock: grid and timing with given times, loop on each executor.
 
 The loop test runs a node in a ROS context of its own (this module's domain,
 on this host only); it checks how the samples relate to their deadlines,
 never how long anything took.
 """
 
+import math
 import time
 
 from hvi_ros.ros.executors import EXECUTORS, make_executor
-from hvi_ros.ros.sample_loop import SampleGrid, SampleLoop
+from hvi_ros.ros.sample_loop import LoopTiming, SampleGrid, SampleLoop
 from hvi_ros.ros.topic_capture import spin_until
+import numpy as np
 import pytest
 from rclpy.node import Node
 from ros_test_env import module_domain_id, scaled
@@ -87,3 +89,25 @@ def test_the_loop_runs_the_node_on_the_grid(context, name):
         assert loop.grid.deadline_ns(index) <= now_ns < loop.grid.deadline_ns(index + 1)
     assert loop.grid.samples + loop.grid.missed == indices[-1] + 1
     assert runs[-1][1] <= time.monotonic_ns()
+
+
+def test_loop_timing_reports_rate_jitter_and_latency_of_its_window():
+    timing = LoopTiming(start_ns=0)
+    # Outputs at 10, 20, 40 and 50 ms; the trigger of the first two received 1 and 3 ms
+    # before them, the last two on a trigger already counted.
+    times, receipts = [10, 20, 40, 50], [9, 17, 17, 17]
+    for now, receipt in zip(times, receipts):
+        timing.sample(now * MS, receipt * MS)
+    items = timing.items(100 * MS)
+    intervals = [0.01, 0.02, 0.01]
+    assert items['achieved rate [Hz]'] == pytest.approx(4 / 0.1)
+    assert items['jitter [s]'] == pytest.approx(float(np.std(intervals)), rel=1e-9)
+    assert items['longest interval [s]'] == pytest.approx(0.02)
+    assert items['latency mean [s]'] == pytest.approx(0.002)
+    assert items['latency max [s]'] == pytest.approx(0.003)
+    # The next window starts at the report; its one interval is from the output before it.
+    timing.sample(110 * MS)
+    items = timing.items(200 * MS)
+    assert items['achieved rate [Hz]'] == pytest.approx(10.0)
+    assert items['longest interval [s]'] == pytest.approx(0.06)
+    assert math.isnan(items['latency mean [s]'])
