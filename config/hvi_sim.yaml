@@ -281,6 +281,9 @@
     sensor_timeout_s: 0.01
     # Real time: cap of the staleness timeout, however slowly an input arrives [s], > 0
     sensor_timeout_max_s: 0.1
+    # Publish ~/controller_state every this many computed samples; 1 = each, 0 = never
+    #   [samples]
+    controller_state_decimation: 100
     # Diagnostics: a drive at a voltage limit, or an input the mode needs stale, without a
     #   break for longer than this is an ERROR (a WARN before); 0 = never [s]
     error_after_s: 1.0

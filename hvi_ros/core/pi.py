@@ -138,6 +138,7 @@ class PIController(Stepper):
 
     integral = state_value(_INTEGRAL, 'Integral term [V].')
     command = state_value(_COMMAND, 'Last valid command [V].')
+    error = state_value(_ERROR, 'Error of the last valid command; 0 if it did not integrate.')
     saturated = state_value(_SATURATED, 'Whether the last valid command was clamped to its '
                             'limits.', bool)
 

@@ -1,9 +1,9 @@
 """
 Hybrid controller node: feedforward plus PI, eqs. (20)-(21), on the stage runtime.
 
-Publishes ``drive_voltage`` from :class:`hvi_ros.core.controller.HybridControlLaw`;
-docs/nodes.md lists its parameters and topics, docs/safety.md what it does with bad or
-stale inputs.
+Publishes ``drive_voltage`` from :class:`hvi_ros.core.controller.HybridControlLaw`, and
+its terms on ``~/controller_state``; docs/nodes.md lists its parameters and topics,
+docs/safety.md what it does with bad or stale inputs, docs/ros.md the state's layout.
 """
 
 import math
@@ -20,9 +20,15 @@ from hvi_ros.ros.parameters import (
 from hvi_ros.ros.qos import RELIABILITY_CHOICES, subscription_qos
 from hvi_ros.ros.stage import DRIVE_SPECS, In, Out, Stage, stage_main
 from hvi_ros.ros.usage import TopicSpec
+from rclpy.qos import QoSProfile
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import Trigger
 
-__all__ = ['HybridController', 'main']
+__all__ = ['CONTROLLER_STATE_FIELDS', 'HybridController', 'main']
+
+CONTROLLER_STATE_FIELDS = ('setpoint', 'measurement', 'error', 'p_term', 'i_term',
+                           'feedforward', 'output')
+"""The entries of a ``~/controller_state`` message, in order (its layout's label)."""
 
 PI_MODES = ('pi', 'hybrid')
 FEEDFORWARD_MODES = ('feedforward', 'hybrid')
@@ -78,6 +84,9 @@ class HybridController(Stage):
         ParamSpec('sensor_timeout_max_s', 0.1,
                   'Real time: cap of the staleness timeout, however slowly an input arrives '
                   '[s], > 0', low=0.0),
+        ParamSpec('controller_state_decimation', 100,
+                  'Publish ~/controller_state every this many computed samples; 1 = each, '
+                  '0 = never [samples]', low=0),
         ParamSpec('error_after_s', 1.0,
                   'Diagnostics: a drive at a voltage limit, or an input the mode needs stale, '
                   'without a break for longer than this is an ERROR (a WARN before); 0 = never '
@@ -105,6 +114,9 @@ class HybridController(Stage):
     )
     outputs = (Out('drive_voltage', 'always within [v_min, v_max]', drive=True),)
     extra_interfaces = (
+        TopicSpec('publishes', '~/controller_state', 'std_msgs/msg/Float64MultiArray',
+                  'The law of a sample every controller_state_decimation: '
+                  + ', '.join(CONTROLLER_STATE_FIELDS) + ' [m, m, V, V, V, V, V]'),
         TopicSpec('serves', '~/reset', 'std_srvs/srv/Trigger',
                   'Clear the integral without a jump, over reset_time_constant_s [-]'),)
     timeout_param = 'sensor_timeout_s'
@@ -113,7 +125,15 @@ class HybridController(Stage):
     def __init__(self, **kwargs):
         self._bleed = IntegralBleed()
         self._hold = None  # a drive to take over at the next computed sample
+        self._computed = 0
+        self._state = Float64MultiArray()
+        self._state.layout.dim = [MultiArrayDimension(
+            label=','.join(CONTROLLER_STATE_FIELDS), size=len(CONTROLLER_STATE_FIELDS),
+            stride=len(CONTROLLER_STATE_FIELDS))]
         super().__init__(**kwargs)
+        # An observer's topic (docs/ros.md): reliable, volatile, keep last 10.
+        self._state_publisher = self.create_publisher(
+            Float64MultiArray, '~/controller_state', QoSProfile(depth=10))
         self.create_service(Trigger, '~/reset', self._on_reset)
 
     @staticmethod
@@ -169,7 +189,26 @@ class HybridController(Stage):
             self._take_over(law, self._hold, y_d, v_ff, y_m, valid and math.isfinite(y_m))
             self._hold = None
         self._bleed.apply(law.pi)
-        return law.step(y_d, v_ff, y_m, valid or self._lockstep)
+        integral = law.pi.integral
+        drive = law.step(y_d, v_ff, y_m, valid or self._lockstep)
+        decimation = self.values['controller_state_decimation']
+        self._computed += 1
+        if decimation and self._computed % decimation == 0:
+            self._publish_state(law, y_d, y_m if valid or self._lockstep else math.nan, v_ff,
+                                integral, drive)
+        return drive
+
+    def _publish_state(self, law, y_d, y_m, v_ff, integral, drive):
+        """Publish the terms of the drive just computed, as CONTROLLER_STATE_FIELDS."""
+        error, p_term, i_term = math.nan, 0.0, 0.0
+        if law.mode in PI_MODES:
+            error = law.pi.error if math.isfinite(y_m) else math.nan
+            p_term, i_term = law.pi.params.p * law.pi.error, integral
+        feedforward = {'open_loop': (y_d - self.values['y0']) / self.values['k_v'],
+                       'pi': 0.0}.get(law.mode, v_ff)
+        self._state.data = [float(y_d), float(y_m), error, p_term, i_term, float(feedforward),
+                            float(drive)]
+        self._state_publisher.publish(self._state)
 
     def _take_over(self, law, voltage, y_d, v_ff, y_m, valid):
         """Start the law from a held drive: its output for these inputs is ``voltage``."""

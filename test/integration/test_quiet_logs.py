@@ -11,13 +11,18 @@ and an input published at 100 Hz from this process (a timer, jitter included):
 Every ``/rosout`` line the nodes log until the last input message is counted (the lines
 that its end causes are not); the count is bounded by :data:`MAX_LINES` however long
 the run. The diagnostics carry the input's rate and timeout
-and the loop's achieved rate, jitter and latency. No wall-clock time is asserted.
+and the loop's achieved rate, jitter and latency; ``~/controller_state`` carries the law's
+terms. No wall-clock time is asserted.
 """
 
+import math
+
 from diagnostic_msgs.msg import DiagnosticArray
-from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
+from hvi_ros.nodes.hybrid_controller import CONTROLLER_STATE_FIELDS
 from hvi_ros.ros.graph_processes import ros_environment
 from hvi_ros.ros.lifecycle_client import bring_up, LifecycleClient
+from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
 from hvi_ros.ros.topic_capture import spin_until
 import pytest
 from rcl_interfaces.msg import Log
@@ -25,7 +30,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from ros_test_env import module_domain_id, scaled
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Float64MultiArray
 
 DOMAIN_ID = module_domain_id(__file__)
 TIMEOUT = scaled(60.0)
@@ -41,17 +46,22 @@ ROSOUT_QOS = QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class Observer(Node):
-    """Publishes one input at 100 Hz; keeps /rosout and /diagnostics."""
+    """Publishes one input at 100 Hz; keeps /rosout, /diagnostics and the controller state."""
 
     def __init__(self, namespace, topic, value, **kwargs):
         super().__init__('observer', namespace=namespace, **kwargs)
-        self.lines, self.reports = [], {}
+        self.lines, self.reports, self.states, self.feedforward = [], {}, [], []
         self.ticks = 0
         self.end_ns = None
         self._value = value
         self._publisher = self.create_publisher(Float64, topic, QoSProfile(depth=10))
         self.create_subscription(Log, '/rosout', self._on_log, ROSOUT_QOS)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
+        self.create_subscription(Float64MultiArray, 'hybrid_controller/controller_state',
+                                 self.states.append, 100)
+        self.create_subscription(Float64, 'feedforward_voltage',
+                                 lambda msg: self.feedforward.append(msg.data),
+                                 LOOP_PUBLISHER_QOS)
         self._timer = None
 
     def start_publishing(self):
@@ -161,3 +171,17 @@ def test_a_supervised_compensator_and_controller_fed_a_100_hz_setpoint_log_a_few
     # Triggered: about one feedforward per setpoint, each some time after its receipt.
     assert 0.0 < float(compensator['achieved rate [Hz]']) <= 2 * RATE_HZ, compensator
     assert 0.0 <= float(compensator['latency mean [s]']) < 1.0, compensator
+    # The controller state: no sensor, so no error and no PI terms of it; the output is the
+    # feedforward the compensator published (the linear voltage while none is fresh).
+    assert observer.states
+    linear = (SETPOINT - Y0) / K_V
+    for msg in observer.states:
+        assert msg.layout.dim[0].label == ','.join(CONTROLLER_STATE_FIELDS)
+        state = dict(zip(CONTROLLER_STATE_FIELDS, msg.data))
+        assert state['setpoint'] == SETPOINT
+        assert math.isnan(state['measurement']) and math.isnan(state['error'])
+        assert state['p_term'] == 0.0
+        assert state['feedforward'] in observer.feedforward + [linear], state
+        assert state['output'] == pytest.approx(min(max(
+            state['feedforward'] + state['p_term'] + state['i_term'], CALIBRATED_PLANT.v_min),
+            CALIBRATED_PLANT.v_max), abs=1e-12), state

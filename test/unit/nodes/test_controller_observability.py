@@ -1,17 +1,19 @@
 """
-Staleness and its log lines in hybrid_controller, in process.
+Staleness, its log lines and the controller state of hybrid_controller, in process.
 
 The node is built in this module's ROS context and driven by calling its callbacks with
-arrival times of a fake monotonic clock, so every sample is deterministic; its drive
-publisher is replaced by a list. docs/safety.md defines the rules checked here.
+arrival times of a fake monotonic clock, so every sample is deterministic; its drive and
+state publishers are replaced by lists. docs/safety.md defines the rules checked here.
 """
 
+import math
 from types import SimpleNamespace
 
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
-from hvi_ros.nodes.hybrid_controller import HybridController
+from hvi_ros.nodes.hybrid_controller import CONTROLLER_STATE_FIELDS, HybridController
 from hvi_ros.ros.health import WARN
 import hvi_ros.ros.stage
+import numpy as np
 import pytest
 from ros_test_env import module_domain_id
 from std_msgs.msg import Float64
@@ -54,7 +56,7 @@ class Recorder:
 
 def _controller(make_node, **overrides):
     node = make_node(HybridController, diagnostics_period_s=0.0, **overrides)
-    node._publisher = Recorder()
+    node._publisher, node._state_publisher = Recorder(), Recorder()
     return node
 
 
@@ -122,3 +124,46 @@ def test_an_input_slower_than_the_loop_is_a_warning_logged_once(make_node, clock
     assert sum(slow in line for line in warned) == 1, warned
     level, message, _ = node._health()
     assert level == WARN and slow in message
+
+
+def test_the_controller_state_is_the_laws_terms_of_each_sample(make_node, clock):
+    node = _controller(make_node, time_mode='triggered', sample_rate_hz=1000.0,
+                       controller_state_decimation=1, i=200.0, p=0.3)
+    values = node.values
+    law = HybridController.configure(values)
+    initial = values['initial_voltage']
+    law.reset(voltage=initial, setpoint=K_V * initial + Y0)  # as the node's rest state
+    feedforward = 48.0
+    node._on_message(SETPOINT, Float64(data=Y_D))
+    node._on_message(FEEDFORWARD, Float64(data=feedforward))
+    expected = []
+    for k in range(20):
+        clock.now_ns += MS
+        y_m = Y_D - 1e-7 * math.cos(0.3 * k)
+        integral = law.pi.integral
+        drive = law.step(Y_D, feedforward, y_m, True)
+        error = (Y_D - y_m) / K_V
+        expected.append([Y_D, y_m, error, 0.3 * error, integral, feedforward, drive])
+        node._on_message(FEEDFORWARD, Float64(data=feedforward))
+        node._on_message(MEASUREMENT, Float64(data=y_m))
+    states = np.array(node._state_publisher.messages)
+    assert states.shape == (20, len(CONTROLLER_STATE_FIELDS))
+    np.testing.assert_allclose(states, np.array(expected), rtol=1e-12, atol=1e-15)
+    # The output is the drive published, and the sum of the terms within the limits.
+    np.testing.assert_array_equal(states[:, -1], node._publisher.messages)
+    np.testing.assert_allclose(states[:, -1], np.clip(states[:, 3] + states[:, 4]
+                                                      + states[:, 5], 0.0, 150.0), rtol=1e-12)
+    assert node._state.layout.dim[0].label == ','.join(CONTROLLER_STATE_FIELDS)
+
+
+def test_the_controller_state_is_decimated(make_node, clock):
+    node = _controller(make_node, time_mode='triggered', sample_rate_hz=1000.0,
+                       controller_state_decimation=4)
+    node._on_message(SETPOINT, Float64(data=Y_D))
+    node._on_message(FEEDFORWARD, Float64(data=50.0))
+    for _ in range(12):
+        clock.now_ns += MS
+        node._on_message(MEASUREMENT, Float64(data=Y_D))
+    assert len(node._publisher.messages) == 12
+    assert [state[-1] for state in node._state_publisher.messages] == [
+        node._publisher.messages[k] for k in (3, 7, 11)]
