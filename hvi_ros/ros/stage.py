@@ -62,10 +62,11 @@ DRIVE_SPECS = (
 """Parameters of a stage whose output drives the stack."""
 
 _ACK_TIMEOUT = Duration(seconds=1.0)
-# Staleness (docs/safety.md): the timeout is this many held-peak arrival intervals, within
-# the floor and the cap; an input is slower than the loop while its mean interval is beyond
-# _SLOW (and until it is below _SLOW_END) times the loop's period, judged from _RATE_ARRIVALS on.
-_TIMEOUT_INTERVALS, _SLOW, _SLOW_END, _RATE_ARRIVALS = 4.0, 2.0, 1.25, 8
+# Staleness (docs/safety.md): the timeout is this many held-peak arrival intervals (the
+# peak decays over _PEAK_DECAY_NS), within the floor and the cap; an input is slower than
+# the loop while its mean interval is beyond _SLOW (and until it is below _SLOW_END) times
+# the loop's period, judged from _RATE_ARRIVALS on.
+_TIMEOUT_INTERVALS, _PEAK_DECAY_NS, _SLOW, _SLOW_END, _RATE_ARRIVALS = 4.0, 1e9, 2.0, 1.25, 8
 
 
 @dataclass(frozen=True)
@@ -572,7 +573,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             self._interval_ns[index] = self._peak_ns[index] = interval_ns
             return
         self._interval_ns[index] = mean + (interval_ns - mean) / 8.0
-        self._peak_ns[index] = max(interval_ns, peak + (interval_ns - peak) / 64.0)
+        self._peak_ns[index] = max(interval_ns, peak + (interval_ns - peak) * min(
+            1.0, interval_ns / _PEAK_DECAY_NS))
 
     def _timeout_ns(self, index):
         peak = self._peak_ns[index]

@@ -60,8 +60,8 @@ def _controller(make_node, **overrides):
     return node
 
 
-def _run_measurements(node, clock, intervals_ms, sample_ms=1.0):
-    """Publish a measurement after each interval [ms], sample between; return the conditions."""
+def _run_measurements(node, clock, intervals_ms, sample_ms=1.0, index=MEASUREMENT):
+    """Publish an input after each interval [ms], sample between; return the conditions."""
     seen = []
     arrival = clock.now_ns
     for interval in intervals_ms:
@@ -71,7 +71,7 @@ def _run_measurements(node, clock, intervals_ms, sample_ms=1.0):
             node._on_sample(0, clock.now_ns)
             seen.append(node._conditions)
         clock.now_ns = arrival
-        node._on_message(MEASUREMENT, Float64(data=Y_D))
+        node._on_message(index, Float64(data=50.0 if index == FEEDFORWARD else Y_D))
     return seen
 
 
@@ -93,6 +93,20 @@ def test_a_jittery_100_hz_measurement_does_not_flap_where_a_fixed_timeout_would(
     assert node._timeout_ns(MEASUREMENT) == pytest.approx(min(4 * 14.0, 100.0) * MS, rel=0.05)
     items = node._health()[2]
     assert float(items['measured_displacement rate [Hz]']) == pytest.approx(100.0, rel=0.05)
+
+
+def test_a_1_khz_feedforward_that_stalls_now_and_then_goes_stale_once(make_node, clock):
+    node = _controller(make_node, sample_rate_hz=1000.0, mode='feedforward')
+    node._on_message(SETPOINT, Float64(data=Y_D))
+    # Every 200 ms a 12 ms stall: beyond sensor_timeout_s, and beyond 4 intervals.
+    intervals = ([1.0] * 199 + [12.0]) * 5
+    seen = _run_measurements(node, clock, intervals, sample_ms=0.5, index=FEEDFORWARD)
+    stale = [any('feedforward stale' in text for text in conditions) for conditions in seen]
+    episodes = sum(1 for before, after in zip([True] + stale, stale) if after and not before)
+    # Stale at the start (before its first message), then once more, at the first stall:
+    # the later ones are within the timeout that stall raised.
+    assert stale[0] and episodes == 1, episodes
+    assert node._timeout_ns(FEEDFORWARD) > 12.0 * MS
 
 
 def test_a_measurement_that_slows_to_5_hz_goes_stale_and_stays_stale(make_node, clock):
