@@ -25,7 +25,7 @@ from hvi_ros.ros.parameters import (
 )
 from hvi_ros.ros.qos import publisher_qos, subscription_qos
 from hvi_ros.ros.qos_events import QosReportingNode
-from hvi_ros.ros.sample_loop import SampleLoop
+from hvi_ros.ros.sample_loop import LoopTiming, SampleLoop
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
@@ -62,6 +62,11 @@ DRIVE_SPECS = (
 """Parameters of a stage whose output drives the stack."""
 
 _ACK_TIMEOUT = Duration(seconds=1.0)
+# Staleness (docs/safety.md): the timeout is this many held-peak arrival intervals (the
+# peak decays over _PEAK_DECAY_NS), within the floor and the cap; an input is slower than
+# the loop while its mean interval is beyond _SLOW (and until it is below _SLOW_END) times
+# the loop's period, judged from _RATE_ARRIVALS on.
+_TIMEOUT_INTERVALS, _PEAK_DECAY_NS, _SLOW, _SLOW_END, _RATE_ARRIVALS = 4.0, 1e9, 2.0, 1.25, 8
 
 
 @dataclass(frozen=True)
@@ -201,8 +206,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
     """
     A lifecycle node of the loop, built from its class's declarations.
 
-    A subclass sets ``name``, ``params``, ``inputs``, ``outputs`` (and
-    ``extra_interfaces``, ``timeout_param``) and overrides :meth:`configure` and :meth:`update`;
+    A subclass sets ``name``, ``params``, ``inputs``, ``outputs`` (and ``extra_interfaces``,
+    ``timeout_param``, ``timeout_cap_param``) and overrides :meth:`configure` and :meth:`update`;
     :meth:`rest`, :meth:`activate`, :meth:`carry` and :meth:`health_items` are optional.
 
     Parameters
@@ -224,6 +229,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
     outputs = ()
     extra_interfaces = ()
     timeout_param = ''
+    timeout_cap_param = ''
 
     def __init__(self, **kwargs):
         QosReportingNode.__init__(self, self.name, **kwargs)
@@ -313,8 +319,10 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
                 guard.set_range(*spec.limits(values))
         self._needed = [_holds(spec.needed, values) for spec in self._inputs]
         self._limits = (values['v_min'], values['v_max']) if self._drives else None
-        timeout_s = values[self.timeout_param] if self.timeout_param else math.inf
-        self._timeout_ns = timeout_s * 1e9
+        floor_s = values[self.timeout_param] if self.timeout_param else math.inf
+        cap_s = values[self.timeout_cap_param] if self.timeout_cap_param else floor_s
+        self._floor_ns, self._cap_ns = floor_s * 1e9, cap_s * 1e9
+        self._period_ns = 1e9 / values['sample_rate_hz']
 
     # -- lifecycle -------------------------------------------------------------------------
 
@@ -376,11 +384,15 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self._received_ns = [None] * count
         self._bad_since_ns = [None] * count
         self._stale = [False] * count
+        self._lost, self._slow = [False] * count, [False] * count
+        self._interval_ns, self._peak_ns = [None] * count, [None] * count
+        self._quick, self._arrivals = [True] * count, [0] * count
         self._episodes = [0] * count
         self._queues = [deque() for _ in range(count)]
         self._owed = [0] * count
-        self._trigger = None if self._mode != 'triggered' else next(
-            (k for k, spec in enumerate(self._inputs) if spec.trigger), None)
+        first_trigger = next((k for k, spec in enumerate(self._inputs) if spec.trigger), None)
+        self._trigger = None if self._mode != 'triggered' else first_trigger
+        self._latency_input = None if self._lockstep else first_trigger
         self._subscriptions_of_loop = [
             self.create_subscription(
                 spec.msg, spec.topic, partial(self._on_message, index),
@@ -391,6 +403,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
     def on_activate(self, state):
         """Start the timing of ``time_mode`` from the held output and enable the outputs."""
         self._active_since_ns = time.monotonic_ns()
+        self._timing = LoopTiming(self._active_since_ns)
         # The autostart's activation starts from the rest state that configure set.
         self.activate(self.core, None if self._autostarting else self._held)
         if not self._lockstep:  # clocked, or the fallback clock of a triggered stage
@@ -500,6 +513,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         now_ns = time.monotonic_ns()
         if not guard.in_burst:  # a rejected sample is not taken: the last good one ages
             self.latest[spec.topic] = value
+            if self._received_ns[index] is not None:
+                self._note_interval(index, now_ns - self._received_ns[index])
             self._received_ns[index] = now_ns
         if index == self._trigger and self.lifecycle_state == 'active':
             # Every trigger is a sample, a rejected one too, as in lockstep.
@@ -547,9 +562,42 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             return  # triggered timing: the trigger runs the samples while it is fresh
         self._run(self._sample_now(index, now_ns))
 
+    def _note_interval(self, index, interval_ns):
+        # An outage counts as the cap at most: the mean follows the rate, the peak holds the
+        # longest recent interval (decaying) for the timeout.
+        self._quick[index] = interval_ns <= self._cap_ns
+        self._arrivals[index] += 1
+        interval_ns = min(interval_ns, self._cap_ns)
+        mean, peak = self._interval_ns[index], self._peak_ns[index]
+        if mean is None:
+            self._interval_ns[index] = self._peak_ns[index] = interval_ns
+            return
+        self._interval_ns[index] = mean + (interval_ns - mean) / 8.0
+        self._peak_ns[index] = max(interval_ns, peak + (interval_ns - peak) * min(
+            1.0, interval_ns / _PEAK_DECAY_NS))
+
+    def _timeout_ns(self, index):
+        peak = self._peak_ns[index]
+        if peak is None:
+            return self._floor_ns  # the rate is not known yet
+        return max(self._floor_ns, min(_TIMEOUT_INTERVALS * peak, self._cap_ns))
+
     def _fresh(self, index, now_ns):
         received = self._received_ns[index]
-        return received is not None and now_ns - received <= self._timeout_ns
+        return received is not None and now_ns - received <= self._timeout_ns(index)
+
+    def _judge(self, index, now_ns):
+        # Hysteresis: stale past the timeout, fresh again at an arrival within the cap of
+        # the one before (a sensor slower than the cap stays stale).
+        fresh = self._fresh(index, now_ns) and (not self._lost[index] or self._quick[index])
+        self._lost[index] = not fresh
+        mean = self._interval_ns[index]
+        period = self._period_ns
+        if self._trigger is not None and self._interval_ns[self._trigger] is not None:
+            period = self._interval_ns[self._trigger]  # triggered: the trigger's rate
+        if index != self._trigger and self._arrivals[index] >= _RATE_ARRIVALS:
+            self._slow[index] = mean > (_SLOW_END if self._slow[index] else _SLOW) * period
+        return fresh
 
     def _sample_now(self, index, now_ns):
         values, fresh, received, conditions = {}, {}, {}, []
@@ -558,7 +606,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             topic = spec.topic
             values[topic] = self.latest[topic]
             received[topic] = self._received_ns[k] is not None
-            fresh[topic] = self._fresh(k, now_ns)
+            fresh[topic] = (self._judge(k, now_ns) if spec.stale_text
+                            else self._fresh(k, now_ns))
             stale_now = bool(spec.stale_text) and self._needed[k] and not fresh[topic]
             if stale_now and not self._stale[k]:
                 self._episodes[k] += 1
@@ -568,6 +617,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             elif stale_now:
                 conditions.append(spec.stale_text)
                 stale = True
+            if self._slow[k] and self._needed[k]:
+                conditions.append(f'{topic} slower than the loop')
         self._track(tuple(conditions), stale, now_ns)
         return Sample(self._samples if index is None else index, values, fresh, received)
 
@@ -616,6 +667,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         if not isinstance(result, tuple):
             result = (result,)
         self._samples += 1
+        self._timing.sample(time.monotonic_ns(), None if self._latency_input is None
+                            else self._received_ns[self._latency_input])
         for out, publisher, msg, value in zip(self._outputs,
                                               (*self._extra_publishers, self._publisher),
                                               self._messages, result):
@@ -672,8 +725,14 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             report.update({spec.episodes_key: count for spec, count in
                            zip(self._inputs, self._episodes) if spec.episodes_key})
             lasting.append(('inputs stale', stale_s))
+        for k, spec in enumerate(self._inputs):
+            if spec.stale_text and self._interval_ns[k] is not None:
+                report.update({f'{spec.topic} rate [Hz]': 1e9 / max(self._interval_ns[k], 1.0),
+                               f'{spec.topic} timeout [s]': self._timeout_ns(k) * 1e-9})
         if self._sampling is not None:
             report.update(self._sampling.grid.items())
+        if state == 'active':
+            report.update(self._timing.items(time.monotonic_ns()))
         problems = list(self._conditions) + problems + [
             f'rejecting {guard.name}' for guard in self._input_guards if guard.in_burst]
         limit = values.get('error_after_s', 0.0)
