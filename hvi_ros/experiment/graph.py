@@ -23,13 +23,10 @@ from hvi_ros.files import write_files_atomically, write_json_atomically
 from hvi_ros.ros.graph_processes import (
     GRAPH_NODES, NodeProcess, recording_parameters, RECORDING_PLANT, ros_environment, start_graph,
 )
-from hvi_ros.ros.qos import OBSERVER_QOS
-from hvi_ros.ros.topic_capture import spin_until
+from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
-from std_msgs.msg import Float64
 
 __all__ = ['RECORDED_TOPICS', 'record_lockstep_run', 'recorded_graph', 'row_parameters',
            'run_graph', 'sine_setpoint']
@@ -93,10 +90,10 @@ def recorded_graph(env, bag, recorder_parameters, parameters, nodes, one_process
                                                             **recorder_parameters})
     context = rclpy.context.Context()
     rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
-    observer = Node('hvi_experiment_observer', context=context)
+    observer = TopicRecorder('hvi_experiment_observer', context=context)
     values = {topic: [] for topic in observed}
     for topic, kept in values.items():
-        observer.create_subscription(Float64, topic, kept.append, OBSERVER_QOS)
+        observer.observe(topic, kept.append)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(observer)
     graph = start_graph(env, parameters=parameters, nodes=nodes, one_process=one_process)

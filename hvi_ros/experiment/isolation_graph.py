@@ -8,7 +8,7 @@ every window (``WINDOWS``) sees the same graph and timing.
 from hvi_ros.ros.graph_processes import ros_environment
 from hvi_ros.ros.lifecycle_client import bring_up, LifecycleClient
 from hvi_ros.ros.platform_description import start_platform
-from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
+from hvi_ros.ros.qos import subscription_qos
 from hvi_ros.ros.topic_capture import spin_until
 import numpy as np
 import rclpy
@@ -50,7 +50,7 @@ class _Recorder(Node):
             self.create_subscription(
                 Float64, f'{namespace}/{topic}',
                 lambda msg, info, topic=topic: self._keep(topic, info, msg.data),
-                LOOP_PUBLISHER_QOS)
+                subscription_qos('realtime'))
 
     def _keep(self, topic, info, value):
         if self.window is not None:

@@ -19,6 +19,7 @@ from hvi_ros.bags.recording import ClockHistory, default_output, TopicBuffer, wr
 from hvi_ros.bags.writer import offered_qos, STORAGES
 from hvi_ros.ros.parameter_node import ParameterNode
 from hvi_ros.ros.parameters import ParameterError, ParamSpec
+from hvi_ros.ros.qos import observer_qos
 from hvi_ros.ros.shutdown import STOP
 from hvi_ros.ros.spin import node_main
 from hvi_ros.ros.timing import CLOCK_TOPIC, steady_clock
@@ -67,8 +68,9 @@ PARAMETERS = (
               'hvi_bag_<date>-<time> in the working directory [-]', read_only=True),
     ParamSpec('storage', 'mcap', 'Storage format of the bag [-]', read_only=True,
               choices=tuple(STORAGES)),
-    ParamSpec('qos', 'loop', 'Subscriptions: loop = reliable, transient local (matches '
-              'the loop nodes, receives what they published before it matched); reliable = '
+    ParamSpec('qos', 'loop', 'Subscriptions: loop = reliable, subscribed once the topic has '
+              'a publisher, transient local if every publisher is (lockstep: receives what '
+              'they published before it matched), else volatile (real time); reliable = '
               'reliable, volatile (any reliable publisher); best_effort = matches any '
               'publisher, may drop messages [-]', read_only=True, choices=QOS_CHOICES),
     ParamSpec('stop_after_messages', 0, 'Stop by itself after recording this many messages '
@@ -169,6 +171,7 @@ class BagRecorder(ParameterNode):
             TopicBuffer(name, values['stop_after_messages'] if name == stop_topic else 0)
             for name in names]
         self._subscriptions_by_topic = {}
+        self._unpublished = []  # qos loop: streams waiting for a publisher to adapt to
         self._qos_recorded = set()
         self._lost = {}
         output = values['output'] or default_output()
@@ -220,8 +223,14 @@ class BagRecorder(ParameterNode):
         return SetParametersResult(successful=True)
 
     def _subscribe(self, stream):
+        qos = self._qos
+        if self._node_parameters.values['qos'] == 'loop':
+            qos = observer_qos(self, stream.topic, self._qos)
+            if qos is None:
+                self._unpublished.append(stream)
+                return
         self._subscriptions_by_topic[stream.topic] = self.create_subscription(
-            Float64, stream.topic, _never_called, self._qos, callback_group=self._drained,
+            Float64, stream.topic, _never_called, qos, callback_group=self._drained,
             raw=True, event_callbacks=SubscriptionEventCallbacks(
                 message_lost=partial(self._on_lost, stream.topic)))
 
@@ -237,7 +246,8 @@ class BagRecorder(ParameterNode):
     def _subscribe_held(self):
         subscriptions = list(self._subscriptions_by_topic.values()) + (
             [self._clock_subscription] if self._clock_subscription is not None else [])
-        if all(subscription.get_publisher_count() for subscription in subscriptions):
+        if not self._unpublished and all(subscription.get_publisher_count()
+                                         for subscription in subscriptions):
             self.get_logger().info(f'every other topic has a publisher: subscribing '
                                    f'{self._held.topic}')
             self._subscribe(self._held)
@@ -245,6 +255,9 @@ class BagRecorder(ParameterNode):
 
     def _drain(self):
         """Take every queued message; the clock last, so that it covers the messages."""
+        waiting, self._unpublished = self._unpublished, []
+        for stream in waiting:
+            self._subscribe(stream)
         if self._held is not None:
             self._subscribe_held()
         key = self._stamp_key

@@ -30,7 +30,7 @@ import signal
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
 from hvi_ros.ros.graph_processes import NodeProcess, ros_environment
 from hvi_ros.ros.lifecycle_client import LifecycleClient
-from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
+from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
 from lifecycle_msgs.msg import TransitionEvent
 import pytest
@@ -76,7 +76,7 @@ class Supervisor(TopicRecorder):
         self.transitions = {CONTROLLER: [], COMPENSATOR: []}
         for topic, samples in self.samples.items():
             self.create_subscription(Float64, topic, lambda msg, samples=samples: samples.append(
-                (self.phase, msg.data)), LOOP_PUBLISHER_QOS)
+                (self.phase, msg.data)), subscription_qos('realtime'))
         for target, events in self.transitions.items():
             self.create_subscription(
                 TransitionEvent, f'{target}/transition_event',

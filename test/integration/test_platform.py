@@ -31,7 +31,7 @@ from hvi_ros.ros.lifecycle_client import bring_up, LifecycleClient
 from hvi_ros.ros.platform_description import (
     LEG_TOPICS, load_platform, MANAGED_NODES, start_platform,
 )
-from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
+from hvi_ros.ros.qos import subscription_qos
 from hvi_ros.ros.topic_capture import spin_until
 import numpy as np
 import pytest
@@ -65,7 +65,7 @@ class Probe(Node):
                     Float64, leg.resolve(topic),
                     lambda msg, info, samples=samples: samples.append(
                         (self.phase, info['source_timestamp'] * 1e-9, msg.data)),
-                    LOOP_PUBLISHER_QOS)
+                    subscription_qos('realtime'))
         self.create_subscription(DiagnosticArray, '/diagnostics', lambda msg: self.diagnostics
                                  .update(status.name for status in msg.status), 100)
 

@@ -62,6 +62,15 @@ class Rig:
         self.executor.add_node(node)
         return node
 
+    def start_heard(self, node_class, *topics, **overrides):
+        """Start a real-time node once the probe has matched its outputs: none are latched."""
+        node = self.start(node_class, autostart=False, **overrides)
+        node.trigger_configure()
+        assert spin_until(self.executor, lambda: all(
+            self.probe.publisher_count(topic) for topic in topics), TIMEOUT), topics
+        node.trigger_activate()
+        return node
+
     def record_clock(self):
         self.probe.create_subscription(
             Clock, '/clock',
@@ -360,7 +369,8 @@ def test_realtime_controller_freezes_the_integral_on_a_stale_sensor(rig):
 
 def test_realtime_plant_and_sensor_run_on_their_timers(rig):
     displacement = rig.probe.record('displacement')
-    rig.start(PlantSimulator, time_mode='realtime', sample_rate_hz=200.0, steps=5)
+    rig.start_heard(PlantSimulator, 'displacement', time_mode='realtime',
+                    sample_rate_hz=200.0, steps=5)
     rig.wait(displacement, 5)
     rig.settle()
     plant = PiezoPlant(replace(CALIBRATED_PLANT, dt=1.0 / 200.0))
@@ -368,7 +378,8 @@ def test_realtime_plant_and_sensor_run_on_their_timers(rig):
     assert displacement == [plant.step(INITIAL_VOLTAGE) for _ in range(5)]
 
     measured = rig.probe.record('measured_displacement')
-    rig.start(DisplacementSensor, time_mode='realtime', sample_rate_hz=200.0)
+    rig.start_heard(DisplacementSensor, 'measured_displacement', time_mode='realtime',
+                    sample_rate_hz=200.0)
     rig.settle(0.1)
     assert measured == []
     rig.publish('displacement', 5e-6)
@@ -380,7 +391,8 @@ def test_realtime_plant_and_sensor_run_on_their_timers(rig):
 
 def test_realtime_reference_starts_at_time_zero(rig):
     setpoints = rig.probe.record('displacement_setpoint')
-    rig.start(ReferenceGenerator, time_mode='realtime', sample_rate_hz=200.0)
+    rig.start_heard(ReferenceGenerator, 'displacement_setpoint', time_mode='realtime',
+                    sample_rate_hz=200.0)
     values = rig.wait(setpoints, 10)
     assert values[0] == pytest.approx(paper_test_setpoint(0.0, K_V, Y0), rel=1e-14)
     assert all(math.isfinite(value) for value in values)
