@@ -53,6 +53,11 @@
     expected_displacement_subscribers: 1
     # Lockstep start: matched subscriptions of /clock to wait for [-]; read-only
     expected_clock_subscribers: 1
+    # Real time: watchdog; with no drive for this long the amplifier ramps to initial_voltage
+    #   at rest_slew_rate; 0 = never, else at least 2 / sample_rate_hz [s]
+    drive_timeout_s: 0.1
+    # Rate of the watchdog ramp to rest, > 0 [V/s]
+    rest_slew_rate: 1000.0
     # Sample rate of the loop; the same on every node [Hz]; read-only
     sample_rate_hz: 10000.0
     # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a

@@ -44,6 +44,9 @@ PARAMETERS = (
     ParamSpec('wait_for_subscribers', 0, 'Start once the played topics have this many '
               'matched subscriptions in all (/clock not counted), e.g. 1 = once anything '
               'listens; 0 = start at once [-]', low=0, read_only=True),
+    ParamSpec('play_drive_voltage', False, 'Play a topic that resolves to a drive_voltage; '
+              'false refuses it, as a second publisher of a live drive (docs/safety.md) [-]',
+              read_only=True),
     ParamSpec('start_delay_s', 0.0, 'Wait this long before the first message, after the '
               'subscribers if waited for, as ros2 bag play --delay [s]', low=0.0,
               read_only=True),
@@ -60,6 +63,7 @@ TOPICS = (
 """Topics of the node, for its help text."""
 
 _NS_PER_S = 1_000_000_000
+_DRIVE_TOPIC = 'drive_voltage'
 _PAYLOAD_SIZE = 12
 _WAIT_POLL_S = 0.01
 _ACK_TIMEOUT = Duration(seconds=5)
@@ -156,6 +160,13 @@ class BagPlayer(ParameterNode):
             self._playlist = load_playlist(values['bag_path'], list(values['topics']))
         except BagError as error:
             raise ParameterError(error, self.get_logger().name) from None
+        resolved = [self.resolve_topic_name(name.lstrip('/')) for name in self._playlist.topics]
+        drives = [name for name in resolved if name.rsplit('/', 1)[-1] == _DRIVE_TOPIC]
+        if drives and not values['play_drive_voltage']:
+            raise ParameterError(
+                f'refusing to play {", ".join(drives)}: a second publisher of a drive; leave '
+                'it out with topics, remap it (-r drive_voltage:=played_drive_voltage) or set '
+                'play_drive_voltage', self.get_logger().name)
         self._topic_publishers = [
             self.create_publisher(Float64, name.lstrip('/'), LOOP_PUBLISHER_QOS)
             for name in self._playlist.topics]

@@ -4,7 +4,7 @@ Simulated piezo plant node, and the time master of a lockstep graph.
 Applies ``drive_voltage`` (clamped like an amplifier) to :class:`hvi_ros.core.plant.PiezoPlant`
 and publishes its true ``displacement``; in lockstep it publishes ``/clock`` and advances
 exactly one sample per drive. docs/nodes.md lists its parameters and topics, docs/ros.md the
-lockstep start handshake.
+lockstep start handshake, docs/safety.md the drive's one publisher and the watchdog.
 """
 
 import sys
@@ -51,12 +51,21 @@ class PlantSimulator(Stage):
         ParamSpec('expected_clock_subscribers', 1,
                   'Lockstep start: matched subscriptions of /clock to wait for [-]',
                   low=0, read_only=True),
+        ParamSpec('drive_timeout_s', 0.1, 'Real time: watchdog; with no drive for this long '
+                  'the amplifier ramps to initial_voltage at rest_slew_rate; 0 = never, else at '
+                  'least 2 / sample_rate_hz [s]', low=0.0),
+        ParamSpec('rest_slew_rate', 1000.0, 'Rate of the watchdog ramp to rest, > 0 [V/s]',
+                  low=0.0),
         *loop_specs(follow_clock=False),
     )
     inputs = (
-        In('drive_voltage', 'lockstep: one sample per message; clamped to [v_min, v_max]',
+        In('drive_voltage', 'lockstep: one sample per message; clamped to [v_min, v_max]; '
+           'one publisher only',
            out_of_range='clamp', limits=lambda values: (values['v_min'], values['v_max']),
-           initial=lambda values: values['initial_voltage']),
+           initial=lambda values: values['initial_voltage'], exclusive=True,
+           missing_text='no drive yet: holding initial_voltage',
+           stale_text='no drive for drive_timeout_s: ramping to rest',
+           episodes_key='drive timeouts'),
         In('disturbance', 'the latest value held, 0 until one arrives', aligned=False,
            initial=lambda values: 0.0, qos=INPUT_QOS),
     )
@@ -64,6 +73,7 @@ class PlantSimulator(Stage):
     extra_interfaces = (
         TopicSpec('publishes', CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock',
                   'Lockstep: the simulated time, k / sample_rate_hz at sample k [s]'),)
+    timeout_param = 'drive_timeout_s'
 
     def __init__(self, **kwargs):
         self._step = 0
@@ -73,6 +83,12 @@ class PlantSimulator(Stage):
     @staticmethod
     def configure(values):
         check_voltage_limits(values)
+        timeout_s, rate = values['drive_timeout_s'], values['sample_rate_hz']
+        if 0.0 < timeout_s < 2.0 / rate:
+            raise ValueError(f'drive_timeout_s {timeout_s!r} s is shorter than two samples at '
+                             f'sample_rate_hz; 0 turns the watchdog off')
+        if not values['rest_slew_rate'] > 0.0:
+            raise ValueError(f'rest_slew_rate must be > 0 V/s, got {values["rest_slew_rate"]!r}')
         return PiezoPlant(PlantParams(
             hysteresis=BoucWenParams.from_dict(values), v_min=values['v_min'],
             v_max=values['v_max'], **{name: values[name] for name in _PLANT_FIELDS},
@@ -84,6 +100,7 @@ class PlantSimulator(Stage):
         if result == TransitionCallbackReturn.SUCCESS:
             values = self.values
             self.core.reset(values['initial_voltage'], values['z0'])
+            self._applied = values['initial_voltage']
             self._clock_msg = Clock()
             if self._lockstep and not hasattr(self, '_clock_pub'):
                 self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC,
@@ -132,7 +149,11 @@ class PlantSimulator(Stage):
     def update(self, plant, x):
         if not self._running:
             return None
-        output = plant.step(x['drive_voltage'], x['disturbance'])
+        drive = x['drive_voltage']
+        if not self._lockstep and not x.fresh['drive_voltage']:
+            drive = self._toward_rest()  # the watchdog: no drive, or a contested one
+        self._applied = drive
+        output = plant.step(drive, x['disturbance'])
         self._step += 1
         if self._step == self.values['steps']:
             self._finish()
@@ -142,6 +163,12 @@ class PlantSimulator(Stage):
             # The clock goes first: its path to the controller is the longer one.
             self._publish_clock()
         return output
+
+    def _toward_rest(self):
+        values = self.values
+        rest = min(max(values['initial_voltage'], values['v_min']), values['v_max'])
+        step = values['rest_slew_rate'] / values['sample_rate_hz']
+        return self._applied + min(max(rest - self._applied, -step), step)
 
     def _finish(self):
         self._running = False
@@ -153,6 +180,7 @@ class PlantSimulator(Stage):
     def health_items(self, plant):
         drive = self._input_guards[0]
         return [], {'running': self._running, 'samples': self._step,
+                    'applied drive [V]': self._applied,
                     'saturated fraction': drive.out_of_range / max(self._step, 1)}
 
 

@@ -62,6 +62,9 @@ DRIVE_SPECS = (
 """Parameters of a stage whose output drives the stack."""
 
 _ACK_TIMEOUT = Duration(seconds=1.0)
+_CLAIM_PERIOD_S = 0.1  # how often a drive stage counts its drive topic's publishers
+_SHARED_INPUT = 'its messages are ignored until one publisher is left (docs/safety.md)'
+_SHARED_OUTPUT = 'another node publishes it too; a driver takes neither (docs/safety.md)'
 
 
 @dataclass(frozen=True)
@@ -97,6 +100,8 @@ class In:
         The condition logged while it is stale (judged only if given) or never received.
     episodes_key : str
         Diagnostics key that counts the times it went stale.
+    exclusive : bool
+        One publisher only: while it has more, its messages are ignored and counted (ERROR).
     qos_param : str
         Parameter with the subscription's reliability.
     qos : rclpy.qos.QoSProfile, optional
@@ -121,6 +126,7 @@ class In:
     stale_text: str = ''
     missing_text: str = ''
     episodes_key: str = ''
+    exclusive: bool = False
     qos_param: str = ''
     qos: object = None
     timings: tuple = ('lockstep', 'realtime', 'triggered')
@@ -314,7 +320,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self._needed = [_holds(spec.needed, values) for spec in self._inputs]
         self._limits = (values['v_min'], values['v_max']) if self._drives else None
         timeout_s = values[self.timeout_param] if self.timeout_param else math.inf
-        self._timeout_ns = timeout_s * 1e9
+        self._timeout_ns = (timeout_s or math.inf) * 1e9  # 0 = never stale
 
     # -- lifecycle -------------------------------------------------------------------------
 
@@ -361,6 +367,9 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self._extra_publishers, self._publisher = publishers[:-1], publishers[-1]
         self._messages = [Float64() for _ in self._outputs]
         self._drives = any(out.drive for out in self._outputs)
+        self._contested = {}  # topic -> publishers, of a topic that must have one
+        self._drive_topic = self._publisher.topic_name
+        self._claim_every = max(1, round(values['sample_rate_hz'] * _CLAIM_PERIOD_S))
 
     def _create_inputs(self, values):
         self._inputs = [spec for spec in self.stage_inputs(values)
@@ -377,6 +386,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self._bad_since_ns = [None] * count
         self._stale = [False] * count
         self._episodes = [0] * count
+        self._ignored = [0] * count
         self._queues = [deque() for _ in range(count)]
         self._owed = [0] * count
         self._trigger = None if self._mode != 'triggered' else next(
@@ -435,7 +445,9 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         return TransitionCallbackReturn.SUCCESS
 
     def destroy_node(self):
-        """Destroy the lifecycle state machine, then the node."""
+        """Shut down (a live drive parks first), destroy the state machine, then the node."""
+        if self.lifecycle_state in ('inactive', 'active'):
+            self.trigger_shutdown()  # Ctrl-C of the process included
         # rclpy's state machine holds the node's handle: without this the node and its DDS
         # participant outlive destroy_node (and a later fork of the process can hang).
         self._state_machine.destroy_when_not_in_use()
@@ -486,8 +498,24 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
 
     # -- inputs and timing -----------------------------------------------------------------
 
+    def _claim(self, topic, publishers, consequence):
+        """Track a topic that must have one publisher; return whether it has more (an ERROR)."""
+        if publishers > 1:
+            if topic not in self._contested:
+                self.get_logger().error(f'{topic} has {publishers} publishers: {consequence}')
+            self._contested[topic] = publishers
+            return True
+        if self._contested.pop(topic, None) is not None:
+            self.get_logger().info(f'{topic} has one publisher again')
+        return False
+
     def _on_message(self, index, msg):
         spec, guard = self._inputs[index], self._input_guards[index]
+        if spec.exclusive and self._claim(
+                spec.topic, self._subscriptions_of_loop[index].get_publisher_count(),
+                _SHARED_INPUT):
+            self._ignored[index] += 1
+            return
         value = guard.check(spec.read(msg) if spec.read is not None else msg.data)
         if guard.in_burst:
             if self._bad_since_ns[index] is None:
@@ -616,6 +644,9 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         if not isinstance(result, tuple):
             result = (result,)
         self._samples += 1
+        if self._drives and self._samples % self._claim_every == 0:
+            self._claim(self._outputs[-1].topic, self.count_publishers(self._drive_topic),
+                        _SHARED_OUTPUT)
         for out, publisher, msg, value in zip(self._outputs,
                                               (*self._extra_publishers, self._publisher),
                                               self._messages, result):
@@ -657,6 +688,9 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
                   'samples': self._samples, **items}
         for guard in self._input_guards:
             report.update(guard.items())
+        report.update({f'{spec.topic} ignored': ignored for spec, ignored
+                       in zip(self._inputs, self._ignored) if spec.exclusive})
+        report.update({f'{topic} publishers': count for topic, count in self._contested.items()})
         rate = values['sample_rate_hz']
         lasting = []
         if self._drives:
@@ -679,6 +713,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         limit = values.get('error_after_s', 0.0)
         lasting = [f'{what} for {seconds:.3g} s' for what, seconds in lasting
                    if limit > 0.0 and seconds > limit]
+        lasting += [f'{topic} has {count} publishers' for topic, count in self._contested.items()]
         prefix = '' if state == 'active' else f'{state}; '
         if lasting:
             return ERROR, prefix + '; '.join(lasting + problems), report

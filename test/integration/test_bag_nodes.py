@@ -362,6 +362,30 @@ def test_player_filters_topics_and_applies_its_namespace(bag, env, context, star
     assert b == []
 
 
+def test_player_refuses_a_drive_unless_remapped_or_allowed(tmp_path, env, probe, start_process):
+    """A drive replayed onto a live graph would be its second publisher (docs/safety.md)."""
+    path = tmp_path / 'drives'
+    with Float64BagWriter(path, ['drive_voltage']) as writer:
+        writer.write_many('drive_voltage', np.arange(COUNT) * 1_000_000, np.full(COUNT, 90.0))
+    live = probe.listen('drive_voltage')
+    refused = start_process('bag_player', env, parameters={'bag_path': str(path)})
+    assert refused.wait(TIMEOUT) == 1, refused.stderr()
+    errors = [line for line in refused.stderr().splitlines() if 'ERROR' in line]
+    assert len(errors) == 1 and 'refusing to play /drive_voltage' in errors[0], errors
+    played = probe.listen('played_drive_voltage')
+    remapped = start_process('bag_player', env, parameters={
+        'bag_path': str(path), **AFTER_DISCOVERY},
+        remaps=(('drive_voltage', 'played_drive_voltage'),))
+    assert probe.spin_until(lambda: remapped.returncode is not None), remapped.stderr()
+    probe.spin_until(lambda: len(played) == COUNT, 5.0)
+    assert remapped.returncode == 0 and played == [90.0] * COUNT, remapped.stderr()
+    allowed = start_process('bag_player', env, parameters={
+        'bag_path': str(path), 'play_drive_voltage': True, **AFTER_DISCOVERY})
+    assert probe.spin_until(lambda: allowed.returncode is not None), allowed.stderr()
+    probe.spin_until(lambda: len(live) == COUNT, 5.0)
+    assert allowed.returncode == 0 and live == [90.0] * COUNT, allowed.stderr()
+
+
 def test_unusable_bag_paths_are_one_line_errors(tmp_path, env, start_process):
     existing = tmp_path / 'existing'
     existing.mkdir()

@@ -114,7 +114,8 @@ def _parameters(node, tmp_path, bag):
     if node == 'bag_recorder':
         return {'output': str(tmp_path / f'storm_{time.monotonic_ns()}')}
     if node == 'bag_player':
-        return {'bag_path': str(bag), 'loop': True}
+        # Alone in its namespace: no live drive to be a second publisher of.
+        return {'bag_path': str(bag), 'loop': True, 'play_drive_voltage': True}
     if node == 'identification':
         return {'identify_on_start': False}
     return None
