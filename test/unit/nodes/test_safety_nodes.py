@@ -6,6 +6,7 @@ and its input callbacks are called directly; its output publisher is
 replaced by a list. Expected values come from the core step objects.
 """
 
+from dataclasses import replace
 import math
 import time
 
@@ -18,6 +19,7 @@ from hvi_ros.nodes.plant_simulator import PlantSimulator
 from hvi_ros.nodes.reference_generator import ReferenceGenerator
 from hvi_ros.ros.health import OK, WARN
 from hvi_ros.ros.parameters import INITIAL_VOLTAGE
+import numpy as np
 import pytest
 from ros_test_env import module_domain_id
 from std_msgs.msg import Float64
@@ -77,6 +79,44 @@ def test_plant_clamps_and_rejects_drive_voltages_and_keeps_stepping(make):
     assert values['drive_voltage out of range'] == '1'
     assert status.level == OK and status.hardware_id == 'hvi_ros'
     assert status.name == '/plant_simulator'
+
+
+def test_realtime_plant_ramps_to_rest_once_the_drive_times_out(make):
+    """
+    The watchdog: past drive_timeout_s the applied drive ramps to initial_voltage.
+
+    By rest_slew_rate / sample_rate_hz per sample, then holds it; a fresh drive is
+    applied at once. The outputs equal the core plant's for those drives.
+    """
+    rate, timeout_s, slew = 200.0, 0.05, 1000.0
+    node = make(PlantSimulator, time_mode='realtime', sample_rate_hz=rate,
+                drive_timeout_s=timeout_s, rest_slew_rate=slew, diagnostics_period_s=0.0)
+    node._publisher = Recorder()
+    _sample(node, 100.0)
+    late = time.monotonic_ns() + round(2 * timeout_s * 1e9)
+    for k in range(1, 21):
+        node._on_sample(k, late)
+    status, values = _report(node)
+    _sample(node, 60.0)
+    step = slew / rate
+    applied = [100.0] + [max(100.0 - step * k, INITIAL_VOLTAGE) for k in range(1, 21)] + [60.0]
+    assert applied[17:21] == [15.0, 15.0, 15.0, 15.0]
+    plant = PiezoPlant(replace(CALIBRATED_PLANT, dt=1.0 / rate))
+    plant.reset(INITIAL_VOLTAGE)
+    np.testing.assert_allclose(node._publisher.values, [plant.step(v) for v in applied],
+                               rtol=1e-12, atol=0.0)
+    assert status.level == WARN and 'no drive for drive_timeout_s' in status.message
+    assert values['applied drive [V]'] == '15' and values['drive timeouts'] == '1'
+
+
+@pytest.mark.parametrize('overrides, words', [
+    ({'drive_timeout_s': 0.005, 'sample_rate_hz': 200.0}, 'shorter than two samples'),
+    ({'rest_slew_rate': 0.0}, 'rest_slew_rate must be > 0'),
+])
+def test_plant_refuses_a_watchdog_that_cannot_work(overrides, words):
+    values = {spec.name: spec.default for spec in PlantSimulator.params}
+    with pytest.raises(ValueError, match=words):
+        PlantSimulator.configure({**values, **overrides})
 
 
 def test_plant_holds_the_last_good_disturbance(make):
