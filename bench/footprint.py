@@ -81,11 +81,13 @@ def measure(node, executor, start, output, feed=None):
         ``first_output_s``, ``rss_mb`` and ``peak_mb``, and ``process``.
 
     """
-    from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, OBSERVER_QOS
+    from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS, subscription_qos
 
     arrivals = []
+    # Volatile: it matches the real-time publishers, and subscribes before the process starts.
     subscription = node.create_subscription(
-        Float64, output, lambda msg: arrivals.append(time.monotonic()), OBSERVER_QOS)
+        Float64, output, lambda msg: arrivals.append(time.monotonic()),
+        subscription_qos('realtime'))
     publisher = node.create_publisher(Float64, feed[0], LOOP_PUBLISHER_QOS) if feed else None
     # The middleware forgets the previous process (its endpoints) meanwhile.
     end = time.monotonic() + 1.0
