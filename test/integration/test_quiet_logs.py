@@ -22,7 +22,7 @@ from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT
 from hvi_ros.nodes.hybrid_controller import CONTROLLER_STATE_FIELDS
 from hvi_ros.ros.graph_processes import ros_environment
 from hvi_ros.ros.lifecycle_client import bring_up, LifecycleClient
-from hvi_ros.ros.qos import LOOP_PUBLISHER_QOS
+from hvi_ros.ros.qos import subscription_qos
 from hvi_ros.ros.topic_capture import spin_until
 import pytest
 from rcl_interfaces.msg import Log
@@ -61,7 +61,7 @@ class Observer(Node):
                                  self.states.append, 100)
         self.create_subscription(Float64, 'feedforward_voltage',
                                  lambda msg: self.feedforward.append(msg.data),
-                                 LOOP_PUBLISHER_QOS)
+                                 subscription_qos('realtime'))
         self._timer = None
 
     def start_publishing(self):

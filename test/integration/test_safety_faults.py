@@ -200,7 +200,7 @@ def test_setpoint_beyond_the_stroke_saturates_without_wind_up(rig):
     the drive leaves v_max within a few samples of the setpoint returning.
     """
     start, feeder, wait, settle, _ = rig
-    start(i=500.0, mode='pi')
+    start(i=80.0, mode='pi')  # within the delay rule's 86 1/s at 200 Hz
     stuck = K_V * V_MAX + Y0
     feeder.inputs.update(displacement_setpoint=10 * stuck, measured_displacement=stuck)
     wait(lambda: V_MAX in feeder.drive, 'drive saturates')
