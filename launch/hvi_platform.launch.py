@@ -17,7 +17,10 @@ the compensator is configured at start and activated once configured; the
 controller is configured once its compensator is active, then activated.
 So a controller never runs without its feedforward. The events fire on
 those transitions only: a node deactivated later (``ros2 lifecycle set
-/leg_b/hybrid_controller deactivate``) stays inactive.
+/leg_b/hybrid_controller deactivate``) stays inactive. A
+``platform_supervisor`` in the platform namespace reports the legs' faults
+and, with ``recover``, brings a leg back after a staleness fault
+(docs/safety.md).
 
 Launch arguments:
 
@@ -30,7 +33,8 @@ Launch arguments:
 * ``record`` (``true``): one ``bag_recorder`` for the whole platform, in
   the platform namespace, recording every leg's loop topics (and the outer
   loop's);
-* ``bag`` (``''``): the recorder's output folder; empty = its default name.
+* ``bag`` (``''``): the recorder's output folder; empty = its default name;
+* ``recover`` (``false``): the supervisor recovers legs after staleness faults.
 
 Every node reports on the one ``/diagnostics`` topic under its fully
 qualified name (``/leg_a/hybrid_controller``). The values the platform file
@@ -64,6 +68,7 @@ ARGUMENTS = (
      ('true', 'false')),
     ('record', 'true', 'Record every leg with one bag_recorder', ('true', 'false')),
     ('bag', '', 'Output folder of the recorder'),
+    ('recover', 'false', 'Bring a leg back after a staleness fault', ('true', 'false')),
 )
 """The further launch arguments: name, default, description and the choices, if any."""
 
@@ -97,15 +102,19 @@ def _platform(context):
     platform = load_platform(LaunchConfiguration('platform_file').perform(context))
     outer_loop = LaunchConfiguration('outer_loop').perform(context).lower() == 'true'
     record = LaunchConfiguration('record').perform(context).lower() == 'true'
+    recover = LaunchConfiguration('recover').perform(context).lower() == 'true'
     nodes, written = {}, []
     for node in platform.nodes('outer_loop' if outer_loop else 'reference',
-                               LaunchConfiguration('bag').perform(context) if record else None):
+                               LaunchConfiguration('bag').perform(context) if record else None,
+                               supervise=True):
         node_class = LifecycleNode if node.managed else Node
         files = [str(path) for path in node.params_files]
-        if node.parameters:
+        parameters = dict(node.parameters, **(
+            {'recover': recover} if node.executable == 'platform_supervisor' else {}))
+        if parameters:
             # A file of ours, not a parameters dict, which launch_ros would leave behind.
             key = f'{node.namespace.rstrip("/")}/{node.name}'
-            written.append(temporary_params_file(overrides_text({key: node.parameters}),
+            written.append(temporary_params_file(overrides_text({key: parameters}),
                                                  'hvi_platform_'))
             files.append(written[-1])
         nodes[node.namespace, node.name] = node_class(

@@ -104,3 +104,15 @@
     # Latency from a command to the legs' motion at the mounts, across which the
     # floor is predicted: what hvi-isolation measures here, about 1.8 samples [s]
     latency_s: 0.018
+
+# Recovery itself is opt-in: recover:=true of the launch, or -p recover:=true.
+/**/platform_supervisor:
+  ros__parameters:
+    # Recoveries of one leg before it is left down [-]
+    max_recoveries: 3
+    # Time the stale input must arrive without a gap before a recovery [s]
+    fresh_for_s: 1.0
+    # Gap that makes the watched input stale again: ten samples at 100 Hz [s]
+    input_timeout_s: 0.1
+    # Period of the health reports on /diagnostics [s]
+    diagnostics_period_s: 1.0

@@ -126,13 +126,14 @@ class Platform:
         require_choice('setpoints', setpoints, SETPOINT_SOURCES)
         return LEG_EXECUTABLES + (('reference_generator',) if setpoints == 'reference' else ())
 
-    def nodes(self, setpoints, record=None):
+    def nodes(self, setpoints, record=None, supervise=False):
         """
         Return every :class:`PlatformNode` of the platform, in start order.
 
         The legs' nodes come first (the common file, then the leg's), then the outer
         loop's for ``setpoints`` ``outer_loop``, then, unless ``record`` is None, a
-        ``bag_recorder`` writing to ``record`` (``''``: its default name).
+        ``bag_recorder`` writing to ``record`` (``''``: its default name), then with
+        ``supervise`` the ``platform_supervisor`` of the legs.
         """
         groups = [(leg.namespace, (self.params_file, leg.params_file),
                    self.leg_executables(setpoints)) for leg in self.legs]
@@ -145,6 +146,10 @@ class Platform:
         if record is not None:
             nodes.append(PlatformNode('bag_recorder', 'bag_recorder', self.namespace, (), {
                 'topics': self.recorder_topics(setpoints), 'output': str(record)}))
+        if supervise:
+            nodes.append(PlatformNode('platform_supervisor', 'platform_supervisor',
+                                      self.namespace, (self.params_file,),
+                                      {'legs': [leg.namespace for leg in self.legs]}))
         return tuple(nodes)
 
 
@@ -190,7 +195,8 @@ def load_platform(path):
     return Platform(namespace, common, tuple(legs), outer_file)
 
 
-def start_platform(platform, env, setpoints='reference', parameters=None, record=None):
+def start_platform(platform, env, setpoints='reference', parameters=None, record=None,
+                   supervise=False):
     """
     Start every node of a platform, one process each; the supervised ones unconfigured.
 
@@ -206,6 +212,8 @@ def start_platform(platform, env, setpoints='reference', parameters=None, record
         Extra parameter values by executable, applied after the files.
     record : str, optional
         Bag that one ``bag_recorder`` records into; None records nothing.
+    supervise : bool, optional
+        Start the legs' ``platform_supervisor`` too.
 
     Returns
     -------
@@ -217,4 +225,4 @@ def start_platform(platform, env, setpoints='reference', parameters=None, record
     return {(node.namespace, node.executable): NodeProcess(
         node.executable, env, namespace=node.namespace, params_files=node.params_files,
         parameters={**node.parameters, **parameters.get(node.executable, {})} or None)
-        for node in platform.nodes(setpoints, record)}
+        for node in platform.nodes(setpoints, record, supervise)}

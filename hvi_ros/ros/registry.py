@@ -20,8 +20,8 @@ LOOP_NODES = ('plant_simulator', 'displacement_sensor', 'reference_generator',
 PLATFORM_NODES = ('payload_simulator', 'isolation_controller')
 """The example isolation platform's outer loop."""
 
-TOOL_NODES = ('identification', 'bag_recorder', 'bag_player', 'one_process')
-"""Nodes that work on the loop's topics and bags, and the one-process runner."""
+TOOL_NODES = ('identification', 'bag_recorder', 'bag_player', 'one_process', 'platform_supervisor')
+"""Nodes that work on the loop's topics and bags, the one-process runner, the legs' supervisor."""
 
 NODE_EXECUTABLES = LOOP_NODES + PLATFORM_NODES + TOOL_NODES
 """Every node executable."""

@@ -232,6 +232,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self.core = None
         self.lifecycle_state = 'unconfigured'
         self._fault = None
+        self._fault_input, self._faults = '', 0
         self._held = None
         self._node_parameters = NodeParameters(self, self.all_params(), self._checked_build,
                                                self._on_change, check_start=_check_start,
@@ -478,9 +479,10 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self.rest(self.core, rest)
         self._held = rest
 
-    def fail(self, reason):
-        """Deactivate with an error because of a fault while active."""
-        self._fault = reason
+    def fail(self, reason, stale_input=''):
+        """Deactivate with an error because of a fault while active; name a stale input."""
+        self._fault, self._fault_input = reason, stale_input
+        self._faults += 1
         self.get_logger().error(f'fault: {reason}; parking the output at rest')
         self.trigger_deactivate()
 
@@ -604,7 +606,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             # A sensor that has not published yet (a graph still starting) is no fault.
             if (spec.stale_text and received is not None
                     and now_ns - max(received, self._active_since_ns) > limit_ns):
-                self.fail(f'no fresh {spec.topic} for more than {timeout_s:g} s')
+                self.fail(f'no fresh {spec.topic} for more than {timeout_s:g} s', spec.topic)
                 return
 
     def _run(self, x):
@@ -649,7 +651,9 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         state = self.lifecycle_state
         if not self._node_parameters.loaded or self.core is None:
             if self._fault is not None:
-                return ERROR, f'{state} after a fault: {self._fault}', {'lifecycle state': state}
+                return ERROR, f'{state} after a fault: {self._fault}', {
+                    'lifecycle state': state, 'faults': self._faults,
+                    'stale input': self._fault_input or 'none'}
             return OK, state, {'lifecycle state': state}
         values = self.values
         problems, items = self.health_items(self.core)

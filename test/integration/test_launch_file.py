@@ -217,7 +217,8 @@ def test_the_platform_launch_brings_every_leg_up_records_it_and_stops_cleanly(
         executor.remove_node(probe)
         probe.destroy_node()
     output = platform.ctrl_c()
-    _assert_clean_stop(output, len(PLATFORM.nodes('reference', record=str(bag))))
+    _assert_clean_stop(output, len(PLATFORM.nodes('reference', record=str(bag),
+                                                  supervise=True)))
     assert list(platform.temporary_folder.iterdir()) == []
     recorded = read_float64_topics(bag, PLATFORM.recorder_topics('reference'))
     for leg in PLATFORM.legs:

@@ -149,7 +149,7 @@ def test_the_platform_launch_file_declares_its_arguments():
               if isinstance(node, ast.Assign) for target in node.targets
               if target.id in ('PLATFORM_FILE_ARGUMENT', 'ARGUMENTS')}
     declared = [tables['PLATFORM_FILE_ARGUMENT'][0]] + [row[0] for row in tables['ARGUMENTS']]
-    assert declared == ['platform_file', 'outer_loop', 'record', 'bag']
+    assert declared == ['platform_file', 'outer_loop', 'record', 'bag', 'recover']
     calls = [[argument.id for argument in node.args] for node in ast.walk(tree)
              if isinstance(node, ast.Call) and getattr(node.func, 'id', '') == 'declare_arguments']
     assert calls == [['PLATFORM_FILE_ARGUMENT', 'ARGUMENTS']]
@@ -198,3 +198,13 @@ def test_the_platform_nodes_are_each_legs_chain_then_the_outer_loop_and_recorder
     assert recorder.parameters == {'topics': PLATFORM.recorder_topics(setpoints),
                                    'output': 'run1'}
     assert PLATFORM.nodes(setpoints) == nodes[:-1]
+
+
+def test_a_supervised_platform_ends_with_the_supervisor_of_its_legs():
+    nodes = PLATFORM.nodes('reference', record='run1', supervise=True)
+    assert nodes[:-1] == PLATFORM.nodes('reference', record='run1')
+    supervisor = nodes[-1]
+    assert (supervisor.executable, supervisor.namespace, supervisor.params_files) == (
+        'platform_supervisor', '/platform', (CONFIG / 'platform' / 'common.yaml',))
+    assert supervisor.parameters == {'legs': ['/leg_a', '/leg_b', '/leg_c']}
+    assert not supervisor.managed
