@@ -265,8 +265,9 @@
     v_min: 0.0
     # Highest drive voltage [V], > v_min
     v_max: 150.0
-    # Largest rate of change of the drive; 0 = no limit [V/s]
-    max_slew_rate: 0.0
+    # Largest rate of change of the drive, an amplifier's (1 A into a 1 uF stack); 0 = no limit
+    #   [V/s]
+    max_slew_rate: 1000000.0
     # Time constant with which ~/reset removes the integral [s], > 0
     reset_time_constant_s: 0.01
     # How much earlier than the newest setpoint the measurement was taken; the PI compares it

@@ -61,8 +61,8 @@ class HybridController(Stage):
                   'Back-calculation time constant; 0 = p / i [s]', low=0.0),
         *bouc_wen_specs(CALIBRATED_HYSTERESIS, 'identified model', names=('k_v', 'y0')),
         *voltage_limit_specs(CALIBRATED_PLANT.v_min, CALIBRATED_PLANT.v_max, 'drive'),
-        ParamSpec('max_slew_rate', 0.0, 'Largest rate of change of the drive; 0 = no limit '
-                  '[V/s]', low=0.0),
+        ParamSpec('max_slew_rate', 1.0e6, 'Largest rate of change of the drive, an '
+                  "amplifier's (1 A into a 1 uF stack); 0 = no limit [V/s]", low=0.0),
         ParamSpec('reset_time_constant_s', 0.01,
                   'Time constant with which ~/reset removes the integral [s], > 0', low=0.0),
         ParamSpec('measurement_delay_s', 0.0,
