@@ -3,16 +3,41 @@ The sample clock of a real-time node: absolute deadlines on the monotonic clock.
 
 They neither drift nor follow the ROS clock; docs/ros.md says which deadline
 a wake-up runs. :class:`SampleGrid` counts, ROS-free; :class:`SampleLoop`
-wakes a node on it with a steady-clock timer.
+wakes a node on it with a steady-clock timer. Garbage is collected after a
+sample, not within one (:func:`settle_garbage`, :func:`collect_at_idle`;
+docs/benchmarks.md measures it).
 """
 
+import gc
 import time
 
 from hvi_ros.ros.timing import steady_clock
 
-__all__ = ['SampleGrid', 'SampleLoop']
+__all__ = ['GC_THRESHOLDS', 'SampleGrid', 'SampleLoop', 'collect_at_idle', 'settle_garbage']
 
 _NS_PER_S = 1_000_000_000
+
+GC_THRESHOLDS = (700, 10, 10)
+"""Counts at which a sample's end collects each generation, CPython's automatic thresholds."""
+
+_GC_BACKSTOP = 20
+"""The automatic young collection, a backstop: at this many times the idle threshold."""
+
+
+def settle_garbage():
+    """Collect and freeze the objects of the start-up; leave collections to the samples' ends."""
+    gc.collect()
+    gc.freeze()  # never scanned again: a young collection only sees what samples made
+    gc.set_threshold(GC_THRESHOLDS[0] * _GC_BACKSTOP, *GC_THRESHOLDS[1:])
+
+
+def collect_at_idle():
+    """After a sample: collect the oldest generation past its threshold of GC_THRESHOLDS."""
+    counts = gc.get_count()
+    for generation in (2, 1, 0):
+        if counts[generation] >= GC_THRESHOLDS[generation]:
+            gc.collect(generation)
+            return
 
 
 class SampleGrid:
@@ -88,6 +113,7 @@ class SampleLoop:
         index = self.grid.due(now_ns)
         if index is not None:
             self._step(index, now_ns)
+            collect_at_idle()
 
     def destroy(self):
         """Stop the loop: destroy its timer."""

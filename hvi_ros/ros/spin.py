@@ -18,6 +18,7 @@ from hvi_ros.ros.executors import (
     DEFAULT_EXECUTOR, EXECUTOR_USAGE, make_executor, spin_until_shutdown, take_executor_option,
 )
 from hvi_ros.ros.parameters import ParameterError
+from hvi_ros.ros.sample_loop import settle_garbage
 from hvi_ros.ros.shutdown import (
     ignore_stop_signals, install_stop_handlers, STOP, StopInterrupt,
 )
@@ -171,6 +172,7 @@ def _start_and_spin(run, factories, args, usage, executor_factory):
         for node in run.nodes:
             run.executor.add_node(node)
         finalized = _ends_when_finalized(run.nodes)
+        settle_garbage()
         # From here on a signal only sets the request, which the spin checks.
         stop.interrupts = False
         spin_until_shutdown(run.executor, rclpy.get_default_context(),

@@ -25,7 +25,7 @@ from hvi_ros.ros.parameters import (
 )
 from hvi_ros.ros.qos import publisher_qos, subscription_qos
 from hvi_ros.ros.qos_events import QosReportingNode
-from hvi_ros.ros.sample_loop import SampleLoop
+from hvi_ros.ros.sample_loop import collect_at_idle, SampleLoop
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
@@ -509,6 +509,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             if guard.in_burst and spec.on_bad == 'invalid':
                 x.values[spec.topic], x.fresh[spec.topic] = math.nan, False
             self._run(x)
+            collect_at_idle()
 
     def _on_lockstep(self, index, value):
         spec = self._inputs[index]

@@ -6,10 +6,13 @@ on this host only); it checks how the samples relate to their deadlines,
 never how long anything took.
 """
 
+import gc
 import time
 
 from hvi_ros.ros.executors import EXECUTORS, make_executor
-from hvi_ros.ros.sample_loop import SampleGrid, SampleLoop
+from hvi_ros.ros.sample_loop import (
+    collect_at_idle, GC_THRESHOLDS, SampleGrid, SampleLoop, settle_garbage,
+)
 from hvi_ros.ros.topic_capture import spin_until
 import pytest
 from rclpy.node import Node
@@ -87,3 +90,51 @@ def test_the_loop_runs_the_node_on_the_grid(context, name):
         assert loop.grid.deadline_ns(index) <= now_ns < loop.grid.deadline_ns(index + 1)
     assert loop.grid.samples + loop.grid.missed == indices[-1] + 1
     assert runs[-1][1] <= time.monotonic_ns()
+
+
+@pytest.fixture
+def collections():
+    """Yield the generations collected while the test runs, automatic collection off."""
+    seen = []
+
+    def on_gc(phase, info):
+        if phase == 'start':
+            seen.append(info['generation'])
+
+    enabled, threshold = gc.isenabled(), gc.get_threshold()
+    gc.collect()
+    gc.disable()
+    gc.callbacks.append(on_gc)
+    try:
+        yield seen
+    finally:
+        gc.callbacks.remove(on_gc)
+        gc.unfreeze()
+        gc.set_threshold(*threshold)
+        if enabled:
+            gc.enable()
+
+
+def test_a_samples_end_collects_only_the_generation_past_its_threshold(collections):
+    kept = [[] for _ in range(GC_THRESHOLDS[0] - 50)]
+    collect_at_idle()
+    assert collections == []  # below the threshold: nothing
+    kept += [[] for _ in range(100)]
+    assert gc.get_count()[0] >= GC_THRESHOLDS[0]
+    collect_at_idle()
+    assert collections == [0]
+    assert gc.get_count()[0] < GC_THRESHOLDS[0]
+    for _ in range(GC_THRESHOLDS[1]):  # each young collection counts one for generation 1
+        gc.collect(0)
+    collections.clear()
+    collect_at_idle()
+    assert collections == [1]
+    assert kept
+
+
+def test_settling_freezes_the_start_up_and_raises_the_automatic_threshold(collections):
+    kept = [[] for _ in range(1000)]
+    settle_garbage()
+    assert collections == [2]  # one full collection, then the objects are frozen
+    assert gc.get_freeze_count() >= len(kept)
+    assert gc.get_threshold() == (GC_THRESHOLDS[0] * 20, *GC_THRESHOLDS[1:])
