@@ -85,8 +85,8 @@ class _Leg:
 class PlatformSupervisor(ParameterNode):
     """The supervisor of the legs named by ``legs``."""
 
-    def __init__(self):
-        super().__init__(NODE_NAME, PARAMETERS, _check)
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, PARAMETERS, _check, **kwargs)
         values = self._node_parameters.values
         self._legs = [_Leg(namespace.rstrip('/')) for namespace in values['legs']]
         self._leg_of = {node: leg for leg in self._legs for node in leg.nodes}

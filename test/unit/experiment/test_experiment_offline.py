@@ -12,11 +12,18 @@ date together.
 import json
 from pathlib import Path
 
+from hvi_ros.core.closed_loop import build_loop, run_closed_loop
 from hvi_ros.core.plant import linear_discretization
-from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, PAPER_TEST
+from hvi_ros.core.presets import (
+    CALIBRATED_HYSTERESIS, CALIBRATED_PLANT, DEFAULT_PI, DEFAULT_SENSOR, PAPER_TEST,
+)
 from hvi_ros.experiment.cli import main
-from hvi_ros.experiment.design import EXPERIMENT_ROWS, PAPER_TABLE1
+from hvi_ros.experiment.design import (
+    DELAY_RUN, delay_run_samples, delay_run_setpoint, EXPERIMENT_ROWS, PAPER_TABLE1,
+)
+from hvi_ros.experiment.offline import run_offline, TEST_START_VOLTAGE
 from hvi_ros.experiment.report import format_table
+from hvi_ros.nodes.hybrid_controller import HybridController
 import numpy as np
 import pytest
 
@@ -116,3 +123,22 @@ def test_the_readme_shows_the_table_that_the_experiment_prints(table):
     _, document = table
     readme = (Path(__file__).resolve().parents[3] / 'README.md').read_text()
     assert format_table(document['rows']) in readme
+
+
+def test_the_controllers_default_slew_limit_never_binds_in_the_experiments_runs():
+    # The lockstep graph runs with the controller's defaults: a limit that bound
+    # would move Table 1 away from the offline loop, which has none.
+    (limit,) = [spec.default for spec in HybridController.params
+                if spec.name == 'max_slew_rate']
+    dt = CALIBRATED_PLANT.dt
+    t = np.arange(delay_run_samples(DELAY_RUN, dt)) * dt
+    nominal = CALIBRATED_HYSTERESIS.replace(k_v=DELAY_RUN['nominal_k_v'])
+    loop = build_loop(CALIBRATED_PLANT, DEFAULT_SENSOR, nominal, DEFAULT_PI, 'none',
+                      'open_loop', v_start=DELAY_RUN['levels_v'][0])
+    drives = {'delay run': run_closed_loop(loop, delay_run_setpoint(t), dt).v}
+    for name, series in run_offline(lambda *_: None)['series'].items():
+        drives[name] = np.concatenate([[TEST_START_VOLTAGE], series['v']])
+    steepest = {name: np.max(np.abs(np.diff(v))) / dt for name, v in drives.items()}
+    # The delay run's largest step, 30 V to 110 V in one sample, is the steepest.
+    assert steepest['delay run'] == pytest.approx(80.0 / dt)
+    assert max(steepest.values()) < limit, steepest
