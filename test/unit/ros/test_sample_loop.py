@@ -6,11 +6,14 @@ on this host only); it checks how the samples relate to their deadlines,
 never how long anything took.
 """
 
+import gc
 import math
 import time
 
 from hvi_ros.ros.executors import EXECUTORS, make_executor
-from hvi_ros.ros.sample_loop import LoopTiming, SampleGrid, SampleLoop
+from hvi_ros.ros.sample_loop import (
+    collect_at_idle, GC_THRESHOLDS, LoopTiming, SampleGrid, SampleLoop, settle_garbage,
+)
 from hvi_ros.ros.topic_capture import spin_until
 import numpy as np
 import pytest
@@ -111,3 +114,51 @@ def test_loop_timing_reports_rate_jitter_and_latency_of_its_window():
     assert items['achieved rate [Hz]'] == pytest.approx(10.0)
     assert items['longest interval [s]'] == pytest.approx(0.06)
     assert math.isnan(items['latency mean [s]'])
+
+
+@pytest.fixture
+def collections():
+    """Yield the generations collected while the test runs, automatic collection off."""
+    seen = []
+
+    def on_gc(phase, info):
+        if phase == 'start':
+            seen.append(info['generation'])
+
+    enabled, threshold = gc.isenabled(), gc.get_threshold()
+    gc.collect()
+    gc.disable()
+    gc.callbacks.append(on_gc)
+    try:
+        yield seen
+    finally:
+        gc.callbacks.remove(on_gc)
+        gc.unfreeze()
+        gc.set_threshold(*threshold)
+        if enabled:
+            gc.enable()
+
+
+def test_a_samples_end_collects_only_the_generation_past_its_threshold(collections):
+    kept = [[] for _ in range(GC_THRESHOLDS[0] - 50)]
+    collect_at_idle()
+    assert collections == []  # below the threshold: nothing
+    kept += [[] for _ in range(100)]
+    assert gc.get_count()[0] >= GC_THRESHOLDS[0]
+    collect_at_idle()
+    assert collections == [0]
+    assert gc.get_count()[0] < GC_THRESHOLDS[0]
+    for _ in range(GC_THRESHOLDS[1]):  # each young collection counts one for generation 1
+        gc.collect(0)
+    collections.clear()
+    collect_at_idle()
+    assert collections == [1]
+    assert kept
+
+
+def test_settling_freezes_the_start_up_and_raises_the_automatic_threshold(collections):
+    kept = [[] for _ in range(1000)]
+    settle_garbage()
+    assert collections == [2]  # one full collection, then the objects are frozen
+    assert gc.get_freeze_count() >= len(kept)
+    assert gc.get_threshold() == (GC_THRESHOLDS[0] * 20, *GC_THRESHOLDS[1:])
