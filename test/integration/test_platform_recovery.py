@@ -16,6 +16,7 @@ is then stopped (SIGSTOP) until the controller faults, and resumed (SIGCONT):
 
 import os
 from pathlib import Path
+import re
 import signal
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -158,8 +159,10 @@ def test_the_supervisor_brings_the_leg_back_once_and_only_once(recovering):
     assert goals == UP + FAULT + UP + FAULT, result['transitions']
     assert result['states'] == ['active', 'unconfigured']
     assert result['after recovery']['/leg_a recoveries'] == '1'
-    assert result['left down']['/leg_a state'] == (
-        f'down: {INPUT} fresh again; retry limit of 1 reached')
+    # The second fault's input is the one that went stale first: with the sensor stopped, a
+    # stalled machine can starve the compensator as long.
+    assert re.fullmatch(r'down: /leg_a/(measured_displacement|feedforward_voltage) fresh again; '
+                        r'retry limit of 1 reached', result['left down']['/leg_a state'])
     assert result['left down']['/leg_a recoveries'] == '1'
     assert result['left down']['message'] == 'legs down: /leg_a'
     assert 'recovered, every supervised node active' in result['logs'][
