@@ -217,6 +217,22 @@
     # Supervised (autostart false) and active: time a needed input may stay lost or rejected
     #   before the node parks its output through error processing; 0 = never [s]
     fault_timeout_s: 0.5
+    # What a loop fault (docs/safety.md) latches until ~/reset or a lifecycle transition: hold
+    #   the drive, drive the feedforward alone, or park at rest_voltage; supervised, error
+    #   processing parks [-]; one of hold, feedforward, park
+    on_fault: feedforward
+    # Sliding window of the loop-fault rules [s]
+    fault_window_s: 0.2
+    # Share of the window at a voltage limit, off the error band, or reversing that makes a
+    #   fault; 0 = no loop-fault rules [-]
+    fault_fraction: 0.5
+    # Error beyond which the loop is off its setpoint, for the limit-cycle rule [V]
+    oscillation_band_v: 5.0
+    # Crossings of the error band within the window that make a limit cycle; 0 = no limit-cycle
+    #   rule [-]
+    oscillation_crossings: 4
+    # Smallest error change that counts in a reversal of the Nyquist-rate rule [V]
+    chatter_step_v: 1.0
     # Sample rate of the loop; the same on every node [Hz]; read-only
     sample_rate_hz: 10000.0
     # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a
@@ -289,6 +305,22 @@
     # Supervised (autostart false) and active: time a needed input may stay lost or rejected
     #   before the node parks its output through error processing; 0 = never [s]
     fault_timeout_s: 0.5
+    # What a loop fault (docs/safety.md) latches until ~/reset or a lifecycle transition: hold
+    #   the drive, drive the feedforward alone, or park at rest_voltage; supervised, error
+    #   processing parks [-]; one of hold, feedforward, park
+    on_fault: feedforward
+    # Sliding window of the loop-fault rules [s]
+    fault_window_s: 0.2
+    # Share of the window at a voltage limit, off the error band, or reversing that makes a
+    #   fault; 0 = no loop-fault rules [-]
+    fault_fraction: 0.5
+    # Error beyond which the loop is off its setpoint, for the limit-cycle rule [V]
+    oscillation_band_v: 5.0
+    # Crossings of the error band within the window that make a limit cycle; 0 = no limit-cycle
+    #   rule [-]
+    oscillation_crossings: 4
+    # Smallest error change that counts in a reversal of the Nyquist-rate rule [V]
+    chatter_step_v: 1.0
     # Sample rate of the loop; the same on every node [Hz]; read-only
     sample_rate_hz: 10000.0
     # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a

@@ -102,7 +102,8 @@ class HybridController(Stage):
     outputs = (Out('drive_voltage', 'always within [v_min, v_max]', drive=True),)
     extra_interfaces = (
         TopicSpec('serves', '~/reset', 'std_srvs/srv/Trigger',
-                  'Clear the integral without a jump, over reset_time_constant_s [-]'),)
+                  'Release a latched loop fault (the loop resumes from the held drive); else '
+                  'clear the integral without a jump, over reset_time_constant_s [-]'),)
     timeout_param = 'sensor_timeout_s'
 
     def __init__(self, **kwargs):
@@ -166,6 +167,18 @@ class HybridController(Stage):
         self._bleed.apply(law.pi)
         return law.step(y_d, v_ff, y_m, valid or self._lockstep)
 
+    def loop_error(self, law, x):
+        """Return the error the PI acts on, in volts; NaN without PI or a valid measurement."""
+        if law.mode not in PI_MODES or not x.fresh['measured_displacement']:
+            return math.nan
+        return (x['displacement_setpoint'] - x['measured_displacement']) / self.values['k_v']
+
+    def open_loop(self, law, x):
+        """Return the feedforward voltage, or the linear one where none is fresh."""
+        if law.mode in FEEDFORWARD_MODES and x.fresh['feedforward_voltage']:
+            return x['feedforward_voltage']
+        return (x['displacement_setpoint'] - self.values['y0']) / self.values['k_v']
+
     def _take_over(self, law, voltage, y_d, v_ff, y_m, valid):
         """Start the law from a held drive: its output for these inputs is ``voltage``."""
         law.reset(voltage=voltage, setpoint=y_d)
@@ -178,7 +191,10 @@ class HybridController(Stage):
 
     def _on_reset(self, request, response):
         law = self.core
-        if self.lifecycle_state != 'active':
+        if self.clear_fault():
+            response.success = True
+            response.message = f'loop fault released: resuming from {self._held:.6g} V'
+        elif self.lifecycle_state != 'active':
             response.success = False
             response.message = f'{self.lifecycle_state}: activation starts the integral afresh'
         elif law.mode not in PI_MODES:

@@ -10,9 +10,12 @@ import time
 
 from hvi_ros.ros.timing import steady_clock
 
-__all__ = ['SampleGrid', 'SampleLoop']
+__all__ = ['DEADLINE_ERROR', 'DEADLINE_WARN', 'SampleGrid', 'SampleLoop']
 
 _NS_PER_S = 1_000_000_000
+
+DEADLINE_WARN, DEADLINE_ERROR = 0.05, 0.25
+"""Shares of a window's deadlines missed or late above which health is WARN, ERROR."""
 
 
 class SampleGrid:
@@ -33,6 +36,7 @@ class SampleGrid:
         self.missed = 0
         self.late = 0
         self.max_lateness_ns = 0
+        self._window_start = (0, 0, 0)
 
     def deadline_ns(self, index):
         """Return the monotonic deadline of sample ``index`` [ns]."""
@@ -59,6 +63,24 @@ class SampleGrid:
         self.samples += 1
         self._next = index + 1
         return index
+
+    def window(self):
+        """
+        Return the deadlines since the last call: the share missed or late, and the rate run.
+
+        Returns
+        -------
+        tuple of float
+            ``(share, achieved_hz)``; ``(0.0, nominal rate)`` if no deadline has passed.
+
+        """
+        counts = (self.samples, self.missed, self.late)
+        samples, missed, late = (now - then for now, then in zip(counts, self._window_start))
+        self._window_start = counts
+        deadlines = samples + missed
+        if deadlines == 0:
+            return 0.0, _NS_PER_S / self.period_ns
+        return (missed + late) / deadlines, samples / deadlines * _NS_PER_S / self.period_ns
 
     def items(self):
         """Return the counts as diagnostic key/values."""

@@ -16,6 +16,7 @@ import sys
 import time
 
 from hvi_ros.core.bumpless import ramp
+from hvi_ros.core.loop_faults import LoopFaultDetector
 from hvi_ros.ros.config_file import ALLOW_UNDECLARED
 from hvi_ros.ros.executors import EXECUTOR_USAGE
 from hvi_ros.ros.health import DIAGNOSTICS, ERROR, HealthReporter, OK, WARN
@@ -25,7 +26,7 @@ from hvi_ros.ros.parameters import (
 )
 from hvi_ros.ros.qos import publisher_qos, subscription_qos
 from hvi_ros.ros.qos_events import QosReportingNode
-from hvi_ros.ros.sample_loop import SampleLoop
+from hvi_ros.ros.sample_loop import DEADLINE_ERROR, DEADLINE_WARN, SampleLoop
 from hvi_ros.ros.scheduling import schedule_node
 from hvi_ros.ros.spin import run_node
 from hvi_ros.ros.timing import follow_sim_time, FOLLOWED_CLOCK
@@ -58,6 +59,21 @@ DRIVE_SPECS = (
     ParamSpec('fault_timeout_s', 0.5, 'Supervised (autostart false) and active: time a needed '
               'input may stay lost or rejected before the node parks its output through error '
               'processing; 0 = never [s]', low=0.0),
+    ParamSpec('on_fault', 'feedforward', 'What a loop fault (docs/safety.md) latches until '
+              '~/reset or a lifecycle transition: hold the drive, drive the feedforward alone, '
+              'or park at rest_voltage; supervised, error processing parks [-]',
+              choices=('hold', 'feedforward', 'park')),
+    ParamSpec('fault_window_s', 0.2, 'Sliding window of the loop-fault rules [s]', low=0.0,
+              high=0.5),
+    ParamSpec('fault_fraction', 0.5, 'Share of the window at a voltage limit, off the error '
+              'band, or reversing that makes a fault; 0 = no loop-fault rules [-]', low=0.0,
+              high=1.0),
+    ParamSpec('oscillation_band_v', 5.0, 'Error beyond which the loop is off its setpoint, '
+              'for the limit-cycle rule [V]', low=0.0),
+    ParamSpec('oscillation_crossings', 4, 'Crossings of the error band within the window that '
+              'make a limit cycle; 0 = no limit-cycle rule [-]', low=0),
+    ParamSpec('chatter_step_v', 1.0, 'Smallest error change that counts in a reversal of the '
+              'Nyquist-rate rule [V]', low=0.0),
 )
 """Parameters of a stage whose output drives the stack."""
 
@@ -231,7 +247,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self.exit_code = 0
         self.core = None
         self.lifecycle_state = 'unconfigured'
-        self._fault = None
+        self._fault = self._tripped = None
         self._held = None
         self._node_parameters = NodeParameters(self, self.all_params(), self._checked_build,
                                                self._on_change, check_start=_check_start,
@@ -271,6 +287,14 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         """Return ``(problems, items)``: texts that make a WARN, and diagnostic key/values."""
         return [], {}
 
+    def loop_error(self, core, x):
+        """Return a drive stage's error of this sample in volts, NaN if none (fault rules)."""
+        return math.nan
+
+    def open_loop(self, core, x):
+        """Return a drive stage's drive without feedback (``on_fault: feedforward``), or None."""
+        return None
+
     def stage_inputs(self, values):
         """Return the inputs for these parameters: the class's, unless topics follow them."""
         return self.inputs
@@ -298,6 +322,10 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             if not v_min <= rest <= v_max:
                 raise ValueError(f'rest_voltage {rest!r} V is outside [v_min, v_max] = '
                                  f'[{v_min!r}, {v_max!r}] V')
+        if any(out.drive for out in self.outputs):
+            for name in ('fault_window_s', 'oscillation_band_v', 'chatter_step_v'):
+                if values[name] <= 0.0:
+                    raise ValueError(f'{name} must be > 0, got {values[name]!r}')
         return self.configure(values)
 
     def _on_change(self, candidate, changed):
@@ -313,6 +341,13 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
                 guard.set_range(*spec.limits(values))
         self._needed = [_holds(spec.needed, values) for spec in self._inputs]
         self._limits = (values['v_min'], values['v_max']) if self._drives else None
+        self._detector = None
+        if self._drives and values['fault_fraction'] > 0.0:
+            # A parameter change restarts the window.
+            self._detector = LoopFaultDetector(
+                max(1, round(values['fault_window_s'] * values['sample_rate_hz'])),
+                values['oscillation_band_v'], values['oscillation_crossings'],
+                values['fault_fraction'], values['chatter_step_v'])
         timeout_s = values[self.timeout_param] if self.timeout_param else math.inf
         self._timeout_ns = timeout_s * 1e9
 
@@ -344,7 +379,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             if self._held is None:
                 self._held = values['initial_voltage']
             self.rest(self.core, self._held)
-        self._fault = None
+        self._fault = self._tripped = None
         self.lifecycle_state = 'inactive'
         return TransitionCallbackReturn.SUCCESS
 
@@ -393,6 +428,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self._active_since_ns = time.monotonic_ns()
         # The autostart's activation starts from the rest state that configure set.
         self.activate(self.core, None if self._autostarting else self._held)
+        self._clear_trip()
         if not self._lockstep:  # clocked, or the fallback clock of a triggered stage
             self._sampling = SampleLoop(self, self.values['sample_rate_hz'], self._on_sample)
         self.lifecycle_state = 'active'
@@ -483,6 +519,40 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self._fault = reason
         self.get_logger().error(f'fault: {reason}; parking the output at rest')
         self.trigger_deactivate()
+
+    def _trip(self, reason):
+        action = self.values['on_fault']
+        if self._supervised:
+            self.fail(reason)
+        else:
+            self._tripped = action, reason
+            self.get_logger().error(f'fault: {reason}; drive latched on {action} until ~/reset '
+                                    'or a lifecycle transition')
+        self.health.publish()  # at once, not at the next period
+
+    def _clear_trip(self):
+        if self._detector is not None:
+            self._detector.reset()
+        tripped, self._tripped = self._tripped, None
+        return tripped
+
+    def clear_fault(self):
+        """Release a latched loop fault and resume bumplessly from the held drive; False: none."""
+        if self._tripped is None:
+            return False
+        self.get_logger().info(f'fault cleared: resuming from {self._held:.6g} V')
+        self._clear_trip()
+        self.activate(self.core, self._held)
+        return True
+
+    def _protect(self, x):
+        # One drive per sample, as the loop's, so lockstep stays in step.
+        values, held = self.values, self._held
+        target = {'hold': held, 'park': values['rest_voltage'],
+                  'feedforward': self.open_loop(self.core, x)}[self._tripped[0]]
+        step = values['max_slew_rate'] / values['sample_rate_hz'] or math.inf
+        target = held if target is None or not math.isfinite(target) else target
+        return (None,) * (len(self._outputs) - 1) + (held + min(max(target - held, -step), step),)
 
     # -- inputs and timing -----------------------------------------------------------------
 
@@ -610,7 +680,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
     def _run(self, x):
         if self.lifecycle_state != 'active':
             return  # a fault found while sampling has parked the node
-        result = self.update(self.core, x)
+        result = self.update(self.core, x) if self._tripped is None else self._protect(x)
         if result is None:
             return
         if not isinstance(result, tuple):
@@ -622,19 +692,24 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             if value is None:
                 continue
             if out.drive:
-                value = self._limited(value)
+                value = self._limited(value, x)
             msg.data = value
             publisher.publish(msg)
 
-    def _limited(self, voltage):
+    def _limited(self, voltage, x):
         v_min, v_max = self._limits
         voltage = min(max(voltage, v_min), v_max)
-        if not v_min < voltage < v_max:
+        at_limit = not v_min < voltage < v_max
+        if at_limit:
             self._saturated += 1
             self._saturated_run += 1
         else:
             self._saturated_run = 0
         self._held = voltage
+        if self._detector is not None and self._tripped is None and self._fault is None:
+            fault = self._detector.step(self.loop_error(self.core, x), at_limit)
+            if fault is not None:
+                self._trip(fault)
         return voltage
 
     def publish_output(self, value):
@@ -672,14 +747,28 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             report.update({spec.episodes_key: count for spec, count in
                            zip(self._inputs, self._episodes) if spec.episodes_key})
             lasting.append(('inputs stale', stale_s))
+        detector, share = self._detector, 0.0
+        if detector is not None and detector.fault is not None:
+            report.update({'loop fault': detector.fault, 'fault onset sample': detector.onset,
+                           'fault found at sample': detector.found_at,
+                           'fault found after [s]': (detector.found_at - detector.onset) / rate})
         if self._sampling is not None:
             report.update(self._sampling.grid.items())
+            share, achieved = self._sampling.grid.window()
+            report['achieved rate [Hz]'] = achieved
+            deadlines = (f'{share:.0%} of deadlines missed or late: {achieved:.6g} Hz of '
+                         f'{rate:g} Hz achieved')
         problems = list(self._conditions) + problems + [
             f'rejecting {guard.name}' for guard in self._input_guards if guard.in_burst]
         limit = values.get('error_after_s', 0.0)
         lasting = [f'{what} for {seconds:.3g} s' for what, seconds in lasting
                    if limit > 0.0 and seconds > limit]
         prefix = '' if state == 'active' else f'{state}; '
+        if self._tripped is not None:
+            lasting.insert(0, f'fault: {self._tripped[1]}; drive on {self._tripped[0]} until '
+                           '~/reset')
+        if share > DEADLINE_WARN:
+            (lasting if share > DEADLINE_ERROR else problems).append(deadlines)
         if lasting:
             return ERROR, prefix + '; '.join(lasting + problems), report
         if problems:

@@ -197,10 +197,11 @@ def test_setpoint_beyond_the_stroke_saturates_without_wind_up(rig):
     A setpoint ten times the stroke, then back.
 
     The drive sits at v_max, never beyond; the integral does not wind up, so
-    the drive leaves v_max within a few samples of the setpoint returning.
+    the drive leaves v_max within a few samples of the setpoint returning. The loop-fault
+    rules are off, so that the PI itself runs at the limit throughout.
     """
     start, feeder, wait, settle, _ = rig
-    start(i=500.0, mode='pi')
+    start(i=500.0, mode='pi', fault_fraction=0.0)
     stuck = K_V * V_MAX + Y0
     feeder.inputs.update(displacement_setpoint=10 * stuck, measured_displacement=stuck)
     wait(lambda: V_MAX in feeder.drive, 'drive saturates')

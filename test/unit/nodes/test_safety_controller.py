@@ -160,9 +160,10 @@ def test_saturating_setpoint_does_not_wind_up_the_integral(nodes, time_mode):
     A setpoint far outside the stroke saturates the drive at v_max, not beyond.
 
     The integral stays within ``[v_min, v_max]`` (anti-windup), so the drive
-    leaves the limit on the first sample after the setpoint comes back.
+    leaves the limit on the first sample after the setpoint comes back. The loop-fault
+    rules are off, so that the PI itself runs at the limit throughout.
     """
-    node = nodes(time_mode, i=2000.0, mode='pi')
+    node = nodes(time_mode, i=2000.0, mode='pi', fault_fraction=0.0)
     lockstep = time_mode == 'lockstep'
     v_max = node._node_parameters.values['v_max']
     far = K_V * 10 * v_max + Y0

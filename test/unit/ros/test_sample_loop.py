@@ -67,6 +67,20 @@ def test_deadlines_are_whole_periods_from_the_start():
     assert grid.deadline_ns(2_999_999) == 7 + 3_000_000 * 333_333
 
 
+def test_each_window_gives_the_share_of_deadlines_missed_or_late_and_the_rate_run():
+    grid = SampleGrid(1000.0, start_ns=0)
+    for k in range(10):
+        grid.due((k + 1) * MS)
+    assert grid.window() == (0.0, 1000.0)
+    # Ten periods after sample 9: 9 deadlines lost, sample 19 runs on time.
+    assert grid.due(20 * MS) == 19
+    # Then sample 20 runs 0.7 of a period late: 10 of 11 deadlines lost or late, 2 run.
+    assert grid.due(21 * MS + 700_000) == 20
+    share, achieved = grid.window()
+    assert share == pytest.approx(10 / 11) and achieved == pytest.approx(2 / 11 * 1000.0)
+    assert grid.window() == (0.0, 1000.0)
+
+
 @pytest.mark.parametrize('name', EXECUTORS)
 def test_the_loop_runs_the_node_on_the_grid(context, name):
     node = Node('sampled', context=context)
