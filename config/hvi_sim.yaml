@@ -228,9 +228,9 @@
     fault_fraction: 0.5
     # Error beyond which the loop is off its setpoint, for the limit-cycle rule [V]
     oscillation_band_v: 5.0
-    # Crossings of the error band within the window that make a limit cycle; 0 = no limit-cycle
-    #   rule [-]
-    oscillation_crossings: 4
+    # Longest period of a limit cycle: the error crosses its band twice per period, four times
+    #   at least; 0 = no limit-cycle rule [samples]
+    oscillation_period_samples: 40.0
     # Smallest error change that counts in a reversal of the Nyquist-rate rule [V]
     chatter_step_v: 1.0
     # Sample rate of the loop; the same on every node [Hz]; read-only
@@ -316,9 +316,9 @@
     fault_fraction: 0.5
     # Error beyond which the loop is off its setpoint, for the limit-cycle rule [V]
     oscillation_band_v: 5.0
-    # Crossings of the error band within the window that make a limit cycle; 0 = no limit-cycle
-    #   rule [-]
-    oscillation_crossings: 4
+    # Longest period of a limit cycle: the error crosses its band twice per period, four times
+    #   at least; 0 = no limit-cycle rule [samples]
+    oscillation_period_samples: 40.0
     # Smallest error change that counts in a reversal of the Nyquist-rate rule [V]
     chatter_step_v: 1.0
     # Sample rate of the loop; the same on every node [Hz]; read-only

@@ -18,8 +18,10 @@ class LoopFaultDetector:
 
     Over the last ``window`` samples it is a fault when the drive sat at a limit for
     ``fraction`` of them; when the error left the band ``[-band, band]`` for ``fraction`` of
-    them and crossed from one side of it to the other ``crossings`` times (a limit cycle, at
-    the rails or not; a decaying transient comes back inside the band); or when the error's
+    them and crossed from one side of it to the other as often as a cycle of ``period``
+    samples would, four times at least (a limit cycle, at the rails or not; a decaying
+    transient comes back inside the band, and a reference's tracking error cycles more
+    slowly than the loop's own oscillation); or when the error's
     sample-to-sample change reversed, by more than ``chatter_step`` both ways, in
     ``fraction`` of them (a period of two to four samples).
 
@@ -29,8 +31,8 @@ class LoopFaultDetector:
         Samples of the sliding window, >= 1.
     band : float
         Error the loop may keep without judging it off its setpoint, > 0 [V].
-    crossings : int
-        Crossings of the band that make a limit cycle; 0 = no limit-cycle rule.
+    period : float
+        Longest period of a limit cycle [samples]; 0 = no limit-cycle rule.
     fraction : float
         Share of the window, in (0, 1].
     chatter_step : float
@@ -38,14 +40,15 @@ class LoopFaultDetector:
 
     """
 
-    def __init__(self, window, band, crossings, fraction, chatter_step):
-        if window < 1 or crossings < 0 or not 0.0 < fraction <= 1.0:
-            raise ValueError(f'need window >= 1, crossings >= 0 and fraction in (0, 1], got '
-                             f'{window!r}, {crossings!r}, {fraction!r}')
+    def __init__(self, window, band, period, fraction, chatter_step):
+        if window < 1 or period < 0.0 or not 0.0 < fraction <= 1.0:
+            raise ValueError(f'need window >= 1, period >= 0 and fraction in (0, 1], got '
+                             f'{window!r}, {period!r}, {fraction!r}')
         if not band > 0.0 or not chatter_step > 0.0:
             raise ValueError(f'band and chatter_step must be > 0 V, got {band!r}, '
                              f'{chatter_step!r}')
-        self.window, self.band, self.crossings = int(window), band, int(crossings)
+        self.window, self.band = int(window), band
+        self.crossings = max(4, math.ceil(2 * self.window / period)) if period > 0.0 else 0
         self.chatter_step = chatter_step
         self._needed = math.ceil(fraction * self.window)
         self.reset()

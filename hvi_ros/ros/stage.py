@@ -70,8 +70,9 @@ DRIVE_SPECS = (
               high=1.0),
     ParamSpec('oscillation_band_v', 5.0, 'Error beyond which the loop is off its setpoint, '
               'for the limit-cycle rule [V]', low=0.0),
-    ParamSpec('oscillation_crossings', 4, 'Crossings of the error band within the window that '
-              'make a limit cycle; 0 = no limit-cycle rule [-]', low=0),
+    ParamSpec('oscillation_period_samples', 40.0, 'Longest period of a limit cycle: the error '
+              'crosses its band twice per period, four times at least; 0 = no limit-cycle rule '
+              '[samples]', low=0.0),
     ParamSpec('chatter_step_v', 1.0, 'Smallest error change that counts in a reversal of the '
               'Nyquist-rate rule [V]', low=0.0),
 )
@@ -346,7 +347,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             # A parameter change restarts the window.
             self._detector = LoopFaultDetector(
                 max(1, round(values['fault_window_s'] * values['sample_rate_hz'])),
-                values['oscillation_band_v'], values['oscillation_crossings'],
+                values['oscillation_band_v'], values['oscillation_period_samples'],
                 values['fault_fraction'], values['chatter_step_v'])
         timeout_s = values[self.timeout_param] if self.timeout_param else math.inf
         self._timeout_ns = timeout_s * 1e9

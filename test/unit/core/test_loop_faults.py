@@ -9,8 +9,9 @@ import pytest
 BAND, STEP = 5.0, 1.0
 
 
-def _run(errors, at_limit=None, window=20, crossings=4, fraction=0.5):
-    detector = LoopFaultDetector(window, BAND, crossings, fraction, STEP)
+def _run(errors, at_limit=None, window=20, period=10.0, fraction=0.5):
+    # A window of 20 samples and a period of 10: 4 crossings make a limit cycle.
+    detector = LoopFaultDetector(window, BAND, period, fraction, STEP)
     at_limit = [False] * len(errors) if at_limit is None else at_limit
     found = [detector.step(e, a) for e, a in zip(errors, at_limit)]
     return detector, [k for k, text in enumerate(found) if text is not None]
@@ -38,7 +39,7 @@ def test_a_limit_cycle_inside_the_rails_starts_late_and_is_found_within_the_wind
     # 200 quiet samples, then a sine of 2 * BAND with 50 samples per period.
     k = np.arange(4000)
     errors = np.where(k < 200, 0.0, 2 * BAND * np.sin(2 * np.pi * (k - 200) / 50))
-    detector, found = _run(errors, window=2000)
+    detector, found = _run(errors, window=2000, period=100.0)
     assert len(found) == 1
     assert detector.onset >= 200 and detector.found_at - detector.onset <= 2000
     assert detector.fault.startswith('limit cycle')
@@ -49,7 +50,7 @@ def test_the_limit_cycle_rule_needs_an_amplitude_near_sqrt2_times_the_band(ratio
     # A sine of amplitude a is beyond the band in 1 - 2 asin(band / a) / pi of its samples:
     # 0.37 at 1.3, 0.54 at 1.5, half the window at sqrt(2).
     errors = ratio * BAND * np.sin(2 * np.pi * np.arange(4000) / 50 + 0.1)
-    assert bool(_run(errors, window=2000)[1]) == fault
+    assert bool(_run(errors, window=2000, period=100.0)[1]) == fault
 
 
 def test_nyquist_chatter_inside_the_band_is_found_by_its_reversals():
@@ -75,7 +76,7 @@ def test_noise_and_tracking_error_raise_nothing():
     rng = np.random.default_rng(0)
     k = np.arange(100_000)
     errors = 0.02 * rng.standard_normal(k.size) + 0.3 * np.sin(2 * np.pi * 60 * k / 1e4)
-    assert _run(errors, window=2000)[1] == []
+    assert _run(errors, window=2000, period=100.0)[1] == []
 
 
 def test_a_fault_is_reported_once_and_kept_until_reset():
@@ -88,11 +89,19 @@ def test_a_fault_is_reported_once_and_kept_until_reset():
 
 def test_the_limit_cycle_rule_can_be_off():
     errors = [10.0 if k % 4 < 2 else -10.0 for k in range(40)]
-    assert _run(errors, crossings=0)[1] == []
+    assert _run(errors, period=0.0)[1] == []
+
+
+def test_a_cycle_slower_than_the_period_is_no_limit_cycle():
+    # A tracking error of 2 * BAND with 250 samples per period: 16 crossings in 2000 samples,
+    # short of the 40 of cycles of 100 samples.
+    errors = 2 * BAND * np.sin(2 * np.pi * np.arange(4000) / 250 + 0.1)
+    detector, found = _run(errors, window=2000, period=100.0)
+    assert found == [] and detector.crossings == 40
 
 
 @pytest.mark.parametrize('args', [(0, BAND, 4, 0.5, STEP), (20, 0.0, 4, 0.5, STEP),
-                                  (20, BAND, -1, 0.5, STEP), (20, BAND, 4, 0.0, STEP),
+                                  (20, BAND, -1.0, 0.5, STEP), (20, BAND, 4, 0.0, STEP),
                                   (20, BAND, 4, 1.5, STEP), (20, BAND, 4, 0.5, 0.0)])
 def test_bad_settings_are_refused(args):
     with pytest.raises(ValueError):

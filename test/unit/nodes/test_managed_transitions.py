@@ -14,6 +14,7 @@ from types import SimpleNamespace
 from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
 from hvi_ros.nodes.feedforward_compensator import FeedforwardCompensator
 from hvi_ros.nodes.hybrid_controller import HybridController
+from hvi_ros.ros.health import ERROR, OK, WARN
 import numpy as np
 import pytest
 from rclpy.lifecycle import TransitionCallbackReturn
@@ -233,3 +234,58 @@ def test_a_clock_wake_up_queued_before_a_transition_computes_nothing(make_node, 
     node._publisher = SimpleNamespace(publish=lambda msg: node.drive.append(msg.data))
     node._on_sample(0, time.monotonic_ns())
     assert node.drive == []
+
+
+def _limit_cycle(node, samples, y_d=K_V * 50.0, v_ff=50.0):
+    # The error alternates between +10 V and -10 V: beyond the 5 V band, crossing it each sample.
+    for k in range(samples):
+        _sample(node, y_d, v_ff, y_d + K_V * (10.0 if k % 2 else -10.0))
+
+
+@pytest.mark.parametrize('action', ['hold', 'feedforward', 'park'])
+def test_a_limit_cycle_latches_the_action_until_reset(make_node, action):
+    node = _controller(make_node, on_fault=action, rest_voltage=20.0)
+    # Window 200 samples: half of them beyond the band at sample 99, with 99 >= 10 crossings.
+    _limit_cycle(node, 300)
+    drive = node.drive
+    found = drive[99]
+    assert drive[100:] == [{'hold': found, 'feedforward': 50.0, 'park': 20.0}[action]] * 200
+    level, message, values = node._health()
+    assert level == ERROR and message.startswith('fault: limit cycle')
+    assert f'drive on {action} until ~/reset' in message
+    assert (values['fault onset sample'], values['fault found at sample']) == (0, 99)
+    assert values['fault found after [s]'] == pytest.approx(99 / RATE)
+    response = node._on_reset(Trigger.Request(), Trigger.Response())
+    assert response.success and 'released' in response.message
+    # The loop resumes from the held drive without a jump, with no error to act on.
+    _sample(node, K_V * 50.0, 50.0, K_V * 50.0)
+    assert drive[-1] == pytest.approx(drive[-2], abs=1e-9)
+    level, message, values = node._health()
+    assert level == OK and 'loop fault' not in values
+
+
+def test_a_loop_fault_of_a_supervised_controller_parks_it_through_error_processing(make_node):
+    node = make_node(ManagedHybridController, time_mode='realtime', sample_rate_hz=RATE,
+                     rest_voltage=20.0)
+    node.trigger_configure()
+    node.trigger_activate()
+    _limit_cycle(node, 120)
+    assert node.lifecycle_state == 'unconfigured'
+    level, message, _ = node._health()
+    assert level == ERROR and 'after a fault: limit cycle' in message
+    assert node.trigger_configure() == SUCCESS
+
+
+def test_missed_deadlines_are_a_warn_then_an_error_naming_the_achieved_rate(make_node):
+    node = _controller(make_node)
+    grid = node._sampling.grid
+    node._health()  # starts a window
+    grid.samples, grid.missed = grid.samples + 97, grid.missed + 3  # 3 %: fine
+    assert node._health()[0] == OK
+    grid.samples, grid.missed = grid.samples + 90, grid.missed + 10
+    level, message, _ = node._health()
+    assert level == WARN and '10% of deadlines missed or late: 900 Hz of 1000 Hz' in message
+    grid.samples, grid.missed = grid.samples + 10, grid.missed + 90
+    level, message, values = node._health()
+    assert level == ERROR and '90% of deadlines missed or late: 100 Hz of 1000 Hz' in message
+    assert values['achieved rate [Hz]'] == pytest.approx(100.0)
