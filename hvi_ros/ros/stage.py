@@ -342,9 +342,13 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
                 guard.set_range(*spec.limits(values))
         self._needed = [_holds(spec.needed, values) for spec in self._inputs]
         self._limits = (values['v_min'], values['v_max']) if self._drives else None
-        self._detector = None
+        if self._tripped is None:  # a latched fault keeps its report until released
+            self._new_detector()
+
+    def _new_detector(self):
+        # A parameter change restarts the window.
+        values, self._detector = self.values, None
         if self._drives and values['fault_fraction'] > 0.0:
-            # A parameter change restarts the window.
             self._detector = LoopFaultDetector(
                 max(1, round(values['fault_window_s'] * values['sample_rate_hz'])),
                 values['oscillation_band_v'], values['oscillation_period_samples'],
@@ -532,10 +536,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self.health.publish()  # at once, not at the next period
 
     def _clear_trip(self):
-        if self._detector is not None:
-            self._detector.reset()
-        tripped, self._tripped = self._tripped, None
-        return tripped
+        self._tripped = None
+        self._new_detector()
 
     def clear_fault(self):
         """Release a latched loop fault and resume bumplessly from the held drive; False: none."""
@@ -687,15 +689,18 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         if not isinstance(result, tuple):
             result = (result,)
         self._samples += 1
+        fault = None
         for out, publisher, msg, value in zip(self._outputs,
                                               (*self._extra_publishers, self._publisher),
                                               self._messages, result):
             if value is None:
                 continue
             if out.drive:
-                value = self._limited(value, x)
+                value, fault = self._limited(value, x)
             msg.data = value
             publisher.publish(msg)
+        if fault is not None:
+            self._trip(fault)  # after this sample's drive is out
 
     def _limited(self, voltage, x):
         v_min, v_max = self._limits
@@ -707,11 +712,9 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         else:
             self._saturated_run = 0
         self._held = voltage
-        if self._detector is not None and self._tripped is None and self._fault is None:
-            fault = self._detector.step(self.loop_error(self.core, x), at_limit)
-            if fault is not None:
-                self._trip(fault)
-        return voltage
+        if self._detector is None or self._tripped is not None:
+            return voltage, None
+        return voltage, self._detector.step(self.loop_error(self.core, x), at_limit)
 
     def publish_output(self, value):
         """Publish a value on the primary output at once, outside a sample."""

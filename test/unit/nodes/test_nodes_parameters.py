@@ -203,6 +203,12 @@ def test_integer_overrides_of_doubles_are_accepted(make_node):
     ({'p': -1.0}, 'out of range'),
     ({'mode': 'fast'}, 'mode must be one of'),
     ({'measurement_delay_s': -1e-4}, 'out of range'),
+    ({'fault_window_s': 0.0}, 'fault_window_s must be > 0'),
+    ({'fault_window_s': 0.6}, 'out of range'),
+    ({'oscillation_band_v': 0.0}, 'oscillation_band_v must be > 0'),
+    ({'chatter_step_v': 0.0}, 'chatter_step_v must be > 0'),
+    ({'fault_fraction': 1.5}, 'out of range'),
+    ({'on_fault': 'ignore'}, 'on_fault must be one of'),
 ])
 def test_bad_start_up_values_raise_one_line_errors(make_node, overrides, words):
     with pytest.raises(ParameterError, match=words) as error:
