@@ -248,7 +248,7 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self.exit_code = 0
         self.core = None
         self.lifecycle_state = 'unconfigured'
-        self._fault = self._tripped = None
+        self._fault = self._tripped = self._detector = self._detector_settings = None
         self._held = None
         self._node_parameters = NodeParameters(self, self.all_params(), self._checked_build,
                                                self._on_change, check_start=_check_start,
@@ -342,19 +342,21 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
                 guard.set_range(*spec.limits(values))
         self._needed = [_holds(spec.needed, values) for spec in self._inputs]
         self._limits = (values['v_min'], values['v_max']) if self._drives else None
-        if self._tripped is None:  # a latched fault keeps its report until released
-            self._new_detector()
-
-    def _new_detector(self):
-        # A parameter change restarts the window.
-        values, self._detector = self.values, None
-        if self._drives and values['fault_fraction'] > 0.0:
-            self._detector = LoopFaultDetector(
-                max(1, round(values['fault_window_s'] * values['sample_rate_hz'])),
-                values['oscillation_band_v'], values['oscillation_period_samples'],
-                values['fault_fraction'], values['chatter_step_v'])
         timeout_s = values[self.timeout_param] if self.timeout_param else math.inf
         self._timeout_ns = timeout_s * 1e9
+        if self._tripped is None:  # a latched fault keeps its report until released
+            self._new_detector(force=False)
+
+    def _new_detector(self, force=True):
+        # A change of the rules' settings restarts the window; other changes keep it.
+        values = self.values
+        settings = self._drives and values['fault_fraction'] > 0.0 and (
+            max(1, round(values['fault_window_s'] * values['sample_rate_hz'])),
+            values['oscillation_band_v'], values['oscillation_period_samples'],
+            values['fault_fraction'], values['chatter_step_v'])
+        if force or settings != self._detector_settings:
+            self._detector_settings = settings
+            self._detector = LoopFaultDetector(*settings) if settings else None
 
     # -- lifecycle -------------------------------------------------------------------------
 
@@ -701,6 +703,8 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
             publisher.publish(msg)
         if fault is not None:
             self._trip(fault)  # after this sample's drive is out
+        elif self._tripped is not None:
+            self.rest(self.core, self._held)  # the core follows the drive it did not compute
 
     def _limited(self, voltage, x):
         v_min, v_max = self._limits

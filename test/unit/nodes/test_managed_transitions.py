@@ -255,6 +255,10 @@ def test_a_limit_cycle_latches_the_action_until_reset(make_node, action):
     assert f'drive on {action} until ~/reset' in message
     assert (values['fault onset sample'], values['fault found at sample']) == (0, 99)
     assert values['fault found after [s]'] == pytest.approx(99 / RATE)
+    # A fix while latched keeps the latch and its report.
+    assert node.set_parameters([Parameter('i', value=100.0)])[0].successful
+    _sample(node, K_V * 50.0, 50.0, K_V * 50.0)
+    assert drive[-1] == drive[-2] and node._health()[2]['fault found at sample'] == 99
     response = node._on_reset(Trigger.Request(), Trigger.Response())
     assert response.success and 'released' in response.message
     # The loop resumes from the held drive without a jump, with no error to act on.
