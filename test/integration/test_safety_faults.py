@@ -24,6 +24,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from ros_test_env import module_domain_id, scaled
 from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
 
 DOMAIN_ID = module_domain_id(__file__)
 TIMEOUT = scaled(60.0)
@@ -214,6 +215,43 @@ def test_setpoint_beyond_the_stroke_saturates_without_wind_up(rig):
     wait(lambda: (_latest_report(feeder, 'saturated samples') is not None
                   and int(_values(_latest_report(feeder))['saturated samples']) >= RATE),
          'saturation counted in /diagnostics')
+
+
+def test_saturation_is_a_fault_that_latches_the_feedforward_until_reset(rig):
+    """
+    With the loop-fault rules on, the same setpoint beyond the stroke is a fault.
+
+    It is an ERROR within 0.5 s of samples of its onset; the drive is latched on the
+    linear feedforward (pure PI has no compensator), which follows the setpoint back while
+    the PI would not; ``~/reset`` releases it and the PI acts on the error again.
+    """
+    start, feeder, wait, settle, executor = rig
+    controller = start(i=500.0, mode='pi')
+    stuck = K_V * V_MAX + Y0
+    feeder.inputs.update(displacement_setpoint=10 * stuck, measured_displacement=stuck)
+    wait(lambda: _latest_report(feeder, 'loop fault') is not None, 'loop fault reported')
+    report = _latest_report(feeder, 'loop fault')
+    values = _values(report)
+    assert report.level == DiagnosticStatus.ERROR
+    assert values['loop fault'].startswith('drive at a voltage limit')
+    assert 0.0 <= float(values['fault found after [s]']) <= 0.5
+    assert 'drive on feedforward until ~/reset' in report.message
+    feeder.inputs['displacement_setpoint'] = SETPOINT
+    linear = (SETPOINT - Y0) / K_V
+    wait(lambda: feeder.drive and feeder.drive[-1] == pytest.approx(linear),
+         'drive on the linear voltage')
+    settle(20)  # 100 V of error: a running PI would move the drive
+    assert feeder.drive[-10:] == [pytest.approx(linear)] * 10
+    client = feeder.create_client(Trigger, 'hybrid_controller/reset')
+    assert spin_until(executor, client.service_is_ready, TIMEOUT)
+    future = client.call_async(Trigger.Request())
+    assert spin_until(executor, future.done, TIMEOUT)
+    assert future.result().success and 'released' in future.result().message
+    mark = len(feeder.drive)
+    wait(lambda: any(v < linear - 1.0 for v in feeder.drive[mark:]), 'the PI acting again')
+    assert _within_limits(feeder.drive)
+    assert controller.stop() == 0
+    assert 'fault: drive at a voltage limit' in controller.stderr()
 
 
 def test_flood_of_measurements_keeps_rate_and_latest_value(rig):
