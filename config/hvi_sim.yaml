@@ -232,7 +232,7 @@
     #   at least; 0 = no limit-cycle rule [samples]
     oscillation_period_samples: 40.0
     # Smallest error change that counts in a reversal of the Nyquist-rate rule [V]
-    chatter_step_v: 1.0
+    chatter_step_v: 5.0
     # Sample rate of the loop; the same on every node [Hz]; read-only
     sample_rate_hz: 10000.0
     # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a
@@ -320,7 +320,7 @@
     #   at least; 0 = no limit-cycle rule [samples]
     oscillation_period_samples: 40.0
     # Smallest error change that counts in a reversal of the Nyquist-rate rule [V]
-    chatter_step_v: 1.0
+    chatter_step_v: 5.0
     # Sample rate of the loop; the same on every node [Hz]; read-only
     sample_rate_hz: 10000.0
     # realtime: a sample per deadline of the steady clock, as on a real stage; triggered: a

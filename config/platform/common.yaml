@@ -83,6 +83,18 @@
     sensor_timeout_s: 0.05
     # Time the measurement may stay lost before the leg parks [s]
     fault_timeout_s: 0.5
+    # Loop faults (docs/safety.md): a leg follows the outer loop's commands of up to
+    # 5 um (19 V) at up to 4 Hz (25 samples per period) a few samples late, so its
+    # tracking error may reach the default band of 5 V and cycle within 40 samples;
+    # a band beyond the command and cycles of at most 10 samples judge the leg's own
+    # oscillation only [V]
+    oscillation_band_v: 20.0
+    # Longest period of a limit cycle [samples]
+    oscillation_period_samples: 10.0
+    # Smallest error change of a reversal: three times the 4.8 V by which the fastest
+    # command moves per sample, which a jitter of the measurement's age turns into
+    # alternating changes of the error [V]
+    chatter_step_v: 15.0
 
 /**/payload_simulator:
   ros__parameters:

@@ -73,7 +73,7 @@ DRIVE_SPECS = (
     ParamSpec('oscillation_period_samples', 40.0, 'Longest period of a limit cycle: the error '
               'crosses its band twice per period, four times at least; 0 = no limit-cycle rule '
               '[samples]', low=0.0),
-    ParamSpec('chatter_step_v', 1.0, 'Smallest error change that counts in a reversal of the '
+    ParamSpec('chatter_step_v', 5.0, 'Smallest error change that counts in a reversal of the '
               'Nyquist-rate rule [V]', low=0.0),
 )
 """Parameters of a stage whose output drives the stack."""
