@@ -17,13 +17,12 @@ class LoopFaultDetector:
     Find a limit cycle, a drive held at a limit, or chatter near the Nyquist rate.
 
     Over the last ``window`` samples it is a fault when the drive sat at a limit for
-    ``fraction`` of them; when the error left the band ``[-band, band]`` for ``fraction`` of
-    them and crossed from one side of it to the other as often as a cycle of ``period``
-    samples would, four times at least (a limit cycle, at the rails or not; a decaying
-    transient comes back inside the band, and a reference's tracking error cycles more
-    slowly than the loop's own oscillation); or when the error's
-    sample-to-sample change reversed, by more than ``chatter_step`` both ways, in
-    ``fraction`` of them (a period of two to four samples).
+    ``fraction`` of them, once the loop has closed (from the first error within the band);
+    when the error left the band ``[-band, band]`` for ``fraction`` of them and crossed from
+    one side of it to the other as often as a cycle of ``period`` samples would, four times
+    at least (a limit cycle, at the rails or not); or when the error's sample-to-sample
+    change reversed, by more than ``chatter_step`` both ways, in ``fraction`` of them (a
+    period of two to four samples). docs/safety.md says why.
 
     Parameters
     ----------
@@ -58,6 +57,7 @@ class LoopFaultDetector:
         self._ring = [0] * self.window
         self._counts = dict.fromkeys((_LIMIT, _OUTSIDE, _CROSSING, _REVERSAL), 0)
         self._side = 0
+        self._closed = False
         self._last = self._change = math.nan
         self.samples = 0
         self.fault = self.onset = self.found_at = None
@@ -83,9 +83,10 @@ class LoopFaultDetector:
         """
         if self.fault is not None:
             return None
-        flags = _LIMIT if at_limit else 0
+        flags = 0
         if math.isfinite(error):
             side = 1 if error > self.band else -1 if error < -self.band else 0
+            self._closed = self._closed or not side
             if side:
                 flags |= _OUTSIDE
                 if side == -self._side:
@@ -98,6 +99,8 @@ class LoopFaultDetector:
             self._last, self._change = error, change
         else:
             self._last = self._change = math.nan
+        if at_limit and self._closed:
+            flags |= _LIMIT
         position = self.samples % self.window
         old, self._ring[position] = self._ring[position], flags
         counts = self._counts

@@ -219,7 +219,7 @@ def test_setpoint_beyond_the_stroke_saturates_without_wind_up(rig):
 
 def test_saturation_is_a_fault_that_latches_the_feedforward_until_reset(rig):
     """
-    With the loop-fault rules on, the same setpoint beyond the stroke is a fault.
+    With the loop-fault rules on, a setpoint beyond the stroke after tracking is a fault.
 
     It is an ERROR within 0.5 s of samples of its onset; the drive is latched on the
     linear feedforward (pure PI has no compensator), which follows the setpoint back while
@@ -228,6 +228,8 @@ def test_saturation_is_a_fault_that_latches_the_feedforward_until_reset(rig):
     start, feeder, wait, settle, executor = rig
     controller = start(i=500.0, mode='pi')
     stuck = K_V * V_MAX + Y0
+    feeder.inputs.update(displacement_setpoint=SETPOINT, measured_displacement=SETPOINT)
+    settle(20)
     feeder.inputs.update(displacement_setpoint=10 * stuck, measured_displacement=stuck)
     wait(lambda: _latest_report(feeder, 'loop fault') is not None, 'loop fault reported')
     report = _latest_report(feeder, 'loop fault')

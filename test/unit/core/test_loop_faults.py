@@ -25,6 +25,15 @@ def test_a_drive_at_a_limit_for_half_the_window_is_found_at_that_sample():
     assert detector.fault == 'drive at a voltage limit in 10 of 20 samples'
 
 
+def test_a_drive_at_a_limit_counts_once_the_loop_has_closed():
+    # An error of 45 V (a plant not started) for 30 samples at the limit, then 0 V: the
+    # samples at the limit count from index 30 on, the tenth at 39.
+    errors = [45.0] * 30 + [0.0] * 20
+    detector, found = _run(errors, [True] * 50)
+    assert found == [39] and detector.onset == 30
+    assert _run([45.0] * 50, [True] * 50)[1] == []
+
+
 def test_a_square_limit_cycle_is_found_after_its_fourth_crossing():
     # +10, +10, -10, -10, ...: outside the band always, crossings at 2, 4, 6, 8; the
     # tenth sample outside (index 9) meets both counts.
