@@ -229,6 +229,22 @@
     # Supervised (autostart false) and active: time a needed input may stay lost or rejected
     #   before the node parks its output through error processing; 0 = never [s]
     fault_timeout_s: 0.5
+    # What a loop fault (docs/safety.md) latches until ~/reset or a lifecycle transition: hold
+    #   the drive, drive the feedforward alone, or park at rest_voltage; supervised, error
+    #   processing parks [-]; one of hold, feedforward, park
+    on_fault: feedforward
+    # Sliding window of the loop-fault rules [s]
+    fault_window_s: 0.2
+    # Share of the window at a voltage limit, off the error band, or reversing that makes a
+    #   fault; 0 = no loop-fault rules [-]
+    fault_fraction: 0.5
+    # Error beyond which the loop is off its setpoint, for the limit-cycle rule [V]
+    oscillation_band_v: 5.0
+    # Longest period of a limit cycle: the error crosses its band twice per period, four times
+    #   at least; 0 = no limit-cycle rule [samples]
+    oscillation_period_samples: 40.0
+    # Smallest error change that counts in a reversal of the Nyquist-rate rule [V]
+    chatter_step_v: 5.0
     # Sample rate of the loop; the same on every node; default 10000 in lockstep, 1000 in real
     #   time [Hz]; read-only
     # sample_rate_hz: 10000.0
@@ -315,6 +331,22 @@
     # Supervised (autostart false) and active: time a needed input may stay lost or rejected
     #   before the node parks its output through error processing; 0 = never [s]
     fault_timeout_s: 0.5
+    # What a loop fault (docs/safety.md) latches until ~/reset or a lifecycle transition: hold
+    #   the drive, drive the feedforward alone, or park at rest_voltage; supervised, error
+    #   processing parks [-]; one of hold, feedforward, park
+    on_fault: feedforward
+    # Sliding window of the loop-fault rules [s]
+    fault_window_s: 0.2
+    # Share of the window at a voltage limit, off the error band, or reversing that makes a
+    #   fault; 0 = no loop-fault rules [-]
+    fault_fraction: 0.5
+    # Error beyond which the loop is off its setpoint, for the limit-cycle rule [V]
+    oscillation_band_v: 5.0
+    # Longest period of a limit cycle: the error crosses its band twice per period, four times
+    #   at least; 0 = no limit-cycle rule [samples]
+    oscillation_period_samples: 40.0
+    # Smallest error change that counts in a reversal of the Nyquist-rate rule [V]
+    chatter_step_v: 5.0
     # Sample rate of the loop; the same on every node; default 10000 in lockstep, 1000 in real
     #   time [Hz]; read-only
     # sample_rate_hz: 10000.0

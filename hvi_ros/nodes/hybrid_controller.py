@@ -152,7 +152,8 @@ class HybridController(Stage):
                   'The law of a sample every controller_state_decimation: '
                   + ', '.join(CONTROLLER_STATE_FIELDS) + ' [m, m, V, V, V, V, V]'),
         TopicSpec('serves', '~/reset', 'std_srvs/srv/Trigger',
-                  'Clear the integral without a jump, over reset_time_constant_s [-]'),)
+                  'Release a latched loop fault (the loop resumes from the held drive); else '
+                  'clear the integral without a jump, over reset_time_constant_s [-]'),)
     timeout_param = 'sensor_timeout_s'
     timeout_cap_param = 'sensor_timeout_max_s'
 
@@ -245,6 +246,18 @@ class HybridController(Stage):
                             float(drive)]
         self._state_publisher.publish(self._state)
 
+    def loop_error(self, law, x):
+        """Return the error the PI acts on, in volts; NaN without PI or a valid measurement."""
+        if law.mode not in PI_MODES or not x.fresh['measured_displacement']:
+            return math.nan
+        return (x['displacement_setpoint'] - x['measured_displacement']) / self.values['k_v']
+
+    def open_loop(self, law, x):
+        """Return the feedforward voltage, or the linear one where none is fresh."""
+        if law.mode in FEEDFORWARD_MODES and x.fresh['feedforward_voltage']:
+            return x['feedforward_voltage']
+        return (x['displacement_setpoint'] - self.values['y0']) / self.values['k_v']
+
     def _take_over(self, law, voltage, y_d, v_ff, y_m, valid):
         """Start the law from a held drive: its output for these inputs is ``voltage``."""
         law.reset(voltage=voltage, setpoint=y_d)
@@ -257,7 +270,10 @@ class HybridController(Stage):
 
     def _on_reset(self, request, response):
         law = self.core
-        if self.lifecycle_state != 'active':
+        if self.clear_fault():
+            response.success = True
+            response.message = f'loop fault released: resuming from {self._held:.6g} V'
+        elif self.lifecycle_state != 'active':
             response.success = False
             response.message = f'{self.lifecycle_state}: activation starts the integral afresh'
         elif law.mode not in PI_MODES:
