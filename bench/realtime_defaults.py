@@ -53,9 +53,12 @@ def run(env, rate, mode, size):
         node.create_subscription(
             Float64, topic, lambda msg, info, series=series: series.append(
                 (info['source_timestamp'], msg.data)), 10000)
-    node.create_subscription(DiagnosticArray, '/diagnostics', lambda msg: [
-        levels.__setitem__(status.name, max(levels.get(status.name, 0), ord(status.level)))
-        for status in msg.status], 100)
+    def on_diagnostics(msg):
+        for status in msg.status:
+            if ord(status.level) > levels.get(status.name, (-1, ''))[0]:
+                levels[status.name] = (ord(status.level), status.message)
+
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
     offset = node.create_publisher(Float64, 'disturbance', 10)
     try:
         _observe(node, size['settle'])
@@ -69,8 +72,9 @@ def run(env, rate, mode, size):
             raise RuntimeError(f'no {", ".join(silent)} in the window; the plant log:\n'
                                + processes[0].stderr()[-1500:])
         figures = _score(window, rate)
-        figures['worst level'] = max(levels.values(), default=-1)
-        figures['errors'] = sorted(name for name, level in levels.items() if level >= 2)
+        figures['worst level'] = max((level for level, _ in levels.values()), default=-1)
+        figures['errors'] = sorted(f'{name}: {message}' for name, (level, message)
+                                   in levels.items() if level >= 2)
         figures['offset periods'] = _offset_step(node, offset, kept, size, figures['rate'])
     finally:
         node.destroy_node()

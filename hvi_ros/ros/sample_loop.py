@@ -20,7 +20,7 @@ __all__ = ['DEADLINE_ERROR', 'DEADLINE_WARN', 'GC_THRESHOLDS', 'LoopTiming', 'Sa
 _NS_PER_S = 1_000_000_000
 
 DEADLINE_WARN, DEADLINE_ERROR = 0.05, 0.25
-"""Shares of a window's deadlines missed or late above which health is WARN, ERROR."""
+"""Shares of a window's deadlines missed above which health is WARN, ERROR (late: WARN)."""
 
 GC_THRESHOLDS = (700, 10, 10)
 """Counts at which a sample's end collects each generation, CPython's automatic thresholds."""
@@ -93,12 +93,13 @@ class SampleGrid:
 
     def window(self):
         """
-        Return the deadlines since the last call: the share missed or late, and the rate run.
+        Return the deadlines since the last call: the shares missed and late, and the rate run.
 
         Returns
         -------
         tuple of float
-            ``(share, achieved_hz)``; ``(0.0, nominal rate)`` if no deadline has passed.
+            ``(missed, late, achieved_hz)``; ``(0.0, 0.0, nominal rate)`` if no deadline
+            has passed.
 
         """
         counts = (self.samples, self.missed, self.late)
@@ -106,8 +107,9 @@ class SampleGrid:
         self._window_start = counts
         deadlines = samples + missed
         if deadlines == 0:
-            return 0.0, _NS_PER_S / self.period_ns
-        return (missed + late) / deadlines, samples / deadlines * _NS_PER_S / self.period_ns
+            return 0.0, 0.0, _NS_PER_S / self.period_ns
+        return missed / deadlines, late / deadlines, samples / deadlines * _NS_PER_S / (
+            self.period_ns)
 
     def items(self):
         """Return the counts as diagnostic key/values."""

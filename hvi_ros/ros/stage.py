@@ -856,17 +856,17 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
                                f'{spec.topic} timeout [s]': self._timeout_ns(k) * 1e-9})
         if state == 'active':
             report.update(self._timing.items(time.monotonic_ns()))
-        detector, share = self._detector, 0.0
+        detector, missed, late = self._detector, 0.0, 0.0
         if detector is not None and detector.fault is not None:
             report.update({'loop fault': detector.fault, 'fault onset sample': detector.onset,
                            'fault found at sample': detector.found_at,
                            'fault found after [s]': (detector.found_at - detector.onset) / rate})
         if self._sampling is not None:
             report.update(self._sampling.grid.items())
-            share, achieved = self._sampling.grid.window()
+        if self._mode == 'realtime' and self._sampling is not None:
+            # Clocked samples only: a triggered stage's clock stands by while its trigger runs.
+            missed, late, achieved = self._sampling.grid.window()
             report['achieved rate [Hz]'] = achieved
-            deadlines = (f'{share:.0%} of deadlines missed or late: {achieved:.6g} Hz of '
-                         f'{rate:g} Hz achieved')
         problems = list(self._conditions) + problems + [
             f'rejecting {guard.name}' for guard in self._input_guards if guard.in_burst]
         limit = values.get('error_after_s', 0.0)
@@ -877,8 +877,11 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         if self._tripped is not None:
             lasting.insert(0, f'fault: {self._tripped[1]}; drive on {self._tripped[0]} until '
                            '~/reset')
-        if share > DEADLINE_WARN:
-            (lasting if share > DEADLINE_ERROR else problems).append(deadlines)
+        if missed > DEADLINE_WARN:
+            (lasting if missed > DEADLINE_ERROR else problems).append(
+                f'{missed:.0%} of deadlines missed: {achieved:.6g} Hz of {rate:g} Hz achieved')
+        if late > DEADLINE_ERROR:
+            problems.append(f'{late:.0%} of samples late by more than half a period')
         if lasting:
             return ERROR, prefix + '; '.join(lasting + problems), report
         if problems:

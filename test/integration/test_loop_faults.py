@@ -4,14 +4,15 @@ Loop faults of the running graph: found, reported, latched, released; no false a
 The five nodes run as processes over DDS (in lockstep at 10 kHz of simulated time, in one
 process, and in real time at 500, 1000 and 2000 Hz, one process each); a recorder in this
 process collects the loop's topics and ``/diagnostics`` and calls the controller's
-services. An unstable integral gain (a limit cycle from rail to rail) and the same gain
-under a slew limit (a limit cycle that never reaches a rail) must each be an ERROR within
-0.5 s of simulated time of its onset and latch the drive on the feedforward; ``~/reset``
-after the gain is fixed releases it. The default loop, on the paper's sine or on fast
-steps, must raise none in lockstep; in real time (reference frequency and integral gain
-scaled to the rate) none either, unless the sample clock reported beforehand that the
-machine did not hold the rate (more than DEADLINE_ERROR of its deadlines missed or late):
-a loop run that far below its rate can oscillate indeed. No wall-clock time is asserted.
+services. A loop gain four times what the gains were checked for (the controller's k_v a
+quarter of the stack's: a limit cycle from rail to rail) and the same under a slew limit
+(a limit cycle that never reaches a rail) must each be an ERROR within 0.5 s of simulated
+time of its onset and latch the drive on the feedforward; ``~/reset`` after k_v is fixed
+releases it. The default loop, on the paper's sine or on fast steps, must raise none in
+lockstep; in real time with the defaults (the test's frequency and the integral gain
+follow the rate) none either, unless the sample clock reported beforehand that the machine
+did not hold the rate (more than DEADLINE_ERROR of its deadlines missed): a loop run that
+far below its rate can oscillate indeed. No wall-clock time is asserted.
 
 ROS domain: this module's own (see ``ros_test_env``); discovery stays on this host.
 """
@@ -20,7 +21,7 @@ import re
 import signal
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from hvi_ros.core.presets import CALIBRATED_HYSTERESIS, DEFAULT_PI
+from hvi_ros.core.presets import CALIBRATED_HYSTERESIS
 from hvi_ros.ros.graph_processes import GRAPH_NODES, NodeProcess, ros_environment, start_graph
 from hvi_ros.ros.sample_loop import DEADLINE_ERROR
 from hvi_ros.ros.topic_capture import spin_until, TopicRecorder
@@ -42,8 +43,10 @@ TOPICS = ('drive_voltage', 'displacement_setpoint', 'feedforward_voltage',
           'measured_displacement')
 CONTROLLER = '/hybrid_controller'
 LOCKSTEP = {
-    'unstable': {'hybrid_controller': {'i': 50000.0}},
-    'small_cycle': {'hybrid_controller': {'i': 20000.0, 'max_slew_rate': 1e5}},
+    # The controller's model k_v a quarter of the stack's: its error in volts, and so its loop
+    # gain, four times what the gains were checked for (a misidentified stage).
+    'unstable': {'hybrid_controller': {'k_v': K_V / 4.0}},
+    'small_cycle': {'hybrid_controller': {'k_v': K_V / 4.0, 'max_slew_rate': 1e5}},
     'sine': {},
     'steps': {'reference_generator': {'kind': 'steps'}},
 }
@@ -114,9 +117,9 @@ def _run(context, processes, scenario=None, samples=SAMPLES):
 
 
 def _fix_and_reset(observer, executor, run_to, result):
-    """Set the default integral gain, release the fault, and run on."""
+    """Set the stack's k_v, release the fault, and run on."""
     request = SetParameters.Request(
-        parameters=[Parameter('i', value=DEFAULT_PI.i).to_parameter_msg()])
+        parameters=[Parameter('k_v', value=K_V).to_parameter_msg()])
     assert observer.call(executor, SetParameters, 'set_parameters', request).results[0].successful
     result['reset'] = observer.call(executor, Trigger, 'reset', Trigger.Request())
     result['reset_at'] = len(observer.loop['drive_voltage'])
@@ -141,8 +144,9 @@ def healthy(request, context):
     return _lockstep(context, request.param)
 
 
-def _errors(loop):
-    return (loop['displacement_setpoint'] - loop['measured_displacement']) / K_V
+def _errors(loop, k_v=K_V):
+    """Return the error the controller acts on, in volts of its model ``k_v``."""
+    return (loop['displacement_setpoint'] - loop['measured_displacement']) / k_v
 
 
 def _faults(run):
@@ -161,7 +165,8 @@ def test_faults_are_errors_within_half_a_second_and_latch_the_feedforward(faulty
     assert 0.0 <= float(values['fault found after [s]']) <= 0.5
     # The onset seen in the recorded loop: the first error beyond the band.
     loop = run['loop']
-    errors, drive = _errors(loop), loop['drive_voltage']
+    errors = _errors(loop, LOCKSTEP[case]['hybrid_controller']['k_v'])
+    drive = loop['drive_voltage']
     beyond = np.flatnonzero(np.abs(errors) > BAND)
     print(f'{case}: {values["loop fault"]}; onset {onset}, found {found}, first beyond the '
           f'band {beyond[0]}')
@@ -208,24 +213,24 @@ def test_the_default_loop_raises_no_fault_on_the_sine_nor_on_fast_steps(healthy)
 @pytest.mark.parametrize('rate', [500.0, 1000.0, 2000.0])
 def test_real_time_at_scaled_rates_raises_no_loop_fault(context, rate):
     shared = {'time_mode': 'realtime', 'sample_rate_hz': rate, 'diagnostics_period_s': 0.5}
+    # The defaults otherwise: the test's frequency and the integral gain follow the rate.
     parameters = {node: dict(shared) for node in GRAPH_NODES}
-    parameters['reference_generator']['frequency_hz'] = 60.0 * rate / RATE
-    parameters['hybrid_controller']['i'] = DEFAULT_PI.i * rate / RATE
     env = ros_environment(DOMAIN_ID)
     processes = {node: NodeProcess(node, env, parameters=values)
                  for node, values in parameters.items()}
     run = _run(context, processes, samples=int(3 * rate))  # three seconds of samples
     shares = [int(match.group(1)) / 100 for *_, message in run['reports']
-              for match in [re.search(r'(\d+)% of deadlines missed or late', message)] if match]
-    faults = _faults(run)
-    print(f'{rate:g} Hz: deadlines missed or late per report {shares}; loop faults: '
-          f'{faults[0][2]["loop fault"] if faults else "none"}')
-    if faults:
+              for match in [re.search(r'(\d+)% of deadlines missed', message)] if match]
+    log = run['logs']['hybrid_controller']
+    print(f'{rate:g} Hz: deadlines missed per report {shares}; loop fault: '
+          f'{"fault: " in log}')
+    if 'fault: ' in log:
         # A loop run far slower than its rate may oscillate indeed: that is no false alarm.
-        first = next(k for k, report in enumerate(run['reports']) if 'loop fault' in report[2])
+        # The first report that shows the fault (or the last, if it came before any).
+        first = next((k for k, (_, _, values, message) in enumerate(run['reports'])
+                      if 'loop fault' in values or 'fault: ' in message),
+                     len(run['reports']) - 1)
         assert any(int(match.group(1)) / 100 > DEADLINE_ERROR
                    for *_, message in run['reports'][:first + 1]
-                   for match in [re.search(r'(\d+)% of deadlines', message)] if match), \
-            faults[0]
-    else:
-        assert 'fault' not in run['logs']['hybrid_controller']
+                   for match in [re.search(r'(\d+)% of deadlines missed', message)] if match), \
+            log[-2000:]

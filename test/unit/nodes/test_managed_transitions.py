@@ -288,8 +288,13 @@ def test_missed_deadlines_are_a_warn_then_an_error_naming_the_achieved_rate(make
     assert node._health()[0] == OK
     grid.samples, grid.missed = grid.samples + 90, grid.missed + 10
     level, message, _ = node._health()
-    assert level == WARN and '10% of deadlines missed or late: 900 Hz of 1000 Hz' in message
+    assert level == WARN and '10% of deadlines missed: 900 Hz of 1000 Hz' in message
     grid.samples, grid.missed = grid.samples + 10, grid.missed + 90
     level, message, values = node._health()
-    assert level == ERROR and '90% of deadlines missed or late: 100 Hz of 1000 Hz' in message
+    assert level == ERROR and '90% of deadlines missed: 100 Hz of 1000 Hz' in message
     assert values['achieved rate [Hz]'] == pytest.approx(100.0)
+    # Late but run (a timer whose phase slipped): a WARN, the rate is held.
+    grid.samples, grid.late = grid.samples + 100, grid.late + 100
+    level, message, values = node._health()
+    assert level == WARN and '100% of samples late by more than half a period' in message
+    assert 'missed' not in message and values['achieved rate [Hz]'] == pytest.approx(1000.0)

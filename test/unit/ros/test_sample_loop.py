@@ -76,14 +76,15 @@ def test_each_window_gives_the_share_of_deadlines_missed_or_late_and_the_rate_ru
     grid = SampleGrid(1000.0, start_ns=0)
     for k in range(10):
         grid.due((k + 1) * MS)
-    assert grid.window() == (0.0, 1000.0)
+    assert grid.window() == (0.0, 0.0, 1000.0)
     # Ten periods after sample 9: 9 deadlines lost, sample 19 runs on time.
     assert grid.due(20 * MS) == 19
-    # Then sample 20 runs 0.7 of a period late: 10 of 11 deadlines lost or late, 2 run.
+    # Then sample 20 runs 0.7 of a period late: 9 of 11 deadlines lost, 1 late, 2 run.
     assert grid.due(21 * MS + 700_000) == 20
-    share, achieved = grid.window()
-    assert share == pytest.approx(10 / 11) and achieved == pytest.approx(2 / 11 * 1000.0)
-    assert grid.window() == (0.0, 1000.0)
+    missed, late, achieved = grid.window()
+    assert missed == pytest.approx(9 / 11) and late == pytest.approx(1 / 11)
+    assert achieved == pytest.approx(2 / 11 * 1000.0)
+    assert grid.window() == (0.0, 0.0, 1000.0)
 
 
 @pytest.mark.parametrize('name', EXECUTORS)
