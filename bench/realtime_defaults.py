@@ -53,6 +53,7 @@ def run(env, rate, mode, size):
         node.create_subscription(
             Float64, topic, lambda msg, info, series=series: series.append(
                 (info['source_timestamp'], msg.data)), 10000)
+
     def on_diagnostics(msg):
         for status in msg.status:
             if ord(status.level) > levels.get(status.name, (-1, ''))[0]:
