@@ -3,7 +3,8 @@ Bag recorder node: record std_msgs/Float64 topics to a rosbag2 bag.
 
 Subscriptions are raw and drained in batches by a timer, not by the executor,
 so a message costs about 10 us. Stamps are receive times, or with
-``use_sim_time`` the latest ``/clock`` published before the message. A killed
+``use_sim_time`` the latest ``/clock`` published before the message (its
+publication time when /clock has no publisher: a real-time loop). A killed
 recorder keeps what it flushed, without ``metadata.yaml``. Exit status 0
 after a clean stop (SIGINT, SIGTERM, ``stop_after_messages``), 1 with one
 error line when the parameters are refused or the bag cannot be written.
@@ -188,6 +189,7 @@ class BagRecorder(ParameterNode):
             else:
                 self._subscribe(stream)
         self._clock_history = ClockHistory() if self._sim_time else None
+        self._chosen = False
         self._clock_subscription = None
         if self._sim_time:
             self._stop_following_clock()
@@ -236,7 +238,7 @@ class BagRecorder(ParameterNode):
 
     def _subscribe_held(self):
         subscriptions = list(self._subscriptions_by_topic.values()) + (
-            [self._clock_subscription] if self._clock_subscription is not None else [])
+            [self._clock_subscription] if self._clock_history is not None else [])
         if all(subscription.get_publisher_count() for subscription in subscriptions):
             self.get_logger().info(f'every other topic has a publisher: subscribing '
                                    f'{self._held.topic}')
@@ -265,6 +267,8 @@ class BagRecorder(ParameterNode):
                     if taken is None:
                         break
                     payload, info = taken
+                    if self._clock_history is not None and not self._chosen:
+                        self._choose_stamps()
                     stream.add(payload, info[key] or self._now_ns())
         if self._clock_subscription is not None:
             handle = self._clock_subscription.handle
@@ -281,6 +285,17 @@ class BagRecorder(ParameterNode):
             stream = next(stream for stream in self._streams if stream.full)
             self.get_logger().info(f'{stream.received} messages of {stream.topic}: stopping')
             self._finish()
+
+    def _choose_stamps(self):
+        """At the first message: simulated time if /clock has a publisher, else the system's."""
+        self._chosen = True
+        if (self._clock_subscription.get_publisher_count()
+                or self._clock_history.latest_published_ns is not None):
+            return
+        self.destroy_subscription(self._clock_subscription)
+        self._clock_subscription = self._clock_history = None
+        self.get_logger().info('no /clock publisher: stamping with the system clock at '
+                               'publication (a real-time loop)')
 
     def _flush(self):
         self._drain()
