@@ -97,6 +97,8 @@ TOPICS = (
 
 _NS_PER_S = 1_000_000_000
 _DRAIN_PERIOD_S = 0.05
+# Longest wait at a stop for the publishers to go, a parking ramp included [s].
+_LINGER_S = 2.0
 
 
 class _TakenByTheNode(CallbackGroup):
@@ -347,6 +349,15 @@ class BagRecorder(ParameterNode):
         else:
             self._log_summary()
         self._bag = None
+
+    def at_stop(self):
+        """After a stop from outside, record until no topic has a publisher: the parked drives."""
+        deadline = time.monotonic() + _LINGER_S
+        while (not self.finished and self._bag is not None and time.monotonic() < deadline
+               and any(subscription.get_publisher_count()
+                       for subscription in self._subscriptions_by_topic.values())):
+            self._drain()
+            time.sleep(0.01)
 
     def destroy_node(self):
         """Close the bag, then destroy the node."""

@@ -53,8 +53,13 @@ class _Run:
         self.executor = None
 
     def tear_down(self):
-        """Shut the executor down, destroy the nodes and shut rclpy down; True if clean."""
+        """Park the drives, shut the executor and the nodes down, then rclpy; True if clean."""
         clean = True
+        for node in self.nodes:
+            try:
+                getattr(node, 'at_stop', lambda: None)()
+            except Exception:  # As below: the teardown goes on.
+                clean = _report_teardown_error()
         try:
             if self.executor is not None:
                 self.executor.shutdown()

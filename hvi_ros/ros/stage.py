@@ -434,6 +434,11 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self.lifecycle_state = 'unconfigured'
         return TransitionCallbackReturn.SUCCESS
 
+    def at_stop(self):
+        """Shut an active node down out of lockstep, its drive parked, before the process ends."""
+        if self.lifecycle_state == 'active' and not self._lockstep:
+            self.trigger_shutdown()
+
     def destroy_node(self):
         """Destroy the lifecycle state machine, then the node."""
         # rclpy's state machine holds the node's handle: without this the node and its DDS
