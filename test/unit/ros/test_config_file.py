@@ -16,6 +16,7 @@ from pathlib import Path
 
 from hvi_ros.bags.identify_bag import params_yaml
 from hvi_ros.core.presets import CALIBRATED_PLANT, PAPER_PRINTED_HYSTERESIS, PAPER_TEST
+from hvi_ros.experiment.design import IDENTIFICATION_DRIVE
 from hvi_ros.nodes import (
     displacement_sensor, feedforward_compensator, hybrid_controller, plant_simulator,
     reference_generator,
@@ -122,6 +123,30 @@ def test_calibrated_plant_file_is_the_calibrated_plant():
                     'v_min', 'v_max', 'natural_frequency_hz', 'damping_ratio', 'creep_gain',
                     'creep_time_constant_s')}}
     assert section == pytest.approx(expected, rel=1e-15)
+
+
+def test_realtime_identification_file_is_the_identification_drive_out_of_lockstep():
+    sections = _load('identification_realtime.yaml')
+    drive = IDENTIFICATION_DRIVE
+    reference = sections['/**/reference_generator']
+    assert (reference['offset_m'] - reference['amplitude_m'],
+            reference['offset_m'] + reference['amplitude_m']) == pytest.approx(
+        (drive['nominal_k_v'] * drive['v_low'], drive['nominal_k_v'] * drive['v_high']),
+        rel=1e-12)
+    assert sections['/**/hybrid_controller']['mode'] == 'open_loop'
+    assert sections['/**/hybrid_controller']['k_v'] == drive['nominal_k_v']
+    for name in ('plant_simulator', 'hybrid_controller'):
+        assert sections[f'/**/{name}']['initial_voltage'] == drive['v_low']
+    assert {key: section['time_mode'] for key, section in sections.items()} == {
+        f'/**/{name}': 'triggered' if name in ('displacement_sensor', 'hybrid_controller')
+        else 'realtime' for name in GRAPH_NODES}
+
+
+@pytest.mark.parametrize('name', GRAPH_NODES)
+def test_rcl_reads_the_realtime_identification_file(nodes_with_args, name):
+    node = nodes_with_args(name, '--params-file', str(CONFIG / 'identification_realtime.yaml'))
+    for key, value in _load('identification_realtime.yaml')[f'/**/{name}'].items():
+        assert node.get_parameter(key).value == value, key
 
 
 @pytest.mark.parametrize('name', GRAPH_NODES)
