@@ -21,7 +21,8 @@ Launch arguments:
 * ``steps`` (empty: as the parameter file says, 0 = no limit): samples the
   plant simulates before it stops.
 * ``record`` (``false``): ``true`` also starts ``bag_recorder``, stamping
-  with the simulated time, and makes the plant wait for it
+  with the simulated time (out of lockstep, without ``/clock``: with the
+  publication times), and makes the plant wait for it
   (:data:`hvi_ros.ros.graph_processes.RECORDING_PLANT`: one displacement
   subscriber more; the recorder subscribes ``displacement`` last, once it
   hears every other topic), so that the bag holds every sample from the
