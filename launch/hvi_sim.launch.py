@@ -72,6 +72,18 @@ ARGUMENTS = (
 """The further launch arguments: name, default, description and the choices, if any."""
 
 
+def _end_if_failed(event, context):
+    """
+    End the launch when the recorder failed (its bag exists, say): the plant waits for it.
+
+    Not after a clean stop: launch would signal nodes that are ending by themselves, and
+    its child watcher then reports one, reaped by the signal's poll, as died with 255.
+    """
+    if event.returncode:
+        return [Shutdown(reason=f'bag_recorder failed with status {event.returncode}')]
+    return None
+
+
 def _nodes(context):
     """Return the node actions that the launch arguments ask for."""
     def value(name):
@@ -99,11 +111,8 @@ def _nodes(context):
         # A file of ours, not a parameters dict, which launch_ros would leave behind.
         written.append(temporary_params_file(overrides_text(
             {'/**/bag_recorder': recording_parameters(value('bag'))}), 'hvi_sim_recorder_'))
-        # A recorder that cannot record (its bag exists, say) ends the launch, rather
-        # than leave the plant waiting for it.
         recorder = [Node(executable='bag_recorder', name='bag_recorder',
-                         on_exit=Shutdown(reason='bag_recorder ended'),
-                         **{**common, 'parameters': written[-1:]})]
+                         on_exit=_end_if_failed, **{**common, 'parameters': written[-1:]})]
     cleanup = [remove_on_shutdown(written)] if written else []
     if value('one_process').lower() in _TRUE:
         # No name: a node name given to launch would rename every node of the process.

@@ -55,7 +55,7 @@ class _Run:
     def tear_down(self):
         """Park the drives, shut the executor and the nodes down, then rclpy; True if clean."""
         clean = True
-        for node in self.nodes:
+        for node in reversed(self.nodes):  # a chain goes down from its controller
             try:
                 getattr(node, 'at_stop', lambda: None)()
             except Exception:  # As below: the teardown goes on.
