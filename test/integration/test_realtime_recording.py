@@ -59,9 +59,21 @@ def _cycles(measured, low=8e-6, high=22e-6):
     return cycles
 
 
+def _subscribed_and_then(samples):
+    """Return ``enough``: ``samples`` measurements after the recorder subscribed its last topic."""
+    since = []
+
+    def enough(measured, log):
+        if not since and 'subscribing /displacement' in log():
+            since.append(len(measured))
+        return bool(since) and len(measured) >= since[0] + samples
+
+    return enough
+
+
 def _run_and_stop(start_process, observer, bag, enough, drive=False, storage='mcap'):
     """
-    Run the real-time graph and its recorder until ``enough(measurements)``, then Ctrl-C.
+    Run the real-time graph and its recorder until ``enough(measurements, log)``, then Ctrl-C.
 
     ``drive``: the identification drive, its nodes in one process; else each node its own.
     """
@@ -81,7 +93,8 @@ def _run_and_stop(start_process, observer, bag, enough, drive=False, storage='mc
     processes.append(start_process(
         'bag_recorder', env, parameters={**recording_parameters(str(bag)), 'storage': storage},
         process_group=first.pid))
-    running = spin_until(executor, lambda: enough(measured) or any(
+    recorder = processes[-1]
+    running = spin_until(executor, lambda: enough(measured, recorder.stderr) or any(
         process.returncode is not None for process in processes), START_TIMEOUT)
     logs = '\n'.join(f'--- {process.node}\n{process.stderr()[-2000:]}'
                      for process in processes)
@@ -111,7 +124,7 @@ def test_a_realtime_recording_of_the_identification_drive_identifies_with_the_de
     """Five cycles of the 0.5 Hz drive at 100 Hz; ``k_v`` within 5 % of the stack's."""
     bag = tmp_path / 'identification'
     logs = _run_and_stop(start_process, observer, bag,
-                         lambda measured: len(measured) >= 1000 and _cycles(measured) >= 5,
+                         lambda measured, log: len(measured) >= 1000 and _cycles(measured) >= 5,
                          drive=True, storage=storage)
     _assert_complete(bag, logs)
     found = identify_bag(str(bag))
@@ -123,10 +136,14 @@ def test_a_realtime_recording_of_the_identification_drive_identifies_with_the_de
 
 def test_ctrl_c_of_the_realtime_graph_ends_with_a_complete_bag_and_a_parked_drive(
         tmp_path, start_process, terminal_signals, observer):
-    """SIGINT to the process group, ten times: status 0, a complete bag, the drive at rest."""
+    """
+    SIGINT to the process group, ten times: status 0, a complete bag, the drive at rest.
+
+    Each stop comes 2000 measurements after the recorder subscribed its last topic, so
+    that every subscription has matched (on a loaded machine that takes seconds).
+    """
     for stop in range(STOPS):
         bag = tmp_path / f'stop_{stop}'
-        logs = _run_and_stop(start_process, observer, bag,
-                             lambda measured: len(measured) >= 300)
+        logs = _run_and_stop(start_process, observer, bag, _subscribed_and_then(2000))
         recorded = _assert_complete(bag, logs)
         assert recorded['drive_voltage'].values[-1] == REST_VOLTAGE, (stop, logs)
