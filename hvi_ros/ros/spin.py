@@ -7,6 +7,7 @@ double its memory and start-up for microseconds per message.
 """
 
 import faulthandler
+import random
 import re
 import sys
 import time
@@ -65,8 +66,10 @@ class _Run:
                 self.executor.shutdown()
         except Exception:  # Reported as the error it is; the nodes still go.
             clean = _report_teardown_error()
-        for node in self.nodes:
+        for index, node in enumerate(self.nodes):
             try:
+                if index == len(self.nodes) - 1:  # its destruction ends the DDS participant
+                    _wait_for_a_quiet_graph(node)
                 node.destroy_node()
             except Exception:  # As above, and the other nodes still go.
                 clean = _report_teardown_error()
@@ -78,6 +81,29 @@ class _Run:
         """Return the first non-zero ``exit_code`` a node set, else 0."""
         return next((code for code in (getattr(node, 'exit_code', 0) for node in self.nodes)
                      if code), 0)
+
+
+def _wait_for_a_quiet_graph(node, limit_s=2.0):
+    """
+    Wait until the graph ``node`` sees has not changed for 0.2 s to 0.4 s, ``limit_s`` at most.
+
+    Fast DDS 2.14 livelocks when the participant is destroyed while a discovery callback
+    runs (docs/ros.md); peers that leave with this process cause them. The random quiet
+    time keeps processes stopped together from leaving at the same instant.
+    """
+    def graph():
+        topics = [name for name, _ in node.get_topic_names_and_types()]
+        return (sorted(node.get_node_names_and_namespaces()),
+                [(node.count_publishers(name), node.count_subscribers(name)) for name in topics])
+
+    quiet_s = random.uniform(0.2, 0.4)
+    end = time.monotonic() + limit_s
+    seen, since = graph(), time.monotonic()
+    while time.monotonic() < min(end, since + quiet_s):
+        time.sleep(0.02)
+        now = graph()
+        if now != seen:
+            seen, since = now, time.monotonic()
 
 
 def _report_teardown_error():
