@@ -3,7 +3,8 @@ Bag recorder node: record std_msgs/Float64 topics to a rosbag2 bag.
 
 Subscriptions are raw and drained in batches by a timer, not by the executor,
 so a message costs about 10 us. Stamps are receive times, or with
-``use_sim_time`` the latest ``/clock`` published before the message. A killed
+``use_sim_time`` the latest ``/clock`` published before the message (its
+publication time when /clock has no publisher: a real-time loop). A killed
 recorder keeps what it flushed, without ``metadata.yaml``. Exit status 0
 after a clean stop (SIGINT, SIGTERM, ``stop_after_messages``), 1 with one
 error line when the parameters are refused or the bag cannot be written.
@@ -98,6 +99,8 @@ TOPICS = (
 
 _NS_PER_S = 1_000_000_000
 _DRAIN_PERIOD_S = 0.05
+# Longest wait at a stop for the publishers to go, a parking ramp included [s].
+_LINGER_S = 2.0
 
 
 class _TakenByTheNode(CallbackGroup):
@@ -191,6 +194,7 @@ class BagRecorder(ParameterNode):
             else:
                 self._subscribe(stream)
         self._clock_history = ClockHistory() if self._sim_time else None
+        self._chosen = False
         self._clock_subscription = None
         if self._sim_time:
             self._stop_following_clock()
@@ -278,6 +282,8 @@ class BagRecorder(ParameterNode):
                     if taken is None:
                         break
                     payload, info = taken
+                    if self._clock_history is not None and not self._chosen:
+                        self._choose_stamps()
                     stream.add(payload, info[key] or self._now_ns())
         if self._clock_subscription is not None:
             handle = self._clock_subscription.handle
@@ -294,6 +300,17 @@ class BagRecorder(ParameterNode):
             stream = next(stream for stream in self._streams if stream.full)
             self.get_logger().info(f'{stream.received} messages of {stream.topic}: stopping')
             self._finish()
+
+    def _choose_stamps(self):
+        """At the first message: simulated time if /clock has a publisher, else the system's."""
+        self._chosen = True
+        if (self._clock_subscription.get_publisher_count()
+                or self._clock_history.latest_published_ns is not None):
+            return
+        self.destroy_subscription(self._clock_subscription)
+        self._clock_subscription = self._clock_history = None
+        self.get_logger().info('no /clock publisher: stamping with the system clock at '
+                               'publication (a real-time loop)')
 
     def _flush(self):
         self._drain()
@@ -345,6 +362,15 @@ class BagRecorder(ParameterNode):
         else:
             self._log_summary()
         self._bag = None
+
+    def at_stop(self):
+        """After a stop from outside, record until no topic has a publisher: the parked drives."""
+        deadline = time.monotonic() + _LINGER_S
+        while (not self.finished and self._bag is not None and time.monotonic() < deadline
+               and any(subscription.get_publisher_count()
+                       for subscription in self._subscriptions_by_topic.values())):
+            self._drain()
+            time.sleep(0.01)
 
     def destroy_node(self):
         """Close the bag, then destroy the node."""

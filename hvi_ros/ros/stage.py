@@ -504,6 +504,11 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self.lifecycle_state = 'unconfigured'
         return TransitionCallbackReturn.SUCCESS
 
+    def at_stop(self):
+        """Shut an active node down out of lockstep, its drive parked, before the process ends."""
+        if self.lifecycle_state == 'active' and not self._lockstep:
+            self.trigger_shutdown()
+
     def destroy_node(self):
         """Shut down (a live drive parks first), destroy the state machine, then the node."""
         if self.lifecycle_state in ('inactive', 'active'):
