@@ -783,17 +783,19 @@ class Stage(LifecycleNodeMixin, QosReportingNode):
         self._samples += 1
         self._timing.sample(time.monotonic_ns(), None if self._latency_input is None
                             else self._received_ns[self._latency_input])
-        if self._drives and self._samples % self._claim_every == 0:
-            self._claim(self._outputs[-1].topic, self.count_publishers(self._drive_topic),
-                        _SHARED_OUTPUT)
         fault = None
+        if self._drives and self._samples % self._claim_every == 0 and self._claim(
+                self._outputs[-1].topic, self.count_publishers(self._drive_topic),
+                _SHARED_OUTPUT) and self._tripped is None:
+            fault = f'another publisher on {self._outputs[-1].topic}'  # latched as a loop fault
         for out, publisher, msg, value in zip(self._outputs,
                                               (*self._extra_publishers, self._publisher),
                                               self._messages, result):
             if value is None:
                 continue
             if out.drive:
-                value, fault = self._limited(value, x)
+                value, found = self._limited(value, x)
+                fault = fault or found
             msg.data = value
             publisher.publish(msg)
         if fault is not None:

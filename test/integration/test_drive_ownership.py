@@ -113,8 +113,9 @@ def test_a_second_drive_publisher_is_an_error_and_drives_nothing(rig):
     A rival publishes 150 V at 200 Hz, as ``ros2 topic pub`` does.
 
     The plant ignores every drive while there are two publishers and ramps to rest,
-    never applying the rival's; both nodes report ERROR and log it once. Once the rival
-    is gone the plant follows the controller again.
+    never applying the rival's; both nodes report ERROR and log it once, and the controller
+    latches its on_fault action (the feedforward, here its open-loop drive) until ~/reset.
+    Once the rival is gone the plant follows the controller again.
     """
     bench, start, wait = rig
     plant, controller = _driven(bench, start, wait)
@@ -147,6 +148,11 @@ def test_a_second_drive_publisher_is_an_error_and_drives_nothing(rig):
         wait(lambda: 'has one publisher again' in process.stderr(), 'the end of the rivalry')
         errors = [line for line in process.stderr().splitlines() if 'has 2 publishers' in line]
         assert len(errors) == 1 and '[ERROR]' in errors[0], errors
+    latched = [line for line in controller.stderr().splitlines() if
+               'fault: another publisher on drive_voltage; drive latched on feedforward' in line]
+    assert len(latched) == 1 and '[ERROR]' in latched[0], controller.stderr()[-2000:]
+    level, message, _ = bench.latest('hybrid_controller')
+    assert level == DiagnosticStatus.ERROR and 'until ~/reset' in message, message
 
 
 def test_a_killed_controller_leaves_the_plant_ramped_to_rest(rig):

@@ -16,6 +16,7 @@ import sys
 from hvi_ros.nodes.entry_points import NODE_EXECUTABLES
 from hvi_ros.ros.executors import EXECUTORS
 from hvi_ros.ros.graph_processes import format_value, ros_environment
+from hvi_ros.ros.parameters import derived_defaults
 from hvi_ros.ros.registry import declarations
 from hvi_ros.ros.spin import HELP_FLAGS
 import pytest
@@ -43,8 +44,13 @@ def test_help_lists_usage_parameters_and_topics_and_exits_0(tmp_path, executable
     assert re.match(rf'usage: ros2 run hvi_ros {executable} \[-h\]( \[--[a-z]+ [^]]+\])* '
                     r'\[--ros-args ', text), text.splitlines()[0]
     parameters, topics = declarations(executable)
+    modes = next((spec.choices for spec in parameters if spec.name == 'time_mode'), ())
     for spec in parameters:
         default = format_value(spec.default) if spec.default != '' else "''"
+        if spec.derive:  # derived: its value in each timing the node has
+            default = ', '.join(dict.fromkeys(
+                f'{format_value(derived_defaults(parameters, mode)[spec.name])} '
+                f'{"lockstep" if mode == "lockstep" else "real time"}' for mode in modes))
         assert f'\n  {spec.name} ({spec.kind}, {spec.unit}) = {default}\n' in text
         assert spec.unit, f'{executable}.{spec.name} has no unit in its description'
     for topic in topics:

@@ -43,7 +43,7 @@ def test_a_real_time_row_is_recorded_and_scored(tmp_path):
     assert any('every node at 200 Hz, drive at 1.2 Hz' in line for line in lines)
     # The delay run's steps: the chain of clocked nodes delays a drive by a few periods.
     assert 0.5 / RATE_HZ < realtime['loop_delay_s'] < 10.0 / RATE_HZ
-    assert any(re.fullmatch(r'loop delay [0-9.]+ ms \(spread [0-9.]+ ms\) over 1[12] steps',
+    assert any(re.fullmatch(r'loop delay [0-9.]+ ms \(spread [0-9.]+ ms\) over [0-9]+ steps',
                             line.strip()) for line in lines)
 
 

@@ -105,7 +105,10 @@ def _run(context, processes, scenario=None, samples=SAMPLES):
         if scenario is not None:
             scenario(observer, executor, run_to, result)
     finally:
-        codes = {name: process.stop(signal.SIGINT) for name, process in processes.items()}
+        # The controller first, as a launch's Ctrl-C parks it at once: a loop whose plant is
+        # gone before its controller is a broken loop, and saturates indeed.
+        codes = {name: process.stop(signal.SIGINT)
+                 for name, process in reversed(list(processes.items()))}
         logs = {name: process.stderr() for name, process in processes.items()}
         for process in set(processes.values()):
             process.close()

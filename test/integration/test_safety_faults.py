@@ -139,8 +139,9 @@ def test_stale_sensor_holds_feedforward_plus_frozen_integral_and_resumes_smoothl
     feeder.inputs.update(displacement_setpoint=SETPOINT, feedforward_voltage=50.0,
                          measured_displacement=SETPOINT - error)
     wait(lambda: len(feeder.drive) > 20 and feeder.drive[-1] > 50.0, 'closed loop running')
+    reports = len(feeder.diagnostics)  # a report from before the stop may say stale too
     feeder.inputs['measured_displacement'] = None
-    wait(lambda: (_latest_report(feeder) is not None
+    wait(lambda: (len(feeder.diagnostics) > reports
                   and 'measurement stale' in _latest_report(feeder).message),
          'stale measurement reported')
     report = _latest_report(feeder)
@@ -226,7 +227,7 @@ def test_saturation_is_a_fault_that_latches_the_feedforward_until_reset(rig):
     the PI would not; ``~/reset`` releases it and the PI acts on the error again.
     """
     start, feeder, wait, settle, executor = rig
-    controller = start(i=500.0, mode='pi')
+    controller = start(i=80.0, mode='pi')  # within the delay rule's 86 1/s at 200 Hz
     stuck = K_V * V_MAX + Y0
     feeder.inputs.update(displacement_setpoint=SETPOINT, measured_displacement=SETPOINT)
     settle(20)
