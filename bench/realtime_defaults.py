@@ -8,8 +8,8 @@ sensor, reference, compensator and controller run as five processes with
 window: the drive voltages, the share of them at 0 V or 150 V, the worst diagnostics
 level of every node, and the setpoint and the true output by their publishers' source
 stamps, one clock: each output is scored against the setpoint interpolated at its own
-stamp, eqs. (22)-(23). Then a constant offset on the output (``disturbance``, 1 um) is
-stepped on, and the time until the output is back within 2 % of it is timed, in periods.
+stamp, eqs. (22)-(23). How fast the integral removes an offset is simulated, not measured
+here (``test/unit/core/test_gain_rule.py``): on a moving setpoint the tracking error hides it.
 
 Run ``python bench/realtime_defaults.py [--quick] [--rates 500,1000]``; the ROS domain is
 ``HVI_BENCH_DOMAIN_ID`` (see ``benchlib.ros``).
@@ -28,9 +28,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 
 LIMITS_V = (0.0, 150.0)
-OFFSET_M = 1e-6
-SIZES = {False: {'settle': 6.0, 'window': 5.0, 'offset': 1.0},
-         True: {'settle': 4.0, 'window': 3.0, 'offset': 0.6}}
+SIZES = {False: {'settle': 6.0, 'window': 5.0}, True: {'settle': 4.0, 'window': 3.0}}
 
 
 def _observe(node, seconds):
@@ -60,7 +58,6 @@ def run(env, rate, mode, size):
                 levels[status.name] = (ord(status.level), status.message)
 
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
-    offset = node.create_publisher(Float64, 'disturbance', 10)
     try:
         _observe(node, size['settle'])
         for series in kept.values():
@@ -76,7 +73,6 @@ def run(env, rate, mode, size):
         figures['worst level'] = max((level for level, _ in levels.values()), default=-1)
         figures['errors'] = sorted(f'{name}: {message}' for name, (level, message)
                                    in levels.items() if level >= 2)
-        figures['offset periods'] = _offset_step(node, offset, kept, size, figures['rate'])
     finally:
         node.destroy_node()
         for process in processes:
@@ -98,29 +94,6 @@ def _score(window, rate):
             'max error': max_error(y_d, y_a), 'nonlinearity': nonlinearity_pct(y_d, y_a)}
 
 
-def _offset_step(node, offset, kept, size, rate):
-    """Step a 1 um disturbance on; return the periods until the error is within 2 % of it."""
-    for series in kept.values():
-        series.clear()
-    start = time.time_ns()
-    offset.publish(Float64(data=OFFSET_M))
-    _observe(node, size['offset'])
-    offset.publish(Float64(data=0.0))
-    setpoint, output = np.array(kept['displacement_setpoint']), np.array(kept['displacement'])
-    inside = (output[:, 0] >= max(start, setpoint[0, 0])) & (output[:, 0] <= setpoint[-1, 0])
-    error = output[inside, 1] - np.interp(output[inside, 0], setpoint[:, 0], setpoint[:, 1])
-    stamps = output[inside, 0]
-    outside = np.flatnonzero(np.abs(error) > 0.02 * OFFSET_M + _tracking(error))
-    if outside.size == 0:
-        return 0.0
-    return (stamps[outside[-1]] - start) * 1e-9 * rate
-
-
-def _tracking(error):
-    # What the loop's own tracking error is before the step: the last half of the run.
-    return np.max(np.abs(error[error.size // 2:]))
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--quick', action='store_true')
@@ -130,9 +103,8 @@ def main():
     rclpy.init()
     size = SIZES[args.quick]
     print('| rate asked | achieved [Hz] | mode | drive at a limit [%] | worst diagnostics | '
-          'setpoint amplitude [um] | max error [um] | non-linearity [%] | offset removed '
-          'after [periods] |')
-    print('| --- | ---: | --- | ---: | --- | ---: | ---: | ---: | ---: |')
+          'setpoint amplitude [um] | max error [um] | non-linearity [%] |')
+    print('| --- | ---: | --- | ---: | --- | ---: | ---: | ---: |')
     try:
         for text in args.rates.split(','):
             rate = None if text == 'default' else float(text)
@@ -141,10 +113,9 @@ def main():
                 level = {-1: 'none', 0: 'OK', 1: 'WARN', 2: 'ERROR'}[min(f['worst level'], 2)]
                 if f['errors']:
                     level += ' (' + ', '.join(f['errors']) + ')'
-                offset = f'{f["offset periods"]:.0f}' if mode == 'hybrid' else '-'
                 print(f'| {text} | {f["rate"]:.0f} | {mode} | {100 * f["at limit"]:.2f} | '
                       f'{level} | {f["amplitude"] * 1e6:.3f} | {f["max error"] * 1e6:.4f} | '
-                      f'{f["nonlinearity"]:.3f} | {offset} |', flush=True)
+                      f'{f["nonlinearity"]:.3f} |', flush=True)
     finally:
         rclpy.shutdown()
 
