@@ -230,7 +230,7 @@ def test_saturation_is_a_fault_that_latches_the_feedforward_until_reset(rig):
     controller = start(i=80.0, mode='pi')  # within the delay rule's 86 1/s at 200 Hz
     stuck = K_V * V_MAX + Y0
     feeder.inputs.update(displacement_setpoint=SETPOINT, measured_displacement=SETPOINT)
-    settle(20)
+    settle(RATE)  # a second of tracking: the rule counts a limit once the loop has closed
     feeder.inputs.update(displacement_setpoint=10 * stuck, measured_displacement=stuck)
     wait(lambda: _latest_report(feeder, 'loop fault') is not None, 'loop fault reported')
     report = _latest_report(feeder, 'loop fault')
