@@ -221,7 +221,7 @@ def _start_and_spin(run, factories, args, usage, executor_factory):
     return 0
 
 
-def _ends_when_finalized(nodes, linger_s=0.3):
+def _ends_when_finalized(nodes, linger_s=1.0):
     """Return ``finalized()``: true a moment after every node went through shutdown."""
     since = []
 
@@ -231,7 +231,8 @@ def _ends_when_finalized(nodes, linger_s=0.3):
         if not since:
             since.append(time.monotonic())
             get_logger(_LOGGER).info('every node of the process is finalized: it ends')
-        # The shutdown's answer goes out before the participant does.
+        # The shutdown's answer goes out before the participant does; a loaded machine may
+        # need DDS's retransmission of it (0.3 s lost one in a full suite).
         return time.monotonic() - since[0] >= linger_s
 
     return finalized
