@@ -6,6 +6,7 @@ its terms on ``~/controller_state``; docs/nodes.md lists its parameters and topi
 docs/safety.md what it does with bad or stale inputs, docs/ros.md the state's layout.
 """
 
+from functools import lru_cache
 import math
 import sys
 
@@ -53,10 +54,15 @@ def _integral_default(values):
     return integral_gain_for_delay(values['loop_delay_s'], 1.0 / values['sample_rate_hz'])
 
 
+# The margins take 1.5 ms of numpy: once per set of gains, not at every /diagnostics report,
+# which runs on the executor of the samples.
+_margins = lru_cache(maxsize=16)(loop_margins)
+
+
 def _check_margins(values):
     """Return the loop's margins; refuse an integral gain that makes it oscillate."""
-    margins = loop_margins(values['p'], values['i'], values['loop_delay_s'],
-                           1.0 / values['sample_rate_hz'])
+    margins = _margins(values['p'], values['i'], values['loop_delay_s'],
+                       1.0 / values['sample_rate_hz'])
     # Below p = 1 an oscillation comes from the integral, slow enough for the plant to be the
     # unit gain the rule assumes; above, the plant's own roll-off decides: only a warning.
     if values['mode'] in PI_MODES and not margins[1] > 1.0 and values['p'] < 1.0:
