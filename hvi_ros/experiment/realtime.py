@@ -172,7 +172,7 @@ REALTIME_RUNS = 3
 def _median_and_worst(runs):
     """Return the run of median true non-linearity, with every run's figures and the worst."""
     ranked = sorted(runs, key=lambda run: run[0]['true']['nonlinearity_pct'])
-    row, series = ranked[(len(ranked) - 1) // 2]
+    row, series = ranked[len(ranked) // 2]  # of an even count, the worse of the middle two
     worst = ranked[-1][0]
     return {**row, 'runs': len(runs),
             'worst': {'true': worst['true'], 'measured': worst['measured']},

@@ -32,10 +32,10 @@ def test_a_real_time_row_is_recorded_and_scored(tmp_path):
     for output in ('true', 'measured'):
         assert all(math.isfinite(value) and value > 0.0 for value in row[output].values())
     assert row['plant_rate_hz'] > 0.0 and row['drive_rate_hz'] > 0.0
-    # Two runs: the row is the better one (the median of two is the lower), the worst the other.
+    # Two runs: the row is the worse of the middle two, which is the worst here too.
     assert row['runs'] == 2 and len(row['all_runs']) == 2
-    assert sorted(run['true']['nonlinearity_pct'] for run in row['all_runs']) == [
-        row['true']['nonlinearity_pct'], row['worst']['true']['nonlinearity_pct']]
+    assert max(run['true']['nonlinearity_pct'] for run in row['all_runs']) == (
+        row['true']['nonlinearity_pct']) == row['worst']['true']['nonlinearity_pct']
     recorded = read_float64_topics(tmp_path / 'bags' / 'realtime_feedforward_inverse_2',
                                    ['displacement_setpoint', 'displacement', 'drive_voltage',
                                     'measured_displacement'])
